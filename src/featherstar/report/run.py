@@ -8,7 +8,6 @@ reports), figures, and ``report.json`` with every number. Each section is a modu
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import importlib
 import logging
 import sys
@@ -17,25 +16,17 @@ from pathlib import Path
 from typing import Any
 
 from featherstar.io import write_json_atomic, write_text_atomic
+from featherstar.report.section import Section
 
 log = logging.getLogger(__name__)
 
 #: Modules with a ``reproduce_section`` function, in report order.
 SECTIONS = [
-    "featherstar.feather.report",
-    "featherstar.robot.report",
-    "featherstar.swim.report",
-    "featherstar.sweep.report",
+    "featherstar.report.feather",
+    "featherstar.report.robot",
+    "featherstar.report.swim",
+    "featherstar.report.sweep",
 ]
-
-
-@dataclasses.dataclass
-class Section:
-    """One part of the report: a title, markdown text and the numbers behind it."""
-
-    title: str
-    markdown: str
-    data: dict[str, Any]
 
 
 def run_report(out_dir: Path, quick: bool = False, only: list[str] | None = None) -> dict[str, Any]:
@@ -44,7 +35,7 @@ def run_report(out_dir: Path, quick: bool = False, only: list[str] | None = None
     parts = ["# featherstar reproduction report\n"]
     numbers: dict[str, Any] = {}
     for name in SECTIONS:
-        key = name.rsplit(".", 2)[-2]
+        key = name.rsplit(".", 1)[-1]
         if only and key not in only:
             continue
         t0 = time.perf_counter()

@@ -19,7 +19,7 @@ import numpy as np
 
 from featherstar.feather import simulate
 from featherstar.optimize import SearchSpace, optimize
-from featherstar.reproduce import Section
+from featherstar.report.section import Section
 from featherstar.stroke import ServoModel
 from featherstar.sweep.analysis import best_design, controller_stats
 from featherstar.sweep.config import SweepSpec, paper_spec

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from featherstar.reproduce import Section
+from featherstar.report.section import Section
 from featherstar.swim.experiments import (CONTROLLERS, FEATHERS, ROD_TANK, controller3, options_experiment,
                                           ring_experiment, rod_experiment)
 from featherstar.swim.plots import plot_bars, plot_paths, plot_speed

@@ -52,7 +52,7 @@ def validation_rows(quick: bool) -> list[dict]:
 
 
 def reproduce_section(out_dir: Path, quick: bool):
-    from featherstar.reproduce import Section
+    from featherstar.report.section import Section
 
     folder = out_dir / "feather"
     folder.mkdir(parents=True, exist_ok=True)

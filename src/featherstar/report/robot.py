@@ -12,7 +12,7 @@ import numpy as np
 from featherstar.controllability.analysis import BatchAnalyzer, analyze
 from featherstar.detachment import beam, detach_for_controllability, detach_for_thrust, exhaustive
 from featherstar.detachment.eq8 import thrust_objective
-from featherstar.reproduce import Section
+from featherstar.report.section import Section
 from featherstar.robot.configuration import Configuration
 from featherstar.robot.description import paper_robot, regular_robot, single_ring
 from featherstar.robot.drawing import save_grid

@@ -1,0 +1,45 @@
+"""What a command writes for its caller: strict JSON on stdout and the exit codes.
+
+The lowest floor of the package beside ``errors`` and ``io``: every command-line module may
+import it, and it imports nothing of featherstar's.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from typing import Any
+
+import numpy as np
+
+#: Exit codes of every ``featherstar`` command (0 is success; 2 is argparse's own convention).
+EXIT_BAD_INPUT = 2
+EXIT_SIMULATION_FAILED = 3
+EXIT_DEVICE_ERROR = 4
+
+
+def print_json(obj: Any) -> None:
+    """Print one strict JSON object on stdout (NaN and infinities become null)."""
+    json.dump(_finite(obj), sys.stdout, indent=2, default=_json_default, allow_nan=False)
+    sys.stdout.write("\n")
+
+
+def _finite(obj: Any) -> Any:
+    if isinstance(obj, (float, np.floating)):
+        return float(obj) if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_finite(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return _finite(obj.tolist())
+    return obj
+
+
+def _json_default(obj: Any) -> Any:
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    raise TypeError(f"cannot encode {type(obj).__name__} as JSON")
