@@ -10,13 +10,13 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import json
 import logging
 import sys
-from typing import Any, Sequence
+from typing import Sequence
 
 from featherstar import __version__
 from featherstar.errors import SimulationDiverged
+from featherstar.output import EXIT_BAD_INPUT, EXIT_SIMULATION_FAILED
 
 #: Modules that add subcommands, in the order their help is listed.
 COMMAND_MODULES = [
@@ -27,45 +27,8 @@ COMMAND_MODULES = [
     "featherstar.optimize.cli",
     "featherstar.device.cli",
     "featherstar.rig.cli",
-    "featherstar.reproduce",
+    "featherstar.report.run",
 ]
-
-EXIT_BAD_INPUT = 2
-EXIT_SIMULATION_FAILED = 3
-EXIT_DEVICE_ERROR = 4
-
-
-def print_json(obj: Any) -> None:
-    """Print one strict JSON object on stdout (NaN and infinities become null)."""
-    json.dump(_finite(obj), sys.stdout, indent=2, default=_json_default, allow_nan=False)
-    sys.stdout.write("\n")
-
-
-def _finite(obj: Any) -> Any:
-    import math
-
-    import numpy as np
-
-    if isinstance(obj, (float, np.floating)):
-        return float(obj) if math.isfinite(obj) else None
-    if isinstance(obj, dict):
-        return {k: _finite(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_finite(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _finite(obj.tolist())
-    return obj
-
-
-def _json_default(obj: Any) -> Any:
-    import numpy as np
-
-    if isinstance(obj, np.generic):
-        return obj.item()
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    raise TypeError(f"cannot encode {type(obj).__name__} as JSON")
-
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(

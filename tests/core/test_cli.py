@@ -6,7 +6,7 @@ import sys
 
 import numpy as np
 
-from featherstar.cli import print_json
+from featherstar.output import print_json
 
 
 def test_print_json_is_strict(capsys):

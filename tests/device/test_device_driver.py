@@ -8,7 +8,8 @@ import time
 import pytest
 import serial
 
-from featherstar.cli import EXIT_DEVICE_ERROR, main
+from featherstar.cli import main
+from featherstar.output import EXIT_DEVICE_ERROR
 from featherstar.device import (BadState, Device, DeviceError, DeviceTimeout, OutOfRange, SafetyConfig, ServoConfig,
                                 parse_target)
 from featherstar.stroke import Stroke

@@ -3,7 +3,7 @@
 
 from featherstar.robot import Configuration, paper_robot
 from featherstar.robot.drawing import save_top_view, terminal_view
-from featherstar.robot.report import reproduce_section
+from featherstar.report.robot import reproduce_section
 
 
 def test_terminal_view_marks_detached_slots():

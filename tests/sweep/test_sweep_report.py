@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from featherstar.sweep.report import P_STAR, reproduce_section
+from featherstar.report.sweep import P_STAR, reproduce_section
 
 
 def test_quick_section(tmp_path):

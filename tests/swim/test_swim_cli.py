@@ -113,7 +113,7 @@ def test_plan_heading_goal_improves_a_turn():
 
 
 def test_swim_section_quick(tmp_path):
-    from featherstar.swim.report import reproduce_section
+    from featherstar.report.swim import reproduce_section
 
     s = reproduce_section(tmp_path, quick=True)
     assert (tmp_path / "swim_rod_speeds.png").exists() and (tmp_path / "swim_fig10_options.png").exists()

@@ -35,14 +35,14 @@ def stroke_from_args(args) -> Stroke:
 
 
 def device_error(exc: Exception) -> int:
-    from featherstar.cli import EXIT_DEVICE_ERROR
+    from featherstar.output import EXIT_DEVICE_ERROR
 
     print(f"featherstar: device error: {exc}", file=sys.stderr)
     return EXIT_DEVICE_ERROR
 
 
 def _output(args, obj: dict, text: str) -> None:
-    from featherstar.cli import print_json
+    from featherstar.output import print_json
 
     if args.json:
         print_json(obj)

@@ -91,7 +91,7 @@ def _thrust(args) -> int:
         with atomic_path(args.out) as tmp:
             ds.to_netcdf(tmp, engine="h5netcdf")
     if args.json:
-        from featherstar.cli import print_json
+        from featherstar.output import print_json
 
         print_json(summary)
     else:
@@ -107,7 +107,7 @@ def _modes(args) -> int:
     freqs = natural_frequencies(_feather(args), _medium(args), added_mass=not args.no_added_mass)
     count = min(args.count, len(freqs))
     if args.json:
-        from featherstar.cli import print_json
+        from featherstar.output import print_json
 
         print_json({"frequencies_Hz": [float(f) for f in freqs[:count]], "medium": args.medium})
     else:
@@ -119,7 +119,7 @@ def _modes(args) -> int:
 def _sag(args) -> int:
     shape = static_equilibrium(_feather(args), _medium(args))
     if args.json:
-        from featherstar.cli import print_json
+        from featherstar.output import print_json
 
         print_json({"tip_deflection_m": shape.tip_deflection, "medium": args.medium,
                     "tip_position_m": shape.nodes[-1].tolist()})

@@ -124,7 +124,7 @@ def _run(args: argparse.Namespace) -> int:
         g, b = reference["mean_thrust_N"], result.best.get("mean_thrust_N", math.nan)
         out["improvement_over_grid_percent"] = 100.0 * (b - g) / abs(g) if g else math.nan
     if args.json:
-        from featherstar.cli import print_json
+        from featherstar.output import print_json
 
         print_json(out)
         return 0

@@ -14,7 +14,7 @@ from featherstar.rig.plots import plot_comparison, plot_measurement
 
 
 def _measure(args) -> int:
-    from featherstar.cli import print_json
+    from featherstar.output import print_json
 
     stroke = stroke_from_args(args)
     out = Path(args.out)
@@ -49,7 +49,7 @@ def _measure(args) -> int:
 def _plot(args) -> int:
     import xarray as xr
 
-    from featherstar.cli import print_json
+    from featherstar.output import print_json
 
     datasets = []
     for d in args.measurements:

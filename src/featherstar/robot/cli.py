@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from featherstar.cli import print_json
+from featherstar.output import print_json
 
 
 def _load(args):

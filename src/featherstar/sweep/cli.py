@@ -164,7 +164,7 @@ def _run(args: argparse.Namespace) -> int:
     if args.suggest is not None:
         result["suggest"] = suggest(ds, args.suggest, args.controllers)
     if args.json:
-        from featherstar.cli import print_json
+        from featherstar.output import print_json
 
         print_json(result)
         return 0

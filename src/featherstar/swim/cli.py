@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from featherstar.cli import print_json
+from featherstar.output import print_json
 
 
 def _numbers(text: str, flag: str, n: int) -> tuple[float, ...]:
