@@ -82,9 +82,8 @@ def test_signed_reading_on_a_large_robot_matches_the_separable_closed_form():
         c = Configuration(robot, tuple(rng.random(72) < 0.8))
         res = detach_for_thrust(c, w, signed=True, method="beam")
         contrib = []
-        for k, (j, i) in enumerate(robot.slot_index):
-            s = robot.layers[j].slots[i]
-            T = robot.layers[j].thrust
+        for _, layer, s in robot.flat_slots:
+            T = layer.thrust
             pos = s.position
             contrib.append(w[0] * T + w[1] * pos[1] * T / robot.reference_arm - w[2] * pos[0] * T / robot.reference_arm)
         expect = np.array(c.attached) & (np.array(contrib) >= -1e-12)

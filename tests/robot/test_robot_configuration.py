@@ -34,11 +34,12 @@ def test_bad_strings_are_refused_with_the_value(text, named):
 
 def test_shed_only_removes_and_refuses_empty_slots():
     c = Configuration.parse(ROBOT, "111111,011111")
-    assert str(c.shed([(0, 3)])) == "111011,011111"
+    assert str(c.shed([(1, 4)])) == "111011,011111"
     with pytest.raises(ValueError, match="slot 1 of layer 2"):
-        c.shed([(1, 0)])
+        c.shed([(2, 1)])
     with pytest.raises(ValueError, match="no slot 7"):
-        c.shed([(0, 6)])
-    after = c.shed([(0, 3), (1, 2)])
-    assert after.detached_from(c) == [(0, 3), (1, 2)]
+        c.shed([(1, 7)])
+    shed = [(1, 4), (2, 3)]
+    after = c.shed(shed)
+    assert after.detached_from(c) == shed
     assert np.all(after.vector <= c.vector)

@@ -85,15 +85,15 @@ def test_plan_reaches_no_worse_and_replays(run):
                      "--thrust-source", "robot", "--buoyancy-centre", "0,0,0", "--json")
     assert rc == 0
     d = json.loads(out)
-    assert d["miss"] <= d["miss_without_detachment"]
+    assert d["miss_m"] <= d["miss_without_detachment_m"]
     assert len(d["shed_at_start"]) + len(d["detach"]) <= 1
     # replay the plan independently and recompute the miss
     c = Configuration.full(paper_robot())
     if d["shed_at_start"]:
-        c = c.shed([(a - 1, b - 1) for a, b in d["shed_at_start"]])
+        c = c.shed(d["shed_at_start"])
     ds = swim(c, SwimOptions(duration=8, thrust_source="robot", buoyancy_centre=(0, 0, 0)),
               [parse_detach(t) for t in d["detach"]])
-    assert point_miss((0.3, 0.3, 0))(ds) == pytest.approx(d["miss"], abs=1e-12)
+    assert point_miss((0.3, 0.3, 0))(ds) == pytest.approx(d["miss_m"], abs=1e-12)
     rc, _, err = run("plan", "--duration", "5")
     assert rc == 2 and "--goal" in err
 
@@ -132,7 +132,7 @@ def test_animation_and_speed_plot(tmp_path):
     from featherstar.swim.plots import animate, plot_speed
 
     ds = swim(Configuration.full(paper_robot()), SwimOptions(duration=2, thrust_source="robot"),
-              [Event(1.0, "detach", 0, 0)])
+              [Event(1.0, "detach", 1, 1)])
     gif = animate(ds, tmp_path / "a.gif", frames=4)
     assert gif.read_bytes()[:6] in (b"GIF87a", b"GIF89a")
     png = plot_speed({"run": ds}, tmp_path / "s.png")

@@ -114,7 +114,7 @@ def test_mean_and_resolved_thrust_agree_on_average():
 def test_detachment_event_changes_the_body_at_the_event_time():
     c = Configuration.parse(ROBOT, "111111,011111")
     opts = SwimOptions(duration=12, thrust_source="robot", buoyancy_centre=NEUTRAL)
-    ds = swim(c, opts, [Event(8.0, "detach", 1, 3)])
+    ds = swim(c, opts, [Event(8.0, "detach", 2, 4)])
     ref = swim(c, opts)
     n = ds["n_attached"].values
     t = ds["time"].values
@@ -124,7 +124,7 @@ def test_detachment_event_changes_the_body_at_the_event_time():
     p, q = ds["position"].values, ref["position"].values
     assert np.array_equal(p[t <= 8.0], q[t <= 8.0])
     assert np.abs(p[-1] - q[-1]).max() > 1e-3
-    after = c.shed([(1, 3)])
+    after = c.shed([(2, 4)])
     assert mass_properties(after).mass < mass_properties(c).mass
     # shedding the feather opposite the gap balances the static moments across the axis again
     # (neutral trim); both shed from the lower layer (z = -0.03 m), whose side is now heavier, so
@@ -140,7 +140,7 @@ def test_layers_off_means_no_motion_and_switch_on_starts_it():
     ds = swim(c, SwimOptions(duration=5, thrust_source="robot", layers_on=(), buoyancy_centre=NEUTRAL))
     assert np.abs(ds["position"].values).max() < 1e-12
     ds = swim(c, SwimOptions(duration=5, thrust_source="robot", layers_on=(), buoyancy_centre=NEUTRAL),
-              [Event(2.0, "layer_on", 0)])
+              [Event(2.0, "layer_on", 1)])
     p = ds["position"].values
     t = ds["time"].values
     assert np.abs(p[t <= 2.0]).max() < 1e-12 and p[-1, 0] > 1e-3
@@ -156,10 +156,10 @@ def test_wall_and_floor_stop_with_a_flag():
     assert summary(rod)["mean_downward_speed_m_s"] > 0
 
 
-@pytest.mark.parametrize("event, named", [(Event(30.0, "detach", 0, 0), "30.0"),
-                                          (Event(1.0, "detach", 1, 0), "slot 1 of layer 2"),
-                                          (Event(1.0, "detach", 2, 0), "layer 3"),
-                                          (Event(1.0, "detach", 0, 7), "slot 8")])
+@pytest.mark.parametrize("event, named", [(Event(30.0, "detach", 1, 1), "30.0"),
+                                          (Event(1.0, "detach", 2, 1), "slot 1 of layer 2"),
+                                          (Event(1.0, "detach", 3, 1), "layer 3"),
+                                          (Event(1.0, "detach", 1, 8), "slot 8")])
 def test_bad_events_are_refused_naming_the_value(event, named):
     with pytest.raises(ValueError, match=named):
         swim(Configuration.parse(ROBOT, "111111,011111"), SwimOptions(duration=25, thrust_source="robot"), [event])
@@ -168,7 +168,7 @@ def test_bad_events_are_refused_naming_the_value(event, named):
 def test_detaching_twice_is_refused():
     with pytest.raises(ValueError, match="already detached"):
         swim(Configuration.full(ROBOT), SwimOptions(duration=5, thrust_source="robot"),
-             [Event(1.0, "detach", 0, 0), Event(2.0, "detach", 0, 0)])
+             [Event(1.0, "detach", 1, 1), Event(2.0, "detach", 1, 1)])
 
 
 def test_resolved_table_averages_to_the_stroke_mean_and_layers_can_differ():
@@ -349,7 +349,7 @@ def test_kernel_equals_the_consistent_euler_angle_model_without_feathers():
 def test_events_after_an_early_stop_are_not_reported():
     c = Configuration.full(ROBOT)
     ds = swim(c, SwimOptions(duration=60, thrust_source="robot", tank=(1.0, 1.0, 1.0), buoyancy_centre=NEUTRAL),
-              [Event(1.0, "layer_off", 1), Event(55.0, "detach", 0, 0)])
+              [Event(1.0, "layer_off", 2), Event(55.0, "detach", 1, 1)])
     s = summary(ds)
     assert s["stop_reason"] == "wall" and s["duration_s"] < 55
     assert [e["kind"] for e in s["events"]] == ["layer_off"]

@@ -13,7 +13,7 @@ class DetachmentResult:
     """Which feathers to shed, and what that gives.
 
     Attributes:
-        before, after: configurations; shed: (layer, slot) 0-based pairs shed.
+        before, after: configurations; shed: (layer, slot) numbers (1-based) of the feathers shed.
         objective: ``thrust`` (eq. 8) or ``controllability`` (eq. 9).
         value_before, value_after: the objective's numbers before and after.
         method: search used; n_evaluated: configurations scored; settings: the objective's options.
@@ -30,13 +30,13 @@ class DetachmentResult:
     settings: dict[str, Any]
 
     def as_dict(self) -> dict[str, Any]:
-        """JSON form; layers and slots 1-based as in the preset's numbering."""
+        """JSON form; ``shed`` as [layer, slot] numbers (1-based)."""
         return {
             "robot": self.before.robot.name,
             "objective": self.objective,
             "attached_before": str(self.before),
             "attached_after": str(self.after),
-            "shed": [[layer + 1, slot + 1] for layer, slot in self.shed],
+            "shed": [list(p) for p in self.shed],
             "n_shed": len(self.shed),
             "before": self.value_before,
             "after": self.value_after,

@@ -39,7 +39,7 @@ def _motion(w: dict) -> str:
 
 
 def _fig9(out_dir: Path) -> tuple[str, dict]:
-    ring = single_ring(paper_robot(), 0)
+    ring = single_ring(paper_robot(), 1)
     rows, configs, titles = [], [], []
     for start in ("111111", "011111"):
         for name, wts in FIG9_WEIGHTS.items():

@@ -3,7 +3,7 @@
 SPEC's C in {0,1}^(n x n_s) (slot i, layer j). Written on the command line as one string of 0/1
 per layer, slots in the robot's numbering order, layers separated by commas: ``111111,011111``
 means layer 2 has lost slot 1. Layers may have different slot counts, so the canonical form is a
-flat boolean vector over all slots, layer-major (``Robot.slot_index`` gives (layer, slot)).
+flat boolean vector over all slots, layer-major (``Robot.slot_numbers`` gives the 1-based (layer, slot) of each).
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ class Configuration:
 
     Attributes:
         robot: the robot it belongs to.
-        attached: (n_slots,) bool, layer-major flat order (see ``Robot.slot_index``).
+        attached: (n_slots,) bool, layer-major flat order (see ``Robot.slot_numbers``).
     """
 
     robot: Robot
@@ -87,18 +87,15 @@ class Configuration:
         return int(sum(self.attached))
 
     def shed(self, pairs) -> "Configuration":
-        """A copy with feathers removed; ``pairs`` are (layer, slot), 0-based. Refuses empty slots."""
-        index = {p: k for k, p in enumerate(self.robot.slot_index)}
+        """A copy with feathers removed; ``pairs`` are (layer, slot) numbers, 1-based. Refuses empty slots."""
         a = list(self.attached)
         for layer, slot in pairs:
-            k = index.get((int(layer), int(slot)))
-            if k is None:
-                raise ValueError(f"robot {self.robot.name!r} has no slot {slot + 1} in layer {layer + 1}")
+            k = self.robot.flat_index(layer, slot)
             if not a[k]:
-                raise ValueError(f"slot {slot + 1} of layer {layer + 1} holds no feather in {self}")
+                raise ValueError(f"slot {slot} of layer {layer} holds no feather in {self}")
             a[k] = False
         return Configuration(self.robot, tuple(a))
 
     def detached_from(self, before: "Configuration") -> list[tuple[int, int]]:
-        """(layer, slot) 0-based pairs attached in ``before`` and not here."""
-        return [p for p, b, a in zip(self.robot.slot_index, before.attached, self.attached) if b and not a]
+        """(layer, slot) numbers, 1-based, attached in ``before`` and not here."""
+        return [p for p, b, a in zip(self.robot.slot_numbers, before.attached, self.attached) if b and not a]

@@ -142,13 +142,12 @@ def paper_robot() -> Robot:
     return load_robot("paper")
 
 
-def single_ring(robot: Robot, layer: int = 0) -> Robot:
-    """The robot with only one of its layers (0-based), e.g. the source's Figure 9 single ring."""
-    if not 0 <= layer < robot.n_layers:
-        raise ValueError(f"layer index must be in [0, {robot.n_layers - 1}], got {layer!r}")
+def single_ring(robot: Robot, layer: int = 1) -> Robot:
+    """The robot with only layer number ``layer`` (1-based), e.g. the source's Figure 9 single ring."""
     import dataclasses
 
-    return dataclasses.replace(robot, layers=(robot.layers[layer],), name=f"{robot.name}-ring{layer + 1}")
+    ring = robot.layers[robot.layer_position(layer)]
+    return dataclasses.replace(robot, layers=(ring,), name=f"{robot.name}-ring{layer}")
 
 
 def regular_robot(n_layers: int, n_slots: int, radius: float = 0.06, body: BodyParams | None = None,

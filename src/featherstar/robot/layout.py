@@ -4,6 +4,10 @@ Positions are in the body frame of :mod:`featherstar.robot.body` (origin at the 
 gravity, z the thrust axis). Slot order inside a layer is the user's numbering (the preset keeps
 the source's non-sequential numbering), and is the order of the 0/1 characters of a
 configuration string.
+
+Layers and slots are numbered from 1 everywhere in the API, as in the source, the CLI and the
+JSON; :meth:`Robot.layer_position`, :meth:`Robot.flat_index` and :attr:`Robot.slot_numbers` are
+the one place that converts between numbers and array positions.
 """
 
 from __future__ import annotations
@@ -127,9 +131,32 @@ class Robot:
         return sum(self.slots_per_layer)
 
     @property
-    def slot_index(self) -> list[tuple[int, int]]:
-        """(layer, slot) of every flat slot index, 0-based, layer-major order."""
-        return [(j, i) for j, layer in enumerate(self.layers) for i in range(len(layer.slots))]
+    def slot_numbers(self) -> list[tuple[int, int]]:
+        """(layer, slot) numbers, 1-based, of every flat slot index, layer-major order."""
+        return [(j + 1, i + 1) for j, layer in enumerate(self.layers) for i in range(len(layer.slots))]
+
+    @property
+    def flat_slots(self) -> list[tuple[int, Layer, Slot]]:
+        """(j, layer, slot) of every flat slot index, layer-major: j is the layer's position in
+        ``layers`` (0-based), for indexing per-layer arrays."""
+        return [(j, layer, slot) for j, layer in enumerate(self.layers) for slot in layer.slots]
+
+    def layer_position(self, layer: int) -> int:
+        """Position in ``layers`` (0-based) of layer number ``layer`` (1-based); ValueError if none."""
+        if isinstance(layer, bool) or int(layer) != layer or not 1 <= layer <= self.n_layers:
+            raise ValueError(f"unknown layer {layer!r}: robot {self.name!r} has no layer {layer!r} "
+                             f"(layers 1-{self.n_layers})")
+        return int(layer) - 1
+
+    def flat_index(self, layer: int, slot: int) -> int:
+        """Flat slot index (0-based, layer-major, the order of ``Configuration.attached``) of slot
+        number ``slot`` of layer number ``layer`` (both 1-based); ValueError if none."""
+        j = self.layer_position(layer)
+        n = self.slots_per_layer[j]
+        if isinstance(slot, bool) or int(slot) != slot or not 1 <= slot <= n:
+            raise ValueError(f"unknown slot {slot!r}: robot {self.name!r} has no slot {slot!r} in layer {layer} "
+                             f"(slots 1-{n})")
+        return sum(self.slots_per_layer[:j]) + int(slot) - 1
 
     @property
     def layer_thrusts(self) -> np.ndarray:

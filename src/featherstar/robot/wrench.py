@@ -37,7 +37,7 @@ def layer_matrix_from_vectors(robot: Robot, attached: np.ndarray) -> np.ndarray:
     """(..., 6, n_layers) wrench per unit layer thrust for a batch of (..., n_slots) 0/1 vectors."""
     per_slot = slot_wrenches(robot)                      # (n_slots, 6)
     owner = np.zeros((robot.n_slots, robot.n_layers))
-    for k, (j, _) in enumerate(robot.slot_index):
+    for k, (j, _, _) in enumerate(robot.flat_slots):
         owner[k, j] = 1.0
     a = np.asarray(attached, dtype=float)
     # W[..., c, j] = sum_k a[..., k] per_slot[k, c] owner[k, j]

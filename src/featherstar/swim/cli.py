@@ -18,15 +18,12 @@ def _numbers(text: str, flag: str, n: int) -> tuple[float, ...]:
     return vals
 
 
-def _layers(text: str, n_layers: int) -> tuple[int, ...]:
+def _layers(text: str) -> tuple[int, ...]:
+    """``"1,2"`` -> layer numbers (1-based); the robot checks that they exist."""
     try:
-        vals = [int(v) for v in text.split(",") if v.strip()]
+        return tuple(int(v) for v in text.split(",") if v.strip())
     except ValueError:
         raise ValueError(f"--layers-on needs comma-separated layer numbers, got {text!r}") from None
-    for v in vals:
-        if not 1 <= v <= n_layers:
-            raise ValueError(f"unknown layer {v} in --layers-on {text!r}; the robot has layers 1-{n_layers}")
-    return tuple(v - 1 for v in vals)
 
 
 def _setup(args):
@@ -39,7 +36,7 @@ def _setup(args):
     config = Configuration.parse(robot, args.attached) if args.attached is not None else Configuration.full(robot)
     opts = SwimOptions(
         duration=args.duration, mode=args.mode, thrust=args.thrust, thrust_source=args.thrust_source,
-        servo=args.servo, layers_on=_layers(args.layers_on, robot.n_layers) if args.layers_on else None,
+        servo=args.servo, layers_on=_layers(args.layers_on) if args.layers_on else None,
         start=args.start, tank=_numbers(args.tank, "--tank", 3) if args.tank else None, dt=args.dt,
         buoyancy_centre=_numbers(args.buoyancy_centre, "--buoyancy-centre", 3) if args.buoyancy_centre else None,
         radial_force=args.radial_force, feather_drag=args.feather_drag)
@@ -95,14 +92,15 @@ def _plan(args) -> int:
         raise ValueError("plan needs exactly one of --goal X,Y,Z and --heading DEG")
     config, opts, _ = _setup(args)
     miss = point_miss(_numbers(args.goal, "--goal", 3)) if args.goal else heading_miss(args.heading)
+    unit = "m" if args.goal else "deg"
     res = plan(config, miss, opts, max_detach=args.max_detach, n_times=args.times)
     s = summary(res.trajectory)
     out = {
         "goal": {"point_m": list(_numbers(args.goal, "--goal", 3))} if args.goal else {"heading_deg": args.heading},
-        "shed_at_start": [[a + 1, b + 1] for a, b in res.shed_at_start],
-        "detach": [f"{e.time:g}:{e.layer + 1}:{e.slot + 1}" for e in res.events],
-        "miss": res.miss, "miss_without_detachment": res.miss_without,
-        "miss_units": "m" if args.goal else "deg", "n_simulations": res.n_simulations,
+        "shed_at_start": [list(p) for p in res.shed_at_start],
+        "detach": [f"{e.time:g}:{e.layer}:{e.slot}" for e in res.events],
+        f"miss_{unit}": res.miss, f"miss_without_detachment_{unit}": res.miss_without,
+        "n_simulations": res.n_simulations,
         "path_m": res.trajectory["position"].values[:: max(1, len(res.trajectory.time) // 50)].tolist(),
         **{k: s[k] for k in ("final_position_m", "mean_speed_m_s", "heading_change_deg", "attached_end")},
     }
@@ -112,7 +110,7 @@ def _plan(args) -> int:
         print_json(out)
     else:
         print(f"shed at start {out['shed_at_start']}, detach {out['detach']}: miss {res.miss:.4g} "
-              f"{out['miss_units']} (without detachment {res.miss_without:.4g})")
+              f"{unit} (without detachment {res.miss_without:.4g})")
     return 0
 
 

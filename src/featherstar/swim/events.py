@@ -5,7 +5,7 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 
-from featherstar.errors import require_choice
+from featherstar.errors import require_choice, require_int_at_least
 from featherstar.io import read_toml
 from featherstar.robot.configuration import Configuration
 
@@ -19,24 +19,22 @@ class Event:
     Attributes:
         time: when [s], inside (0, duration).
         kind: ``detach``, ``layer_on`` or ``layer_off``.
-        layer: layer index, 0-based.
-        slot: slot index in the layer, 0-based (``detach`` only; else -1).
+        layer: layer number, 1-based.
+        slot: slot number in the layer, 1-based (``detach`` only; 0 for a layer switch).
     """
 
     time: float
     kind: str
     layer: int
-    slot: int = -1
+    slot: int = 0
 
     def __post_init__(self) -> None:
         require_choice("event kind", self.kind, KINDS)
-
-    def as_dict(self) -> dict:
-        """JSON form, layer and slot 1-based."""
-        d = {"time_s": self.time, "kind": self.kind, "layer": self.layer + 1}
+        object.__setattr__(self, "layer", require_int_at_least("event layer number", self.layer, 1))
         if self.kind == "detach":
-            d["slot"] = self.slot + 1
-        return d
+            object.__setattr__(self, "slot", require_int_at_least("detach event slot number", self.slot, 1))
+        elif self.slot != 0:
+            raise ValueError(f"a {self.kind} event switches a whole layer and takes no slot, got slot {self.slot!r}")
 
 
 def parse_detach(text: str) -> Event:
@@ -48,7 +46,7 @@ def parse_detach(text: str) -> Event:
         t, layer, slot = float(parts[0]), int(parts[1]), int(parts[2])
     except ValueError:
         raise ValueError(f"detach event must be TIME:LAYER:SLOT (e.g. 10:2:4), got {text!r}") from None
-    return Event(t, "detach", layer - 1, slot - 1)
+    return Event(t, "detach", layer, slot)
 
 
 def parse_layer_switch(text: str, on: bool) -> Event:
@@ -60,7 +58,7 @@ def parse_layer_switch(text: str, on: bool) -> Event:
         t, layer = float(parts[0]), int(parts[1])
     except ValueError:
         raise ValueError(f"layer switch must be TIME:LAYER (e.g. 5:1), got {text!r}") from None
-    return Event(t, "layer_on" if on else "layer_off", layer - 1)
+    return Event(t, "layer_on" if on else "layer_off", layer)
 
 
 def load_events(path: str | Path) -> list[Event]:
@@ -96,11 +94,11 @@ def load_events(path: str | Path) -> list[Event]:
             if (not isinstance(value, list) or len(value) != 2
                     or not all(isinstance(v, int) and not isinstance(v, bool) for v in value)):
                 raise ValueError(f"detach in {where} must be [LAYER, SLOT] (1-based integers), got {value!r}")
-            events.append(Event(float(time), "detach", value[0] - 1, value[1] - 1))
+            events.append(Event(float(time), "detach", value[0], value[1]))
         else:
             if isinstance(value, bool) or not isinstance(value, int):
                 raise ValueError(f"{kind} in {where} must be a layer number (1-based integer), got {value!r}")
-            events.append(Event(float(time), kind, value - 1))
+            events.append(Event(float(time), kind, value))
     return events
 
 
@@ -108,20 +106,19 @@ def validate_events(events: list[Event], config: Configuration, duration: float)
     """Sort by time and check each against the run: time inside (0, duration), layer and slot
     exist, a detached slot holds a feather at that moment. Raises ValueError naming the value."""
     robot = config.robot
-    attached = {p: a for p, a in zip(robot.slot_index, config.attached)}
+    attached = list(config.attached)
     out = sorted(events, key=lambda e: e.time)
     for e in out:
         if not (0.0 < e.time < duration):
             raise ValueError(f"event time {e.time!r} s is outside the run (0, {duration}) s")
-        if not 0 <= e.layer < robot.n_layers:
-            raise ValueError(f"unknown layer {e.layer + 1} in event at {e.time} s; robot {robot.name!r} has "
-                             f"layers 1-{robot.n_layers}")
+        try:
+            robot.layer_position(e.layer)
+            if e.kind == "detach":
+                k = robot.flat_index(e.layer, e.slot)
+        except ValueError as err:
+            raise ValueError(f"{err} in event at {e.time} s") from None
         if e.kind == "detach":
-            n = robot.slots_per_layer[e.layer]
-            if not 0 <= e.slot < n:
-                raise ValueError(f"unknown slot {e.slot + 1} of layer {e.layer + 1} in event at {e.time} s "
-                                 f"(slots 1-{n})")
-            if not attached[(e.layer, e.slot)]:
-                raise ValueError(f"slot {e.slot + 1} of layer {e.layer + 1} is already detached at {e.time} s")
-            attached[(e.layer, e.slot)] = False
+            if not attached[k]:
+                raise ValueError(f"slot {e.slot} of layer {e.layer} is already detached at {e.time} s")
+            attached[k] = False
     return out

@@ -74,15 +74,15 @@ def rod_experiment(servo: bool, duration: float = 60.0, feather_drag: str = "qua
 
 def ring_experiment(duration: float = 25.0) -> tuple[dict[str, xr.Dataset], dict[str, xr.Dataset]]:
     """Single-ring runs: (fixed configurations, detachment runs), each name -> trajectory."""
-    ring = single_ring(paper_robot(), 0)
+    ring = single_ring(paper_robot(), 1)
     opts = SwimOptions(duration=duration, buoyancy_centre=NEUTRAL_TRIM)
     fixed = {s: swim(Configuration.parse(ring, s), opts) for s in ("111111", "011011", "110011", "010101")}
     t = duration * 0.4
     runs = {
-        f"111111, shed 1 at {t:g} s": ("111111", [Event(t, "detach", 0, 0)]),
-        f"111111, shed 1 and 4 at {t:g} s": ("111111", [Event(t, "detach", 0, 0), Event(t + 0.01, "detach", 0, 3)]),
-        f"011111, shed 4 at {t:g} s": ("011111", [Event(t, "detach", 0, 3)]),
-        f"111111, shed 3 and 4 at {t:g} s": ("111111", [Event(t, "detach", 0, 2), Event(t + 0.01, "detach", 0, 3)]),
+        f"111111, shed 1 at {t:g} s": ("111111", [Event(t, "detach", 1, 1)]),
+        f"111111, shed 1 and 4 at {t:g} s": ("111111", [Event(t, "detach", 1, 1), Event(t + 0.01, "detach", 1, 4)]),
+        f"011111, shed 4 at {t:g} s": ("011111", [Event(t, "detach", 1, 4)]),
+        f"111111, shed 3 and 4 at {t:g} s": ("111111", [Event(t, "detach", 1, 3), Event(t + 0.01, "detach", 1, 4)]),
     }
     detach = {k: swim(Configuration.parse(ring, s), opts, ev) for k, (s, ev) in runs.items()}
     return fixed, detach

@@ -73,11 +73,9 @@ def feather_arrays(config: Configuration) -> FeatherArrays:
     """Arrays of the attached feathers of ``config``."""
     rows = []
     rho = constants.WATER_DENSITY
-    for (j, i), on in zip(config.robot.slot_index, config.attached):
+    for (j, layer, slot), on in zip(config.robot.flat_slots, config.attached):
         if not on:
             continue
-        layer = config.robot.layers[j]
-        slot = layer.slots[i]
         e = _radial(slot)
         w, length = layer.feather_width, layer.feather_length
         cn = FlatPlateDrag().kernel_form(w, length).cn0
@@ -117,11 +115,9 @@ def mass_properties(config: Configuration, feathers: FeatherArrays | None = None
     m, mw = body.mass, body.displaced_water_mass
     inertia = np.array(body.inertia, dtype=float)
     static = mw * np.asarray(body.buoyancy_centre, dtype=float)      # sum of buoyancy-weight moments [kg m]
-    for (j, i), on in zip(robot.slot_index, config.attached):
+    for (_, layer, slot), on in zip(robot.flat_slots, config.attached):
         if on:
             continue
-        layer = robot.layers[j]
-        slot = layer.slots[i]
         mf = feather_mass(layer)
         c = slot.position + 0.5 * layer.feather_length * _radial(slot)
         mwf = constants.WATER_DENSITY * layer.feather_width * layer.feather_length * constants.FEATHER_THICKNESS

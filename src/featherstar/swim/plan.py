@@ -31,7 +31,7 @@ class Plan:
     """A detachment plan.
 
     Attributes:
-        shed_at_start: (layer, slot) 0-based pairs shed before the run.
+        shed_at_start: (layer, slot) numbers (1-based) shed before the run.
         events: detach events during the run.
         miss: miss of the planned run (m for a point goal, deg for a heading).
         miss_without: miss with no detachment.
@@ -90,7 +90,7 @@ def plan(config: Configuration, miss: Callable[[xr.Dataset], float], options: Sw
     n_sim = 1
     for round_ in range(max_detach):
         used = set(start) | {(e.layer, e.slot) for e in events}
-        cands = [(t, p) for t in times for p, a in zip(config.robot.slot_index, config.attached) if a and p not in used]
+        cands = [(t, p) for t in times for p, a in zip(config.robot.slot_numbers, config.attached) if a and p not in used]
         choice = None
         for k, (t, p) in enumerate(cands):
             s2, e2 = (start + [p], events) if t == 0 else (start, events + [Event(t, "detach", p[0], p[1])])

@@ -44,7 +44,7 @@ class SwimOptions:
         thrust_source: ``feather`` (the feather simulator, per layer design and stroke) or ``robot``
             (the robot file's ``thrust_N``).
         servo: feather simulations through the servo model (True) or with an exact root (False).
-        layers_on: 0-based layers that flap from t = 0 (None: all).
+        layers_on: layer numbers (1-based) that flap from t = 0 (None: all).
         start: initial attitude: ``horizontal`` (thrust axis along world +x), ``down``, ``up``;
             None: ``down`` in rod mode, ``horizontal`` in free mode.
         tank: (3,) tank size (x, y, z) [m] or None (unbounded). The robot starts at the middle in
@@ -143,11 +143,8 @@ def swim(config: Configuration, options: SwimOptions | None = None, events: list
     events = validate_events(list(events or []), config, opts.duration)
     on = np.ones(robot.n_layers, dtype=bool)
     if opts.layers_on is not None:
-        for j in opts.layers_on:
-            if not 0 <= j < robot.n_layers:
-                raise ValueError(f"unknown layer {j + 1} in layers on; robot {robot.name!r} has layers 1-{robot.n_layers}")
         on[:] = False
-        on[list(opts.layers_on)] = True
+        on[[robot.layer_position(j) for j in opts.layers_on]] = True
     ramp = min(min(l.stroke.rise, l.stroke.fall) for l in robot.layers)
     dt = opts.dt or (0.01 if opts.thrust == "mean" else min(0.01, ramp / 25))
     if opts.duration < dt:
@@ -192,7 +189,7 @@ def swim(config: Configuration, options: SwimOptions | None = None, events: list
             if e.kind == "detach":
                 cur = cur.shed([(e.layer, e.slot)])
             else:
-                on[e.layer] = e.kind == "layer_on"
+                on[robot.layer_position(e.layer)] = e.kind == "layer_on"
             ei += 1
     data = np.vstack(samples)
     # events after an early stop (wall, floor) never happened: only the applied ones are reported
@@ -257,8 +254,8 @@ def _dataset(data, n_att, config, final, events, opts, th, stop, dt) -> xr.Datas
             n_attached=(("time",), n_att),
             event_time=(("event",), np.array([e.time for e in events], dtype=float)),
             event_kind=(("event",), np.array([e.kind for e in events], dtype=object).astype(str)),
-            event_layer=(("event",), np.array([e.layer + 1 for e in events], dtype=np.int64)),
-            event_slot=(("event",), np.array([e.slot + 1 for e in events], dtype=np.int64)),
+            event_layer=(("event",), np.array([e.layer for e in events], dtype=np.int64)),
+            event_slot=(("event",), np.array([e.slot for e in events], dtype=np.int64)),
             layer_mean_thrust=(("layer",), np.array([x.mean for x in th])),
             layer_periodic=(("layer",), np.array([x.periodic for x in th])),
         ),
