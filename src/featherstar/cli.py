@@ -16,6 +16,7 @@ from typing import Sequence
 
 from featherstar import __version__
 from featherstar.errors import SimulationDiverged
+from featherstar.extras import missing_extra_message
 from featherstar.output import EXIT_BAD_INPUT, EXIT_SIMULATION_FAILED
 
 #: Modules that add subcommands, in the order their help is listed.
@@ -58,6 +59,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SimulationDiverged as exc:
         print(f"featherstar: simulation failed: {exc}", file=sys.stderr)
         return EXIT_SIMULATION_FAILED
+    except ModuleNotFoundError as exc:
+        msg = missing_extra_message(exc)
+        if msg is None:
+            raise
+        print(f"featherstar: error: {msg}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     except (ValueError, KeyError, FileNotFoundError) as exc:
         msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
         print(f"featherstar: error: {msg}", file=sys.stderr)
