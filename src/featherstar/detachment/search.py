@@ -115,16 +115,19 @@ def exhaustive(attached, scorer: Scorer, tols, max_shed: int | None = None,
     if n_cand > limit:
         raise ValueError(f"exhaustive search over {n_cand} configurations exceeds the limit {limit}; "
                          f"use the beam method")
-    best, best_keys, n_eval = None, None, 0
+    best: np.ndarray | None = None
+    best_keys: np.ndarray | None = None
+    n_eval = 0
     for chunk in _subsets(a0, max_shed):
         keys = np.asarray(scorer(chunk), dtype=float)
         n_eval += len(chunk)
-        if best is not None:
+        if best is not None and best_keys is not None:
             chunk = np.vstack([best[None], chunk])
             keys = np.vstack([best_keys[None], keys])
         n_shed = (a0[None] & ~chunk).sum(axis=1)
         i = _order(keys, tols, n_shed)[0]
         best, best_keys = chunk[i].copy(), keys[i].copy()
+    assert best is not None and best_keys is not None      # _subsets yields at least the start itself
     return SearchResult(attached=best, keys=best_keys, n_evaluated=n_eval, method="exhaustive")
 
 

@@ -127,9 +127,9 @@ def terminal_view(config: Configuration, size: int = 9) -> str:
         title = f"{layer.name or f'layer {j + 1}'}".center(w)
         blocks.append([title] + ["".join(r) for r in grid])
     lines = ["   ".join(parts) for parts in zip(*blocks)]
-    w = wrench(config)
+    wr = wrench(config)
     lines.append(f"attached {config}  ({config.n_attached}/{config.robot.n_slots}); number = feather, x = empty; "
                  f"top view, +y up, +x right")
-    lines.append(f"wrench at layer thrusts {config.robot.layer_thrusts.tolist()} N: T_tot = {w.T_tot:.4g} N, "
-                 f"tau_pitch = {w.tau_pitch:.4g} N m, tau_roll = {w.tau_roll:.4g} N m")
+    lines.append(f"wrench at layer thrusts {config.robot.layer_thrusts.tolist()} N: T_tot = {wr.T_tot:.4g} N, "
+                 f"tau_pitch = {wr.tau_pitch:.4g} N m, tau_roll = {wr.tau_roll:.4g} N m")
     return "\n".join(lines)

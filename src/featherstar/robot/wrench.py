@@ -79,7 +79,7 @@ class Wrench:
         """Roll torque about body x, Mx [N m]."""
         return self.torque[0]
 
-    def as_dict(self) -> dict[str, float]:
+    def as_dict(self) -> dict[str, float | list[float]]:
         """JSON form: T_tot [N], tau_pitch and tau_roll [N m], the force (3,) [N] and torque (3,) [N m]."""
         return {"T_tot": self.T_tot, "tau_pitch": self.tau_pitch, "tau_roll": self.tau_roll,
                 "force_N": list(self.force), "torque_N_m": list(self.torque)}
@@ -91,7 +91,7 @@ def wrench(config: Configuration, layer_thrusts=None) -> Wrench:
     if t.shape != (config.robot.n_layers,):
         raise ValueError(f"need {config.robot.n_layers} layer thrusts, got {t.tolist()!r}")
     w = wrench_matrix(config) @ t
-    return Wrench(tuple(float(v) for v in w[:3]), tuple(float(v) for v in w[3:]))
+    return Wrench((float(w[0]), float(w[1]), float(w[2])), (float(w[3]), float(w[4]), float(w[5])))
 
 
 def eq5_wrench(C: np.ndarray, layer_thrusts, d: float) -> np.ndarray:
