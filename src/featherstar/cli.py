@@ -60,10 +60,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"featherstar: simulation failed: {exc}", file=sys.stderr)
         return EXIT_SIMULATION_FAILED
     except ModuleNotFoundError as exc:
-        msg = missing_extra_message(exc)
-        if msg is None:
+        hint = missing_extra_message(exc)
+        if hint is None:
             raise
-        print(f"featherstar: error: {msg}", file=sys.stderr)
+        print(f"featherstar: error: {hint}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except (ValueError, KeyError, FileNotFoundError) as exc:
         msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
