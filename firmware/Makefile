@@ -6,6 +6,8 @@
 #   make host       build/host/libfscodec.so and build/host/codec_fuzz (sanitised)
 #   make all        all of the above
 #   make flash PORT=/dev/ttyACM0    upload build/featherstar.hex with avrdude (Uno bootloader)
+#   make limits     regenerate featherstar/fs_limits.h, src/featherstar/device/limits.py and the
+#                   limits section of PROTOCOL.md from protocol_limits.toml (every build does)
 #
 # Debian's arduino-core-avr headers need DECIMAL_DIG with Debian's gcc-avr 5.4.
 
@@ -22,6 +24,7 @@ CXX := avr-g++
 OBJCOPY := avr-objcopy
 SIZE := avr-size
 HOST_CXX ?= g++
+PYTHON ?= python3
 
 COMMON := -mmcu=$(MCU) -DF_CPU=$(F_CPU) -DARDUINO=10813 -DARDUINO_AVR_UNO -DARDUINO_ARCH_AVR \
   -DDECIMAL_DIG=__DECIMAL_DIG__ -Os -g -ffunction-sections -fdata-sections -Wall \
@@ -36,13 +39,21 @@ CORE_S := $(wildcard $(CORE_DIR)/*.S)
 CORE_OBJ := $(patsubst $(CORE_DIR)/%,$(BUILD)/core/%.o,$(CORE_C) $(CORE_CPP) $(CORE_S))
 
 SKETCH_CPP := $(wildcard $(SKETCH_DIR)/*.cpp)
-SKETCH_H := $(wildcard $(SKETCH_DIR)/*.h)
+SKETCH_H := $(sort $(wildcard $(SKETCH_DIR)/*.h) $(SKETCH_DIR)/fs_limits.h)
 
-.PHONY: firmware rig host all flash clean
+.PHONY: firmware rig host all flash clean limits
 firmware: $(BUILD)/featherstar.elf $(BUILD)/featherstar.hex
 rig: $(BUILD)/featherstar-rig.elf $(BUILD)/featherstar-rig.hex
 host: $(BUILD)/host/libfscodec.so $(BUILD)/host/codec_fuzz
 all: firmware rig host
+limits: $(SKETCH_DIR)/fs_limits.h
+
+# The numbers shared with the host, from the one table (the generator writes its three outputs,
+# each only when it changed; they are committed, so a checkout builds without running it).
+LIMITS := $(SKETCH_DIR)/fs_limits.h
+$(LIMITS): protocol_limits.toml gen_limits.py
+	$(PYTHON) gen_limits.py
+	@touch $@
 
 $(BUILD)/core/%.c.o: $(CORE_DIR)/%.c
 	@mkdir -p $(dir $@)
@@ -75,10 +86,10 @@ $(eval $(call sketch_rules,rigobj,1,featherstar-rig))
 $(BUILD)/%.hex: $(BUILD)/%.elf
 	$(OBJCOPY) -O ihex -R .eeprom $< $@
 
-$(BUILD)/host/libfscodec.so: $(SKETCH_DIR)/fs_codec.cpp $(SKETCH_DIR)/fs_codec.h
+$(BUILD)/host/libfscodec.so: $(SKETCH_DIR)/fs_codec.cpp $(SKETCH_DIR)/fs_codec.h $(LIMITS)
 	@mkdir -p $(dir $@)
 	$(HOST_CXX) -O2 -Wall -Wextra -shared -fPIC -I$(SKETCH_DIR) -o $@ $<
-$(BUILD)/host/codec_fuzz: ../hil/codec_fuzz.cpp $(SKETCH_DIR)/fs_codec.cpp $(SKETCH_DIR)/fs_codec.h
+$(BUILD)/host/codec_fuzz: ../hil/codec_fuzz.cpp $(SKETCH_DIR)/fs_codec.cpp $(SKETCH_DIR)/fs_codec.h $(LIMITS)
 	@mkdir -p $(dir $@)
 	$(HOST_CXX) -O1 -g -Wall -Wextra -fsanitize=address,undefined -fno-sanitize-recover=all \
 	  -I$(SKETCH_DIR) -o $@ ../hil/codec_fuzz.cpp $(SKETCH_DIR)/fs_codec.cpp

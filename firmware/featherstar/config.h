@@ -1,5 +1,6 @@
-// featherstar firmware configuration: the pin map (the one place it is written; docs/hardware.md
-// copies it) and the safety defaults. Edit here, then rebuild.
+// featherstar firmware configuration: the build option and the pin map (the one place it is
+// written; docs/hardware.md copies it). Edit here, then rebuild. The safety and servo defaults
+// are in ../protocol_limits.toml (shared with the host).
 #ifndef FS_CONFIG_H
 #define FS_CONFIG_H
 
@@ -13,15 +14,10 @@
 #define FEATHERSTAR_RIG 0
 #endif
 
-#define FS_FW_MAJOR 1
-#define FS_FW_MINOR 0
-#define FS_FW_PATCH 2
+// Versions, baud rate, geometry, servo and safety defaults and limits: the numbers the host
+// shares, generated from ../protocol_limits.toml.
+#include "fs_limits.h"
 
-#define FS_BAUD 115200UL
-
-// ---- Geometry -----------------------------------------------------------------------------
-#define FS_N_LAYERS 2
-#define FS_N_SLOTS 6
 #define FS_N_SOLENOIDS (FS_N_LAYERS * FS_N_SLOTS)
 
 // ---- Pin map (Arduino Uno pin numbers; AVR port bits in comments) ---------------------------
@@ -39,25 +35,5 @@
 // HX711 (rig build): data out and clock.
 #define FS_PIN_HX711_DOUT 17  // A3, PC3
 #define FS_PIN_HX711_SCK 18   // A4, PC4
-
-// ---- Servo driver -------------------------------------------------------------------------
-#define FS_SERVO_FRAME_US 20000U  // one pulse per servo per 20 ms frame
-// Defaults of SET_SERVO (all per layer, integer microseconds):
-#define FS_SERVO_MIN_US 1000
-#define FS_SERVO_MAX_US 2000
-#define FS_SERVO_CENTER_US 1500
-#define FS_SERVO_TRIM_US 0
-#define FS_SERVO_SCALE_CUS_PER_DEG 1000  // 10.00 us per degree
-// Limits SET_SERVO accepts:
-#define FS_SERVO_LIMIT_MIN_US 500
-#define FS_SERVO_LIMIT_MAX_US 2500
-#define FS_SERVO_LIMIT_TRIM_US 300
-
-// ---- Detach and safety defaults (SET_SAFETY changes them within the limits) ----------------
-#define FS_PULSE_DEFAULT_MS 200
-#define FS_PULSE_HARD_MAX_MS 500  // no command can exceed this
-#define FS_COOLDOWN_MS 1000
-#define FS_ARM_WINDOW_MS 2000
-#define FS_WATCHDOG_MS 1000  // host silence while running -> servos neutral, solenoids off
 
 #endif

@@ -53,7 +53,7 @@ static void detached_store(void) {
 static int8_t armed_index = -1;
 static uint16_t armed_token;
 static uint32_t armed_at_ms;
-static uint16_t token_counter = 0x5A3C;
+static uint16_t token_counter = FS_TOKEN_SEED;
 
 static uint16_t pulse_default_ms = FS_PULSE_DEFAULT_MS;
 static uint16_t pulse_max_ms = FS_PULSE_HARD_MAX_MS;
@@ -235,12 +235,12 @@ static void cmd_set_stroke(uint8_t seq, uint8_t cmd, const uint8_t *b, uint8_t l
   s.offset_cdeg = (int16_t)get_u16(b + 10);
   s.direction = (int8_t)b[12];
   s.valid = 1;
-  RANGE(s.rise_ms >= 1, 1);
-  RANGE(s.fall_ms >= 1, 2);
-  RANGE(stroke_period_ms(s) <= 60000UL, 3);
-  RANGE(s.amplitude_cdeg <= 9000, 4);
+  RANGE(s.rise_ms >= FS_RISE_MIN_MS, 1);
+  RANGE(s.fall_ms >= FS_FALL_MIN_MS, 2);
+  RANGE(stroke_period_ms(s) <= FS_PERIOD_MAX_MS, 3);
+  RANGE(s.amplitude_cdeg <= FS_AMPLITUDE_MAX_CDEG, 4);
   RANGE(s.shape <= 1, 5);
-  RANGE(s.offset_cdeg >= -9000 && s.offset_cdeg <= 9000, 6);
+  RANGE(s.offset_cdeg >= -FS_OFFSET_MAX_CDEG && s.offset_cdeg <= FS_OFFSET_MAX_CDEG, 6);
   RANGE(s.direction == 1 || s.direction == -1, 7);
   RANGE(pulses_in_range(servo[layer - 1], s), 4);
   if (running_mask & (1 << (layer - 1))) {
@@ -266,7 +266,7 @@ static void cmd_set_servo(uint8_t seq, uint8_t cmd, const uint8_t *b, uint8_t le
   RANGE(v.trim_us >= -FS_SERVO_LIMIT_TRIM_US && v.trim_us <= FS_SERVO_LIMIT_TRIM_US, 4);
   int16_t neutral = (int16_t)v.center_us + v.trim_us;
   RANGE(neutral >= (int16_t)v.min_us && neutral <= (int16_t)v.max_us, 3);
-  RANGE(v.scale_cus_per_deg >= 100 && v.scale_cus_per_deg <= 5000, 5);
+  RANGE(v.scale_cus_per_deg >= FS_SERVO_SCALE_MIN_CUS_PER_DEG && v.scale_cus_per_deg <= FS_SERVO_SCALE_MAX_CUS_PER_DEG, 5);
   if (running_mask & (1 << (layer - 1))) {
     reply_error(seq, cmd, FS_ERR_BUSY, 0);
     return;
@@ -328,7 +328,7 @@ static void cmd_arm(uint8_t seq, uint8_t cmd, const uint8_t *b, uint8_t len) {
     reply_error(seq, cmd, FS_ERR_BUSY, 0);
     return;
   }
-  token_counter = (uint16_t)(token_counter * 25173U + 13849U) ^ (uint16_t)micros();
+  token_counter = (uint16_t)(token_counter * FS_TOKEN_MUL + FS_TOKEN_ADD) ^ (uint16_t)micros();
   if (token_counter == 0) token_counter = 1;
   armed_index = (int8_t)index;
   armed_token = token_counter;
@@ -382,9 +382,9 @@ static void cmd_set_safety(uint8_t seq, uint8_t cmd, const uint8_t *b, uint8_t l
   uint16_t window = get_u16(b + 6), wd = get_u16(b + 8);
   RANGE(def >= 1 && def <= mx, 0);
   RANGE(mx <= FS_PULSE_HARD_MAX_MS, 1);
-  RANGE(cool <= 60000U, 2);
-  RANGE(window >= 100 && window <= 10000, 3);
-  RANGE(wd >= 100 && wd <= 10000, 4);
+  RANGE(cool <= FS_COOLDOWN_MAX_MS, 2);
+  RANGE(window >= FS_ARM_WINDOW_MIN_MS && window <= FS_ARM_WINDOW_MAX_MS, 3);
+  RANGE(wd >= FS_WATCHDOG_MIN_MS && wd <= FS_WATCHDOG_MAX_MS, 4);
   if (solenoid_active()) {
     reply_error(seq, cmd, FS_ERR_BUSY, 0);
     return;
@@ -429,7 +429,7 @@ static void cmd_telemetry(uint8_t seq, uint8_t cmd, const uint8_t *b, uint8_t le
 
 static void cmd_tare(uint8_t seq, uint8_t cmd, const uint8_t *b, uint8_t len) {
   NEED_LEN(1);
-  RANGE(b[0] >= 1 && b[0] <= 64, 0);
+  RANGE(b[0] >= 1 && b[0] <= FS_TARE_MAX_SAMPLES, 0);
 #if FEATHERSTAR_RIG
   if (tare_left) {
     reply_error(seq, cmd, FS_ERR_BUSY, 0);

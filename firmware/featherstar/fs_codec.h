@@ -21,13 +21,9 @@
 extern "C" {
 #endif
 
-#define FS_START 0x7E
-#define FS_END 0x7F
-#define FS_ESC 0x7D
-#define FS_ESC_XOR 0x20
+// FS_START, FS_END, FS_ESC, FS_ESC_XOR, FS_MIN_DATA, FS_MAX_DATA (shared with the host).
+#include "fs_limits.h"
 
-#define FS_MIN_DATA 2
-#define FS_MAX_DATA 48
 // Decoded content: length byte + data + 2 CRC bytes.
 #define FS_MAX_CONTENT (FS_MAX_DATA + 3)
 // Worst case on the wire: every content byte escaped, plus END START ... END.

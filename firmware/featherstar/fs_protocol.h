@@ -3,8 +3,7 @@
 #ifndef FS_PROTOCOL_H
 #define FS_PROTOCOL_H
 
-#define FS_PROTO_MAJOR 1
-#define FS_PROTO_MINOR 0
+#include "fs_limits.h"  // FS_PROTO_MAJOR/MINOR, FS_REFIT_MAGIC and the commands' limits
 
 // Requests (host -> board). A reply has type = request | 0x80.
 #define FS_CMD_HELLO 0x01
@@ -18,7 +17,6 @@
 #define FS_CMD_FIRE 0x21
 #define FS_CMD_SET_SAFETY 0x22
 #define FS_CMD_REFIT 0x23
-#define FS_REFIT_MAGIC 0xF1E7
 #define FS_CMD_TELEMETRY 0x30
 #define FS_CMD_TARE 0x31
 #define FS_REPLY_BIT 0x80

@@ -6,8 +6,7 @@
 #include <stdint.h>
 #include "config.h"
 
-// Servo pulse widths are in timer ticks of 0.5 us (16 MHz / 8).
-#define FS_TICKS_PER_US 2
+// Servo pulse widths are in timer ticks of 0.5 us (FS_TICKS_PER_US, 16 MHz / 8).
 
 void hw_init(void);
 

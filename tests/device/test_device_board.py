@@ -21,11 +21,14 @@ from featherstar.device import (BadState, Busy, Device, NotArmed, OutOfRange, Sa
 from featherstar.device import codec
 from featherstar.device import protocol as P
 from featherstar.device.errors import BadLength, NoSession, UnknownCommand, VersionMismatch
-from featherstar.device.twin import FIRMWARE_VERSION, SOLENOID_PINS, hx711_pattern
+from featherstar.device.limits import PROTO_MAJOR, PROTO_MINOR, SERVO_FRAME_US
+from featherstar.device.twin.commands import FIRMWARE_VERSION
+from featherstar.device.twin.loadcell import hx711_pattern
+from featherstar.device.twin.pinlog import SOLENOID_PINS
 from featherstar.stroke import Stroke, stroke_angle
 
 US = F_CPU // 1_000_000          # cycles per microsecond
-FRAME = P.FRAME_US * US          # cycles per servo frame
+FRAME = SERVO_FRAME_US * US          # cycles per servo frame
 PULSE_TOL_US = 10.0              # issue 6: pulse widths within 10 us
 SETPOINT_TOL = 0.01              # issue 6: set-points within 1 % of the amplitude
 # The 1 kHz Timer2 tick switches a detach pulse off. It has the highest priority of the board's
@@ -85,9 +88,9 @@ def test_handshake(board_factory):
     with pytest.raises(NoSession, match="HELLO first"):  # nothing but HELLO before a session
         d._transact(P.Cmd.STATUS, reconnect=False)
     with pytest.raises(VersionMismatch):
-        d._transact(P.Cmd.HELLO, (P.PROTO_MAJOR + 1, 0))
+        d._transact(P.Cmd.HELLO, (PROTO_MAJOR + 1, 0))
     info = d._handshake(5.0)
-    assert info.protocol == (P.PROTO_MAJOR, P.PROTO_MINOR)
+    assert info.protocol == (PROTO_MAJOR, PROTO_MINOR)
     assert (info.n_layers, info.n_slots, info.frame_us, info.pulse_hard_max_ms) == (2, 6, 20000, 500)
     assert info.rig is False
     assert info.firmware == FIRMWARE_VERSION     # the twin mirrors this firmware release

@@ -11,9 +11,10 @@ import xarray as xr
 from device_boards import RIG_ELF, SimavrBoard
 from featherstar.cli import main
 from featherstar.device import Device, DeviceError
-from featherstar.device.twin import HX_BASE, HX_STEP
+from featherstar.device.twin.loadcell import HX_BASE, HX_STEP
 from featherstar.feather import FeatherParams, simulate
-from featherstar.rig import DEFAULT_COUNTS_PER_NEWTON, measure
+from featherstar.device.hx711 import DEFAULT_COUNTS_PER_NEWTON
+from featherstar.rig import measure
 from featherstar.stroke import Stroke
 
 STROKE = Stroke.from_deg(0.1, 0.2, 0.0)   # period 0.3 s: short runs

@@ -9,14 +9,9 @@ firmware (firmware/featherstar/fs_codec.cpp); the tests run both over the same c
 
 from __future__ import annotations
 
-START = 0x7E
-END = 0x7F
-ESC = 0x7D
-ESC_XOR = 0x20
-SPECIAL = (START, END, ESC)
+from featherstar.device.limits import END, ESC, ESC_XOR, MAX_DATA, MIN_DATA, START
 
-MIN_DATA = 2
-MAX_DATA = 48
+SPECIAL = (START, END, ESC)
 MAX_CONTENT = MAX_DATA + 3
 
 #: Results of :meth:`FrameDecoder.feed_byte` other than a data block.

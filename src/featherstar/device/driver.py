@@ -18,6 +18,7 @@ from typing import Callable, Iterable
 import serial
 
 from featherstar.device import codec
+from featherstar.device import limits as L
 from featherstar.device import protocol as P
 from featherstar.device.config import SafetyConfig, ServoConfig
 from featherstar.device.errors import DeviceError, DeviceTimeout, NoSession, ProtocolError, rejection
@@ -26,10 +27,10 @@ from featherstar.stroke import Stroke
 
 log = logging.getLogger(__name__)
 
-DEFAULT_BAUD = 115200
+DEFAULT_BAUD = L.BAUD
 
 
-def _ms(name: str, seconds: float, low: int = 0, high: int = 60000) -> int:
+def _ms(name: str, seconds: float, low: int = 0, high: int = L.PERIOD_MAX_MS) -> int:
     ms = int(round(require_in_range(name, seconds * 1000.0, low - 0.5, high + 0.4, "ms")))
     return ms
 
@@ -109,11 +110,11 @@ class Device:
         last: Exception | None = None
         while time.monotonic() < deadline:
             try:
-                body = self._transact(P.Cmd.HELLO, (P.PROTO_MAJOR, P.PROTO_MINOR),
+                body = self._transact(P.Cmd.HELLO, (L.PROTO_MAJOR, L.PROTO_MINOR),
                                       timeout=min(0.5, self.timeout), retries=0, reconnect=False)
                 info = P.parse_hello(body)
-                if info.protocol[0] != P.PROTO_MAJOR:
-                    raise ProtocolError(f"board speaks protocol {info.protocol}, expected major {P.PROTO_MAJOR}")
+                if info.protocol[0] != L.PROTO_MAJOR:
+                    raise ProtocolError(f"board speaks protocol {info.protocol}, expected major {L.PROTO_MAJOR}")
                 log.info("board %s: protocol %d.%d firmware %d.%d.%d%s", self.url, *info.protocol,
                          *info.firmware, " (rig)" if info.rig else "")
                 return info
@@ -245,7 +246,7 @@ class Device:
     # ---- commands --------------------------------------------------------------------
     def hello(self) -> P.HelloInfo:
         """Version handshake; raises VersionMismatch if the board speaks another major version."""
-        self.info = P.parse_hello(self._transact(P.Cmd.HELLO, (P.PROTO_MAJOR, P.PROTO_MINOR)))
+        self.info = P.parse_hello(self._transact(P.Cmd.HELLO, (L.PROTO_MAJOR, L.PROTO_MINOR)))
         return self.info
 
     def heartbeat(self) -> int:
@@ -260,13 +261,14 @@ class Device:
         layer = _layer(layer)
         if direction not in (1, -1):
             raise ValueError(f"stroke direction must be +1 or -1, got {direction!r}")
-        rise = _ms("stroke rise time", stroke.rise, 1)
-        fall = _ms("stroke fall time", stroke.fall, 1)
+        rise = _ms("stroke rise time", stroke.rise, L.RISE_MIN_MS)
+        fall = _ms("stroke fall time", stroke.fall, L.FALL_MIN_MS)
         hold = _ms("stroke hold time", stroke.hold, 0)
-        if rise + fall + 2 * hold > 60000:
-            raise ValueError(f"stroke period must be <= 60 s on the board, got {stroke.period:g} s")
+        if rise + fall + 2 * hold > L.PERIOD_MAX_MS:
+            raise ValueError(f"stroke period must be <= {L.PERIOD_MAX_MS / 1000:g} s on the board, "
+                             f"got {stroke.period:g} s")
         amp = int(round(math.degrees(stroke.amplitude) * 100))
-        off = int(round(require_in_range("stroke offset", offset_deg, -90.0, 90.0, "deg") * 100))
+        off = int(round(require_in_range("stroke offset", offset_deg, -L.OFFSET_MAX_CDEG / 100, L.OFFSET_MAX_CDEG / 100, "deg") * 100))
         self._transact(P.Cmd.SET_STROKE, (layer, rise, fall, hold, amp, stroke.shape_code, off, direction))
 
     def set_servo(self, layer: int, config: ServoConfig) -> None:
@@ -295,7 +297,7 @@ class Device:
 
     def fire(self, layer: int, slot: int, token: int, pulse_ms: int | None = None) -> int:
         """Second step: energise the armed slot's solenoid; returns the pulse [ms] used."""
-        pulse = 0 if pulse_ms is None else int(require_in_range("detach pulse", pulse_ms, 1, P.PULSE_HARD_MAX_MS, "ms"))
+        pulse = 0 if pulse_ms is None else int(require_in_range("detach pulse", pulse_ms, 1, L.PULSE_HARD_MAX_MS, "ms"))
         body = self._transact(P.Cmd.FIRE, (_layer(layer), _slot(slot), token, pulse), retries=self.retries)
         return struct.unpack(P.REPLY[P.Cmd.FIRE], body)[0]
 
@@ -312,8 +314,8 @@ class Device:
             mask |= 1 << P.solenoid_index(_layer(layer), _slot(slot))
         if not mask:
             raise ValueError("refit needs at least one LAYER:SLOT")
-        left = struct.unpack(P.REPLY[P.Cmd.REFIT], self._transact(P.Cmd.REFIT, (mask, P.REFIT_MAGIC)))[0]
-        return tuple((i // P.N_SLOTS + 1, i % P.N_SLOTS + 1) for i in range(P.N_LAYERS * P.N_SLOTS) if left >> i & 1)
+        left = struct.unpack(P.REPLY[P.Cmd.REFIT], self._transact(P.Cmd.REFIT, (mask, L.REFIT_MAGIC)))[0]
+        return tuple((i // L.N_SLOTS + 1, i % L.N_SLOTS + 1) for i in range(L.N_LAYERS * L.N_SLOTS) if left >> i & 1)
 
     def telemetry(self, on: bool) -> None:
         """Start or stop the load-cell sample stream (rig build)."""
@@ -321,7 +323,7 @@ class Device:
 
     def tare(self, samples: int = 16) -> int:
         """Average ``samples`` (1..64) load-cell readings as the new zero; returns it [counts]."""
-        n = int(require_in_range("tare samples", samples, 1, 64))
+        n = int(require_in_range("tare samples", samples, 1, L.TARE_MAX_SAMPLES))
         body = self._transact(P.Cmd.TARE, (n,), timeout=self.timeout + n / 10.0)
         return struct.unpack(P.REPLY[P.Cmd.TARE], body)[0]
 
@@ -360,14 +362,14 @@ def _status_name(code: int) -> str:
 
 
 def _layer(layer: int) -> int:
-    if isinstance(layer, bool) or int(layer) != layer or not 1 <= layer <= P.N_LAYERS:
-        raise ValueError(f"layer must be an integer in 1..{P.N_LAYERS}, got {layer!r}")
+    if isinstance(layer, bool) or int(layer) != layer or not 1 <= layer <= L.N_LAYERS:
+        raise ValueError(f"layer must be an integer in 1..{L.N_LAYERS}, got {layer!r}")
     return int(layer)
 
 
 def _slot(slot: int) -> int:
-    if isinstance(slot, bool) or int(slot) != slot or not 1 <= slot <= P.N_SLOTS:
-        raise ValueError(f"slot must be an integer in 1..{P.N_SLOTS}, got {slot!r}")
+    if isinstance(slot, bool) or int(slot) != slot or not 1 <= slot <= L.N_SLOTS:
+        raise ValueError(f"slot must be an integer in 1..{L.N_SLOTS}, got {slot!r}")
     return int(slot)
 
 
@@ -377,5 +379,5 @@ def parse_target(text: str) -> tuple[int, int]:
         a, b = text.split(":")
         return _layer(int(a)), _slot(int(b))
     except ValueError as exc:
-        raise ValueError(f"detach target must be LAYER:SLOT with layer 1..{P.N_LAYERS}, slot 1..{P.N_SLOTS}, "
+        raise ValueError(f"detach target must be LAYER:SLOT with layer 1..{L.N_LAYERS}, slot 1..{L.N_SLOTS}, "
                          f"got {text!r}") from exc

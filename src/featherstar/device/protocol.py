@@ -1,6 +1,8 @@
 """Messages of the featherstar serial protocol (firmware/PROTOCOL.md): codes and layouts.
 
-Mirrors firmware/featherstar/fs_protocol.h. All integers little-endian. A request's data is
+Mirrors firmware/featherstar/fs_protocol.h; the numbers both sides share (versions, geometry,
+limits) are in featherstar.device.limits, generated from firmware/protocol_limits.toml. All
+integers little-endian. A request's data is
 ``[seq][cmd][body]``; a reply's ``[seq][cmd | 0x80][status][body]``; unsolicited messages
 (samples, events, undecodable-frame errors) have seq 0.
 """
@@ -11,8 +13,8 @@ import dataclasses
 import enum
 import struct
 
-PROTO_MAJOR = 1
-PROTO_MINOR = 0
+from featherstar.device.limits import N_LAYERS, N_SLOTS
+
 REPLY_BIT = 0x80
 
 
@@ -67,13 +69,6 @@ FLAG_WATCHDOG_TRIPPED = 0x10
 FLAG_TARE_BUSY = 0x20
 FLAG_COOLING = 0x40
 FEATURE_RIG = 0x01
-
-N_LAYERS = 2
-N_SLOTS = 6
-FRAME_US = 20000
-PULSE_HARD_MAX_MS = 500
-#: REFIT must carry this number (a stray frame cannot clear detached slots).
-REFIT_MAGIC = 0xF1E7
 
 #: struct formats of request bodies and OK-reply bodies, per command.
 REQUEST = {

@@ -3,11 +3,11 @@
 ``measure(device, stroke, cycles, repeats)`` runs repeats of a stroke on a rig board (or the
 ``sim://?rig=1`` twin) and returns the mean thrust per cycle and per repeat as a Dataset;
 ``plot_measurement`` draws one, ``plot_comparison`` several side by side, like the source's
-Figure 5 (measured thrust per controller, mean and spread).
+Figure 5 (measured thrust per controller, mean and spread). The load-cell calibration's
+example value is featherstar.device.hx711.DEFAULT_COUNTS_PER_NEWTON.
 """
 
-from featherstar.rig.calibration import DEFAULT_COUNTS_PER_NEWTON
 from featherstar.rig.measure import measure, summary
 from featherstar.rig.plots import plot_comparison, plot_measurement
 
-__all__ = ["DEFAULT_COUNTS_PER_NEWTON", "measure", "plot_comparison", "plot_measurement", "summary"]
+__all__ = ["measure", "plot_comparison", "plot_measurement", "summary"]

@@ -8,7 +8,7 @@ from pathlib import Path
 from featherstar.device import Device, DeviceError
 from featherstar.device.cli import add_port_flags, add_stroke_flags, device_error, stroke_from_args
 from featherstar.io import atomic_path, write_json_atomic
-from featherstar.rig.calibration import DEFAULT_COUNTS_PER_NEWTON
+from featherstar.device.hx711 import DEFAULT_COUNTS_PER_NEWTON
 from featherstar.rig.measure import measure, summary
 from featherstar.rig.plots import plot_comparison, plot_measurement
 

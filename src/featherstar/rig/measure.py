@@ -18,7 +18,7 @@ import xarray as xr
 
 from featherstar.device import Device, DeviceError
 from featherstar.errors import require_int_at_least, require_positive
-from featherstar.rig.calibration import DEFAULT_COUNTS_PER_NEWTON
+from featherstar.device.hx711 import DEFAULT_COUNTS_PER_NEWTON
 from featherstar.stroke import Stroke
 
 log = logging.getLogger(__name__)

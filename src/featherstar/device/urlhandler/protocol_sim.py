@@ -1,7 +1,8 @@
 """``sim://`` for pyserial: a serial port whose other end is the featherstar board twin.
 
 Registered by importing featherstar.device (it appends ``featherstar.device.urlhandler`` to
-``serial.protocol_handler_packages``). Options: see featherstar.device.twin.
+``serial.protocol_handler_packages``). Options: see featherstar.device.twin; the feather is
+p* (featherstar.design.presets.P_STAR) unless width_mm / length_mm say otherwise.
 """
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ import urllib.parse
 
 from serial.serialutil import PortNotOpenError, SerialBase, SerialException, to_bytes
 
+from featherstar.design.presets import P_STAR
 from featherstar.device.twin import FeatherThrust, TwinBoard
 
 
@@ -24,8 +26,8 @@ class Serial(SerialBase):
             raise SerialException("port must be configured before it can be used")
         opts = self._parse(self.port)
         self._log = open(opts["log"], "a", encoding="ascii") if opts.get("log") else None
-        thrust = FeatherThrust(width=float(opts.get("width_mm", 40)) / 1000,
-                               length=float(opts.get("length_mm", 120)) / 1000)
+        thrust = FeatherThrust(width=float(opts["width_mm"]) / 1000 if "width_mm" in opts else P_STAR.width,
+                               length=float(opts["length_mm"]) / 1000 if "length_mm" in opts else P_STAR.length)
         kwargs = {}
         if "counts_per_newton" in opts:
             kwargs["counts_per_newton"] = float(opts["counts_per_newton"])

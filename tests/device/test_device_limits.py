@@ -1,0 +1,35 @@
+"""The protocol's shared numbers: the committed generated files are what the table gives.
+
+firmware/gen_limits.py writes fs_limits.h, featherstar/device/limits.py and PROTOCOL.md's limits
+section from firmware/protocol_limits.toml; here it regenerates them in a temporary folder and
+the committed copies must be byte for byte the same (else: run `make -C firmware limits`).
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+
+from device_boards import FIRMWARE_DIR, ROOT
+
+GENERATED = ("firmware/featherstar/fs_limits.h", "src/featherstar/device/limits.py", "firmware/PROTOCOL.md")
+
+
+@pytest.mark.parametrize("rel", GENERATED)
+def test_generated_limits_are_current(tmp_path, rel):
+    subprocess.run([sys.executable, str(FIRMWARE_DIR / "gen_limits.py"), "--out", str(tmp_path)], check=True)
+    assert (tmp_path / rel).read_text(encoding="utf-8") == (ROOT / rel).read_text(encoding="utf-8"), \
+        f"{rel} is stale: run `make -C firmware limits`"
+
+
+def test_python_limits_match_the_table():
+    """The imported module holds every entry of the table with its value."""
+    import tomllib
+
+    from featherstar.device import limits
+
+    table = tomllib.loads((FIRMWARE_DIR / "protocol_limits.toml").read_text(encoding="utf-8"))
+    values = {name: e["value"] for section in table.values() for name, e in section.items()}
+    assert {name: getattr(limits, name) for name in values} == values
