@@ -116,9 +116,9 @@ def test_every_sweepable_parameter_reaches_the_simulator(write_toml, tmp_path):
     from featherstar.hydro import ConstantDrag
     from featherstar.stroke import Stroke
     from featherstar.sweep import ResultStore, build_dataset, run_sweep
-    from featherstar.sweep.keys import design_key
-    from featherstar.sweep.parameters import PARAMETERS
+    from featherstar.design.parameters import PARAMETERS
     from featherstar.sweep.runner import iter_tasks
+    from featherstar.sweep.schema import row_key as design_key
 
     spec = load_config(write_toml("""
         [grid]

@@ -12,9 +12,9 @@ from featherstar.feather import FeatherParams, SimulationOptions
 from featherstar.hydro import AIR, WATER, ConstantDrag, Medium, TableDrag
 from featherstar.hydro.drag import DragModel
 from featherstar.stroke import ServoModel, Stroke
+from featherstar.design import key as keys_mod
+from featherstar.design.key import design_key
 from featherstar.sweep import ResultStore
-from featherstar.sweep import keys as keys_mod
-from featherstar.sweep.keys import design_key
 
 F = FeatherParams.from_mm(40, 120, elements=4)
 S = Stroke.from_deg(0.1, 0.5, 0.0)
@@ -133,6 +133,9 @@ def test_key_sees_every_field_of_the_simulators_inputs():
 
 
 def test_row_version_is_part_of_the_key(monkeypatch):
+    from featherstar.sweep import schema as keys_mod
+    from featherstar.sweep.schema import row_key as design_key
+
     base = design_key(F, S, O)
     monkeypatch.setattr(keys_mod, "ROW_VERSION", "sweep-row-999")
     assert design_key(F, S, O) != base, "a new reduction to store rows must not reuse old rows"

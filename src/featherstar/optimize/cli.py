@@ -65,7 +65,7 @@ def grid_best(options: SweepOptions, store: ResultStore, constraints: Constraint
 
     spec = SweepSpec(paper_grid(), options, name="paper")
     run = run_sweep(spec, store)
-    ds = build_dataset(spec, store)
+    ds = build_dataset(spec, store, run.keys)
     if options.servo is not None:  # the optimiser's own feasibility test: reach and stall torque
         ok = feasible(ds, options, constraints)
         if not bool(ok.any()):

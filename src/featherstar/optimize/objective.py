@@ -1,8 +1,9 @@
 """Evaluate a batch of candidate designs through the store, and score them for the optimiser.
 
-A batch (one CMA-ES generation) is looked up in the result store by design key; the missing
-designs run as one ``simulate`` batch (``featherstar.sweep.execute.simulate_chunk``) and are
-stored at once, so a rerun of the same seeded search computes nothing.
+A batch (one CMA-ES generation) is looked up in the result store by row key (each design built
+and keyed once); the missing designs run as one ``simulate`` batch
+(``featherstar.sweep.execute.simulate_chunk``) and are stored at once, so a rerun of the same
+seeded search computes nothing.
 
 Score (minimised) = -mean_thrust [N] + PENALTY_N * violation. Hardware constraints apply when the
 servo model is on: the root must reach at least ``min_reach`` of the commanded amplitude (the
@@ -19,8 +20,8 @@ from typing import Any
 
 from featherstar.feather import SimulationOptions
 from featherstar.sweep.execute import Task, simulate_chunk
-from featherstar.sweep.keys import design_key
 from featherstar.sweep.options import SweepOptions, design_objects
+from featherstar.sweep.schema import row_key
 from featherstar.sweep.store import ResultStore
 
 #: Penalty per unit of relative constraint violation [N]: 1 N is ~30x the best thrusts (~30 mN),
@@ -74,7 +75,7 @@ def evaluate(points: list[dict[str, Any]], options: SweepOptions, store: ResultS
     opts_of: list[SimulationOptions] = []
     for values in points:
         feather, stroke, opts = design_objects(values, options)
-        tasks.append(Task(design_key(feather, stroke, opts), values, feather, stroke))
+        tasks.append(Task(row_key(feather, stroke, opts), values, feather, stroke))
         opts_of.append(opts)
     have = store.get_many([t.key for t in tasks])
     missing: dict[SimulationOptions, dict[str, Task]] = {}

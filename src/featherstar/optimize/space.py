@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from featherstar.constants import MAX_STROKE_AMPLITUDE_DEG
-from featherstar.sweep.parameters import PARAMETERS
+from featherstar.design.parameters import PARAMETERS
 
 #: Decimal places of decoded values (1e-4 mm, 1e-4 s, 1e-4 deg): far below any physical effect.
 DECIMALS = 4

@@ -17,6 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
+from featherstar.design import presets
+from featherstar.design.parameters import edge_values
 from featherstar.feather import simulate
 from featherstar.optimize import SearchSpace, optimize
 from featherstar.report.section import Section
@@ -31,8 +33,8 @@ from featherstar.sweep.runner import run_sweep
 from featherstar.sweep.store import ResultStore
 from featherstar.sweep.suggest import suggest
 
-#: The source's experimental best design p* (SPEC part A).
-P_STAR = {"width_mm": 40.0, "length_mm": 120.0, "rise_s": 0.1, "fall_s": 0.5, "hold_s": 0.0}
+#: The source's experimental best design p* (SPEC part A) in edge units, as the Dataset's coordinates.
+P_STAR = edge_values(presets.P_STAR)
 #: The source's controllers 1 (best) and 2 (second) in experiments, [rise, fall, hold] s.
 SOURCE_CONTROLLERS = {"controller 1": "[0.1, 0.5, 0]", "controller 2": "[0.1, 1, 1]"}
 #: Geometries [w, l] mm the source took to experiments.
@@ -62,7 +64,7 @@ def reproduce_section(out_dir: Path, quick: bool) -> Section:
     spec = quick_spec() if quick else paper_spec()
     with ResultStore(folder / "store.sqlite") as store:
         run = run_sweep(spec, store)
-        ds = build_dataset(spec, store)
+        ds = build_dataset(spec, store, run.keys)
         search = optimize(SearchSpace.default(), spec.options, store, evaluations=16 if quick else 192,
                           popsize=8 if quick else 16, seed=1)
     save_dataset(ds, folder / "sweep.nc")

@@ -15,7 +15,17 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from featherstar.sweep.parameters import CONTROLLER, controller_label
+from featherstar import constants
+from featherstar.design.parameters import CONTROLLER
+
+
+def controller_label(values: dict[str, Any]) -> str:
+    """``[rise, fall, hold]`` in seconds as the source writes a controller (amplitude if not 40)."""
+    text = "[" + ", ".join(f"{values[k]:g}" if k in values else "?" for k in ("rise_s", "fall_s", "hold_s")) + "]"
+    amp = values.get("amplitude_deg", constants.MAX_STROKE_AMPLITUDE_DEG)
+    if amp != constants.MAX_STROKE_AMPLITUDE_DEG:
+        text += f" @{amp:g} deg"
+    return text
 
 
 def controller_dims(ds: xr.Dataset) -> list[str]:

@@ -19,14 +19,14 @@ import json
 import logging
 import sys
 from pathlib import Path
-from typing import Any
+from typing import Any, Iterable
 
 from featherstar.feather import MODEL_VERSION
 from featherstar.io import write_json_atomic
 from featherstar.sweep.analysis import best_design, controller_stats
 from featherstar.sweep.config import SweepSpec, load_config, paper_spec
 from featherstar.sweep.options import with_cli_overrides
-from featherstar.sweep.runner import DEFAULT_CHUNK_SIZE, grid_keys, run_sweep
+from featherstar.sweep.runner import DEFAULT_CHUNK_SIZE, SweepRun, run_sweep
 from featherstar.sweep.store import ResultStore
 from featherstar.sweep.suggest import DEFAULT_CONTROLLERS, format_suggestion, suggest
 
@@ -45,8 +45,9 @@ def spec_from_args(args: argparse.Namespace) -> SweepSpec:
     return spec if options is spec.options else dataclasses.replace(spec, options=options)
 
 
-def fingerprint(spec: SweepSpec) -> str:
-    """SHA-256 over the grid's design keys in order, the whole spec and the output version.
+def fingerprint(spec: SweepSpec, keys: Iterable[str]) -> str:
+    """SHA-256 over the grid's row keys in order (``SweepRun.keys``), the whole spec and the output
+    version.
 
     The spec's text (``repr``: axes with their values, fixed values, drag-model names, options,
     the sweep's name) is in it besides the keys, because the outputs show more than the keys
@@ -54,7 +55,7 @@ def fingerprint(spec: SweepSpec) -> str:
     give other coordinate labels and titles.
     """
     h = hashlib.sha256(f"{OUTPUT_VERSION}|{MODEL_VERSION}|{spec!r}".encode())
-    for key in grid_keys(spec):
+    for key in keys:
         h.update(key.encode())
     return h.hexdigest()
 
@@ -80,14 +81,15 @@ class _Bar:
             self.bar.close()
 
 
-def write_outputs(spec: SweepSpec, store: ResultStore, out: Path, computed: int, figures: bool):
-    """(dataset, written files, whether reused); skip rewriting when nothing changed."""
+def write_outputs(spec: SweepSpec, store: ResultStore, out: Path, run: SweepRun, figures: bool):
+    """(dataset, written files, whether reused); skip rewriting when ``run`` computed nothing and
+    the outputs are unchanged."""
     from featherstar.sweep.dataset import build_dataset, save_dataset
 
-    fp = fingerprint(spec)
+    fp = fingerprint(spec, run.keys)
     manifest_path = out / "manifest.json"
     ds_path = out / DATASET_NAME
-    if computed == 0 and manifest_path.is_file():
+    if run.computed == 0 and manifest_path.is_file():
         try:
             manifest = json.loads(manifest_path.read_text())
             files = [out / entry["name"] for entry in manifest["files"]]
@@ -99,8 +101,8 @@ def write_outputs(spec: SweepSpec, store: ResultStore, out: Path, computed: int,
         if fresh:
             log.info("outputs in %s are up to date; nothing rewritten", out)
             # Rebuilt from the store rather than read back: no netCDF library to import (faster).
-            return build_dataset(spec, store), files, True
-    ds = build_dataset(spec, store)
+            return build_dataset(spec, store, run.keys), files, True
+    ds = build_dataset(spec, store, run.keys)
     files = [save_dataset(ds, ds_path)]
     if figures:
         from featherstar.sweep.figures import all_figures
@@ -139,7 +141,7 @@ def _run(args: argparse.Namespace) -> int:
                 run = run_sweep(spec, store, chunk_size=args.chunk_size, scheduler=args.scheduler, progress=bar)
             finally:
                 bar.close()
-            ds, files, reused = write_outputs(spec, store, out, run.computed, not args.no_figures)
+            ds, files, reused = write_outputs(spec, store, out, run, not args.no_figures)
     except TimeoutError as exc:  # the store stayed locked by another process
         print(f"featherstar: error: {exc}", file=sys.stderr)
         return 1

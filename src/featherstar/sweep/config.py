@@ -32,13 +32,13 @@ import math
 from pathlib import Path
 from typing import Any
 
+from featherstar.design.parameters import PARAMETERS, canonical_name
 from featherstar.hydro import ConstantDrag, MEDIA, TableDrag
 from featherstar.hydro.drag import DragModel
 from featherstar.io import read_toml
 from featherstar.stroke import ServoModel
 from featherstar.sweep.grid import Axis, Grid, paper_grid
 from featherstar.sweep.options import DEFAULT_DRAG, SweepOptions
-from featherstar.sweep.parameters import PARAMETERS, canonical_name
 
 TOP_LEVEL = ("grid", "options", "drag")
 OPTION_KEYS = ("cycles", "medium", "drag", "servo", "elements", "added_mass", "shape", "samples_per_cycle")

@@ -2,51 +2,41 @@
 
 Dimensions are the swept parameters in grid order (edge names with units: ``width_mm``,
 ``length_mm``, ``rise_s``, ``fall_s``, ``hold_s``, ...), plus ``cycle`` for the per-cycle means;
-parameters held fixed are scalar coordinates. Variables (per design):
-
-- cycle_mean_thrust (..., cycle) [N]: mean thrust of each stroke period;
-- mean_thrust [N]: of the last cycle; periodic (bool): last two cycle means within 1 %;
-- peak_force [N]: largest dynamic root force in the last cycle; peak_thrust [N];
-- servo_power [W]: mean servo power over the last cycle; peak_torque [N m]: largest root torque;
-- reach: largest root angle of the last cycle over the commanded amplitude (1 without a servo);
-- diverged (bool): the simulation blew up (its results are NaN).
+parameters held fixed are scalar coordinates. Variables (per design): the row's results
+(``schema.RESULTS``: mean_thrust [N] of the last cycle, periodic, peak_force [N], peak_thrust [N],
+servo_power [W], peak_torque [N m], reach), ``schema.PER_CYCLE`` (..., cycle) [N], and diverged
+(bool: the simulation blew up; its results are NaN), each with its units and long name.
 """
 
 from __future__ import annotations
 
 import logging
 from pathlib import Path
+from typing import Iterable
 
 import numpy as np
 import xarray as xr
 
+from featherstar.design.parameters import PARAMETERS
 from featherstar.feather import MODEL_VERSION
 from featherstar.io import atomic_path
 from featherstar.sweep.config import SweepSpec
-from featherstar.sweep.parameters import PARAMETERS
 from featherstar.sweep.runner import grid_keys
+from featherstar.sweep.schema import PER_CYCLE, RESULTS
 from featherstar.sweep.store import QUERY_BATCH, ResultStore
 
 log = logging.getLogger(__name__)
 
-UNITS = {"mean_thrust": "N", "peak_force": "N", "peak_thrust": "N", "servo_power": "W", "peak_torque": "N m",
-         "reach": "1"}
-LONG_NAMES = {
-    "mean_thrust": "mean thrust of the last cycle",
-    "peak_force": "largest dynamic root force, last cycle",
-    "peak_thrust": "largest thrust, last cycle",
-    "servo_power": "mean servo power, last cycle",
-    "peak_torque": "largest root torque, last cycle",
-    "reach": "largest root angle over commanded amplitude, last cycle",
-}
 
+def build_dataset(spec: SweepSpec, store: ResultStore, keys: Iterable[str] | None = None) -> xr.Dataset:
+    """The sweep's Dataset from ``store`` (every design must be stored: run the sweep first).
 
-def build_dataset(spec: SweepSpec, store: ResultStore) -> xr.Dataset:
-    """The sweep's Dataset from ``store`` (every design must be stored: run the sweep first)."""
+    ``keys``: the grid's row keys in grid order when the caller has them (``SweepRun.keys``);
+    otherwise every design is built and keyed again.
+    """
     grid, opts = spec.grid, spec.options
     shape, size, cycles = grid.shape, grid.size, opts.cycles
-    scalars = {name: np.full(size, np.nan) for name in UNITS}
-    periodic = np.zeros(size, bool)
+    results = {c.name: np.full(size, np.nan) if c.dtype == "float64" else np.zeros(size, c.dtype) for c in RESULTS}
     diverged = np.zeros(size, bool)
     per_cycle = np.full((size, cycles), np.nan)
     batch: list[str] = []
@@ -59,13 +49,12 @@ def build_dataset(spec: SweepSpec, store: ResultStore) -> xr.Dataset:
                 raise ValueError(f"design {offset + j} of the grid (key {key[:12]}...) is not in the store {store.path}")
             r = rows[key]
             i = offset + j
-            for name in UNITS:
-                scalars[name][i] = r[name]
-            periodic[i] = bool(r["periodic"]) if r["status"] == "ok" else False
             diverged[i] = r["status"] != "ok"
-            per_cycle[i] = r["cycle_mean_thrust"]
+            for c in RESULTS:
+                results[c.name][i] = r[c.name] if c.dtype == "float64" or not diverged[i] else False
+            per_cycle[i] = r[PER_CYCLE.name]
 
-    for key in grid_keys(spec):
+    for key in grid_keys(spec) if keys is None else keys:
         batch.append(key)
         if len(batch) >= QUERY_BATCH:
             fill(batch, start)
@@ -74,14 +63,9 @@ def build_dataset(spec: SweepSpec, store: ResultStore) -> xr.Dataset:
     if batch:
         fill(batch, start)
     dims = grid.names
-    data_vars = {
-        "cycle_mean_thrust": (dims + ("cycle",), per_cycle.reshape(shape + (cycles,)),
-                              {"units": "N", "long_name": "mean thrust of each cycle"}),
-        "periodic": (dims, periodic.reshape(shape), {"long_name": "last two cycle means within 1 %"}),
-        "diverged": (dims, diverged.reshape(shape), {"long_name": "the simulation diverged (results NaN)"}),
-    }
-    for name, unit in UNITS.items():
-        data_vars[name] = (dims, scalars[name].reshape(shape), {"units": unit, "long_name": LONG_NAMES[name]})
+    data_vars = {PER_CYCLE.name: (dims + ("cycle",), per_cycle.reshape(shape + (cycles,)), PER_CYCLE.attrs)}
+    data_vars |= {c.name: (dims, results[c.name].reshape(shape), c.attrs) for c in RESULTS}
+    data_vars["diverged"] = (dims, diverged.reshape(shape), {"long_name": "the simulation diverged (results NaN)"})
     coords = {a.name: (a.name, np.asarray(a.values), _coord_attrs(a.name)) for a in grid.axes}
     coords["cycle"] = ("cycle", np.arange(1, cycles + 1))
     for name, value in grid.base_values(opts).items():

@@ -19,19 +19,15 @@ import numpy as np
 from featherstar.errors import SimulationDiverged
 from featherstar.feather import MODEL_VERSION, FeatherParams, SimulationOptions, simulate
 from featherstar.stroke import Stroke
+from featherstar.sweep.schema import PER_CYCLE, RESULTS
 
 log = logging.getLogger(__name__)
-
-#: Version of the reduction from a simulation to a store row (``_rows``: which variables, how
-#: ``reach`` and ``peak_torque`` are computed). Part of every design's key beside the model
-#: version: change it whenever a stored value would come out differently, so that no row of the
-#: old reduction is served as a new one.
-ROW_VERSION = "sweep-row-1"
 
 
 @dataclasses.dataclass(frozen=True)
 class Task:
-    """One design to simulate: its store key, edge-unit values, and the simulator's objects."""
+    """One design to simulate, built and keyed once: its row key (``schema.row_key``), edge-unit
+    values, and the simulator's objects."""
 
     key: str
     params: dict[str, Any]
@@ -47,23 +43,26 @@ def _rows(tasks: Sequence[Task], options: SimulationOptions) -> list[dict]:
     rows = []
     for i, t in enumerate(tasks):
         amp = t.stroke.amplitude
-        rows.append(dict(
-            key=t.key, model_version=MODEL_VERSION, params=t.params, status="ok",
+        results = dict(
             mean_thrust=float(ds.mean_thrust.values[i]), periodic=bool(ds.periodic.values[i]),
             peak_force=float(ds.peak_force.values[i]), peak_thrust=float(ds.peak_thrust.values[i]),
             servo_power=float(ds.mean_servo_power.values[i]),
             peak_torque=float(np.abs(last_torque[i]).max()),
             reach=float(last_angle[i].max() / amp) if amp > 0 else 1.0,
-            cycle_mean_thrust=ds.cycle_mean_thrust.values[i].astype(float),
-        ))
+        )
+        rows.append(_row(t, "ok", results, ds.cycle_mean_thrust.values[i].astype(float)))
     return rows
 
 
+def _row(task: Task, status: str, results: dict[str, Any], per_cycle: np.ndarray) -> dict:
+    """A store row: the task's key and values, ``status``, RESULTS (by name) and PER_CYCLE."""
+    return dict(key=task.key, model_version=MODEL_VERSION, params=task.params, status=status,
+                **{c.name: results[c.name] for c in RESULTS}, **{PER_CYCLE.name: per_cycle})
+
+
 def _diverged(task: Task, cycles: int) -> dict:
-    nan = math.nan
-    return dict(key=task.key, model_version=MODEL_VERSION, params=task.params, status="diverged",
-                mean_thrust=nan, periodic=False, peak_force=nan, peak_thrust=nan, servo_power=nan,
-                peak_torque=nan, reach=nan, cycle_mean_thrust=np.full(cycles, nan))
+    results = {c.name: False if c.dtype == "bool" else math.nan for c in RESULTS}
+    return _row(task, "diverged", results, np.full(cycles, math.nan))
 
 
 def simulate_chunk(tasks: Sequence[Task], options: SimulationOptions) -> list[dict]:

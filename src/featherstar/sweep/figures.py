@@ -14,9 +14,9 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
+from featherstar.design.parameters import PARAMETERS
 from featherstar.io import atomic_path
 from featherstar.sweep.analysis import controller_stats
-from featherstar.sweep.parameters import PARAMETERS
 
 log = logging.getLogger(__name__)
 

@@ -7,8 +7,8 @@ import itertools
 import math
 from typing import Any, Iterator
 
+from featherstar.design.parameters import PARAMETERS
 from featherstar.sweep.options import SweepOptions
-from featherstar.sweep.parameters import PARAMETERS
 
 
 @dataclasses.dataclass(frozen=True)

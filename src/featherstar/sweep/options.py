@@ -3,15 +3,14 @@
 from __future__ import annotations
 
 import dataclasses
-import math
 from typing import Any
 
+from featherstar.design.parameters import PARAMETERS, feather_and_stroke
 from featherstar.errors import require_int_at_least
 from featherstar.feather import FeatherParams, SimulationOptions
 from featherstar.hydro import FlatPlateDrag, Medium, WATER
 from featherstar.hydro.drag import DragModel
 from featherstar.stroke import SHAPES, ServoModel, Stroke
-from featherstar.sweep.parameters import PARAMETERS
 
 #: Name of the default drag model (always defined).
 DEFAULT_DRAG = "flat_plate"
@@ -81,17 +80,10 @@ class SweepOptions:
 def design_objects(values: dict[str, Any], options: SweepOptions) -> tuple[FeatherParams, Stroke, SimulationOptions]:
     """(feather, stroke, simulation options) of one design given by edge-unit ``values``.
 
-    ``values`` needs every key of PARAMETERS (use ``options.defaults() | swept``).
+    ``values`` needs every key of PARAMETERS (use ``options.defaults() | swept``); the edge -> SI
+    conversion is the design layer's (``featherstar.design.parameters.feather_and_stroke``).
     """
-    feather = FeatherParams(
-        width=values["width_mm"] * 1e-3,
-        length=values["length_mm"] * 1e-3,
-        thickness=values["thickness_mm"] * 1e-3,
-        youngs_modulus=values["modulus_gpa"] * 1e9,
-        elements=int(values["elements"]),
-    )
-    stroke = Stroke(rise=float(values["rise_s"]), fall=float(values["fall_s"]), hold=float(values["hold_s"]),
-                    amplitude=math.radians(values["amplitude_deg"]), shape=options.shape)
+    feather, stroke = feather_and_stroke(values, options.shape)
     return feather, stroke, options.simulation_options(values["drag"])
 
 

@@ -1,10 +1,11 @@
 """Run a sweep: simulate the designs the store lacks, chunk by chunk, storing each chunk at once.
 
 Two passes over the (lazy) grid keep memory bounded by the grid's key set, not its results:
-the first hashes every design and asks the store which are missing; the second builds chunks
-of missing designs (grouped by simulation options, since one ``simulate`` batch shares them),
-runs each chunk and stores its rows in one transaction before the next. Results never
-accumulate in memory; the dataset is built from the store afterwards.
+the first builds and keys every design once and asks the store which are missing; the second
+rebuilds only the missing designs (by grid position, not hashed again) into chunks (grouped by
+simulation options, since one ``simulate`` batch shares them), runs each chunk and stores its
+rows in one transaction before the next. Results never accumulate in memory; the dataset is
+built from the store afterwards with the keys the first pass found (``SweepRun.keys``).
 
 Executors: local (the batched kernel on all cores, the default) or a Dask distributed cluster
 (``scheduler`` address; see ``featherstar.sweep.distributed``).
@@ -22,8 +23,8 @@ from featherstar.feather.linear import highest_frequency
 from featherstar.feather.simulate import STABILITY_FRACTION, STEPS_PER_RAMP
 from featherstar.sweep.config import SweepSpec
 from featherstar.sweep.execute import Task, simulate_chunk
-from featherstar.sweep.keys import design_key
 from featherstar.sweep.options import design_objects
+from featherstar.sweep.schema import row_key
 from featherstar.sweep.store import ResultStore
 
 log = logging.getLogger(__name__)
@@ -50,6 +51,7 @@ class SweepRun:
         stored: designs found in the store (not simulated again).
         diverged: designs of this run that diverged (stored as such).
         elapsed_s: wall time of the run [s].
+        keys: (designs,) row key of every design, in grid order (for ``build_dataset``).
     """
 
     designs: int
@@ -57,13 +59,31 @@ class SweepRun:
     stored: int
     diverged: int
     elapsed_s: float
+    keys: tuple[str, ...] = dataclasses.field(repr=False)
+
+
+@dataclasses.dataclass(frozen=True)
+class Scan:
+    """What the first pass found.
+
+    Attributes:
+        keys: (designs,) row key of every design, in grid order.
+        missing: key -> grid position (first, when a grid names one design twice) of every
+            design the store lacks.
+        points: grid points whose key is missing (more than ``len(missing)`` when a grid names
+            one design twice, e.g. two names for one drag model).
+    """
+
+    keys: tuple[str, ...]
+    missing: dict[str, int]
+    points: int
 
 
 def iter_tasks(spec: SweepSpec) -> Iterator[tuple[Task, SimulationOptions]]:
     """Every design of the grid as (task, its simulation options), in grid order (lazy)."""
     for values in spec.grid.points(spec.options):
         feather, stroke, opts = design_objects(values, spec.options)
-        yield Task(design_key(feather, stroke, opts), values, feather, stroke), opts
+        yield Task(row_key(feather, stroke, opts), values, feather, stroke), opts
 
 
 def grid_keys(spec: SweepSpec) -> Iterator[str]:
@@ -72,35 +92,35 @@ def grid_keys(spec: SweepSpec) -> Iterator[str]:
         yield task.key
 
 
-def scan_missing(spec: SweepSpec, store: ResultStore) -> tuple[set[str], int]:
-    """(keys of the grid's designs that the store lacks, grid points with such keys): first pass.
-
-    The two differ when a grid names one design twice (e.g. two names for one drag model).
-    """
-    missing: set[str] = set()
+def scan(spec: SweepSpec, store: ResultStore) -> Scan:
+    """The first pass: key every design once and ask the store, SCAN_BATCH keys a query."""
+    keys: list[str] = []
+    missing: dict[str, int] = {}
     points = 0
-    batch: list[str] = []
 
-    def flush() -> None:
+    def flush(start: int) -> None:
         nonlocal points
+        batch = keys[start:]
         have = store.existing(batch)
-        lacking = [k for k in batch if k not in have]
-        points += len(lacking)
-        missing.update(lacking)
-        batch.clear()
+        for i, k in enumerate(batch, start):
+            if k not in have:
+                points += 1
+                missing.setdefault(k, i)
 
+    start = 0
     for key in grid_keys(spec):
-        batch.append(key)
-        if len(batch) >= SCAN_BATCH:
-            flush()
-    if batch:
-        flush()
-    return missing, points
+        keys.append(key)
+        if len(keys) - start >= SCAN_BATCH:
+            flush(start)
+            start = len(keys)
+    if len(keys) > start:
+        flush(start)
+    return Scan(tuple(keys), missing, points)
 
 
-def missing_keys(spec: SweepSpec, store: ResultStore) -> set[str]:
-    """Keys of the grid's designs that the store lacks."""
-    return scan_missing(spec, store)[0]
+def missing_keys(spec: SweepSpec, store: ResultStore) -> dict[str, int]:
+    """Keys of the grid's designs that the store lacks, each with its grid position."""
+    return scan(spec, store).missing
 
 
 def task_cost(task: Task, options: SimulationOptions) -> float:
@@ -124,20 +144,26 @@ def _balanced(tasks: list[Task], options: SimulationOptions, chunk_size: int) ->
         yield tasks[i:i + chunk_size]
 
 
-def iter_chunks(spec: SweepSpec, missing: set[str], chunk_size: int,
+def iter_chunks(spec: SweepSpec, missing: dict[str, int], chunk_size: int,
                 window: int = BALANCE_WINDOW) -> Iterator[tuple[list[Task], SimulationOptions]]:
     """Chunks of at most ``chunk_size`` missing designs sharing their options (second pass).
 
-    Consumes ``missing``: each key is removed as its design is queued.
+    ``missing``: key -> grid position (``missing_keys``); only those positions are built again,
+    under the key the first pass found. Consumes ``missing``: each key is removed as its design
+    is queued (a key the grid names twice runs once).
 
     Missing designs are gathered ``window`` chunks at a time and balanced (``_balanced``), so
     memory stays bounded by the window, not the grid.
     """
+    at = {i: key for key, i in missing.items()}
     pending: dict[SimulationOptions, list[Task]] = {}
-    for task, opts in iter_tasks(spec):
-        if task.key not in missing:
+    for i, values in enumerate(spec.grid.points(spec.options)):
+        key = at.pop(i, None)
+        if key is None:
             continue
-        missing.discard(task.key)  # a key repeated in the grid (equal drag models) runs once
+        del missing[key]
+        feather, stroke, opts = design_objects(values, spec.options)
+        task = Task(key, values, feather, stroke)
         group = pending.setdefault(opts, [])
         group.append(task)
         if len(group) >= chunk_size * window:
@@ -167,7 +193,8 @@ def run_sweep(spec: SweepSpec, store: ResultStore, chunk_size: int = DEFAULT_CHU
         raise ValueError(f"chunk size must be >= 1, got {chunk_size!r}")
     t0 = time.perf_counter()
     designs = spec.grid.size
-    missing, missing_points = scan_missing(spec, store)
+    found = scan(spec, store)
+    missing, missing_points = found.missing, found.points
     todo = len(missing)
     log.info("sweep %s: %d designs, %d stored, %d to compute", spec.name, designs, designs - missing_points, todo)
     counts = {"computed": 0, "diverged": 0}
@@ -191,6 +218,6 @@ def run_sweep(spec: SweepSpec, store: ResultStore, chunk_size: int = DEFAULT_CHU
             for tasks, opts in chunks:
                 finish(simulate_chunk(tasks, opts))
     run = SweepRun(designs=designs, computed=counts["computed"], stored=designs - missing_points,
-                   diverged=counts["diverged"], elapsed_s=time.perf_counter() - t0)
+                   diverged=counts["diverged"], elapsed_s=time.perf_counter() - t0, keys=found.keys)
     log.info("sweep %s: computed %d (%d diverged) in %.1f s", spec.name, run.computed, run.diverged, run.elapsed_s)
     return run

@@ -9,12 +9,10 @@ store may simulate the same missing design twice (each decides what is missing w
 the results are equal, so the row is simply replaced by an identical one. A file that is not a
 store of this schema (another SQLite file, a damaged file) is refused with ValueError naming it.
 
-Row layout (table ``designs``): key (64 hex, primary key), model_version, params (JSON of the
-design's edge-unit values, for people reading the store), status ("ok" or "diverged"),
-mean_thrust [N], periodic (0/1), peak_force [N], peak_thrust [N], servo_power [W], peak_torque
-[N m], reach (largest root angle of the last cycle over the commanded amplitude, 1 when the root
-follows exactly), cycle_mean_thrust (float64 little-endian bytes, one per cycle [N]), created (Unix
-time).
+Row layout (table ``designs``): key (``schema.row_key``, 64 hex, primary key), model_version,
+params (JSON of the design's edge-unit values, for people reading the store), status ("ok" or
+"diverged"), the results ``schema.RESULTS`` (floats as REAL, NULL for NaN; flags as 0/1), the
+per-cycle ``schema.PER_CYCLE`` (float64 little-endian bytes, one per cycle), created (Unix time).
 """
 
 from __future__ import annotations
@@ -28,27 +26,23 @@ from typing import Iterable, Iterator, Sequence
 
 import numpy as np
 
+from featherstar.sweep.schema import PER_CYCLE, RESULTS
+
 log = logging.getLogger(__name__)
 
 SCHEMA_VERSION = 1
 #: Result columns (besides key, params, cycle_mean_thrust) in table order.
-SCALARS = ("mean_thrust", "periodic", "peak_force", "peak_thrust", "servo_power", "peak_torque", "reach")
-#: Columns of table designs: key, model_version, params, status, SCALARS, cycle_mean_thrust, created.
-_COLUMNS = 4 + len(SCALARS) + 2
+SCALARS = tuple(c.name for c in RESULTS)
+#: Columns of table designs with their SQLite types, in table order.
+TABLE = (("key", "TEXT PRIMARY KEY"), ("model_version", "TEXT NOT NULL"), ("params", "TEXT NOT NULL"),
+         ("status", "TEXT NOT NULL"), *((c.name, c.sql) for c in RESULTS), (PER_CYCLE.name, "BLOB NOT NULL"),
+         ("created", "REAL NOT NULL"))
+_COLUMNS = len(TABLE)
 #: Keys asked of SQLite per query (well under its variable limit).
 QUERY_BATCH = 500
 
-_CREATE = """
-CREATE TABLE IF NOT EXISTS designs (
-    key TEXT PRIMARY KEY,
-    model_version TEXT NOT NULL,
-    params TEXT NOT NULL,
-    status TEXT NOT NULL,
-    mean_thrust REAL, periodic INTEGER, peak_force REAL, peak_thrust REAL,
-    servo_power REAL, peak_torque REAL, reach REAL,
-    cycle_mean_thrust BLOB NOT NULL,
-    created REAL NOT NULL
-);
+_CREATE = f"""
+CREATE TABLE IF NOT EXISTS designs ({", ".join(f"{name} {kind}" for name, kind in TABLE)});
 CREATE TABLE IF NOT EXISTS meta (name TEXT PRIMARY KEY, value TEXT NOT NULL);
 """
 
@@ -57,7 +51,7 @@ class ResultStore:
     """A SQLite result store at ``path`` (created with its folder if missing).
 
     Use as a context manager or call ``close()``. Rows are dicts with ``key``, ``params`` (dict),
-    ``status``, the SCALARS and ``cycle_mean_thrust`` ((cycles,) float array [N]).
+    ``status``, the SCALARS and ``cycle_mean_thrust`` ((cycles,) float array [N], PER_CYCLE).
     """
 
     def __init__(self, path: str | Path, timeout: float = 60.0) -> None:
@@ -122,7 +116,7 @@ class ResultStore:
         records = [
             (r["key"], r["model_version"], json.dumps(r["params"], sort_keys=True), r["status"],
              *[None if r[c] is None or (isinstance(r[c], float) and np.isnan(r[c])) else float(r[c]) for c in SCALARS],
-             np.asarray(r["cycle_mean_thrust"], "<f8").tobytes(), now)
+             np.asarray(r[PER_CYCLE.name], "<f8").tobytes(), now)
             for r in rows
         ]
         try:
@@ -159,13 +153,13 @@ class ResultStore:
     def get_many(self, keys: Sequence[str]) -> dict[str, dict]:
         """Stored rows of ``keys`` (missing keys are absent from the result)."""
         out: dict[str, dict] = {}
-        cols = ("key", "params", "status", *SCALARS, "cycle_mean_thrust")
+        cols = ("key", "params", "status", *SCALARS, PER_CYCLE.name)
         for batch in _batches(list(keys), QUERY_BATCH):
             q = f"SELECT {', '.join(cols)} FROM designs WHERE key IN ({', '.join('?' * len(batch))})"
             for rec in self._select(q, batch):
                 row = dict(zip(cols, rec))
                 row["params"] = json.loads(row["params"])
-                row["cycle_mean_thrust"] = np.frombuffer(row["cycle_mean_thrust"], "<f8").copy()
+                row[PER_CYCLE.name] = np.frombuffer(row[PER_CYCLE.name], "<f8").copy()
                 for c in SCALARS:
                     if row[c] is None:
                         row[c] = float("nan")

@@ -13,9 +13,9 @@ from typing import Any
 
 import xarray as xr
 
+from featherstar.design.parameters import CONTROLLER
 from featherstar.errors import require_int_at_least
 from featherstar.sweep.analysis import controller_stats, geometry_ranking
-from featherstar.sweep.parameters import CONTROLLER
 
 #: The source's experiments: six best controllers per geometry (and one poor one).
 DEFAULT_CONTROLLERS = 6

@@ -1,12 +1,12 @@
-"""The store key of a design: SHA-256 of a canonical JSON of everything that decides its result.
+"""The key of a design: SHA-256 of a canonical JSON of everything that decides its simulation.
 
-The canonical form holds the model version, the version of the reduction to a store row
-(``execute.ROW_VERSION``), every field of the FeatherParams and the Stroke,
-and every field of the SimulationOptions (the medium, the drag model with its coefficients or
-table, the servo model, cycles, samples per cycle, time-step scale, gravity). Floats are written
-with ``repr`` (exact round trip), keys sorted, no whitespace, so equal inputs give equal keys on
-any machine and any run. A change to the model that changes results bumps MODEL_VERSION, which
-changes every key: old results are never mistaken for new ones.
+The canonical form holds the model version (``featherstar.feather.MODEL_VERSION``), every field of
+the FeatherParams and the Stroke, and every field of the SimulationOptions (the medium, the drag
+model with its coefficients or table, the servo model, cycles, samples per cycle, time-step
+scale, gravity). Floats are written with ``repr`` (exact round trip), keys sorted, no
+whitespace, so equal inputs give equal keys on any machine and any run. A change to the model
+that changes results bumps MODEL_VERSION, which changes every key. The key depends on nothing
+else: how a consumer reduces a simulation (the sweep's store rows) is versioned by that consumer.
 """
 
 from __future__ import annotations
@@ -21,7 +21,6 @@ import numpy as np
 from featherstar.feather import MODEL_VERSION, FeatherParams, SimulationOptions
 from featherstar.hydro import default_drag
 from featherstar.stroke import Stroke
-from featherstar.sweep.execute import ROW_VERSION
 
 
 def _plain(obj: Any) -> Any:
@@ -47,8 +46,8 @@ def _plain(obj: Any) -> Any:
 def canonical_design(feather: FeatherParams, stroke: Stroke, options: SimulationOptions) -> str:
     """Canonical JSON text of one design and its simulation options."""
     opts = dataclasses.replace(options, drag=options.drag or default_drag())
-    doc = {"model_version": MODEL_VERSION, "row_version": ROW_VERSION, "feather": _plain(feather),
-           "stroke": _plain(stroke), "options": _plain(opts)}
+    doc = {"model_version": MODEL_VERSION, "feather": _plain(feather), "stroke": _plain(stroke),
+           "options": _plain(opts)}
     return json.dumps(doc, sort_keys=True, separators=(",", ":"), allow_nan=False)
 
 
