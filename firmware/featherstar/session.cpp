@@ -1,0 +1,76 @@
+// Serial link, replies and the repeat cache; see session.h.
+#include <Arduino.h>
+
+#include "commands.h"
+#include "config.h"
+#include "fs_protocol.h"
+#include "session.h"
+
+static fs_rx_t rx;
+static uint8_t tx_wire[FS_MAX_WIRE];
+
+bool session;
+uint8_t last_seq;
+uint8_t last_cmd;
+uint8_t last_reply[FS_MAX_DATA];
+uint8_t last_reply_len;
+uint16_t bad_frames;
+uint8_t last_error;
+
+void session_init(void) {
+  fs_rx_init(&rx);
+  Serial.begin(FS_BAUD);
+}
+
+void session_receive(void) {
+  // At most one receive buffer's worth of bytes per pass, so that a host flooding the link cannot
+  // keep the loop from its servo, watchdog and solenoid work (or trip the hardware watchdog).
+  for (uint8_t k = 0; k < SERIAL_RX_BUFFER_SIZE && Serial.available(); k++) {
+    int r = fs_rx_feed(&rx, (uint8_t)Serial.read());
+    if (r > 0) {
+      dispatch(fs_rx_data(&rx), (uint8_t)r);
+    } else if (r < 0) {
+      bad_frames++;
+      last_error = (r == FS_RX_ERR_CRC) ? FS_ERR_CRC : FS_ERR_FRAMING;
+      send_unsolicited(FS_MSG_ERROR, last_error, 0, 0);
+    }
+  }
+}
+
+void send(const uint8_t *data, uint8_t n) {
+  size_t k = fs_encode(data, n, tx_wire);
+  if (k) Serial.write(tx_wire, k);
+}
+
+// Only the reply to the last request is cached (a deferred TARE reply after other requests is
+// just sent).
+void reply(uint8_t seq, uint8_t cmd, uint8_t status, const uint8_t *body, uint8_t n) {
+  uint8_t f[FS_MAX_DATA];
+  bool cache = seq == last_seq && cmd == last_cmd;
+  uint8_t *r = cache ? last_reply : f;
+  r[0] = seq;
+  r[1] = cmd | FS_REPLY_BIT;
+  r[2] = status;
+  for (uint8_t i = 0; i < n; i++) r[3 + i] = body[i];
+  if (cache) last_reply_len = 3 + n;
+  if (status != FS_OK) last_error = status;
+  send(r, 3 + n);
+}
+
+void reply_error(uint8_t seq, uint8_t cmd, uint8_t status, uint8_t detail) {
+  reply(seq, cmd, status, &detail, 1);
+}
+
+void send_unsolicited(uint8_t type, uint8_t status, const uint8_t *body, uint8_t n) {
+  uint8_t f[FS_MAX_DATA];
+  f[0] = 0;
+  f[1] = type;
+  f[2] = status;
+  for (uint8_t i = 0; i < n; i++) f[3 + i] = body[i];
+  send(f, 3 + n);
+}
+
+void send_event(uint8_t code, uint8_t arg) {
+  uint8_t b[2] = {code, arg};
+  send_unsolicited(FS_MSG_EVENT, FS_OK, b, 2);
+}
