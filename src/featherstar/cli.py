@@ -28,6 +28,7 @@ COMMAND_MODULES = [
     "featherstar.optimize.cli",
     "featherstar.device.cli",
     "featherstar.rig.cli",
+    "featherstar.track.cli",
     "featherstar.report.run",
 ]
 

@@ -1,0 +1,119 @@
+"""``featherstar track swim|feather`` (measure from video) and ``featherstar compare swim``."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import os
+from pathlib import Path
+
+from featherstar.output import EXIT_BAD_INPUT, print_json
+
+log = logging.getLogger(__name__)
+
+
+def _out_dir(path: str) -> Path:
+    """Check before any long work that ``path`` is (or can become) a writable directory."""
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise ValueError(f"--out {path!r} exists and is not a directory")
+    parent = p if p.exists() else next((a for a in p.absolute().parents if a.exists()), None)
+    if parent is None or not os.access(parent, os.W_OK):
+        raise ValueError(f"--out {path!r} cannot be written")
+    return p
+
+
+def _annotate_path(path: str | None) -> Path | None:
+    if path is None:
+        return None
+    p = Path(path)
+    if p.suffix.lower() != ".mp4":
+        raise ValueError(f"--annotate must name an .mp4 file, got {path!r}")
+    if p.is_dir():
+        raise ValueError(f"--annotate {path!r} is a directory")
+    return p
+
+
+def _scale(args):
+    from featherstar.track.scale import from_scale, parse_ruler
+
+    given = [n for n in ("scale", "ruler", "calibration") if getattr(args, n, None) is not None]
+    if len(given) != 1:
+        raise ValueError("give exactly one of --scale PX_PER_M, --ruler X1,Y1,X2,Y2,METRES"
+                         + (" or --calibration IMAGE" if hasattr(args, "calibration") else "")
+                         + f", got {len(given) and ', '.join('--' + g for g in given) or 'none'}")
+    if args.scale is not None:
+        return from_scale(args.scale)
+    if args.ruler is not None:
+        return parse_ruler(args.ruler)
+    from featherstar.track.calibrate import from_calibration
+
+    return from_calibration(args.calibration, args.board, args.square_mm)
+
+
+def _guard(func):
+    """Run ``func(args)``; a missing optional extra is bad input to this command (exit 2)."""
+    def run(args):
+        try:
+            return func(args)
+        except ImportError as exc:
+            raise ValueError(str(exc)) from exc
+    return run
+
+
+def cmd_track_swim(args) -> int:
+    from featherstar.io import atomic_path, write_json_atomic
+    from featherstar.track.plots import annotate, plot_path_on_frame, plot_speed
+    from featherstar.track.swim import SwimTrackOptions, summary, track_swim
+    from featherstar.track.video import probe
+
+    out = _out_dir(args.out)
+    ann = _annotate_path(args.annotate)
+    scale = _scale(args)
+    opts = SwimTrackOptions(detector=args.detector, dictionary=args.dictionary, marker_id=args.marker_id,
+                            start_at=args.start_at, window_s=args.window_s, max_speed_m_s=args.max_speed)
+    _, first = probe(args.video)  # not a video / no frames: refused before anything is written
+    ds = track_swim(args.video, scale, opts)
+    out.mkdir(parents=True, exist_ok=True)
+    with atomic_path(out / "track.nc") as tmp:
+        ds.to_netcdf(tmp, engine="h5netcdf")
+    s = summary(ds)
+    files = [str(out / "track.nc"),
+             str(plot_path_on_frame(ds, first, out / "track_path.png")),
+             str(plot_speed(ds, out / "track_speed.png"))]
+    if ann:
+        files.append(str(annotate(args.video, ds, ann)))
+    s["files"] = files
+    write_json_atomic(out / "track_summary.json", {k: v for k, v in s.items()})
+    if args.json:
+        print_json(s)
+    else:
+        print(f"tracked {s['frames'] - s['frames_lost']} of {s['frames']} frames ({s['detector']}); "
+              f"mean speed {1e3 * (s['mean_speed_m_s'] or float('nan')):.1f} mm/s; wrote {out}")
+    return 0
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    from featherstar.track.detect import DICTIONARIES
+    from featherstar.track.swim import DETECTORS
+
+    track = subparsers.add_parser("track", help="measure swims and feathers from video")
+    sub = track.add_subparsers(dest="track_command", metavar="WHAT")
+    p = sub.add_parser("swim", help="the robot's path, heading and speed from a fixed camera")
+    p.add_argument("video", help="video file (any format FFmpeg reads)")
+    p.add_argument("--out", required=True, metavar="DIR", help="writes track.nc, track_summary.json, figures")
+    p.add_argument("--detector", choices=DETECTORS, default="auto",
+                   help="aruco (position + heading), blob (dark blob against the background); "
+                        "auto: aruco if a marker is seen in the first 2 s (default)")
+    p.add_argument("--scale", type=float, metavar="PX_PER_M", help="pixels per metre on the tank plane")
+    p.add_argument("--ruler", metavar="X1,Y1,X2,Y2,METRES", help="two pixels and their distance on the plane")
+    p.add_argument("--start-at", type=float, default=0.0, metavar="S", help="video time that becomes t = 0 [s]")
+    p.add_argument("--dictionary", choices=DICTIONARIES, default="4x4_50", help="ArUco dictionary")
+    p.add_argument("--marker-id", type=int, help="follow this marker (default: the first seen)")
+    p.add_argument("--window-s", type=float, default=0.5, help="Savitzky-Golay window for speed [s] (default 0.5)")
+    p.add_argument("--max-speed", type=float, default=1.0, metavar="M_S",
+                   help="fastest plausible speed; longer jumps are flagged [m/s] (default 1)")
+    p.add_argument("--annotate", metavar="OUT.mp4", help="also write the video with the detection drawn")
+    p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    p.set_defaults(func=_guard(cmd_track_swim))
+    track.set_defaults(func=lambda a: (track.print_help(), EXIT_BAD_INPUT)[1])

@@ -1,0 +1,87 @@
+"""From pixels to metres in the tank plane: a plain scale, a ruler, or a checkerboard homography.
+
+World frame of a plain scale or ruler: origin at the bottom-left corner of the frame, x to the
+right, y up (image rows grow downward), so headings turn counter-clockwise as seen on screen.
+Pixel coordinates (u, v) are OpenCV's: the centre of the top-left pixel is (0, 0).
+With a calibration the plane is the board's (origin at its first inner corner), after removing
+lens distortion.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from featherstar.errors import require_positive
+
+
+@dataclasses.dataclass(frozen=True)
+class PlaneScale:
+    """How pixels map to the tank plane. ``px_per_m`` [px/m] for a uniform scale; when
+    ``homography`` (3, 3) is set it maps undistorted pixels to metres on the plane instead, and
+    ``camera_matrix`` (3, 3) / ``distortion`` (k,) undistort first. ``method`` says where it came from."""
+
+    px_per_m: float
+    method: str = "scale"
+    homography: tuple | None = None
+    camera_matrix: tuple | None = None
+    distortion: tuple | None = None
+
+    def to_world(self, u: np.ndarray, v: np.ndarray, height: int) -> tuple[np.ndarray, np.ndarray]:
+        """(x, y) [m] of pixel positions u, v (n,) [px] in a frame ``height`` px tall."""
+        u = np.asarray(u, float)
+        v = np.asarray(v, float)
+        if self.homography is None:
+            return (u + 0.5) / self.px_per_m, (height - 0.5 - v) / self.px_per_m
+        pts = np.stack([u, v], axis=-1).reshape(-1, 1, 2)
+        if self.camera_matrix is not None:
+            from featherstar.track import require
+
+            cv2 = require("cv2")
+            ok = np.isfinite(pts).all(axis=-1).ravel()
+            und = np.full_like(pts, np.nan)
+            if ok.any():
+                k = np.array(self.camera_matrix)
+                und[ok] = cv2.undistortPoints(pts[ok], k, np.array(self.distortion), P=k)
+            pts = und
+        h = np.array(self.homography)
+        p = np.concatenate([pts.reshape(-1, 2), np.ones((pts.shape[0], 1))], axis=1) @ h.T
+        xy = p[:, :2] / p[:, 2:]
+        return xy[:, 0].reshape(u.shape), xy[:, 1].reshape(u.shape)
+
+    def heading_to_world(self, u, v, angle_px, height: int) -> np.ndarray:
+        """World heading [rad] of directions ``angle_px`` (n,) [rad] measured in the image
+        (atan2(dv, du), rows down) at pixels u, v (n,): maps a short step along each direction."""
+        u = np.asarray(u, float)
+        v = np.asarray(v, float)
+        a = np.asarray(angle_px, float)
+        x0, y0 = self.to_world(u, v, height)
+        x1, y1 = self.to_world(u + 10 * np.cos(a), v + 10 * np.sin(a), height)
+        return np.arctan2(y1 - y0, x1 - x0)
+
+
+def from_scale(px_per_m) -> PlaneScale:
+    """A uniform scale of ``px_per_m`` [px/m] (finite, > 0)."""
+    return PlaneScale(require_positive("--scale", px_per_m, "px/m"), "scale")
+
+
+def parse_ruler(text: str) -> PlaneScale:
+    """``X1,Y1,X2,Y2,METRES``: two pixels and the distance between them on the plane."""
+    try:
+        vals = [float(v) for v in text.split(",")]
+    except ValueError:
+        vals = []
+    if len(vals) != 5 or not all(math.isfinite(v) for v in vals):
+        raise ValueError(f"--ruler needs five finite numbers X1,Y1,X2,Y2,METRES, got {text!r}")
+    return from_ruler(*vals)
+
+
+def from_ruler(x1: float, y1: float, x2: float, y2: float, metres: float) -> PlaneScale:
+    """A uniform scale from pixels (x1, y1), (x2, y2) [px] that are ``metres`` [m] apart."""
+    metres = require_positive("ruler length", metres, "m")
+    px = math.hypot(x2 - x1, y2 - y1)
+    if not px > 0:
+        raise ValueError(f"ruler end points must differ, got ({x1}, {y1}) and ({x2}, {y2}) (zero length)")
+    return PlaneScale(px / metres, "ruler")
