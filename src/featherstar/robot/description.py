@@ -12,6 +12,7 @@ import math
 from pathlib import Path
 from typing import Any
 
+from featherstar.design.parameters import PARAMETERS
 from featherstar.io import read_toml
 from featherstar.robot.body import BodyParams
 from featherstar.robot.layout import Layer, Robot, Slot
@@ -103,9 +104,11 @@ def _layer(raw: Any, j: int, source: str) -> Layer:
     fw, sw_ = f"{where} feather", f"{where} stroke"
     feather = _check_keys(raw.get("feather", {}), _FEATHER_KEYS, fw, source)
     st = _check_keys(raw.get("stroke", {}), _STROKE_KEYS, sw_, source)
-    stroke = Stroke.from_deg(_num(st, "rise_s", sw_, source, 0.1), _num(st, "fall_s", sw_, source, 0.5),
-                             _num(st, "hold_s", sw_, source, 0.0), _num(st, "amplitude_deg", sw_, source, 40.0),
-                             st.get("shape", "cosine"))
+    p = PARAMETERS  # defaults: p*, in the edge units of the keys
+    stroke = Stroke.from_deg(_num(st, "rise_s", sw_, source, p["rise_s"].default),
+                             _num(st, "fall_s", sw_, source, p["fall_s"].default),
+                             _num(st, "hold_s", sw_, source, p["hold_s"].default),
+                             _num(st, "amplitude_deg", sw_, source, 40.0), st.get("shape", "cosine"))
     raw_slots = _need(raw, "slots", where, source)
     if not isinstance(raw_slots, list) or not raw_slots:
         raise ValueError(f"{where} of {source} needs a non-empty list of slots, got {raw_slots!r}")
@@ -120,8 +123,8 @@ def _layer(raw: Any, j: int, source: str) -> Layer:
                           height=_num(s, "height_m", sw, source, height),
                           direction=_vec(s, "direction", 3, sw, source, (0.0, 0.0, 1.0))))
     return Layer(slots=tuple(slots), thrust=_num(raw, "thrust_N", where, source, 1.0),
-                 feather_width=float(_num(feather, "width_mm", fw, source, 40.0)) * 1e-3,
-                 feather_length=float(_num(feather, "length_mm", fw, source, 120.0)) * 1e-3,
+                 feather_width=p["width_mm"].si(_num(feather, "width_mm", fw, source, p["width_mm"].default)),
+                 feather_length=p["length_mm"].si(_num(feather, "length_mm", fw, source, p["length_mm"].default)),
                  stroke=stroke, feather_mass=_num(raw, "feather_mass_kg", where, source, 0.0),
                  name=str(raw.get("name", f"layer {j + 1}")))
 

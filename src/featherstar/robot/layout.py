@@ -17,6 +17,7 @@ import math
 
 import numpy as np
 
+from featherstar.design.presets import P_STAR
 from featherstar.errors import require_nonnegative, require_positive
 from featherstar.robot.body import BodyParams
 from featherstar.stroke import Stroke
@@ -73,9 +74,9 @@ class Layer:
 
     slots: tuple[Slot, ...]
     thrust: float = 1.0
-    feather_width: float = 0.04
-    feather_length: float = 0.12
-    stroke: Stroke = dataclasses.field(default_factory=lambda: Stroke.from_deg(0.1, 0.5, 0.0))
+    feather_width: float = P_STAR.width
+    feather_length: float = P_STAR.length
+    stroke: Stroke = dataclasses.field(default_factory=lambda: Stroke.from_deg(P_STAR.rise, P_STAR.fall, P_STAR.hold))
     feather_mass: float = 0.0
     name: str = ""
 

@@ -6,10 +6,12 @@
 ...     run = run_sweep(spec, store)                     # computes only what the store lacks
 ...     ds = build_dataset(spec, store)                  # dims width_mm, length_mm, rise_s, ...
 
-Layout: ``parameters`` (what can be swept, edge units), ``options`` and ``grid`` (a sweep's
-definition), ``config`` (TOML files), ``keys`` (the hash of a design), ``store`` (SQLite),
-``execute`` (one chunk), ``runner`` and ``distributed`` (executors), ``dataset`` (assembly),
-``analysis`` and ``suggest`` (rankings), ``figures``, ``cli``, ``report``.
+Layout: ``options`` and ``grid`` (a sweep's definition over the design layer's parameters,
+``featherstar.design.parameters``), ``config`` (TOML files), ``schema`` (the row: its columns,
+version and key), ``store`` (SQLite), ``execute`` (one chunk), ``runner`` and ``distributed``
+(executors), ``dataset`` (assembly), ``analysis`` and ``suggest`` (rankings), ``figures``, ``cli``.
+The report section is ``featherstar.report.sweep``; the optimiser (``featherstar.optimize``) builds
+on this package, never the reverse.
 """
 
 from featherstar.sweep.config import SweepSpec, load_config, paper_spec
