@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import logging
 import math
 import sys
 
@@ -17,14 +18,19 @@ from featherstar.hydro import ConstantDrag, FlatPlateDrag, TableDrag, medium_by_
 from featherstar.hydro.medium import MEDIA
 from featherstar.stroke import SHAPES, ServoModel, Stroke
 
+log = logging.getLogger(__name__)
+
 
 def _add_feather_flags(p: argparse.ArgumentParser, media=tuple(MEDIA)) -> None:
     p.add_argument("--width-mm", type=float, required=True, help="feather width w [mm]")
     p.add_argument("--length-mm", type=float, required=True, help="feather length l [mm]")
     p.add_argument("--thickness-mm", type=float, default=constants.FEATHER_THICKNESS * 1e3,
                    help="sheet thickness [mm] (default 0.4)")
-    p.add_argument("--youngs-modulus", type=float, default=constants.POLYPROPYLENE_YOUNGS_MODULUS,
-                   help="Young's modulus E [Pa] (default 1.3e9, polypropylene)")
+    p.add_argument("--modulus-gpa", type=float,
+                   help=f"Young's modulus E [GPa] (default {constants.POLYPROPYLENE_YOUNGS_MODULUS / 1e9:g}, "
+                        f"polypropylene)")
+    p.add_argument("--youngs-modulus", type=float, metavar="PA",
+                   help="deprecated alias of --modulus-gpa, in Pa")
     p.add_argument("--density", type=float, default=constants.POLYPROPYLENE_DENSITY,
                    help="feather density [kg/m^3] (default 905, polypropylene)")
     p.add_argument("--elements", type=int, default=10, help="rigid elements N >= 2 (default 10)")
@@ -36,8 +42,18 @@ def _add_feather_flags(p: argparse.ArgumentParser, media=tuple(MEDIA)) -> None:
 
 def _feather(args) -> FeatherParams:
     return FeatherParams.from_mm(args.width_mm, args.length_mm, args.thickness_mm,
-                                 youngs_modulus=args.youngs_modulus, density=args.density,
+                                 youngs_modulus=_youngs_modulus(args), density=args.density,
                                  elements=args.elements, damping_time=getattr(args, "damping_time", 0.0))
+
+
+def _youngs_modulus(args) -> float:
+    """E [Pa] from --modulus-gpa [GPa], or from the deprecated --youngs-modulus [Pa] with a warning."""
+    if args.youngs_modulus is None:
+        return constants.POLYPROPYLENE_YOUNGS_MODULUS if args.modulus_gpa is None else args.modulus_gpa * 1e9
+    if args.modulus_gpa is not None:
+        raise ValueError("give either --modulus-gpa or the deprecated --youngs-modulus, not both")
+    log.warning("--youngs-modulus [Pa] is deprecated; use --modulus-gpa %g", args.youngs_modulus / 1e9)
+    return args.youngs_modulus
 
 
 def _medium(args):
