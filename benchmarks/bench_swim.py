@@ -18,7 +18,7 @@ from scipy.integrate import solve_ivp
 
 from featherstar.robot import Configuration, paper_robot
 from featherstar.swim import SwimOptions, swim
-from featherstar.swim import kernel
+from featherstar.swim import kernel, layout
 from featherstar.swim.simulate import STARTS, _setup, _tables
 
 
@@ -38,8 +38,7 @@ def baseline(config, opts):
     y0[3:7] = STARTS["horizontal"]
 
     def f(t, y):
-        return kernel.rhs(y, t, 0, a["body"], a["M"], a["Minv"], a["pos"], a["centre"], a["normal"], a["radial"],
-                          a["cdrag"], a["layer"], a["on"], a["fz"], a["fx"], a["nsamp"], a["period"])
+        return kernel.rhs(y, t, layout.MODE_FREE, a)
 
     max_step = np.inf if opts.thrust == "mean" else float(tables["period"].min()) / 20
     sol = solve_ivp(f, (0, opts.duration), y0, rtol=1e-6, atol=1e-9, max_step=max_step)

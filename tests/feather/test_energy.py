@@ -13,7 +13,7 @@ import pytest
 from featherstar.feather import FeatherParams, SimulationOptions
 from featherstar.feather import kernel
 from featherstar.feather.linear import highest_frequency
-from featherstar.feather.simulate import _param_row
+from featherstar.feather.simulate import kernel_inputs
 from featherstar.hydro import VACUUM, WATER, ConstantDrag
 from featherstar.stroke import Stroke
 
@@ -54,7 +54,7 @@ def energy(y, f: FeatherParams, medium, added_mass: bool, g: float = 9.80665) ->
 
 def run_free(f, medium, duration, added_mass=True, gravity=9.80665, start=None, fraction=0.3):
     opts = SimulationOptions(medium=medium, drag=ConstantDrag(0.0, 0.0), added_mass=added_mass, gravity=gravity)
-    p, table = _param_row(f, Stroke(0.5, 0.5, 0.0, amplitude=0.0), opts)
+    p, table = kernel_inputs(f, Stroke(0.5, 0.5, 0.0, amplitude=0.0), opts)
     n = f.elements
     dt = fraction * 2.83 / highest_frequency(f, medium, added_mass)
     y = np.zeros(2 * n + 2)

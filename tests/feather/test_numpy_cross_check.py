@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from featherstar.feather import FeatherParams, SimulationOptions, kernel
-from featherstar.feather.simulate import _param_row
+from featherstar.feather.simulate import kernel_inputs
 from featherstar.hydro import AIR, VACUUM, WATER, ConstantDrag, FlatPlateDrag
 from featherstar.stroke import Stroke
 
@@ -31,7 +31,7 @@ def test_kernel_matches_numpy_right_hand_side(medium, drag, n):
     f = FeatherParams(0.03, 0.11, elements=n)
     s = Stroke.from_deg(0.2, 0.4, 0.1)
     model = baseline.NumpyFeather(f, s, medium=medium, drag=drag)
-    p, table = _param_row(f, s, SimulationOptions(medium=medium, drag=drag))
+    p, table = kernel_inputs(f, s, SimulationOptions(medium=medium, drag=drag))
     rng = np.random.default_rng(1234 + n)
     for _ in range(5):
         y = np.concatenate([rng.normal(0, 0.5, n), rng.normal(0, 4, n), [0.0, 0.0]])

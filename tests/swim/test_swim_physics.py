@@ -8,7 +8,7 @@ import pytest
 from featherstar import constants
 from featherstar.robot import Configuration, paper_robot
 from featherstar.swim import Event, SwimOptions, summary, swim
-from featherstar.swim import kernel
+from featherstar.swim import kernel, layout
 from featherstar.swim.model import feather_arrays, mass_properties
 
 ROBOT = paper_robot().with_layer_thrusts([0.02, 0.02])     # 20 mN per feather, from the robot file
@@ -78,12 +78,11 @@ def test_torque_free_body_conserves_energy_and_impulses(attached):
     y = np.zeros(13)
     y[3] = 1.0
     y[7:13] = [0.01, -0.02, 0.005, 0.4, -0.3, 0.9]
-    b = np.concatenate([[mp.mass, mp.mass, 9.80665], NEUTRAL, np.zeros(12)])    # weight = buoyancy
+    b = layout.pack_body(mp.mass, mp.mass, 9.80665, NEUTRAL, np.zeros(6), np.zeros(6))    # weight = buoyancy
     tab = np.zeros((2, 1))
-    out, yf, _, flag = kernel.integrate(y, 0.0, 4000, 0.005, 100, 0, b, mp.M, np.linalg.inv(mp.M), f.root, f.centre,
-                                        f.normal, f.radial, np.zeros((len(f.drag), 2)), f.layer,
-                                        np.zeros(2, dtype=np.int64), tab,
-                                        tab, np.ones(2, dtype=np.int64), np.ones(2), np.full(3, -np.inf),
+    data = layout.pack(b, mp.M, f.root, f.centre, f.normal, f.radial, np.zeros((len(f.drag), 2)), f.layer,
+                       np.zeros(2), tab, tab, np.ones(2), np.ones(2))
+    out, yf, _, flag = kernel.integrate(y, 0.0, 4000, 0.005, 100, layout.MODE_FREE, data, np.full(3, -np.inf),
                                         np.full(3, np.inf), 0.1)
     assert flag == 0
     nu0, nu1 = y[7:13], yf[7:13]
@@ -205,8 +204,7 @@ def _force_at_rest(config, y=None, on=None):
         y = np.zeros(13)
         y[3] = 1.0
     F = np.zeros(6)
-    kernel.body_force(y, 0.0, a["body"], a["M"], a["pos"], a["centre"], a["normal"], a["radial"], a["cdrag"],
-                      a["layer"], a["on"], a["fz"], a["fx"], a["nsamp"], a["period"], F)
+    kernel.body_force(y, 0.0, a, F)
     return F
 
 
@@ -260,13 +258,12 @@ def test_rod_start_accelerates_the_body_and_the_face_on_feather_added_mass():
 
 
 def _free_body(M_diag, zb=0.0):
-    """Kernel arguments of a body without feathers or damping: mass 1 kg, neutrally buoyant."""
-    b = np.concatenate([[1.0, 1.0, constants.GRAVITY], [0.0, 0.0, zb], np.zeros(12)])
-    M = np.diag(M_diag)
+    """Kernel inputs of a body without feathers or damping: mass 1 kg, neutrally buoyant."""
+    b = layout.pack_body(1.0, 1.0, constants.GRAVITY, [0.0, 0.0, zb], np.zeros(6), np.zeros(6))
     z3 = np.zeros((0, 3))
     tab = np.zeros((1, 1))
-    return (b, M, np.linalg.inv(M), z3, z3, z3, z3, np.zeros((0, 2)), np.zeros(0, dtype=np.int64),
-            np.zeros(1, dtype=np.int64), tab, tab, np.ones(1, dtype=np.int64), np.ones(1))
+    return layout.pack(b, np.diag(M_diag), z3, z3, z3, z3, np.zeros((0, 2)), np.zeros(0), np.zeros(1), tab, tab,
+                       np.ones(1), np.ones(1))
 
 
 @pytest.mark.validation
@@ -282,7 +279,7 @@ def test_quaternion_spin_about_a_principal_axis_is_a_right_multiplied_rotation()
     x, yq, z, w = q0.as_quat()
     y[3:7] = [w, x, yq, z]
     y[12] = 0.8
-    out, yf, tf, flag = kernel.integrate(y, 0.0, 2000, 0.005, 2000, 0, *args, np.full(3, -np.inf),
+    out, yf, tf, flag = kernel.integrate(y, 0.0, 2000, 0.005, 2000, layout.MODE_FREE, args, np.full(3, -np.inf),
                                          np.full(3, np.inf), 0.1)
     expect = (q0 * Rotation.from_rotvec([0.0, 0.0, 0.8 * tf])).as_matrix()
     assert flag == 0 and tf == pytest.approx(10.0)
@@ -301,7 +298,7 @@ def test_buoyancy_above_the_centre_of_gravity_is_a_pendulum():
     args = _free_body([1.5, 1.5, 1.5, Mpp, 3e-3, 1e-3], zb)
     y = np.zeros(13)
     y[3:7] = [np.cos(phi0 / 2), np.sin(phi0 / 2), 0.0, 0.0]
-    out, yf, tf, flag = kernel.integrate(y, 0.0, 5000, 0.001, 50, 0, *args, np.full(3, -np.inf),
+    out, yf, tf, flag = kernel.integrate(y, 0.0, 5000, 0.001, 50, layout.MODE_FREE, args, np.full(3, -np.inf),
                                          np.full(3, np.inf), 0.1)
     t = out[:, 0]
     phi = 2 * np.arctan2(out[:, 5], out[:, 4])
@@ -333,8 +330,7 @@ def test_kernel_equals_the_consistent_euler_angle_model_without_feathers():
         x = rng.normal(size=12) * 0.5
         qx, qy, qz, qw = Rotation.from_euler("ZYX", x[[5, 4, 3]]).as_quat()
         y = np.concatenate([x[:3], [qw, qx, qy, qz], x[6:]])
-        dy = kernel.rhs(y, 0.0, 0, a["body"], a["M"], a["Minv"], a["pos"], a["centre"], a["normal"], a["radial"],
-                        a["cdrag"], a["layer"], a["on"], a["fz"], a["fx"], a["nsamp"], a["period"])
+        dy = kernel.rhs(y, 0.0, layout.MODE_FREE, a)
         dx = dynamics(x, np.zeros(6), same, "consistent")
         assert np.allclose(dy[7:], dx[6:], rtol=1e-12, atol=1e-13)
         assert np.allclose(dy[:3], dx[:3], rtol=1e-12, atol=1e-15)

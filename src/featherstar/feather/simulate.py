@@ -6,13 +6,15 @@ root force, thrust, torque and shape over time with per-cycle means. Lists of fe
 strokes (broadcast against each other) run as one parallel batch with a leading ``design`` axis;
 a batched result equals the one-at-a-time result.
 
-Time step: the largest of the chain's natural frequencies, omega_max, bounds RK4's stable step
-(|h omega| < 2.83); we take h <= 0.6 * 2.83 / omega_max (a margin for large deflections, which
-change the mass matrix), h <= min(rise, fall) / 40 so every ramp is resolved, and a whole number
-of steps in each of the stroke's four segments, so that every jump of the root acceleration
-falls on a step boundary (RK4 keeps its order) and cycle means are exact quadratures; with structural damping also
-h <= 0.6 * 2.78 / (damping_time omega_max^2), the real-axis limit of its overdamped modes. ``dt_scale`` shrinks h further for
-convergence studies.
+Time step (``time_step``): the largest of the chain's natural frequencies, omega_max, bounds
+RK4's stable step (|h omega| < rk4.IMAGINARY_AXIS_LIMIT = 2.83); we take
+h <= STABILITY_FRACTION * 2.83 / omega_max (a margin for large deflections, which change the mass
+matrix), h <= min(rise, fall) / STEPS_PER_RAMP so every ramp is resolved, and with structural
+damping also h <= STABILITY_FRACTION * 2.78 / (damping_time omega_max^2), the real-axis limit
+(rk4.REAL_AXIS_LIMIT) of its overdamped modes. ``dt_scale`` shrinks h further for convergence
+studies. Each of the stroke's four segments then gets a whole number of steps
+(``rk4.segment_steps``), so that every jump of the root acceleration falls on a step boundary
+(RK4 keeps its order) and cycle means are exact quadratures.
 """
 
 from __future__ import annotations
@@ -27,13 +29,15 @@ import xarray as xr
 
 from featherstar import constants
 from featherstar.errors import SimulationDiverged, require_int_at_least, require_positive
-from featherstar.feather import kernel
+from featherstar.feather import kernel, layout
 from featherstar.feather.linear import (
     element_added_mass, element_mass, element_net_weight, highest_frequency, joint_stiffness,
 )
 from featherstar.feather.params import FeatherParams
 from featherstar.feather.statics import node_positions, static_equilibrium
-from featherstar.hydro.drag import TABLE_POINTS, DragModel, KIND_TABLE, default_drag
+from featherstar.hydro.drag import DragModel, default_drag
+from featherstar.hydro.drag_kernel import KIND_TABLE, TABLE_POINTS
+from featherstar.integrate import rk4
 from featherstar.hydro.medium import WATER, Medium
 from featherstar.stroke import ServoModel, Stroke, stroke_angle
 
@@ -42,7 +46,8 @@ log = logging.getLogger(__name__)
 #: Changes whenever a change to the model changes results (part of every stored design's key).
 MODEL_VERSION = "feather-chain-5"  # 4: linear ramps' corner impulses; 5: added mass on d(v.n)/dt
 
-#: RK4's stability limit on the imaginary axis is 2.83; the margin covers large deflections.
+#: Fraction of RK4's stability limits taken (``featherstar.integrate.rk4``); the margin covers
+#: large deflections, which change the mass matrix.
 STABILITY_FRACTION = 0.6
 #: Time steps per ramp (rise, fall) at least.
 STEPS_PER_RAMP = 40
@@ -82,16 +87,19 @@ class SimulationOptions:
             raise ValueError(f"time-step scale must be in (0, 1], got {self.dt_scale!r}")
 
 
+def time_step(feather: FeatherParams, stroke: Stroke, opts: SimulationOptions) -> float:
+    """The largest RK4 step [s] of one design, before whole steps per segment (module docstring)."""
+    omega = highest_frequency(feather, opts.medium, opts.added_mass)
+    h = min(STABILITY_FRACTION * rk4.IMAGINARY_AXIS_LIMIT / omega, min(stroke.rise, stroke.fall) / STEPS_PER_RAMP)
+    if feather.damping_time > 0:
+        # Overdamped high modes have real eigenvalues near -damping_time * omega^2.
+        h = min(h, STABILITY_FRACTION * rk4.REAL_AXIS_LIMIT / (feather.damping_time * omega**2))
+    return h * opts.dt_scale
+
+
 def _steps(feather: FeatherParams, stroke: Stroke, opts: SimulationOptions) -> tuple[int, int, int]:
     """Steps in the rise, in each hold and in the fall of one design's period."""
-    omega = highest_frequency(feather, opts.medium, opts.added_mass)
-    h = min(STABILITY_FRACTION * 2.83 / omega, min(stroke.rise, stroke.fall) / STEPS_PER_RAMP)
-    if feather.damping_time > 0:
-        # Overdamped high modes have real eigenvalues near -damping_time * omega^2; RK4's real
-        # stability limit is 2.78.
-        h = min(h, STABILITY_FRACTION * 2.78 / (feather.damping_time * omega**2))
-    h *= opts.dt_scale
-    counts = [math.ceil(T / h) if T > 0 else 0 for T in (stroke.rise, stroke.hold, stroke.fall)]
+    counts = rk4.segment_steps((stroke.rise, stroke.hold, stroke.fall), time_step(feather, stroke, opts))
     per_period = counts[0] + 2 * counts[1] + counts[2]
     if per_period < opts.samples_per_cycle:  # at least one step per output sample
         scale = math.ceil(opts.samples_per_cycle / per_period)
@@ -99,28 +107,32 @@ def _steps(feather: FeatherParams, stroke: Stroke, opts: SimulationOptions) -> t
     return counts[0], counts[1], counts[2]
 
 
-def _param_row(feather: FeatherParams, stroke: Stroke, opts: SimulationOptions) -> tuple[np.ndarray, np.ndarray]:
+def kernel_inputs(feather: FeatherParams, stroke: Stroke, opts: SimulationOptions) -> tuple[np.ndarray, np.ndarray]:
+    """One design's kernel row (N_PARAMS,) (``featherstar.feather.layout``) and its drag table
+    (2, TABLE_POINTS) (zeros unless the drag model is a table)."""
     medium = opts.medium
     drag = (opts.drag or default_drag()).kernel_form(feather.width, feather.length)
     n_rise, n_hold, n_fall = _steps(feather, stroke, opts)
-    p = np.zeros(kernel.N_PARAMS)
-    p[kernel.P_LE] = feather.element_length
-    p[kernel.P_M] = element_mass(feather)
-    p[kernel.P_MA] = element_added_mass(feather, medium, opts.added_mass)
-    p[kernel.P_WNET] = element_net_weight(feather, medium, opts.gravity)
-    p[kernel.P_K] = joint_stiffness(feather)[0]
-    p[kernel.P_ETA] = feather.damping_time
-    p[kernel.P_RHO] = medium.density
-    p[kernel.P_WIDTH] = feather.width
-    p[kernel.P_NU] = medium.kinematic_viscosity if medium.kinematic_viscosity > 0 else 1.0
-    p[kernel.P_DKIND] = drag.kind
-    p[kernel.P_CN0], p[kernel.P_CN1], p[kernel.P_CT0], p[kernel.P_CT1] = drag.cn0, drag.cn1, drag.ct0, drag.ct1
-    p[kernel.P_RISE:kernel.P_SHAPE + 1] = stroke.as_array()
-    if opts.servo is not None:
-        p[kernel.P_SERVO] = 1.0
-        p[kernel.P_W0], p[kernel.P_TSTALL], p[kernel.P_BW] = opts.servo.as_array()
-    p[kernel.P_NRISE], p[kernel.P_NHOLD], p[kernel.P_NFALL] = n_rise, n_hold, n_fall
-    p[kernel.P_CYCLES] = opts.cycles
+    servo = opts.servo
+    p = layout.pack(
+        element_length=feather.element_length,
+        element_mass=element_mass(feather),
+        element_added_mass=element_added_mass(feather, medium, opts.added_mass),
+        element_net_weight=element_net_weight(feather, medium, opts.gravity),
+        joint_stiffness=joint_stiffness(feather)[0],
+        damping_time=feather.damping_time,
+        fluid_density=medium.density,
+        width=feather.width,
+        kinematic_viscosity=medium.kinematic_viscosity if medium.kinematic_viscosity > 0 else 1.0,
+        drag_kind=drag.kind, cn0=drag.cn0, cn1=drag.cn1, ct0=drag.ct0, ct1=drag.ct1,
+        rise=stroke.rise, fall=stroke.fall, hold=stroke.hold, amplitude=stroke.amplitude, shape=stroke.shape_code,
+        servo=layout.SERVO_OFF if servo is None else layout.SERVO_ON,
+        servo_no_load_speed=0.0 if servo is None else servo.no_load_speed,
+        servo_stall_torque=0.0 if servo is None else servo.stall_torque,
+        servo_bandwidth=0.0 if servo is None else servo.bandwidth,
+        rise_steps=n_rise, hold_steps=n_hold, fall_steps=n_fall,
+        cycles=opts.cycles,
+    )
     table = drag.table if drag.kind == KIND_TABLE else np.zeros((2, TABLE_POINTS))
     return p, table
 
@@ -152,19 +164,19 @@ def run_kernel(feathers: Sequence[FeatherParams], strokes: Sequence[Stroke], opt
     rows, tables, y0, dts = [], [], [], []
     servo = opts.servo is not None
     for f, s in zip(feathers, strokes):
-        p, table = _param_row(f, s, opts)
+        p, table = kernel_inputs(f, s, opts)
         rows.append(p)
         tables.append(table)
-        dts.append(max(s.rise / p[kernel.P_NRISE], s.fall / p[kernel.P_NFALL]))
+        dts.append(max(s.rise / p[layout.P_NRISE], s.fall / p[layout.P_NFALL]))
         shape = static_equilibrium(f, opts.medium, 0.0, opts.gravity)
-        state = np.zeros(2 * n + (1 if servo else 0) + 2)
+        state = np.zeros(layout.state_size(n, servo))
         state[:n] = shape.angles
         y0.append(state)
     params = np.ascontiguousarray(rows)
     tables = np.ascontiguousarray(tables)
     count = len(rows)
     total_samples = opts.cycles * opts.samples_per_cycle
-    samples = np.zeros((count, total_samples, kernel.N_OUT))
+    samples = np.zeros((count, total_samples, layout.N_OUT))
     cycle_thrust = np.zeros((count, opts.cycles))
     cycle_power = np.zeros((count, opts.cycles))
     shapes = np.zeros((count, opts.samples_per_cycle, n))
@@ -228,19 +240,19 @@ def _to_dataset(fl: list[FeatherParams], sl: list[Stroke], opts: SimulationOptio
     nmax = max(f.elements for f in fl)
     samples = np.stack([r["samples"] for r in raw])
     periods = np.array([s.period for s in sl])
-    time = samples[:, :, kernel.OUT_TIME]
+    time = samples[:, :, layout.OUT_TIME]
     phase = time / periods[:, None]
     shape = np.full((count, s_per, nmax + 2, 2), np.nan)
     commanded = np.empty((count, total))
     for d, (f, s, r) in enumerate(zip(fl, sl, raw)):
-        root = r["samples"][total - s_per:, kernel.OUT_ANGLE]
+        root = r["samples"][total - s_per:, layout.OUT_ANGLE]
         shape[d, :, : f.elements + 2] = node_positions(r["shapes"], f.element_length, root)
         commanded[d] = stroke_angle(s, time[d])
     cycle_thrust = np.stack([r["cycle_thrust"] for r in raw])
     cycle_power = np.stack([r["cycle_power"] for r in raw])
     last = slice(total - s_per, total)
     static_fz = np.array([-f.elements * element_net_weight(f, opts.medium, opts.gravity) for f in fl])
-    dyn = samples[:, last, kernel.OUT_FX] ** 2 + (samples[:, last, kernel.OUT_FZ] - static_fz[:, None]) ** 2
+    dyn = samples[:, last, layout.OUT_FX] ** 2 + (samples[:, last, layout.OUT_FZ] - static_fz[:, None]) ** 2
     mean_thrust = cycle_thrust[:, -1]
     if opts.cycles >= 2:
         prev = cycle_thrust[:, -2]
@@ -251,20 +263,20 @@ def _to_dataset(fl: list[FeatherParams], sl: list[Stroke], opts: SimulationOptio
     design = np.arange(count)
     ds = xr.Dataset(
         data_vars=dict(
-            root_force=(("design", "sample", "axis"), samples[:, :, [kernel.OUT_FX, kernel.OUT_FZ]],
+            root_force=(("design", "sample", "axis"), samples[:, :, [layout.OUT_FX, layout.OUT_FZ]],
                         {"units": "N", "long_name": "force of the feather on its root"}),
-            thrust=(("design", "sample"), samples[:, :, kernel.OUT_THRUST],
+            thrust=(("design", "sample"), samples[:, :, layout.OUT_THRUST],
                     {"units": "N", "long_name": "upward root force less the static net weight"}),
-            root_torque=(("design", "sample"), samples[:, :, kernel.OUT_TORQUE],
+            root_torque=(("design", "sample"), samples[:, :, layout.OUT_TORQUE],
                          {"units": "N m", "long_name": "actuator torque on the feather"}),
-            root_angle=(("design", "sample"), samples[:, :, kernel.OUT_ANGLE], {"units": "rad"}),
+            root_angle=(("design", "sample"), samples[:, :, layout.OUT_ANGLE], {"units": "rad"}),
             commanded_angle=(("design", "sample"), commanded, {"units": "rad"}),
             cycle_mean_thrust=(("design", "cycle"), cycle_thrust, {"units": "N"}),
             cycle_mean_servo_power=(("design", "cycle"), cycle_power, {"units": "W"}),
             mean_thrust=(("design",), mean_thrust, {"units": "N", "long_name": "mean thrust of the last cycle"}),
             periodic=(("design",), periodic, {"long_name": "last two cycle means within 1 %"}),
             peak_force=(("design",), np.sqrt(dyn.max(axis=1)), {"units": "N"}),
-            peak_thrust=(("design",), samples[:, last, kernel.OUT_THRUST].max(axis=1), {"units": "N"}),
+            peak_thrust=(("design",), samples[:, last, layout.OUT_THRUST].max(axis=1), {"units": "N"}),
             mean_servo_power=(("design",), cycle_power[:, -1], {"units": "W"}),
             shape=(("design", "frame", "node", "axis"), shape, {"units": "m", "long_name": "node positions, last cycle"}),
             time_step=(("design",), np.array([r["dts"] for r in raw]), {"units": "s", "long_name": "largest RK4 step"}),

@@ -11,7 +11,8 @@ a pluggable model of the component's Reynolds number Re = |U_c| w / nu (w the fe
 
 Each model reduces, for the compiled kernel, to ``coefficients_for(width, length, nu)``: either
 the power law C = c0 + c1 / sqrt(Re) (exact for the constant and flat-plate models) or a table
-of C against log10(Re) on a uniform grid.
+of C against log10(Re) on a uniform grid (``featherstar.hydro.drag_kernel``, which also
+evaluates them in compiled code).
 """
 
 from __future__ import annotations
@@ -23,15 +24,9 @@ from pathlib import Path
 
 import numpy as np
 
+from featherstar.constants import WATER_KINEMATIC_VISCOSITY
 from featherstar.errors import require_nonnegative, require_positive
-
-#: Uniform log10(Re) grid on which tables are resampled for the kernel (0.01 decade steps).
-TABLE_LOG10_RE_MIN = -3.0
-TABLE_LOG10_RE_MAX = 7.0
-TABLE_POINTS = 1001
-
-KIND_POWER_LAW = 0
-KIND_TABLE = 1
+from featherstar.hydro.drag_kernel import KIND_POWER_LAW, KIND_TABLE, table_grid
 
 # Hoerner, "Fluid-Dynamic Drag" (1965), ch. 3, fig. 22: normal-drag coefficient of rectangular
 # flat plates at high Re against aspect ratio (span / chord); 1.17-1.18 for a square plate,
@@ -80,7 +75,7 @@ class DragModel:
         re_t = np.maximum(np.asarray(re_tangential, float), 1e-300)
         if k.kind == KIND_POWER_LAW:
             return k.cn0 + k.cn1 / np.sqrt(re_n), k.ct0 + k.ct1 / np.sqrt(re_t)
-        grid = np.linspace(TABLE_LOG10_RE_MIN, TABLE_LOG10_RE_MAX, TABLE_POINTS)
+        grid = table_grid()
         return (np.interp(np.log10(re_n), grid, k.table[0]), np.interp(np.log10(re_t), grid, k.table[1]))
 
 
@@ -142,7 +137,7 @@ class TableDrag(DragModel):
     cn: tuple
     ct: tuple
     by: str = "re"
-    kinematic_viscosity: float = 1.004e-6
+    kinematic_viscosity: float = WATER_KINEMATIC_VISCOSITY
 
     def __post_init__(self) -> None:
         x, cn, ct = (np.asarray(v, float) for v in (self.abscissa, self.cn, self.ct))
@@ -159,7 +154,7 @@ class TableDrag(DragModel):
             raise ValueError(f"drag table abscissa kind must be 're' or 'velocity', got {self.by!r}")
 
     @classmethod
-    def from_csv(cls, path: str | Path, kinematic_viscosity: float = 1.004e-6) -> "TableDrag":
+    def from_csv(cls, path: str | Path, kinematic_viscosity: float = WATER_KINEMATIC_VISCOSITY) -> "TableDrag":
         """Read a CSV with a header: first column ``re`` or ``velocity_m_s``, then ``cn`` and ``ct``
         (``ct`` optional, 0 if absent)."""
         path = Path(path)
@@ -190,7 +185,7 @@ class TableDrag(DragModel):
     def kernel_form(self, width: float, length: float) -> KernelDrag:
         x = np.asarray(self.abscissa, float)
         re = x * width / self.kinematic_viscosity if self.by == "velocity" else x
-        grid = np.linspace(TABLE_LOG10_RE_MIN, TABLE_LOG10_RE_MAX, TABLE_POINTS)
+        grid = table_grid()
         table = np.vstack([np.interp(grid, np.log10(re), np.asarray(self.cn, float)),
                            np.interp(grid, np.log10(re), np.asarray(self.ct, float))])
         return KernelDrag(KIND_TABLE, table=table)

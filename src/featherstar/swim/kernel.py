@@ -1,8 +1,8 @@
-"""Compiled right-hand side and fixed-step RK4 integrator of the swimming robot.
+"""Compiled right-hand side of the swimming robot and its fixed-step RK4 run.
 
-State y (13,): world position [m] (3), unit quaternion q = [w, x, y, z] body -> world (4),
-body linear velocity [m/s] (3), body angular velocity [rad/s] (3). Rod mode (mode 1) uses the
-same layout with the attitude frozen and the velocity constrained to the rod (world z).
+State y (13,) and inputs: ``featherstar.swim.layout`` (``SwimInputs``, the body vector, the mode
+codes). Rod mode (MODE_ROD) uses the same state with the attitude frozen and the velocity
+constrained to the rod (world z). Steps: ``featherstar.integrate.rk4``.
 
 Forces, body frame: weight m g at the centre of gravity (origin), buoyancy m_w g at r_b, body
 damping (linear + quadratic, diagonal), Kirchhoff/Coriolis terms of the full 6 x 6 mass matrix
@@ -20,6 +20,11 @@ import math
 
 import numba
 import numpy as np
+
+from featherstar.integrate.rk4 import K1, N_WORK_ROWS, make_step
+from featherstar.swim.layout import (
+    B_BUOYANCY_CENTRE, B_DISPLACED_MASS, B_GRAVITY, B_LINEAR_DAMPING, B_MASS, B_QUADRATIC_DAMPING, MODE_ROD, N_STATE,
+)
 
 STOP_NONE = 0
 STOP_WALL = 1
@@ -57,27 +62,30 @@ def _table(tab, n, period, t):
 
 
 @numba.njit(cache=True)
-def body_force(y, t, body, M, pos, centre, normal, radial, cdrag, layer, on, fz, fx, nsamp, period, F):
-    """Body-frame generalised force at state y, time t, written into F (6,) (module docstring)."""
+def body_force(y, t, data, F):
+    """Body-frame generalised force at state y, time t [s] for inputs data (SwimInputs), written
+    into F (6,) [N, N m] (module docstring)."""
+    body, M, pos, centre, normal, radial = data.body, data.M, data.pos, data.centre, data.normal, data.radial
+    cdrag, layer, on, fz, fx, nsamp, period = data.cdrag, data.layer, data.on, data.fz, data.fx, data.nsamp, data.period
     qw, qx, qy, qz = y[3], y[4], y[5], y[6]
     # third row of R (world z in body coordinates); "down" is its negative
     r20 = 2 * (qx * qz - qw * qy)
     r21 = 2 * (qy * qz + qw * qx)
     r22 = 1 - 2 * (qx * qx + qy * qy)
     u, v, w, p, q, r = y[7], y[8], y[9], y[10], y[11], y[12]
-    m, mw, g = body[0], body[1], body[2]
+    m, mw, g = body[B_MASS], body[B_DISPLACED_MASS], body[B_GRAVITY]
     net = (mw - m) * g                                   # buoyancy minus weight, along world +z
     F[0] = net * r20
     F[1] = net * r21
     F[2] = net * r22
     bx, by, bz = mw * g * r20, mw * g * r21, mw * g * r22   # buoyancy in the body frame
-    rbx, rby, rbz = body[3], body[4], body[5]
+    rbx, rby, rbz = body[B_BUOYANCY_CENTRE], body[B_BUOYANCY_CENTRE + 1], body[B_BUOYANCY_CENTRE + 2]
     F[3] = rby * bz - rbz * by
     F[4] = rbz * bx - rbx * bz
     F[5] = rbx * by - rby * bx
     for k in range(6):
         nk = y[7 + k]
-        F[k] -= (body[6 + k] + body[12 + k] * abs(nk)) * nk
+        F[k] -= (body[B_LINEAR_DAMPING + k] + body[B_QUADRATIC_DAMPING + k] * abs(nk)) * nk
     for k in range(pos.shape[0]):
         cx, cy, cz = centre[k, 0], centre[k, 1], centre[k, 2]
         nx, ny, nz = normal[k, 0], normal[k, 1], normal[k, 2]
@@ -123,13 +131,14 @@ def body_force(y, t, body, M, pos, centre, normal, radial, cdrag, layer, on, fz,
 
 
 @numba.njit(cache=True)
-def rhs_into(y, t, mode, body, M, Minv, pos, centre, normal, radial, cdrag, layer, on, fz, fx, nsamp, period, dy, F):
-    """dy/dt (13,) written into ``dy``; F (6,) is scratch."""
-    body_force(y, t, body, M, pos, centre, normal, radial, cdrag, layer, on, fz, fx, nsamp, period, F)
-    for i in range(13):
+def rhs_into(y, t, mode, data, dy, F):
+    """dy/dt (N_STATE,) written into ``dy`` for mode MODE_FREE or MODE_ROD; F (6,) is scratch."""
+    body_force(y, t, data, F)
+    M, Minv = data.M, data.Minv
+    for i in range(N_STATE):
         dy[i] = 0.0
     qw, qx, qy, qz = y[3], y[4], y[5], y[6]
-    if mode == 1:
+    if mode == MODE_ROD:
         # rod: nu = e s, e = world z in body coordinates, w = 0
         e0 = 2 * (qx * qz - qw * qy)
         e1 = 2 * (qy * qz + qw * qx)
@@ -163,57 +172,46 @@ def rhs_into(y, t, mode, body, M, Minv, pos, centre, normal, radial, cdrag, laye
 
 
 @numba.njit(cache=True)
-def rhs(y, t, mode, body, M, Minv, pos, centre, normal, radial, cdrag, layer, on, fz, fx, nsamp, period):
-    """dy/dt (13,) (allocating form, for callers outside the integrator)."""
-    dy = np.zeros(13)
+def rhs(y, t, mode, data):
+    """dy/dt (N_STATE,) (allocating form, for callers outside the integrator)."""
+    dy = np.zeros(N_STATE)
     F = np.zeros(6)
-    rhs_into(y, t, mode, body, M, Minv, pos, centre, normal, radial, cdrag, layer, on, fz, fx, nsamp, period, dy, F)
+    rhs_into(y, t, mode, data, dy, F)
     return dy
 
 
-@numba.njit(cache=True)
-def integrate(y0, t0, steps, dt, stride, mode, body, M, Minv, pos, centre, normal, radial, cdrag, layer, on, fz,
-              fx, nsamp, period, lo, hi, radius):
-    """RK4 from t0 for ``steps`` steps of dt; sample every ``stride`` steps.
+@numba.njit(cache=True, inline="always")
+def _derivative(t, y, dy, args):
+    """rhs_into in the integrator's form; args = (mode, data, F)."""
+    mode, data, F = args
+    rhs_into(y, t, mode, data, dy, F)
 
-    Stops early at a wall (any |position - bound| < radius, flag STOP_WALL), at the floor in rod
-    mode (STOP_FLOOR) or on non-finite values (STOP_DIVERGED). Returns (samples (k, 14) of
-    [t, y...], final y, final t, stop flag).
+
+_step = make_step(_derivative)
+
+
+@numba.njit(cache=True)
+def integrate(y0, t0, steps, dt, stride, mode, data, lo, hi, radius):
+    """RK4 from t0 [s] for ``steps`` steps of dt [s] with inputs data (SwimInputs); sample every
+    ``stride`` steps.
+
+    Stops early at a wall (any |position - bound| < radius [m], bounds lo, hi (3,) [m], flag
+    STOP_WALL), at the floor in rod mode (STOP_FLOOR) or on non-finite values (STOP_DIVERGED).
+    Returns (samples (k, 1 + N_STATE) of [t, y...], final y, final t, stop flag).
     """
     nout = steps // stride + 1
-    out = np.zeros((nout, 14))
+    out = np.zeros((nout, 1 + N_STATE))
     y = y0.copy()
     t = t0
     out[0, 0] = t
     out[0, 1:] = y
     k = 1
     flag = STOP_NONE
-    k1 = np.zeros(13)
-    k2 = np.zeros(13)
-    k3 = np.zeros(13)
-    k4 = np.zeros(13)
-    tmp = np.zeros(13)
-    F = np.zeros(6)
+    work = np.zeros((N_WORK_ROWS, N_STATE))
+    args = (mode, data, np.zeros(6))
     for i in range(steps):
-        rhs_into(y, t, mode, body, M, Minv, pos, centre, normal, radial, cdrag, layer, on, fz, fx, nsamp, period,
-                 k1, F)
-        for a in range(13):
-            tmp[a] = y[a] + 0.5 * dt * k1[a]
-        rhs_into(tmp, t + 0.5 * dt, mode, body, M, Minv, pos, centre, normal, radial, cdrag, layer, on, fz, fx,
-                 nsamp, period, k2, F)
-        for a in range(13):
-            tmp[a] = y[a] + 0.5 * dt * k2[a]
-        rhs_into(tmp, t + 0.5 * dt, mode, body, M, Minv, pos, centre, normal, radial, cdrag, layer, on, fz, fx,
-                 nsamp, period, k3, F)
-        for a in range(13):
-            tmp[a] = y[a] + dt * k3[a]
-        rhs_into(tmp, t + dt, mode, body, M, Minv, pos, centre, normal, radial, cdrag, layer, on, fz, fx, nsamp,
-                 period, k4, F)
-        finite = True
-        for a in range(13):
-            y[a] += dt / 6.0 * (k1[a] + 2 * k2[a] + 2 * k3[a] + k4[a])
-            if not math.isfinite(y[a]):
-                finite = False
+        _derivative(t, y, work[K1], args)
+        finite = _step(t, dt, y, work, args)
         t = t0 + (i + 1) * dt
         if not finite:
             flag = STOP_DIVERGED
@@ -223,7 +221,7 @@ def integrate(y0, t0, steps, dt, stride, mode, body, M, Minv, pos, centre, norma
                 y[a] /= qn
             for a in range(3):
                 if y[a] - radius < lo[a] or y[a] + radius > hi[a]:
-                    flag = STOP_FLOOR if (mode == 1 and a == 2) else STOP_WALL
+                    flag = STOP_FLOOR if (mode == MODE_ROD and a == 2) else STOP_WALL
         if flag != STOP_NONE or (i + 1) % stride == 0:
             if k < nout:
                 out[k, 0] = t

@@ -17,14 +17,14 @@ import xarray as xr
 from featherstar.constants import GRAVITY
 from featherstar.errors import SimulationDiverged, require_choice, require_positive
 from featherstar.robot.configuration import Configuration
-from featherstar.swim import kernel
+from featherstar.swim import kernel, layout
 from featherstar.swim.events import Event, validate_events
 from featherstar.swim.model import feather_arrays, mass_properties
 from featherstar.swim.thrust import THRUST_MODES, THRUST_SOURCES, layer_thrust
 
 log = logging.getLogger(__name__)
 
-MODES = ("free", "rod")
+MODES = tuple(layout.MODES)
 FEATHER_DRAG = ("quasi-steady", "flapping")
 STARTS = {"horizontal": (math.cos(math.pi / 4), 0.0, math.sin(math.pi / 4), 0.0),   # body z -> world +x
           "down": (0.0, 1.0, 0.0, 0.0),                                             # body z -> world -z
@@ -100,15 +100,15 @@ def robot_radius(config: Configuration) -> float:
     return max(s.radius + layer.feather_length for layer in config.robot.layers for s in layer.slots)
 
 
-def _setup(config: Configuration, on: np.ndarray, tables, flapping: bool = False) -> dict:
+def _setup(config: Configuration, on: np.ndarray, tables: dict, flapping: bool = False) -> layout.SwimInputs:
+    """The kernel's inputs for ``config`` with layers ``on`` (L,) bool and thrust ``tables`` (_tables)."""
     f = feather_arrays(config)
-    cdrag = np.ascontiguousarray(np.column_stack([f.drag, f.drag_linear if flapping else np.zeros_like(f.drag)]))
+    cdrag = np.column_stack([f.drag, f.drag_linear if flapping else np.zeros_like(f.drag)])
     mp = mass_properties(config, f)
     body = config.robot.body
-    b = np.concatenate([[mp.mass, mp.displaced_water_mass, GRAVITY], mp.buoyancy_centre,
-                        body.linear_damping, body.quadratic_damping])
-    return dict(body=b, M=mp.M, Minv=np.linalg.inv(mp.M), pos=f.root, centre=f.centre, normal=f.normal,
-                radial=f.radial, cdrag=cdrag, layer=f.layer, on=on.astype(np.int64), **tables)
+    b = layout.pack_body(mp.mass, mp.displaced_water_mass, GRAVITY, mp.buoyancy_centre, body.linear_damping,
+                         body.quadratic_damping)
+    return layout.pack(b, mp.M, f.root, f.centre, f.normal, f.radial, cdrag, f.layer, on, **tables)
 
 
 def _tables(config: Configuration, opts: SwimOptions) -> tuple[dict, list]:
@@ -151,7 +151,7 @@ def swim(config: Configuration, options: SwimOptions | None = None, events: list
         raise ValueError(f"swim duration {opts.duration} s is shorter than the time step {dt} s")
     tables, th = _tables(config, opts)
     stride = max(1, int(round(opts.sample_dt / dt)))
-    mode = 1 if opts.mode == "rod" else 0
+    mode = layout.MODES[opts.mode]
     start = opts.start or ("down" if opts.mode == "rod" else "horizontal")
     radius = robot_radius(config)
     if opts.tank is None:
@@ -162,8 +162,8 @@ def swim(config: Configuration, options: SwimOptions | None = None, events: list
         lo, hi = np.array([-lx / 2, -ly / 2, -lz]), np.array([lx / 2, ly / 2, 0.0])
         if 2 * radius >= min(lx, ly) or 2 * radius >= lz:
             raise ValueError(f"tank {list(opts.tank)} m is too small for a robot of radius {radius:.3f} m")
-        p0 = np.array([0.0, 0.0, -radius - 1e-3 if mode == 1 else -lz / 2])
-    y = np.zeros(13)
+        p0 = np.array([0.0, 0.0, -radius - 1e-3 if mode == layout.MODE_ROD else -lz / 2])
+    y = np.zeros(layout.N_STATE)
     y[0:3] = p0
     y[3:7] = STARTS[start]
     t = 0.0
@@ -175,9 +175,7 @@ def swim(config: Configuration, options: SwimOptions | None = None, events: list
         steps = int(round((t_end - t) / dt))
         if steps > 0:
             a = _setup(cur, on, tables, opts.feather_drag == "flapping")
-            out, y, t, stop = kernel.integrate(y, t, steps, dt, stride, mode, a["body"], a["M"], a["Minv"], a["pos"],
-                                               a["centre"], a["normal"], a["radial"], a["cdrag"], a["layer"], a["on"],
-                                               a["fz"], a["fx"], a["nsamp"], a["period"], lo, hi, radius)
+            out, y, t, stop = kernel.integrate(y, t, steps, dt, stride, mode, a, lo, hi, radius)
             samples.append(out if not samples else out[1:])
             attached_count.append(np.full(len(samples[-1]), cur.n_attached))
             if stop == kernel.STOP_DIVERGED:

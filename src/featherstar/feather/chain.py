@@ -1,0 +1,301 @@
+"""Compiled dynamics of the feather chain: its right-hand side for one design.
+
+Model (see docs/feather.md). The feather of N elements of length l_e is split at the middle of
+each element by a rotational spring k = EI / l_e ("spring in the middle of each element"): a
+rigid root half-element clamped to the actuator (angle phi), N - 1 full-length bodies and a
+half-length tip body. Each spring carries the curvature of the element around it, so the chain is
+the midpoint rule of beam theory: O(1/N^2) convergence and 0.5 % tip sag at N = 10 (the layout
+with joints at element ends and a 2EI/l_e clamp spring is the trapezoid rule, 1.0 %).
+
+Generalised coordinates are the absolute body angles theta_i (positive turns the tip down; body
+direction e_i = (cos, -sin), normal n_i = (-sin, -cos) in the (x, z) plane, z up). The root
+half-element's motion (angle phi, rate, acceleration) is prescribed. Per body: plastic mass m_i
+and rotary inertia m_i L_i^2/12; added mass m_a,i = rho_f pi (w/2)^2 L_i on the normal
+acceleration only, with its rotary part m_a,i L_i^2/12, both in the mass matrix; the normal
+acceleration is that of the body-frame normal velocity, d(v.n)/dt = a.n - theta' (v.e), whose
+second part is a velocity force (the fluid's force then does work -d/dt(m_a V_n^2/2)); net weight
+(rho_s - rho_f) V_i g; quadratic drag, normal at two Gauss points along the body (so a rotating
+body feels a drag moment) and longitudinal at its centre.
+
+Equations: M(theta) theta'' = Q with M_jk = sum_i B_ij B_ik n_j^T G_i n_k + delta_jk J_j,
+G_i = m_i I + m_a,i n_i n_i^T, B_ij = L_j (j < i), L_i / 2 (j = i); assembled in O(N^2) from
+suffix sums and solved by Cholesky. The root force (of the feather on its clamp) is
+sum_i (F_i - G_i a_i) over all bodies including the root half-element, and the actuator torque
+follows from the angular-momentum balance of the whole feather about the pivot.
+
+The parameter row and the state are laid out in ``featherstar.feather.layout``; the drag of each
+body comes from ``featherstar.hydro.drag_kernel``; ``featherstar.feather.kernel`` steps it.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+
+from featherstar.feather.layout import (
+    OUT_ANGLE, OUT_FX, OUT_FZ, OUT_RATE, OUT_THRUST, OUT_TORQUE, P_AMP, P_BW, P_CN0, P_CN1, P_CT0, P_CT1,
+    P_DKIND, P_ETA, P_FALL, P_K, P_LE, P_M, P_MA, P_NU, P_RHO, P_RISE, P_SERVO, P_SHAPE, P_TSTALL, P_W0,
+    P_WIDTH, P_WNET, SERVO_ON,
+)
+from featherstar.hydro.drag_kernel import element_drag
+from featherstar.stroke.profile import segment_angle_rate_acc
+
+# Work-array rows (w has shape (N_WORK, n)): per-body constants, then per-evaluation scratch.
+W_L, W_M, W_MA, W_J, W_WN = range(5)
+W_C, W_S, W_Q, W_RX, W_RZ, W_FX, W_FZ, W_BX, W_BZ, W_TAU, W_CX, W_CZ = range(5, 17)
+N_WORK = 17
+
+
+@numba.njit(cache=True)
+def body_constants(p, n, w):
+    """Fill w's per-body rows: lengths [m], masses, added masses [kg], inertia [kg m^2], weights [N].
+
+    Bodies 0..n-2 are full elements; body n-1 is the half-length tip (the root half-element is
+    clamped to the actuator and handled separately).
+    """
+    le = p[P_LE]
+    for i in range(n):
+        f = 0.5 if i == n - 1 else 1.0
+        w[W_L, i] = f * le
+        w[W_M, i] = f * p[P_M]
+        w[W_MA, i] = f * p[P_MA]
+        w[W_J, i] = (w[W_M, i] + w[W_MA, i]) * w[W_L, i] ** 2 / 12.0
+        w[W_WN, i] = f * p[P_WNET]
+
+
+@numba.njit(cache=True)
+def root_motion(seg, tloc, y, p, n):
+    """Root angle [rad], rate [rad/s] and acceleration [rad/s^2]: the stroke, or the servo's output."""
+    cmd, cmd_rate, cmd_acc = segment_angle_rate_acc(seg, tloc, p[P_RISE], p[P_FALL], p[P_AMP], int(p[P_SHAPE]))
+    if p[P_SERVO] != SERVO_ON:
+        return cmd, cmd_rate, cmd_acc
+    phi = y[2 * n]
+    desired = p[P_BW] * (cmd - phi)
+    # Load on the servo: the elastic moment of the first spring (see ServoModel).
+    load = p[P_K] * (phi - y[0])
+    opposing = load if desired >= 0.0 else -load
+    avail = p[P_W0] * (1.0 - max(opposing, 0.0) / p[P_TSTALL])
+    if avail < 0.0:
+        avail = 0.0
+    if desired > avail:
+        return phi, avail, 0.0
+    if desired < -avail:
+        return phi, -avail, 0.0
+    return phi, desired, p[P_BW] * (cmd_rate - desired)
+
+
+@numba.njit(cache=True)
+def project_forces(n, w, with_moments):
+    """w[W_Q] = generalised forces of the body forces w[W_RX], w[W_RZ] (suffix sums over the
+    outer bodies), plus the bodies' own moments w[W_TAU] when ``with_moments``."""
+    sx = 0.0
+    sz = 0.0
+    for j in range(n - 1, -1, -1):
+        lj = w[W_L, j]
+        rx = 0.5 * lj * w[W_RX, j] + lj * sx
+        rz = 0.5 * lj * w[W_RZ, j] + lj * sz
+        w[W_Q, j] = -w[W_S, j] * rx - w[W_C, j] * rz + (w[W_TAU, j] if with_moments else 0.0)
+        sx += w[W_RX, j]
+        sz += w[W_RZ, j]
+
+
+@numba.njit(cache=True)
+def mass_solve(n, w, wm):
+    """Solve M(theta) x = w[W_Q] in place (w[W_C], w[W_S] hold cos, sin of the body angles)."""
+    # Mass matrix in O(n^2) from suffix sums over the outer bodies i > k.
+    sm = 0.0
+    sma = 0.0
+    sc = 0.0
+    ss = 0.0
+    for kk in range(n - 1, -1, -1):
+        lk = w[W_L, kk]
+        ck = w[W_C, kk]
+        sk = w[W_S, kk]
+        mk = w[W_M, kk]
+        mak = w[W_MA, kk]
+        wm[kk, kk] = lk * lk * (0.25 * (mk + mak) + sm + 0.5 * (sma + sc * (ck * ck - sk * sk) + ss * (2.0 * sk * ck))) \
+            + w[W_J, kk]
+        for j in range(kk):
+            cj = w[W_C, j]
+            sj = w[W_S, j]
+            djk = cj * ck + sj * sk
+            ljk = w[W_L, j] * lk
+            v = ljk * (djk * (0.5 * (mk + mak) + sm) + 0.5 * (sma * djk + sc * (cj * ck - sj * sk) + ss * (sj * ck + cj * sk)))
+            wm[j, kk] = v
+            wm[kk, j] = v
+        sm += mk
+        sma += mak
+        sc += mak * (ck * ck - sk * sk)
+        ss += mak * 2.0 * sk * ck
+
+    # Cholesky factorisation in place (lower triangle), then the two triangular solves.
+    for j in range(n):
+        d = wm[j, j]
+        for q in range(j):
+            d -= wm[j, q] * wm[j, q]
+        d = math.sqrt(d) if d > 0.0 else 1e-150
+        wm[j, j] = d
+        for r in range(j + 1, n):
+            v = wm[r, j]
+            for q in range(j):
+                v -= wm[r, q] * wm[j, q]
+            wm[r, j] = v / d
+    for j in range(n):
+        v = w[W_Q, j]
+        for q in range(j):
+            v -= wm[j, q] * w[W_Q, q]
+        w[W_Q, j] = v / wm[j, j]
+    for j in range(n - 1, -1, -1):
+        v = w[W_Q, j]
+        for q in range(j + 1, n):
+            v -= wm[q, j] * w[W_Q, q]
+        w[W_Q, j] = v / wm[j, j]
+
+
+@numba.njit(cache=True)
+def rhs(seg, tloc, y, p, table, n, dy, out, w, wm):
+    """Time derivative dy of state y at time tloc [s] into stroke segment seg (0 rise, 1 hold,
+    2 fall, 3 hold) for parameter row p; fills out (N_OUT,).
+
+    w: (N_WORK, n) work array whose per-body rows were filled by body_constants; wm: (n, n).
+    """
+    le = p[P_LE]
+    k = p[P_K]
+    eta = p[P_ETA]
+    rho = p[P_RHO]
+    width = p[P_WIDTH]
+    nu = p[P_NU]
+    dkind = int(p[P_DKIND])
+    cn0, cn1, ct0, ct1 = p[P_CN0], p[P_CN1], p[P_CT0], p[P_CT1]
+    phi, phid, phidd = root_motion(seg, tloc, y, p, n)
+
+    for i in range(n):
+        w[W_C, i] = math.cos(y[i])
+        w[W_S, i] = math.sin(y[i])
+
+    # Root half-element: prescribed rotation about the pivot.
+    lr = 0.5 * le
+    mr = 0.5 * p[P_M]
+    mar = 0.5 * p[P_MA]
+    cphi = math.cos(phi)
+    sphi = math.sin(phi)
+    enx, enz, nnx, nnz = cphi, -sphi, -sphi, -cphi
+    rvx = 0.5 * lr * phid * nnx
+    rvz = 0.5 * lr * phid * nnz
+    rax = 0.5 * lr * (phidd * nnx - phid * phid * enx)
+    raz = 0.5 * lr * (phidd * nnz - phid * phid * enz)
+    rfx, rfz, rtau = 0.0, -0.5 * p[P_WNET], 0.0
+    if rho > 0.0:
+        dfx, dfz, rtau = element_drag(rvx, rvz, phid, enx, enz, nnx, nnz, lr, rho, width * lr, width, nu, dkind,
+                                cn0, cn1, ct0, ct1, table)
+        rfx += dfx
+        rfz += dfz
+    rna = rax * nnx + raz * nnz
+    # Running sums start at the first spring, the tip of the root half-element.
+    vx_acc = lr * phid * nnx
+    vz_acc = lr * phid * nnz
+    px_acc = lr * (phidd * nnx - phid * phid * enx)
+    pz_acc = lr * (phidd * nnz - phid * phid * enz)
+    cx_acc = lr * enx
+    cz_acc = lr * enz
+
+    for i in range(n):
+        om = y[n + i]
+        li = w[W_L, i]
+        nx = -w[W_S, i]
+        nz = -w[W_C, i]
+        ex = w[W_C, i]
+        ez = -w[W_S, i]
+        vx = vx_acc + 0.5 * li * om * nx
+        vz = vz_acc + 0.5 * li * om * nz
+        bx = px_acc - 0.5 * li * om * om * ex
+        bz = pz_acc - 0.5 * li * om * om * ez
+        fx = 0.0
+        fz = -w[W_WN, i]
+        tau = 0.0
+        if rho > 0.0:
+            dfx, dfz, tau = element_drag(vx, vz, om, ex, ez, nx, nz, li, rho, width * li, width, nu, dkind,
+                                   cn0, cn1, ct0, ct1, table)
+            fx += dfx
+            fz += dfz
+        mi = w[W_M, i]
+        mai = w[W_MA, i]
+        # Added-mass force -m_a (dV_n/dt) n: the normal velocity's rate in the body's frame is
+        # a.n + v.(dn/dt) = a.n - om V_t; the a.n part is in the mass matrix, this is the rest.
+        # With it the fluid's force does work -d/dt(m_a V_n^2 / 2), so the chain conserves energy.
+        fx += mai * om * (vx * ex + vz * ez) * nx
+        fz += mai * om * (vx * ex + vz * ez) * nz
+        nb = bx * nx + bz * nz
+        w[W_RX, i] = fx - (mi * bx + mai * nb * nx)
+        w[W_RZ, i] = fz - (mi * bz + mai * nb * nz)
+        w[W_FX, i] = fx
+        w[W_FZ, i] = fz
+        w[W_BX, i] = bx
+        w[W_BZ, i] = bz
+        w[W_TAU, i] = tau
+        w[W_CX, i] = cx_acc + 0.5 * li * ex
+        w[W_CZ, i] = cz_acc + 0.5 * li * ez
+        vx_acc += li * om * nx
+        vz_acc += li * om * nz
+        px_acc -= li * om * om * ex
+        pz_acc -= li * om * om * ez
+        cx_acc += li * ex
+        cz_acc += li * ez
+
+    # Generalised forces: external and velocity terms, then springs and dampers.
+    project_forces(n, w, True)
+    for j in range(n):
+        if j == 0:
+            mom = k * ((y[0] - phi) + eta * (y[n] - phid))
+        else:
+            mom = k * ((y[j] - y[j - 1]) + eta * (y[n + j] - y[n + j - 1]))
+        w[W_Q, j] -= mom
+        if j > 0:
+            w[W_Q, j - 1] += mom
+
+    mass_solve(n, w, wm)
+
+    # Root force sum (F - G a) and the pivot's angular-momentum balance, root half-element first.
+    gx = mr * rax + mar * rna * nnx - rfx
+    gz = mr * raz + mar * rna * nnz - rfz
+    fx_root = -gx
+    fz_root = -gz
+    rcx = 0.5 * lr * enx
+    rcz = 0.5 * lr * enz
+    torque = -(rcx * gz - rcz * gx) + ((mr + mar) * lr * lr / 12.0) * phidd - rtau
+    ax_acc = 0.0
+    az_acc = 0.0
+    for i in range(n):
+        nx = -w[W_S, i]
+        nz = -w[W_C, i]
+        li = w[W_L, i]
+        acc = w[W_Q, i]
+        ax = ax_acc + 0.5 * li * acc * nx + w[W_BX, i]
+        az = az_acc + 0.5 * li * acc * nz + w[W_BZ, i]
+        na = ax * nx + az * nz
+        gx = w[W_M, i] * ax + w[W_MA, i] * na * nx - w[W_FX, i]
+        gz = w[W_M, i] * az + w[W_MA, i] * na * nz - w[W_FZ, i]
+        fx_root -= gx
+        fz_root -= gz
+        torque += -(w[W_CX, i] * gz - w[W_CZ, i] * gx) + w[W_J, i] * acc - w[W_TAU, i]
+        ax_acc += li * acc * nx
+        az_acc += li * acc * nz
+
+    thrust = fz_root + p[P_WNET] * n  # root half + (n - 1) full + tip half = n elements
+    for i in range(n):
+        dy[i] = y[n + i]
+        dy[n + i] = w[W_Q, i]
+    base = 2 * n
+    if p[P_SERVO] == SERVO_ON:
+        dy[base] = phid
+        base += 1
+    dy[base] = thrust
+    dy[base + 1] = torque * phid
+
+    out[OUT_FX] = fx_root
+    out[OUT_FZ] = fz_root
+    out[OUT_THRUST] = thrust
+    out[OUT_TORQUE] = torque
+    out[OUT_ANGLE] = phi
+    out[OUT_RATE] = phid

@@ -1,0 +1,88 @@
+"""Compiled drag of a rigid feather element: the coefficient models' kernel form and the force.
+
+A drag model (``featherstar.hydro.drag``) reduces, for one feather in one medium, to a kind code
+and four numbers or a table (``KernelDrag``):
+
+- KIND_POWER_LAW: C = c0 + c1 / sqrt(Re) (exact for the constant and flat-plate models);
+- KIND_TABLE: a (2, TABLE_POINTS) table of [C_n, C_t] against log10(Re) on the uniform grid
+  TABLE_LOG10_RE_MIN, + TABLE_LOG10_RE_STEP, ..., TABLE_LOG10_RE_MAX (linear interpolation,
+  end values held outside it).
+
+The Reynolds number of a velocity component U_c is Re = |U_c| w / nu (w the feather width [m],
+nu the kinematic viscosity [m^2/s]); the force is F_c = -1/2 C_c rho A |U_c| U_c (SPEC part A).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+KIND_POWER_LAW = 0
+KIND_TABLE = 1
+
+#: Uniform log10(Re) grid on which tables are resampled for the kernel: 1001 points, 0.01 decade.
+TABLE_LOG10_RE_MIN = -3.0
+TABLE_LOG10_RE_MAX = 7.0
+TABLE_POINTS = 1001
+TABLE_LOG10_RE_STEP = (TABLE_LOG10_RE_MAX - TABLE_LOG10_RE_MIN) / (TABLE_POINTS - 1)
+
+#: Gauss points of the normal drag along an element, +-GAUSS x its length from its centre.
+GAUSS = 0.5 / math.sqrt(3.0)
+
+
+def table_grid() -> np.ndarray:
+    """(TABLE_POINTS,) the log10(Re) grid of kernel tables."""
+    return np.linspace(TABLE_LOG10_RE_MIN, TABLE_LOG10_RE_MAX, TABLE_POINTS)
+
+
+@numba.njit(cache=True, inline="always")
+def coefficient(re: float, kind: int, c0: float, c1: float, table: np.ndarray, row: int) -> float:
+    """Drag coefficient at Reynolds number re >= 0: the power law (c0, c1) or row ``row`` of the
+    (2, TABLE_POINTS) table (0 normal, 1 longitudinal), by ``kind``."""
+    if kind == KIND_POWER_LAW:
+        if c1 == 0.0 or re <= 0.0:
+            return c0
+        return c0 + c1 / math.sqrt(re)
+    if re <= 0.0:
+        return table[row, 0]
+    x = (math.log10(re) - TABLE_LOG10_RE_MIN) / TABLE_LOG10_RE_STEP
+    npts = table.shape[1]
+    if x <= 0.0:
+        return table[row, 0]
+    if x >= npts - 1:
+        return table[row, npts - 1]
+    i = int(x)
+    f = x - i
+    return table[row, i] * (1.0 - f) + table[row, i + 1] * f
+
+
+@numba.njit(cache=True, inline="always")
+def element_drag(vx, vz, om, ex, ez, nx, nz, length, rho, area, width, nu, kind, cn0, cn1, ct0, ct1, table):
+    """Quadratic drag on a rigid element in the (x, z) plane: (fx, fz) [N] and its moment [N m]
+    about the centre, conjugate to the element's angle.
+
+    The element (length [m], area [m^2], width [m]) has centre velocity (vx, vz) [m/s], rate om
+    [rad/s], direction (ex, ez) and normal (nx, nz); fluid density rho [kg/m^3], viscosity nu
+    [m^2/s]. Longitudinal drag at the centre; normal drag at the two Gauss points, half the area
+    each, so that a turning element feels a drag moment.
+    """
+    ut = vx * ex + vz * ez
+    unc = vx * nx + vz * nz
+    aut = abs(ut)
+    ct = coefficient(aut * width / nu, kind, ct0, ct1, table, 1)
+    ft = -0.5 * ct * rho * area * aut * ut
+    fx = ft * ex
+    fz = ft * ez
+    tau = 0.0
+    for g in range(2):
+        sg = (2 * g - 1) * GAUSS * length
+        un = unc + sg * om
+        aun = abs(un)
+        cn = coefficient(aun * width / nu, kind, cn0, cn1, table, 0)
+        fn = -0.25 * cn * rho * area * aun * un
+        fx += fn * nx
+        fz += fn * nz
+        tau += sg * fn
+    return fx, fz, tau
