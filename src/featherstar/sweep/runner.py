@@ -19,8 +19,7 @@ import time
 from typing import Callable, Iterator
 
 from featherstar.feather import SimulationOptions
-from featherstar.feather.linear import highest_frequency
-from featherstar.feather.simulate import STABILITY_FRACTION, STEPS_PER_RAMP
+from featherstar.feather.simulate import time_step
 from featherstar.sweep.config import SweepSpec
 from featherstar.sweep.execute import Task, simulate_chunk
 from featherstar.sweep.options import design_objects
@@ -124,16 +123,10 @@ def missing_keys(spec: SweepSpec, store: ResultStore) -> dict[str, int]:
 
 
 def task_cost(task: Task, options: SimulationOptions) -> float:
-    """Relative cost of simulating ``task``: time steps x elements (the kernel's work).
-
-    Time steps follow the simulator's step rule (``featherstar.feather.simulate``): the step is the
-    smaller of a stability fraction of 2.83 / omega_max and min(rise, fall) / STEPS_PER_RAMP. Only
-    the ordering matters (chunks of similar cost), so an approximate rule is enough.
-    """
+    """Relative cost of simulating ``task``: time steps x elements (the kernel's work), with the
+    simulator's own step (``featherstar.feather.simulate.time_step``)."""
     f, s = task.feather, task.stroke
-    omega = highest_frequency(f, options.medium, options.added_mass)
-    h = min(STABILITY_FRACTION * 2.83 / omega, min(s.rise, s.fall) / STEPS_PER_RAMP)
-    return s.period / h * options.cycles * f.elements
+    return s.period / time_step(f, s, options) * options.cycles * f.elements
 
 
 def _balanced(tasks: list[Task], options: SimulationOptions, chunk_size: int) -> Iterator[list[Task]]:
