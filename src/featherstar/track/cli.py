@@ -93,6 +93,37 @@ def cmd_track_swim(args) -> int:
     return 0
 
 
+def _open_dataset(path: str, what: str):
+    import xarray as xr
+
+    if not Path(path).is_file():
+        raise ValueError(f"{what} {path!r} does not exist")
+    try:
+        return xr.load_dataset(path, engine="h5netcdf")
+    except (OSError, ValueError) as exc:
+        raise ValueError(f"{what} {path!r} is not a netCDF file: {exc}") from None
+
+
+def cmd_compare_swim(args) -> int:
+    from featherstar.track.compare import compare_swim, plot_compare
+
+    track = _open_dataset(args.track, "--track")
+    sim = _open_dataset(args.sim, "--sim")
+    for name in ("x", "y", "speed", "quality", "heading"):
+        if name not in track:
+            raise ValueError(f"--track {args.track!r} has no {name!r}: expected the track.nc of `featherstar track swim`")
+    res = compare_swim(track, sim, args.plane)
+    if args.out:
+        res["figure"] = str(plot_compare(res, Path(args.out)))
+    res.pop("paths")
+    if args.json:
+        print_json(res)
+    else:
+        print(f"RMS path deviation {1e3 * res['rms_path_deviation_m']:.2f} mm, mean speed ratio "
+              f"{res['mean_speed_ratio']:.3f} over {res['frames_compared']} frames")
+    return 0
+
+
 def register(subparsers: argparse._SubParsersAction) -> None:
     from featherstar.track.detect import DICTIONARIES
     from featherstar.track.swim import DETECTORS
@@ -117,3 +148,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     p.set_defaults(func=_guard(cmd_track_swim))
     track.set_defaults(func=lambda a: (track.print_help(), EXIT_BAD_INPUT)[1])
+
+    compare = subparsers.add_parser("compare", help="a tracked run beside a simulated one")
+    csub = compare.add_subparsers(dest="compare_command", metavar="WHAT")
+    c = csub.add_parser("swim", help="tracked vs simulated path and speed")
+    c.add_argument("--track", required=True, metavar="track.nc", help="from `featherstar track swim`")
+    c.add_argument("--sim", required=True, metavar="trajectory.nc", help="from `featherstar swim --out`")
+    c.add_argument("--plane", choices=("xy", "xz"), default="xy", help="the camera's plane: xy top view (default), xz side")
+    c.add_argument("--out", metavar="FIG.png", help="write both paths and speeds to this figure")
+    c.add_argument("--json", action="store_true", help="print the differences as one JSON object")
+    c.set_defaults(func=_guard(cmd_compare_swim))
+    compare.set_defaults(func=lambda a: (compare.print_help(), EXIT_BAD_INPUT)[1])
