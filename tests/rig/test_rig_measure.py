@@ -53,17 +53,17 @@ def test_cli_rig_measure_saves_and_plots(tmp_path, capsys):
                "--cycles", "2", "--repeats", "2", "--out", str(out), "--json"])
     assert rc == 0
     res = json.loads(capsys.readouterr().out)
-    assert len(res["repeat_thrust_n"]) == 2 and len(res["cycle_thrust_n"][0]) == 2
+    assert len(res["repeat_thrust_N"]) == 2 and len(res["cycle_thrust_N"][0]) == 2
     for f in ("rig_measurement.nc", "rig_summary.json", "rig_thrust.png"):
         assert (out / f).stat().st_size > 0
     ds = xr.open_dataset(out / "rig_measurement.nc", engine="h5netcdf")
-    assert float(ds.mean_thrust) == pytest.approx(res["mean_thrust_n"])
+    assert float(ds.mean_thrust) == pytest.approx(res["mean_thrust_N"])
     ds.close()
     # and a comparison figure of saved measurements (here the same one twice)
     assert main(["rig", "plot", str(out), str(out / "rig_measurement.nc"), "--labels", "a,b",
                  "--out", str(tmp_path / "cmp.png"), "--json"]) == 0
     cmp = json.loads(capsys.readouterr().out)
-    assert cmp["mean_thrust_n"] == [pytest.approx(res["mean_thrust_n"])] * 2
+    assert cmp["mean_thrust_N"] == [pytest.approx(res["mean_thrust_N"])] * 2
     assert (tmp_path / "cmp.png").stat().st_size > 0
 
 

@@ -74,6 +74,12 @@ def _info(args) -> int:
     return 0
 
 
+def _stroke_json(stroke: Stroke, amplitude_deg: float) -> dict:
+    """A stroke in the package's JSON style (SI suffixes, degrees at the edge, as given)."""
+    return {"rise_s": stroke.rise, "fall_s": stroke.fall, "hold_s": stroke.hold,
+            "amplitude_deg": amplitude_deg, "shape": stroke.shape}
+
+
 def _run(args) -> int:
     stroke = stroke_from_args(args)
     layers = sorted(set(args.layer or [1]))
@@ -106,7 +112,7 @@ def _run(args) -> int:
             elapsed = time.monotonic() - t0
     except DeviceError as exc:
         return device_error(exc)
-    obj = {"port": args.port, "layers": layers, "stroke": dataclasses.asdict(stroke) | {"amplitude_deg": args.amplitude_deg},
+    obj = {"port": args.port, "layers": layers, "stroke": _stroke_json(stroke, args.amplitude_deg),
            "period_s": stroke.period,
            "duration_s": elapsed, "board_time_ms": st.time_ms, "cycles": [st.layers[i - 1].cycle for i in layers],
            "watchdog_tripped": st.watchdog_tripped, "status_before_stop": st.as_dict()}

@@ -40,9 +40,9 @@ def _measure(args) -> int:
     if args.json:
         print_json(result)
     else:
-        print(f"mean thrust {result['mean_thrust_n'] * 1e3:.3f} mN, spread (s.d. of {args.repeats} repeat means) "
-              f"{result['spread_n'] * 1e3:.3f} mN; per repeat [mN]: "
-              + ", ".join(f"{x * 1e3:.3f}" for x in result["repeat_thrust_n"]) + f"\nwritten to {out}/")
+        print(f"mean thrust {result['mean_thrust_N'] * 1e3:.3f} mN, spread (s.d. of {args.repeats} repeat means) "
+              f"{result['spread_N'] * 1e3:.3f} mN; per repeat [mN]: "
+              + ", ".join(f"{x * 1e3:.3f}" for x in result["repeat_thrust_N"]) + f"\nwritten to {out}/")
     return 0
 
 
@@ -62,8 +62,8 @@ def _plot(args) -> int:
     labels = args.labels.split(",") if args.labels else None
     out = plot_comparison(datasets, args.out, labels)
     if args.json:
-        print_json({"figure": str(out), "mean_thrust_n": [float(d.mean_thrust) for d in datasets],
-                    "spread_n": [float(d.spread) for d in datasets]})
+        print_json({"figure": str(out), "mean_thrust_N": [float(d.mean_thrust) for d in datasets],
+                    "spread_N": [float(d.spread) for d in datasets]})
     else:
         print(f"figure written to {out}")
     return 0

@@ -147,9 +147,9 @@ def summary(ds: xr.Dataset) -> dict:
         "stroke": {k: ds.attrs[k] for k in ("rise_s", "fall_s", "hold_s", "amplitude_deg", "shape")},
         "device": ds.attrs["device"],
         "counts_per_newton": ds.attrs["counts_per_newton"],
-        "mean_thrust_n": float(ds.mean_thrust),
-        "spread_n": float(ds.spread),
-        "repeat_thrust_n": [float(x) for x in ds.repeat_thrust.values],
-        "cycle_thrust_n": [[float(x) for x in row] for row in ds.cycle_thrust.values],
+        "mean_thrust_N": float(ds.mean_thrust),
+        "spread_N": float(ds.spread),
+        "repeat_thrust_N": [float(x) for x in ds.repeat_thrust.values],
+        "cycle_thrust_N": [[float(x) for x in row] for row in ds.cycle_thrust.values],
         "samples": [int(x) for x in ds.samples.values],
     }
