@@ -15,6 +15,7 @@ from featherstar.feather import kernel
 from featherstar.feather.linear import highest_frequency
 from featherstar.feather.simulate import kernel_inputs
 from featherstar.hydro import VACUUM, WATER, ConstantDrag
+from featherstar.integrate.rk4 import IMAGINARY_AXIS_LIMIT
 from featherstar.stroke import Stroke
 
 pytestmark = pytest.mark.validation
@@ -56,7 +57,7 @@ def run_free(f, medium, duration, added_mass=True, gravity=9.80665, start=None, 
     opts = SimulationOptions(medium=medium, drag=ConstantDrag(0.0, 0.0), added_mass=added_mass, gravity=gravity)
     p, table = kernel_inputs(f, Stroke(0.5, 0.5, 0.0, amplitude=0.0), opts)
     n = f.elements
-    dt = fraction * 2.83 / highest_frequency(f, medium, added_mass)
+    dt = fraction * IMAGINARY_AXIS_LIMIT / highest_frequency(f, medium, added_mass)
     y = np.zeros(2 * n + 2)
     if start is not None:
         y[:n] = start

@@ -18,7 +18,7 @@ root), OUT_THRUST thrust [N] (z force less the static net weight), OUT_TORQUE ac
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import NamedTuple, get_type_hints
 
 import numpy as np
 
@@ -89,7 +89,7 @@ N_PARAMS = len(ChainRow._fields)
 OUT_FX, OUT_FZ, OUT_THRUST, OUT_TORQUE, OUT_ANGLE, OUT_RATE, OUT_TIME = range(7)
 N_OUT = 7
 
-_INT_FIELDS = {name for name, kind in ChainRow.__annotations__.items() if kind in ("int", int)}
+_INT_FIELDS = {name for name, kind in get_type_hints(ChainRow).items() if kind is int}
 
 
 def pack(**fields) -> np.ndarray:
