@@ -27,6 +27,7 @@ COMMAND_MODULES = [
     "featherstar.sweep.cli",
     "featherstar.optimize.cli",
     "featherstar.device.cli",
+    "featherstar.console.cli",
     "featherstar.rig.cli",
     "featherstar.track.cli",
     "featherstar.report.run",

@@ -1,0 +1,293 @@
+"""Missions: the events file of ``featherstar swim --events`` run on the board, timed by the host.
+
+A mission sets the stroke on both layers, starts the layers that flap from t = 0, then at each
+event's time sheds a feather (ARM + FIRE: the operator approved the file, as ``device detach``) or
+switches a layer on / off, keeping the link fed all the while (the console session polls the
+board), and stops every layer at the end, on an error or on Ctrl-C. Everything goes to the session
+file; :func:`events_from_record` reads the executed events back from it.
+
+The protocol's START takes a mask and STOP stops every layer, so switching one layer on or off
+while the other runs restarts the other's stroke from its start (both stay in phase).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import math
+import time
+from pathlib import Path
+from typing import Callable
+
+from featherstar.console import commands as C
+from featherstar.device.limits import N_LAYERS, N_SLOTS
+
+log = logging.getLogger(__name__)
+
+MISSION = "mission"
+
+
+@dataclasses.dataclass(frozen=True)
+class MissionEvent:
+    """One planned event: time [s] after the start, kind (detach / layer_on / layer_off), layer
+    and slot (1-based; slot 0 for a layer switch)."""
+
+    time: float
+    kind: str
+    layer: int
+    slot: int = 0
+
+
+@dataclasses.dataclass(frozen=True)
+class Mission:
+    """A checked plan: the events in order, the stroke, the layers on at t = 0 and the duration [s]."""
+
+    events: tuple[MissionEvent, ...]
+    stroke: C.StrokeRequest
+    layers_on: tuple[int, ...]
+    duration: float
+
+
+def check_events(events, duration: float, layers_on: tuple[int, ...] = (1, 2),
+                 detached: tuple[tuple[int, int], ...] = ()) -> tuple[MissionEvent, ...]:
+    """Check a mission's events as given (not sorted): times increasing and inside (0, duration),
+    layers and slots on the board, no slot shed twice (nor one the board reports detached).
+    ValueError naming the event otherwise."""
+    out = []
+    shed = set(detached)
+    last = 0.0
+    for i, e in enumerate(events):
+        where = f"event {i + 1} ({e.kind} at {e.time:g} s)"
+        if not 0.0 < e.time < duration:
+            raise ValueError(f"{where}: time must be inside the mission (0, {duration:g}) s")
+        if e.time < last:
+            raise ValueError(f"{where}: events are out of order (it comes after one at {last:g} s); "
+                             "list them by time")
+        last = e.time
+        if not 1 <= e.layer <= N_LAYERS:
+            raise ValueError(f"{where}: layer must be 1..{N_LAYERS}, got {e.layer}")
+        if e.kind == "detach":
+            if not 1 <= e.slot <= N_SLOTS:
+                raise ValueError(f"{where}: slot must be 1..{N_SLOTS}, got {e.slot}")
+            if (e.layer, e.slot) in shed:
+                raise ValueError(f"{where}: slot {e.layer}:{e.slot} is already detached"
+                                 + (" (by the board)" if (e.layer, e.slot) in detached else " earlier in the mission"))
+            shed.add((e.layer, e.slot))
+        out.append(MissionEvent(float(e.time), e.kind, int(e.layer), int(e.slot)))
+    for k in layers_on:
+        C.layer(k)
+    return tuple(out)
+
+
+def load_mission(path: str | Path, stroke: C.StrokeRequest, duration: float | None = None,
+                 layers_on: tuple[int, ...] = (1, 2)) -> Mission:
+    """Read ``path`` with the swim command's reader and check it; ``duration`` defaults to the
+    last event's time + 2 s."""
+    from featherstar.swim.events import load_events
+
+    events = load_events(path)
+    if duration is None:
+        duration = (max((e.time for e in events), default=0.0)) + 2.0
+    duration = C.number("mission duration", duration, 0.001, 24 * 3600.0, "s")
+    return Mission(check_events(events, duration, layers_on), stroke, tuple(sorted(set(layers_on))), duration)
+
+
+def run_mission(session, mission: Mission, *, on_event: Callable[[dict], None] | None = None,
+                clock: Callable[[], float] = time.monotonic) -> dict:
+    """Run ``mission`` on an open ConsoleSession; returns what was executed.
+
+    The result's ``events`` list each executed event: ``time_s`` (planned), ``executed_s`` (host
+    time since the start when the command was sent), ``kind``, ``layer``, ``slot``, ``reply``
+    (``OK`` or the reason it was refused) and ``ok``. The layers are stopped at the end, on an
+    error and on KeyboardInterrupt (``stopped`` says which: end / interrupted / error)."""
+    with session._state:
+        st = session.status
+    check_events(mission.events, mission.duration, mission.layers_on, st.detached if st else ())
+    rec = session.recorder
+    executed: list[dict] = []
+    stopped = "end"
+    session.hold(MISSION, True)
+    try:
+        for layer in (1, 2):
+            _ok(session.set_stroke(MISSION, layer, mission.stroke))
+        if rec is not None:
+            rec.write("mission", phase="start", duration_s=mission.duration, layers_on=list(mission.layers_on),
+                      stroke=mission.stroke.as_dict(), planned=[dataclasses.asdict(e) for e in mission.events])
+        if mission.layers_on:
+            _ok(session.start(MISSION, mission.layers_on))
+        t0 = clock()
+        for e in mission.events:
+            _wait_until(t0 + e.time, clock)
+            at = clock() - t0
+            if e.kind == "detach":
+                r = session.detach(MISSION, e.layer, e.slot)
+            elif e.kind == "layer_on":
+                r = session.start(MISSION, (e.layer,))
+            else:
+                r = session.stop(MISSION, (e.layer,))
+            row = {"time_s": e.time, "executed_s": round(at, 4), "kind": e.kind, "layer": e.layer, "slot": e.slot,
+                   "ok": bool(r.get("ok")), "reply": "OK" if r.get("ok") else r.get("error", "?")}
+            executed.append(row)
+            if rec is not None:
+                rec.write("mission", phase="event", **row)
+            if on_event:
+                on_event(row)
+        _wait_until(t0 + mission.duration, clock)
+    except KeyboardInterrupt:
+        stopped = "interrupted"
+    except Exception:
+        stopped = "error"
+        raise
+    finally:
+        try:
+            session.stop(MISSION)
+        finally:
+            session.hold(MISSION, False)
+            if rec is not None:
+                rec.write("mission", phase="end", stopped=stopped, executed=len(executed))
+    with session._state:
+        st = session.status
+    return {"duration_s": mission.duration, "stopped": stopped, "stroke": mission.stroke.as_dict(),
+            "layers_on": list(mission.layers_on), "events": executed,
+            "detached": [f"{a}:{b}" for a, b in st.detached] if st else []}
+
+
+def _ok(result: dict) -> None:
+    if not result.get("ok"):
+        from featherstar.device.errors import DeviceError
+
+        raise DeviceError(f"mission set-up refused: {result.get('error')}")
+
+
+def _wait_until(t: float, clock: Callable[[], float]) -> None:
+    while True:
+        left = t - clock()
+        if left <= 0:
+            return
+        time.sleep(min(left, 0.005) if left < 0.02 else min(left - 0.01, 0.1))
+
+
+def events_from_record(path: str | Path) -> list[dict]:
+    """The executed events of the mission in a session file, as :func:`run_mission` returned them."""
+    from featherstar.console.recorder import read_session
+
+    keys = ("time_s", "executed_s", "kind", "layer", "slot", "ok", "reply")
+    return [{k: r[k] for k in keys} for r in read_session(path) if r["kind"] == "mission" and r.get("phase") == "event"]
+
+
+def predict(mission: Mission, robot: str = "paper", attached: str | None = None) -> dict:
+    """``featherstar swim`` of the mission (free swimming, the mission's stroke on every layer):
+    the predicted path, sampled every 0.5 s, and the swim summary."""
+    from featherstar.robot.configuration import Configuration
+    from featherstar.robot.description import load_robot
+    from featherstar.swim.events import Event
+    from featherstar.swim.simulate import SwimOptions, summary, swim
+
+    r = load_robot(robot)
+    r = dataclasses.replace(r, layers=tuple(dataclasses.replace(layer, stroke=mission.stroke.stroke)
+                                            for layer in r.layers))
+    config = Configuration.parse(r, attached) if attached else Configuration.full(r)
+    events = [Event(e.time, e.kind, e.layer, e.slot) for e in mission.events]
+    ds = swim(config, SwimOptions(duration=mission.duration, layers_on=mission.layers_on), events)
+    step = max(1, int(round(0.5 / float(ds["time"].values[1] - ds["time"].values[0])))) if ds.sizes["time"] > 1 else 1
+    path = [[float(t), *(float(v) for v in p)] for t, p in
+            zip(ds["time"].values[::step], ds["position"].values[::step])]
+    return {"summary": summary(ds), "path_t_xyz_m": path}
+
+
+def add_mission_flags(p) -> None:
+    p.add_argument("--events", required=True, metavar="FILE",
+                   help="TOML of [[event]] tables (time_s, detach = [LAYER, SLOT], layer_on / layer_off = LAYER), "
+                        "as `featherstar swim --events` takes; listed in time order")
+    p.add_argument("--port", required=True, metavar="URL", help="serial port or pyserial URL (sim:// for the twin)")
+    p.add_argument("--duration", type=float, help="mission length [s] (default: last event + 2 s)")
+    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    p.add_argument("--dry-run", action="store_true",
+                   help="check the file and simulate it with `featherstar swim` (predicted path); nothing is sent")
+    p.add_argument("--preset", type=int, choices=(1, 2, 3), help="stroke: the report's controller 1, 2 or 3 "
+                                                                 "(default 1 unless --rise/--fall/--hold)")
+    p.add_argument("--rise", type=float, help="custom stroke: power-stroke time [s]")
+    p.add_argument("--fall", type=float, help="custom stroke: return-stroke time [s]")
+    p.add_argument("--hold", type=float, help="custom stroke: hold time [s]")
+    p.add_argument("--amplitude-deg", type=float, default=40.0, help="stroke amplitude [deg] (default 40)")
+    p.add_argument("--shape", choices=("cosine", "linear"), default="cosine")
+    p.add_argument("--layers-on", default="1,2", help="layers flapping from t = 0 (default 1,2; '' for none)")
+    p.add_argument("--record", metavar="FILE", help="session file (default mission-YYYYmmdd-HHMMSS.jsonl)")
+    p.add_argument("--timeout", type=float, default=1.0, help="seconds to wait for each reply (default 1)")
+
+
+def _stroke_from_args(args) -> C.StrokeRequest:
+    custom = [v is not None for v in (args.rise, args.fall, args.hold)]
+    msg = {"amplitude_deg": args.amplitude_deg, "shape": args.shape}
+    if any(custom):
+        if not all(custom) or args.preset is not None:
+            raise ValueError("a custom mission stroke needs all of --rise, --fall and --hold, and no --preset")
+        msg.update(rise_s=args.rise, fall_s=args.fall, hold_s=args.hold)
+        return C.stroke_request(msg, {})
+    preset = args.preset or 1
+    from featherstar.swim.experiments import CONTROLLERS, controller3
+
+    presets = {1: CONTROLLERS["controller 1"], 2: CONTROLLERS["controller 2"]}
+    if preset == 3:
+        presets[3] = controller3(False)
+    return C.stroke_request(dict(msg, preset=preset), presets)
+
+
+def _layers_on(text: str) -> tuple[int, ...]:
+    try:
+        return tuple(C.layer(int(v)) for v in text.split(",") if v.strip())
+    except ValueError:
+        raise ValueError(f"--layers-on must be comma-separated layer numbers 1..{N_LAYERS}, got {text!r}") from None
+
+
+def run_mission_cli(args) -> int:
+    import sys
+
+    from featherstar.console.recorder import Recorder
+    from featherstar.console.session import ConsoleSession
+    from featherstar.device.errors import DeviceError
+    from featherstar.output import EXIT_DEVICE_ERROR, print_json
+
+    stroke = _stroke_from_args(args)
+    mission = load_mission(args.events, stroke, args.duration, _layers_on(args.layers_on))
+    if args.dry_run:
+        pred = predict(mission)
+        obj = {"dry_run": True, "events_file": str(args.events), "duration_s": mission.duration,
+               "stroke": stroke.as_dict(), "layers_on": list(mission.layers_on),
+               "events": [dataclasses.asdict(e) for e in mission.events], "predicted": pred}
+        if args.json:
+            print_json(obj)
+        else:
+            s = pred["summary"]
+            print(f"mission {args.events}: {len(mission.events)} events over {mission.duration:g} s (nothing sent)")
+            for e in mission.events:
+                print(f"  {e.time:8.3f} s  {e.kind:9s} layer {e.layer}" + (f" slot {e.slot}" if e.slot else ""))
+            print("predicted final position [m]: " + ", ".join(f"{v:.3f}" for v in s["final_position_m"])
+                  + f"; mean speed {s['mean_speed_m_s']:.3f} m/s; heading change {s['heading_change_deg']:.1f} deg")
+        return 0
+    record = Path(args.record) if args.record else Path(f"mission-{time.strftime('%Y%m%d-%H%M%S')}.jsonl")
+    recorder = Recorder(record, {"port": args.port, "command": "device mission", "events_file": str(args.events)})
+    session = ConsoleSession(args.port, recorder=recorder, timeout=args.timeout)
+
+    def show(row: dict) -> None:
+        if not args.json:
+            print(f"  {row['executed_s']:8.3f} s (planned {row['time_s']:g})  {row['kind']:9s} layer {row['layer']}"
+                  + (f" slot {row['slot']}" if row["slot"] else "") + f": {row['reply']}", flush=True)
+
+    try:
+        session.open()
+        try:
+            result = run_mission(session, mission, on_event=show)
+        finally:
+            session.close()
+    except DeviceError as exc:
+        recorder.close(error=str(exc))
+        print(f"featherstar: device error: {exc}", file=sys.stderr)
+        return EXIT_DEVICE_ERROR
+    result = {"port": args.port, "events_file": str(args.events), "record": str(record), **result}
+    if args.json:
+        print_json(result)
+    else:
+        print(f"mission {result['stopped']}: {len(result['events'])} events, all layers stopped at neutral; "
+              f"detached now: {' '.join(result['detached']) or 'none'}; recorded to {record}")
+    return 0 if all(e["ok"] for e in result["events"]) and result["stopped"] != "interrupted" else EXIT_DEVICE_ERROR
