@@ -114,14 +114,15 @@ def mass_solve(n, w, wm):
         sk = w[W_S, kk]
         mk = w[W_M, kk]
         mak = w[W_MA, kk]
-        wm[kk, kk] = lk * lk * (0.25 * (mk + mak) + sm + 0.5 * (sma + sc * (ck * ck - sk * sk) + ss * (2.0 * sk * ck))) \
-            + w[W_J, kk]
+        wm[kk, kk] = lk * lk * (0.25 * (mk + mak) + sm
+                                + 0.5 * (sma + sc * (ck * ck - sk * sk) + ss * (2.0 * sk * ck))) + w[W_J, kk]
         for j in range(kk):
             cj = w[W_C, j]
             sj = w[W_S, j]
             djk = cj * ck + sj * sk
             ljk = w[W_L, j] * lk
-            v = ljk * (djk * (0.5 * (mk + mak) + sm) + 0.5 * (sma * djk + sc * (cj * ck - sj * sk) + ss * (sj * ck + cj * sk)))
+            v = ljk * (djk * (0.5 * (mk + mak) + sm)
+                       + 0.5 * (sma * djk + sc * (cj * ck - sj * sk) + ss * (sj * ck + cj * sk)))
             wm[j, kk] = v
             wm[kk, j] = v
         sm += mk

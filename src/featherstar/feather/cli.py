@@ -67,7 +67,8 @@ def _drag(args):
     if args.drag_table and (args.cn is not None or args.ct is not None):
         raise ValueError("give either --drag-table or --cn/--ct, not both")
     if args.drag_table:
-        return TableDrag.from_csv(args.drag_table, _medium(args).kinematic_viscosity or constants.WATER_KINEMATIC_VISCOSITY)
+        nu = _medium(args).kinematic_viscosity or constants.WATER_KINEMATIC_VISCOSITY
+        return TableDrag.from_csv(args.drag_table, nu)
     if args.cn is not None or args.ct is not None:
         return ConstantDrag(cn=2.0 if args.cn is None else args.cn, ct=0.0 if args.ct is None else args.ct)
     return FlatPlateDrag()

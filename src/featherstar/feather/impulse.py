@@ -80,36 +80,3 @@ def corner_impulse(y, phi, rate_before, rate_after, p, n, w, wm):
     nstate = y.shape[0]
     y[nstate - 2] -= pz1 - pz0
     y[nstate - 1] += e1 - e0
-
-
-@numba.njit(cache=True)
-def corner_impulse(y, phi, rate_before, rate_after, p, n, w, wm):
-    """Apply a jump of the root rate (a linear ramp's corner) to the chain, in place.
-
-    The pin at the first spring moves the whole chain's velocity by lr * (jump) * n_root; the
-    bodies' rates jump so that their generalised momenta are unchanged (the impulse reaches them
-    only through that pin): M dtheta' = -c dphi', c_j = sum_i (B_ij n_j)^T G_i (lr n_root). The
-    root's impulse is added to the thrust integral (the feather's z momentum falls by what the
-    root receives) and the kinetic energy gained to the actuator's work integral.
-    """
-    jump = rate_after - rate_before
-    lr = 0.5 * p[P_LE]
-    bx = lr * jump * -math.sin(phi)
-    bz = lr * jump * -math.cos(phi)
-    pz0, e0 = momentum_energy(y, phi, rate_before, p, n, w)
-    for i in range(n):
-        w[W_C, i] = math.cos(y[i])
-        w[W_S, i] = math.sin(y[i])
-        nx = -w[W_S, i]
-        nz = -w[W_C, i]
-        nb = bx * nx + bz * nz
-        w[W_RX, i] = -(w[W_M, i] * bx + w[W_MA, i] * nb * nx)
-        w[W_RZ, i] = -(w[W_M, i] * bz + w[W_MA, i] * nb * nz)
-    project_forces(n, w, False)
-    mass_solve(n, w, wm)
-    for i in range(n):
-        y[n + i] += w[W_Q, i]
-    pz1, e1 = momentum_energy(y, phi, rate_after, p, n, w)
-    nstate = y.shape[0]
-    y[nstate - 2] -= pz1 - pz0
-    y[nstate - 1] += e1 - e0

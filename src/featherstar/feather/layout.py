@@ -102,7 +102,7 @@ def unpack(row: np.ndarray) -> ChainRow:
     """The named fields of a (N_PARAMS,) row; codes, step counts and cycles as ints."""
     if np.shape(row) != (N_PARAMS,):
         raise ValueError(f"feather kernel row must have shape ({N_PARAMS},), got {np.shape(row)}")
-    return ChainRow(*(int(v) if name in _INT_FIELDS else float(v) for name, v in zip(ChainRow._fields, row)))
+    return ChainRow._make(int(v) if name in _INT_FIELDS else float(v) for name, v in zip(ChainRow._fields, row))
 
 
 def state_size(n: int, servo: bool) -> int:
