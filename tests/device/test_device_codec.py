@@ -84,7 +84,8 @@ def overlong_frames() -> list[bytes]:
     one_more = good[:-1] + b"\x01" + good[-1:]                      # 52 content bytes
     long_ = bytes([codec.END, codec.START]) + bytes(range(1, 121)) * 3 + bytes([codec.END])
     claims_4 = bytes([codec.END, codec.START, 4]) + bytes(200) + bytes([codec.END])
-    escaped = bytes([codec.END, codec.START]) + bytes([codec.ESC, codec.START ^ codec.ESC_XOR]) * 100 + bytes([codec.END])
+    escaped = (bytes([codec.END, codec.START]) + bytes([codec.ESC, codec.START ^ codec.ESC_XOR]) * 100
+               + bytes([codec.END]))
     return [one_more, long_, claims_4, escaped]
 
 

@@ -268,7 +268,8 @@ class Device:
             raise ValueError(f"stroke period must be <= {L.PERIOD_MAX_MS / 1000:g} s on the board, "
                              f"got {stroke.period:g} s")
         amp = int(round(math.degrees(stroke.amplitude) * 100))
-        off = int(round(require_in_range("stroke offset", offset_deg, -L.OFFSET_MAX_CDEG / 100, L.OFFSET_MAX_CDEG / 100, "deg") * 100))
+        max_off = L.OFFSET_MAX_CDEG / 100
+        off = int(round(require_in_range("stroke offset", offset_deg, -max_off, max_off, "deg") * 100))
         self._transact(P.Cmd.SET_STROKE, (layer, rise, fall, hold, amp, stroke.shape_code, off, direction))
 
     def set_servo(self, layer: int, config: ServoConfig) -> None:

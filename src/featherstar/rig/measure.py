@@ -116,7 +116,8 @@ def measure(device: Device, stroke: Stroke, cycles: int, repeats: int = 5, *,
     spread = float(np.std(repeat_thrust, ddof=1)) if repeats > 1 else 0.0
     ds = xr.Dataset(
         {
-            "cycle_thrust": (("repeat", "cycle"), cycle_thrust, {"units": "N", "long_name": "mean thrust of each cycle"}),
+            "cycle_thrust": (("repeat", "cycle"), cycle_thrust,
+                             {"units": "N", "long_name": "mean thrust of each cycle"}),
             "repeat_thrust": ("repeat", repeat_thrust, {"units": "N", "long_name": "mean thrust of each repeat"}),
             "repeat_spread": ("repeat", repeat_spread,
                               {"units": "N", "long_name": "standard deviation over a repeat's cycles"}),

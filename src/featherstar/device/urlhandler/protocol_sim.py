@@ -48,7 +48,8 @@ class Serial(SerialBase):
         parts = urllib.parse.urlsplit(url)
         if parts.scheme != "sim":
             raise SerialException(f"expected a sim:// URL, got {url!r}")
-        known = {"rig", "seed", "speed", "log", "hx711", "width_mm", "length_mm", "noise_n", "counts_per_newton", "eeprom"}
+        known = {"rig", "seed", "speed", "log", "hx711", "width_mm", "length_mm", "noise_n", "counts_per_newton",
+                 "eeprom"}
         opts = {}
         for key, values in urllib.parse.parse_qs(parts.query, keep_blank_values=True).items():
             if key not in known:
