@@ -168,3 +168,41 @@ def render_swim(path, t, x, y, heading, speed, *, fps, width=1280, height=720, p
     w.close()
     return SwimTruth(np.asarray(t), np.asarray(x), np.asarray(y), np.asarray(heading), np.asarray(speed),
                      visible, px_per_m, width, height)
+
+
+def feather_shapes(t, length=0.12, nodes=200, tip_angle_amp_deg=35.0, hz=1.0):
+    """Centrelines (n, nodes, 2) [m] (x, z in the root frame, z up) of a feather bending like a
+    tip-loaded cantilever, body angle theta(s) = a(t) (2 s/L - (s/L)^2), a(t) = amp sin(2 pi hz t),
+    integrated along the arc length s (trapezoid rule)."""
+    s = np.linspace(0, length, nodes)
+    a = np.radians(tip_angle_amp_deg) * np.sin(2 * np.pi * hz * np.asarray(t))
+    theta = a[:, None] * (2 * s / length - (s / length) ** 2)[None, :]
+    ds_ = np.diff(s)
+    cx, cz = np.cos(theta), np.sin(theta)
+    x = np.concatenate([np.zeros((len(a), 1)), np.cumsum(0.5 * (cx[:, 1:] + cx[:, :-1]) * ds_, axis=1)], axis=1)
+    z = np.concatenate([np.zeros((len(a), 1)), np.cumsum(0.5 * (cz[:, 1:] + cz[:, :-1]) * ds_, axis=1)], axis=1)
+    return np.stack([x, z], axis=-1)
+
+
+def render_feather(path, t, shapes, *, fps, root_px=(120.0, 180.0), width=640, height=360, px_per_m=2000.0,
+                   thickness_px=5, seed=0, noise=3.0, crf=20):
+    """Write ``path`` (.mp4, H.264): a side view of a dark feather (centrelines (n, m, 2) [m],
+    root frame, x right, z up) on a light, unevenly lit background with noise. The feather is drawn
+    anti-aliased at 1/16 px; its round end caps reach half the thickness beyond the tip."""
+    rng = np.random.default_rng(seed)
+    bg = _background(rng, width, height, colour=(215.0, 215.0, 210.0))
+    w = imageio_ffmpeg.write_frames(str(path), (width, height), fps=fps, codec="libx264", pix_fmt_in="bgr24",
+                                    macro_block_size=1, ffmpeg_log_level="error",
+                                    output_params=["-preset", "veryfast", "-crf", str(crf)])
+    w.send(None)
+    for shape in shapes:
+        frame = bg.copy()
+        u = root_px[0] + shape[:, 0] * px_per_m
+        v = root_px[1] - shape[:, 1] * px_per_m
+        pts = np.round(np.stack([u, v], axis=1) * 16).astype(np.int32)
+        cv2.polylines(frame, [pts], False, (40.0, 40.0, 45.0), thickness_px, cv2.LINE_AA, 4)
+        cv2.rectangle(frame, (int(root_px[0]) - 40, int(root_px[1]) - 12), (int(root_px[0]) - 4, int(root_px[1]) + 12),
+                      (40.0, 40.0, 45.0), -1)  # the rig's clamp, beside the root
+        frame += rng.normal(0, noise, (height, width, 1)).astype(np.float32)
+        w.send(np.clip(frame, 0, 255).astype(np.uint8))
+    w.close()

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import math
 import os
 from pathlib import Path
 
@@ -93,6 +94,47 @@ def cmd_track_swim(args) -> int:
     return 0
 
 
+def _root(text: str) -> tuple[float, float]:
+    try:
+        vals = [float(v) for v in text.split(",")]
+    except ValueError:
+        vals = []
+    if len(vals) != 2 or not all(math.isfinite(v) for v in vals):
+        raise ValueError(f"--root needs two finite numbers U,V (the root's pixel), got {text!r}")
+    return vals[0], vals[1]
+
+
+def cmd_track_feather(args) -> int:
+    from featherstar.io import atomic_path, write_json_atomic
+    from featherstar.track.feather import (
+        FeatherTrackOptions,
+        plot_feather,
+        summary,
+        track_feather,
+    )
+    from featherstar.track.video import probe
+
+    out = _out_dir(args.out)
+    scale = _scale(args)
+    root = _root(args.root)
+    opts = FeatherTrackOptions(nodes=args.nodes, direction=1 if args.direction == "right" else -1,
+                               start_at=args.start_at)
+    probe(args.video)
+    ds = track_feather(args.video, scale, root, opts)
+    out.mkdir(parents=True, exist_ok=True)
+    with atomic_path(out / "shape.nc") as tmp:
+        ds.to_netcdf(tmp, engine="h5netcdf")
+    s = summary(ds)
+    s["files"] = [str(out / "shape.nc"), str(plot_feather(ds, out / "feather_tip.png"))]
+    write_json_atomic(out / "feather_summary.json", s)
+    if args.json:
+        print_json(s)
+    else:
+        print(f"feather found in {s['frames'] - s['frames_lost']} of {s['frames']} frames; tip deflection "
+              f"{1e3 * s['tip_deflection_min_m']:.1f} to {1e3 * s['tip_deflection_max_m']:.1f} mm; wrote {out}")
+    return 0
+
+
 def _open_dataset(path: str, what: str):
     import xarray as xr
 
@@ -147,6 +189,19 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--annotate", metavar="OUT.mp4", help="also write the video with the detection drawn")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     p.set_defaults(func=_guard(cmd_track_swim))
+
+    f = sub.add_parser("feather", help="a feather's centreline, tip angle and deflection from a side view")
+    f.add_argument("video", help="video file, side view of one feather on the rig")
+    f.add_argument("--root", required=True, metavar="U,V", help="pixel of the feather's root (pivot)")
+    f.add_argument("--out", required=True, metavar="DIR", help="writes shape.nc, feather_summary.json, a figure")
+    f.add_argument("--scale", type=float, metavar="PX_PER_M", help="pixels per metre in the feather's plane")
+    f.add_argument("--ruler", metavar="X1,Y1,X2,Y2,METRES", help="two pixels and their distance")
+    f.add_argument("--direction", choices=("right", "left"), default="right",
+                   help="which way the feather points from its root in the image at rest (default right)")
+    f.add_argument("--nodes", type=int, default=12, help="points along the centreline (default 12)")
+    f.add_argument("--start-at", type=float, default=0.0, metavar="S", help="video time that becomes t = 0 [s]")
+    f.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    f.set_defaults(func=_guard(cmd_track_feather))
     track.set_defaults(func=lambda a: (track.print_help(), EXIT_BAD_INPUT)[1])
 
     compare = subparsers.add_parser("compare", help="a tracked run beside a simulated one")
