@@ -143,14 +143,19 @@ def _run(args: argparse.Namespace) -> int:
 def register(subparsers) -> None:
     p = subparsers.add_parser("optimize", help="CMA-ES search for the feather and stroke of most thrust",
                               description=__doc__.split("\n\n")[0].replace("``", ""))
-    p.add_argument("--config", metavar="FILE.toml", help="[options] (as for sweep), [drag.*] and [bounds] NAME = [low, high]")
+    p.add_argument("--config", metavar="FILE.toml",
+                   help="[options] (as for sweep), [drag.*] and [bounds] NAME = [low, high]")
     p.add_argument("--vary", nargs="+", choices=OPTIONAL_VARIABLES, help="also optimise these parameters")
     p.add_argument("--bound", action="append", metavar="NAME=LOW:HIGH",
-                   help=f"replace a bound (edge units); defaults {', '.join(f'{k}={v[0]:g}:{v[1]:g}' for k, v in DEFAULT_BOUNDS.items())}")
-    p.add_argument("--evaluations", type=int, default=DEFAULT_EVALUATIONS, help=f"design budget (default {DEFAULT_EVALUATIONS})")
-    p.add_argument("--popsize", type=int, default=DEFAULT_POPSIZE, help=f"designs per generation (default {DEFAULT_POPSIZE})")
+                   help="replace a bound (edge units); defaults "
+                        + ", ".join(f"{k}={v[0]:g}:{v[1]:g}" for k, v in DEFAULT_BOUNDS.items()))
+    p.add_argument("--evaluations", type=int, default=DEFAULT_EVALUATIONS,
+                   help=f"design budget (default {DEFAULT_EVALUATIONS})")
+    p.add_argument("--popsize", type=int, default=DEFAULT_POPSIZE,
+                   help=f"designs per generation (default {DEFAULT_POPSIZE})")
     p.add_argument("--seed", type=int, default=1, help="CMA-ES random seed (default 1)")
-    p.add_argument("--sigma0", type=float, default=DEFAULT_SIGMA0, help=f"initial step on the unit cube (default {DEFAULT_SIGMA0})")
+    p.add_argument("--sigma0", type=float, default=DEFAULT_SIGMA0,
+                   help=f"initial step on the unit cube (default {DEFAULT_SIGMA0})")
     p.add_argument("--start", choices=["center", "grid"], default="center",
                    help="start at the centre of the bounds (default) or at the paper grid's best")
     p.add_argument("--compare", choices=["paper", "none"], default="paper",

@@ -14,6 +14,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -82,7 +83,8 @@ def reproduce_section(out_dir: Path, quick: bool) -> Section:
     swept = ("width_mm", "length_mm", "rise_s", "fall_s", "hold_s")
     fmt = lambda d: "[" + ", ".join(f"{d[k]:g}" for k in swept) + "]"  # noqa: E731
     lines = [
-        f"{'Quick run: a 48-design sub-grid at 3 cycles.' if quick else 'The paper grid: 384 designs, 10 cycles each.'} "
+        ("Quick run: a 48-design sub-grid at 3 cycles. " if quick
+         else "The paper grid: 384 designs, 10 cycles each. ") +
         f"{run.designs} designs, {run.computed} simulated in this run ({run.stored} from the store, "
         f"{int(ds.periodic.sum())} periodic within 1 % by the last cycle), {run.elapsed_s:.1f} s.",
         "",
@@ -110,7 +112,8 @@ def reproduce_section(out_dir: Path, quick: bool) -> Section:
         "",
         f"Suggested experiments (`featherstar sweep --suggest 5`): geometries {geoms} mm with controllers {ctrls}"
         f"{' and ' + control[0] + ' as the poor control' if control else ''}. The source chose "
-        + ", ".join(f"[{w:g}, {l:g}]" for w, l in SOURCE_GEOMETRIES) + " mm with its six best controllers and one "
+        + ", ".join(f"[{w:g}, {length:g}]" for w, length in SOURCE_GEOMETRIES)
+        + " mm with its six best controllers and one "
         "poor one ([32.5, 130] is off its own grid).",
         "",
         f"Servo model (MG996R class) on p*: commanded {servo['commanded_deg']:g} deg, the root reaches "
@@ -121,9 +124,9 @@ def reproduce_section(out_dir: Path, quick: bool) -> Section:
         "",
         f"Thrust against each parameter: [{rel(figs[4])}]({rel(figs[4])}). Dataset: `{rel(folder / 'sweep.nc')}`.",
     ]
-    data = {
+    data: dict[str, Any] = {
         "designs": run.designs, "computed": run.computed, "periodic": int(ds.periodic.sum()),
-        "best": best, "p_star": P_STAR | {"mean_thrust_N": p_star_thrust, "rank": p_star_rank},
+        "best": best, "p_star": {**P_STAR, "mean_thrust_N": p_star_thrust, "rank": p_star_rank},
         "controllers": [{k: s[k] for k in ("rank", "label", "mean_N", "std_N")} for s in stats],
         "controller_1_rank": rank_of.get(SOURCE_CONTROLLERS["controller 1"], {}).get("rank"),
         "controller_2_rank": rank_of.get(SOURCE_CONTROLLERS["controller 2"], {}).get("rank"),

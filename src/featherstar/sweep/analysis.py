@@ -45,7 +45,7 @@ def _value(v: Any) -> Any:
 def point_values(ds: xr.Dataset, sel: dict[str, Any]) -> dict[str, Any]:
     """Every parameter's value (edge units) at the selection ``sel`` (dims -> values)."""
     out = {k: _value(v) for k, v in sel.items()}
-    out.update({name: _value(c.values) for name, c in ds.coords.items() if c.ndim == 0 and name not in out})
+    out.update({str(name): _value(c.values) for name, c in ds.coords.items() if c.ndim == 0 and name not in out})
     return out
 
 
@@ -56,7 +56,7 @@ def best_design(ds: xr.Dataset, variable: str = "mean_thrust") -> dict[str, Any]
         raise ValueError("no design of the sweep has a finite thrust (all diverged)")
     flat = int(np.nanargmax(da.values))
     idx = np.unravel_index(flat, da.shape)
-    sel = {d: ds[d].values[i] for d, i in zip(da.dims, idx)}
+    sel = {str(d): ds[d].values[i] for d, i in zip(da.dims, idx)}
     out = point_values(ds, sel)
     out["mean_thrust_N"] = float(da.values[idx])
     out["periodic"] = bool(ds.periodic.values[idx])

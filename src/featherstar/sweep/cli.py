@@ -65,7 +65,7 @@ class _Bar:
 
     def __init__(self, quiet: bool) -> None:
         self.enabled = not quiet and sys.stderr.isatty()
-        self.bar = None
+        self.bar: Any = None
 
     def __call__(self, done: int, total: int) -> None:
         if not self.enabled or total == 0:
@@ -108,7 +108,8 @@ def write_outputs(spec: SweepSpec, store: ResultStore, out: Path, run: SweepRun,
         from featherstar.sweep.figures import all_figures
 
         files += all_figures(ds, out / "figures")
-    entries = [dict(zip(("name", "size", "mtime_ns"), [f.relative_to(out).as_posix(), *_stat(f)])) for f in files]
+    entries = [dict(zip(("name", "size", "mtime_ns"), [f.relative_to(out).as_posix(), *(_stat(f) or ())]))
+               for f in files]
     write_json_atomic(manifest_path, {"fingerprint": fp, "figures": figures, "files": entries})
     return ds, files, False
 
@@ -191,7 +192,8 @@ def register(subparsers) -> None:
     p.add_argument("--store", metavar="PATH", help="result store (default: DIR/store.sqlite)")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.add_argument("--scheduler", metavar="ADDRESS", help="run chunks on a Dask cluster (tcp://host:8786)")
-    p.add_argument("--suggest", type=int, metavar="K", help="propose the top-K geometries x top controllers + a control")
+    p.add_argument("--suggest", type=int, metavar="K",
+                   help="propose the top-K geometries x top controllers + a control")
     p.add_argument("--controllers", type=int, default=DEFAULT_CONTROLLERS, metavar="N",
                    help=f"top controllers per suggested geometry (default {DEFAULT_CONTROLLERS}, as the source)")
     p.add_argument("--chunk-size", type=int, default=DEFAULT_CHUNK_SIZE, metavar="N",

@@ -46,7 +46,8 @@ def build_dataset(spec: SweepSpec, store: ResultStore, keys: Iterable[str] | Non
         rows = store.get_many(keys)
         for j, key in enumerate(keys):
             if key not in rows:
-                raise ValueError(f"design {offset + j} of the grid (key {key[:12]}...) is not in the store {store.path}")
+                raise ValueError(f"design {offset + j} of the grid (key {key[:12]}...) is not in the store "
+                                 f"{store.path}")
             r = rows[key]
             i = offset + j
             diverged[i] = r["status"] != "ok"
@@ -66,7 +67,7 @@ def build_dataset(spec: SweepSpec, store: ResultStore, keys: Iterable[str] | Non
     data_vars = {PER_CYCLE.name: (dims + ("cycle",), per_cycle.reshape(shape + (cycles,)), PER_CYCLE.attrs)}
     data_vars |= {c.name: (dims, results[c.name].reshape(shape), c.attrs) for c in RESULTS}
     data_vars["diverged"] = (dims, diverged.reshape(shape), {"long_name": "the simulation diverged (results NaN)"})
-    coords = {a.name: (a.name, np.asarray(a.values), _coord_attrs(a.name)) for a in grid.axes}
+    coords: dict[str, tuple] = {a.name: (a.name, np.asarray(a.values), _coord_attrs(a.name)) for a in grid.axes}
     coords["cycle"] = ("cycle", np.arange(1, cycles + 1))
     for name, value in grid.base_values(opts).items():
         if name not in dims:

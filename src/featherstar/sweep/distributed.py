@@ -27,11 +27,12 @@ def simulate_on_worker(tasks: list[Task], options: SimulationOptions) -> list[di
     import numba
     from distributed import get_worker
 
+    most = numba.config.NUMBA_NUM_THREADS  # type: ignore[attr-defined]  # set at import from the environment
     try:
         threads = get_worker().state.nthreads
     except (ValueError, AttributeError):  # not inside a worker
-        threads = numba.config.NUMBA_NUM_THREADS
-    numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
+        threads = most
+    numba.set_num_threads(max(1, min(threads, most)))
     return simulate_chunk(tasks, options)
 
 
