@@ -4,7 +4,7 @@
 >>> spec = paper_spec()                                  # the source's 384 designs
 >>> with ResultStore("sweep/store.sqlite") as store:     # doctest: +SKIP
 ...     run = run_sweep(spec, store)                     # computes only what the store lacks
-...     ds = build_dataset(spec, store)                  # dims width_mm, length_mm, rise_s, ...
+...     ds = build_dataset(spec, store, run.keys)        # dims width_mm, length_mm, rise_s, ...
 
 Layout: ``options`` and ``grid`` (a sweep's definition over the design layer's parameters,
 ``featherstar.design.parameters``), ``config`` (TOML files), ``schema`` (the row: its columns,
