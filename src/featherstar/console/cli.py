@@ -38,6 +38,12 @@ def _console(args) -> int:
         recorder.close(error=str(exc))
         print(f"featherstar: device error: {exc}", file=sys.stderr)
         return EXIT_DEVICE_ERROR
+    import signal
+
+    def _terminate(signum, frame):
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, _terminate)  # a kill stops the robot too
     try:
         app = srv.create_app(session, token=token, allowed_hosts=srv.allowed_hosts_for(args.host, args.http_port))
         server = srv.Server(app, args.host, args.http_port)
@@ -59,6 +65,7 @@ def _console(args) -> int:
         server.stop()
     finally:
         session.close()
+        signal.signal(signal.SIGTERM, previous)
     return 0
 
 
