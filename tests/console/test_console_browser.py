@@ -1,0 +1,114 @@
+"""The console in a real browser: Playwright (PyPI) driving Debian's chromium against sim://.
+
+Open the page, start a stroke, ARM and FIRE slot 2:4 through the confirmation and see it
+detached, a refusal in words, the emergency stop, a second page read-only, and the watchdog
+stopping the stroke after the tab closes. The tests start and stop their own server."""
+
+from __future__ import annotations
+
+import os
+
+import pytest
+from console_helpers import wait_for
+
+pytestmark = pytest.mark.browser
+playwright_sync = pytest.importorskip("playwright.sync_api")
+pytest.importorskip("starlette")
+
+from featherstar.console import server as srv  # noqa: E402
+
+CHROMIUM = "/usr/bin/chromium"
+ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+        "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+
+
+@pytest.fixture
+def browser(tmp_path):
+    if not os.path.exists(CHROMIUM):
+        pytest.fail("Debian's chromium is missing: apt-get install chromium (bash scripts/test.sh does)",
+                    pytrace=False)
+    with playwright_sync.sync_playwright() as p:
+        ctx = p.chromium.launch_persistent_context(str(tmp_path / "profile"), executable_path=CHROMIUM,
+                                                   args=ARGS, headless=True)
+        try:
+            yield ctx
+        finally:
+            ctx.close()
+
+
+@pytest.fixture
+def console(make_session):
+    s = make_session()  # board watchdog 300 ms
+    server = srv.Server(srv.create_app(s), "127.0.0.1", 0).start()
+    yield s, f"http://127.0.0.1:{server.port}/"
+    server.stop()
+
+
+def _message(page):
+    return page.locator("#message")
+
+
+def test_stroke_arm_fire_estop_in_the_browser(browser, console):
+    s, url = console
+    page = browser.new_page()
+    page.goto(url)
+    page.wait_for_selector("#role:has-text('you control the robot')")
+    page.wait_for_selector("#link-firmware:has-text('fw 1.0.2')")
+    # a stroke out of range is refused on the host, with the reason on the page
+    page.select_option("#layer1-preset", "custom")
+    page.fill("#layer1-amplitude", "60")
+    page.click("#layer1-set")
+    playwright_sync.expect(_message(page)).to_contain_text("stroke amplitude must be in [0, 40] deg, got 60")
+    page.fill("#layer1-amplitude", "30")
+    page.click("#layer1-set")
+    playwright_sync.expect(_message(page)).to_contain_text("set stroke of layer 1: OK")
+    page.click("#layer1-start")
+    playwright_sync.expect(page.locator("#layer1-running")).to_have_text("running")
+    wait_for(lambda: s.status.running and s.status.layers[0].pulse_us != 1500, timeout=3.0)  # pulses move
+    # ARM -> FIRE with the confirmation dialog: slot 2:4 turns detached
+    page.click("#slot-2-4")
+    page.click("#arm")
+    playwright_sync.expect(page.locator("#slot-2-4")).to_have_attribute("data-state", "armed")
+    playwright_sync.expect(page.locator("#arm-window")).to_contain_text("armed 2:4")
+    page.click("#fire")
+    playwright_sync.expect(page.locator("#confirm-text")).to_contain_text("layer 2 slot 4")
+    page.click("#confirm-fire")
+    playwright_sync.expect(page.locator("#slot-2-4")).to_have_attribute("data-state", "detached")
+    playwright_sync.expect(_message(page)).to_contain_text("FIRE 2:4: OK")
+    assert (2, 4) in s.status.detached
+    # ARM it again: the board refuses, the page says why in words
+    page.click("#arm")
+    playwright_sync.expect(_message(page)).to_contain_text("refused by the board: slot already detached")
+    # the event log shows the command, the reply and the board's event
+    playwright_sync.expect(page.locator("#log")).to_contain_text("PULSE_DONE")
+    # emergency stop
+    page.click("#estop")
+    playwright_sync.expect(page.locator("#estop-banner")).to_be_visible()
+    playwright_sync.expect(page.locator("#layer1-running")).to_have_text("stopped")
+    assert not s.status.running and s.estop
+    page.click("#layer1-start")
+    playwright_sync.expect(_message(page)).to_contain_text("emergency stop is engaged")
+
+
+def test_second_page_is_read_only_and_closing_the_tab_lets_the_watchdog_stop(browser, console):
+    s, url = console
+    a = browser.new_page()
+    a.goto(url)
+    a.wait_for_selector("#role:has-text('you control the robot')")
+    b = browser.new_page()
+    b.goto(url)
+    b.wait_for_selector("#role:has-text('read-only')")
+    b.click("#layer1-set")
+    playwright_sync.expect(_message(b)).to_contain_text("this page is read-only: take control first")
+    a.click("#layer1-set")  # preset 1 (controller 1)
+    playwright_sync.expect(_message(a)).to_contain_text("OK")
+    a.click("#layer1-start")
+    playwright_sync.expect(b.locator("#layer1-running")).to_have_text("running")  # the viewer sees it live
+    a.wait_for_timeout(1000)  # the page's heartbeats keep it running past the 300 ms watchdog
+    assert s.status.running
+    a.close()
+    took = wait_for(lambda: not s.status.running, timeout=3.0)
+    assert took < 1.0, took  # the websocket closes at once; 300 ms watchdog plus polls
+    playwright_sync.expect(b.locator("#link-watchdog")).to_contain_text("TRIPPED")
+    b.click("#take-control")
+    b.wait_for_selector("#role:has-text('you control the robot')")
