@@ -20,6 +20,8 @@ from pathlib import Path
 from typing import Callable
 
 from featherstar.console import commands as C
+from featherstar.console.session import Refused, board_reason
+from featherstar.device.errors import DeviceRejected
 from featherstar.device.limits import N_LAYERS, N_SLOTS
 
 log = logging.getLogger(__name__)
@@ -119,17 +121,22 @@ def run_mission(session, mission: Mission, *, on_event: Callable[[dict], None] |
         for e in mission.events:
             _wait_until(t0 + e.time, clock)
             at = clock() - t0
-            if e.kind == "detach":
-                r = session.detach(MISSION, e.layer, e.slot)
-            elif e.kind == "layer_on":
-                r = session.start(MISSION, (e.layer,))
-            else:
-                r = session.stop(MISSION, (e.layer,))
+            try:
+                if e.kind == "detach":
+                    r = session.detach(MISSION, e.layer, e.slot)
+                elif e.kind == "layer_on":
+                    r = session.start(MISSION, (e.layer,))
+                else:
+                    r = session.stop(MISSION, (e.layer,))
+            except DeviceRejected as exc:  # the board said no (busy, detached): noted, the mission goes on
+                r = {"ok": False, "error": board_reason(exc)}
+            except Refused as exc:  # the host said no (e.g. the board reset and lost its strokes)
+                r = {"ok": False, "error": str(exc)}
             row = {"time_s": e.time, "executed_s": round(at, 4), "kind": e.kind, "layer": e.layer, "slot": e.slot,
                    "ok": bool(r.get("ok")), "reply": "OK" if r.get("ok") else r.get("error", "?")}
             executed.append(row)
             if rec is not None:
-                rec.write("mission", phase="event", **row)
+                rec.write("mission", phase="event", event=row)
             if on_event:
                 on_event(row)
         _wait_until(t0 + mission.duration, clock)
@@ -171,8 +178,7 @@ def events_from_record(path: str | Path) -> list[dict]:
     """The executed events of the mission in a session file, as :func:`run_mission` returned them."""
     from featherstar.console.recorder import read_session
 
-    keys = ("time_s", "executed_s", "kind", "layer", "slot", "ok", "reply")
-    return [{k: r[k] for k in keys} for r in read_session(path) if r["kind"] == "mission" and r.get("phase") == "event"]
+    return [r["event"] for r in read_session(path) if r["kind"] == "mission" and r.get("phase") == "event"]
 
 
 def predict(mission: Mission, robot: str = "paper", attached: str | None = None) -> dict:
@@ -290,4 +296,6 @@ def run_mission_cli(args) -> int:
     else:
         print(f"mission {result['stopped']}: {len(result['events'])} events, all layers stopped at neutral; "
               f"detached now: {' '.join(result['detached']) or 'none'}; recorded to {record}")
-    return 0 if all(e["ok"] for e in result["events"]) and result["stopped"] != "interrupted" else EXIT_DEVICE_ERROR
+    if result["stopped"] == "interrupted":
+        return 130
+    return 0 if all(e["ok"] for e in result["events"]) else EXIT_DEVICE_ERROR

@@ -1,0 +1,133 @@
+"""Missions on the sim:// twin: events at their times (within one servo frame), the session file
+replays into the same event list, bad files refused before anything is sent, the CLI."""
+
+from __future__ import annotations
+
+import json
+import re
+import subprocess
+import sys
+
+import pytest
+
+from featherstar.console import commands as C
+from featherstar.console.mission import check_events, events_from_record, load_mission, run_mission
+from featherstar.stroke import Stroke
+
+#: One servo frame [s]: the board applies a command at its next frame.
+FRAME_S = 0.020
+
+#: The second detach comes after the first one's pulse (200 ms) and cool-down (1 s).
+EVENTS = """
+[[event]]
+time_s = 0.3
+detach = [2, 4]
+
+[[event]]
+time_s = 0.6
+layer_off = 1
+
+[[event]]
+time_s = 0.9
+layer_on = 1
+
+[[event]]
+time_s = 1.7
+detach = [1, 3]
+"""
+
+
+def _stroke():
+    return C.StrokeRequest(Stroke.from_deg(0.1, 0.5, 0.0))
+
+
+def test_mission_runs_events_at_their_times_and_replays_from_the_record(make_session, tmp_path):
+    f = tmp_path / "m.toml"
+    f.write_text(EVENTS)
+    m = load_mission(f, _stroke(), duration=2.0)
+    s = make_session()
+    res = run_mission(s, m)
+    assert res["stopped"] == "end" and not s.status.running
+    assert [(e["kind"], e["layer"], e["slot"], e["reply"]) for e in res["events"]] == [
+        ("detach", 2, 4, "OK"), ("layer_off", 1, 0, "OK"), ("layer_on", 1, 0, "OK"), ("detach", 1, 3, "OK")]
+    late = [e["executed_s"] - e["time_s"] for e in res["events"]]
+    print("mission event lateness [ms]:", [round(x * 1000, 1) for x in late])
+    assert all(0 <= x < FRAME_S for x in late), late
+    assert set(res["detached"]) == {"2:4", "1:3"}
+    # the board stayed fed: no watchdog trip in 2 s with a 300 ms watchdog
+    assert s.watchdog_events == 0
+    s.close()
+    assert events_from_record(tmp_path / "session-0.jsonl") == res["events"]
+
+
+@pytest.mark.parametrize("text, reason", [
+    ("[[event]]\ntime_s = 1.0\nlayer_off = 1\n[[event]]\ntime_s = 0.5\nlayer_on = 1\n", "out of order"),
+    ("[[event]]\ntime_s = 0.5\ndetach = [1, 2]\n[[event]]\ntime_s = 0.8\ndetach = [1, 2]\n",
+     "slot 1:2 is already detached earlier in the mission"),
+    ("[[event]]\ntime_s = 0.5\ndetach = [1, 7]\n", "slot must be 1..6, got 7"),
+    ("[[event]]\ntime_s = 0.5\ndetach = [3, 1]\n", "layer must be 1..2, got 3"),
+    ("[[event]]\ntime_s = 9\nlayer_off = 1\n", "inside the mission (0, 5) s"),
+    ("[[event]]\ntime_s = 1\nfly = 1\n", "unknown key 'fly'"),
+])
+def test_bad_mission_files_are_refused(tmp_path, text, reason):
+    f = tmp_path / "bad.toml"
+    f.write_text(text)
+    with pytest.raises(ValueError, match=re.escape(reason)):
+        load_mission(f, _stroke(), duration=5.0)
+
+
+def test_a_slot_the_board_reports_detached_is_refused_before_anything_runs(make_session, tmp_path):
+    f = tmp_path / "m.toml"
+    f.write_text("[[event]]\ntime_s = 0.2\ndetach = [1, 1]\n")
+    s = make_session()
+    s.detach("console", 1, 1)
+    s._poll_status(uptime=False)
+    n = len(s.device.actions())
+    with pytest.raises(ValueError, match="1:1 is already detached .by the board."):
+        run_mission(s, load_mission(f, _stroke(), duration=1.0))
+    assert len(s.device.actions()) == n
+
+
+def test_a_detach_in_the_cool_down_is_noted_with_the_boards_reason(make_session, tmp_path):
+    f = tmp_path / "m.toml"
+    f.write_text("[[event]]\ntime_s = 0.1\ndetach = [1, 1]\n[[event]]\ntime_s = 0.5\ndetach = [1, 2]\n")
+    res = run_mission(make_session(), load_mission(f, _stroke(), duration=0.7))
+    assert [(e["ok"], e["reply"]) for e in res["events"]] == [
+        (True, "OK"), (False, "busy (a solenoid pulse or its cool-down is under way)")]
+    assert res["stopped"] == "end" and res["detached"] == ["1:1"]
+
+
+def test_check_events_keeps_the_order_given():
+    from featherstar.swim.events import Event
+
+    ev = check_events([Event(0.1, "layer_off", 1), Event(0.1, "layer_on", 1)], 1.0)
+    assert [e.kind for e in ev] == ["layer_off", "layer_on"]
+
+
+def test_mission_cli_json_on_the_twin(tmp_path):
+    f = tmp_path / "m.toml"
+    f.write_text("[[event]]\ntime_s = 0.3\ndetach = [2, 4]\n")
+    rec = tmp_path / "rec.jsonl"
+    r = subprocess.run([sys.executable, "-m", "featherstar", "device", "mission", "--events", str(f), "--port",
+                        "sim://", "--duration", "0.8", "--record", str(rec), "--json"],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    assert out["stopped"] == "end" and out["detached"] == ["2:4"]
+    assert out["events"][0] | {"executed_s": 0} == {"time_s": 0.3, "executed_s": 0, "kind": "detach", "layer": 2,
+                                                   "slot": 4, "ok": True, "reply": "OK"}
+    assert events_from_record(rec) == out["events"]
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[[event]]\ntime_s = 0.5\ndetach = [1, 2]\n[[event]]\ntime_s = 0.6\ndetach = [1, 2]\n")
+    r = subprocess.run([sys.executable, "-m", "featherstar", "device", "mission", "--events", str(bad), "--port",
+                        "sim://", "--record", str(tmp_path / "r2.jsonl")], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and "already detached" in r.stderr
+    assert not (tmp_path / "r2.jsonl").exists()  # refused before the board was opened
+
+
+def test_import_featherstar_needs_no_web_stack():
+    code = ("import sys, featherstar, featherstar.console.cli, featherstar.console.session; "
+            "print(sorted(m for m in ('starlette', 'uvicorn', 'websockets') if m in sys.modules))")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip() == "[]"
