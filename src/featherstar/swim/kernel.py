@@ -2,7 +2,9 @@
 
 State y (13,) and inputs: ``featherstar.swim.layout`` (``SwimInputs``, the body vector, the mode
 codes). Rod mode (MODE_ROD) uses the same state with the attitude frozen and the velocity
-constrained to the rod (world z). Steps: ``featherstar.integrate.rk4``.
+constrained to the rod (world z). Steps: ``featherstar.integrate.rk4``. body_force and rhs_into
+are inlined where they are called: the inputs' arrays then cost no reference counting per call
+(called as functions, the run was 28 % slower than with positional arrays).
 
 Forces, body frame: weight m g at the centre of gravity (origin), buoyancy m_w g at r_b, body
 damping (linear + quadratic, diagonal), Kirchhoff/Coriolis terms of the full 6 x 6 mass matrix
@@ -61,7 +63,7 @@ def _table(tab, n, period, t):
     return tab[i0] * (1 - f) + tab[i1] * f
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def body_force(y, t, data, F):
     """Body-frame generalised force at state y, time t [s] for inputs data (SwimInputs), written
     into F (6,) [N, N m] (module docstring)."""
@@ -130,7 +132,7 @@ def body_force(y, t, data, F):
     F[5] -= (u * P[1] - v * P[0]) + (p * P[4] - q * P[3])
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def rhs_into(y, t, mode, data, dy, F):
     """dy/dt (N_STATE,) written into ``dy`` for mode MODE_FREE or MODE_ROD; F (6,) is scratch."""
     body_force(y, t, data, F)
