@@ -57,10 +57,6 @@ class Stroke:
     def shape_code(self) -> int:
         return SHAPES[self.shape]
 
-    def as_array(self) -> np.ndarray:
-        """(5,) [rise s, fall s, hold s, amplitude rad, shape code], the kernels' layout."""
-        return np.array([self.rise, self.fall, self.hold, self.amplitude, self.shape_code], dtype=float)
-
 
 @numba.njit(cache=True)
 def _ramp(x: float, shape: int) -> tuple[float, float, float]:

@@ -17,8 +17,6 @@ from __future__ import annotations
 import dataclasses
 import math
 
-import numpy as np
-
 from featherstar.errors import require_positive
 
 
@@ -40,7 +38,3 @@ class ServoModel:
         require_positive("servo no-load speed", self.no_load_speed, "rad/s")
         require_positive("servo stall torque", self.stall_torque, "N m")
         require_positive("servo bandwidth", self.bandwidth, "1/s")
-
-    def as_array(self) -> np.ndarray:
-        """(3,) [no-load speed rad/s, stall torque N m, bandwidth 1/s], the kernels' layout."""
-        return np.array([self.no_load_speed, self.stall_torque, self.bandwidth], dtype=float)
