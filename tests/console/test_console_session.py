@@ -193,7 +193,8 @@ def test_rig_samples_reach_the_plot_and_the_cycle_mean(make_session):
     while s.cycle_mean_N is None and time.monotonic() < end:  # a cycle of 0.6 s, after the set-up
         feed(s, "a", 0.2)
     samples = s.samples_since(0)
-    assert len(samples) > 80  # 80 per second
+    gaps = {round(b[1] - a[1], 4) for a, b in zip(samples, samples[1:])}
+    assert len(samples) > 40 and gaps == {0.0125}  # 80 per second, none dropped
     assert s.cycle_mean_N is not None and s.cycle_mean_of >= 1
     # the twin's load cell reads the feather simulator's thrust for p* (~10 mN, noise 2 mN)
     assert 0.0 < s.cycle_mean_N < 0.05
