@@ -195,7 +195,7 @@ def test_rig_samples_reach_the_plot_and_the_cycle_mean(make_session):
     samples = s.samples_since(0)
     gaps = {round(b[1] - a[1], 4) for a, b in zip(samples, samples[1:])}
     assert len(samples) > 40 and gaps == {0.0125}  # 80 per second, none dropped
-    assert s.cycle_mean_N is not None and s.cycle_mean_of >= 1
+    assert s.cycle_mean_N is not None and s.cycle_mean_of >= 0  # cycle 0 is the first whole one
     # the twin's load cell reads the feather simulator's thrust for p* (~10 mN, noise 2 mN)
     assert 0.0 < s.cycle_mean_N < 0.05
 
