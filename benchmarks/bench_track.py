@@ -1,6 +1,6 @@
 """Speed of the video tracker on one core, against plain decoding in the same process.
 
-Renders a 4 s, 60 fps, 1280 x 720 H.264 video of the robot (tests/track/synthetic.py; ArUco
+Renders a 4 s, 60 fps, 1280 x 720 H.264 video of the robot (featherstar.track.render; ArUco
 marker on the body), then times on one core (cv2.setNumThreads(1)): decoding every frame to grey
 (the baseline: no tracker can be faster), ``featherstar.track.swim.track_swim`` with the ArUco
 detector, and with the blob detector (its background pass included). Prints frames per second,
@@ -12,7 +12,6 @@ fps, blob >= 30 fps.
 
 from __future__ import annotations
 
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -20,9 +19,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "track"))
-import synthetic
-
+from featherstar.track import render
 from featherstar.track.scale import from_scale
 from featherstar.track.swim import SwimTrackOptions, track_swim
 from featherstar.track.video import frames
@@ -41,7 +38,7 @@ def main() -> None:
     cv2.setNumThreads(1)
     with tempfile.TemporaryDirectory() as d:
         path = Path(d) / "bench.mp4"
-        truth = synthetic.render_swim(path, *synthetic.arc_path(4.0, 60), fps=60, seed=1)
+        truth = render.render_swim(path, *render.arc_path(4.0, 60), fps=60, seed=1)
         n = len(truth.t)
         t_dec, _ = best_of(lambda: sum(1 for _, _, f in frames(path) if cv2.cvtColor(f, cv2.COLOR_BGR2GRAY) is not None))
         print(f"1280 x 720 H.264, {n} frames at 60 fps, one core")

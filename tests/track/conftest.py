@@ -11,9 +11,9 @@ import pytest
 pytest.importorskip("cv2", reason="the video extra: pip install 'featherstar[video]'")
 pytest.importorskip("imageio_ffmpeg", reason="the video extra: pip install 'featherstar[video]'")
 
-sys.path.insert(0, str(Path(__file__).parent))  # for synthetic
+sys.path.insert(0, str(Path(__file__).parent))  # for `from conftest import errors`
 
-import synthetic
+from featherstar.track import render
 
 #: Robustness videos: 640 x 360 view of a 1 m tank (smaller, so the file stays quick).
 SMALL = {"width": 640, "height": 360, "px_per_m": 640.0}
@@ -29,7 +29,7 @@ def arc_video(request, video_dir):
     """A 1280 x 720, 1 m view: a 2.5 s pulsing arc with the ArUco marker (the accuracy case)."""
     fps = request.param
     path = video_dir / f"arc{fps}.mp4"
-    truth = synthetic.render_swim(path, *synthetic.arc_path(2.5, fps), fps=fps, seed=fps)
+    truth = render.render_swim(path, *render.arc_path(2.5, fps), fps=fps, seed=fps)
     return path, truth
 
 
@@ -37,7 +37,7 @@ def arc_video(request, video_dir):
 def small_video(video_dir):
     """640 x 360, 30 fps, 2 s, ArUco marker visible throughout (CLI tests)."""
     path = video_dir / "small.mp4"
-    truth = synthetic.render_swim(path, *synthetic.arc_path(2.0, 30, start=(0.3, 0.25)), fps=30, seed=5,
+    truth = render.render_swim(path, *render.arc_path(2.0, 30, start=(0.3, 0.25)), fps=30, seed=5,
                                   body_r=0.06, **SMALL)
     return path, truth
 
@@ -45,7 +45,7 @@ def small_video(video_dir):
 @pytest.fixture(scope="session")
 def no_marker_video(video_dir):
     path = video_dir / "nomarker.mp4"
-    truth = synthetic.render_swim(path, *synthetic.arc_path(2.5, 30, start=(0.25, 0.25), speed=0.08), fps=30,
+    truth = render.render_swim(path, *render.arc_path(2.5, 30, start=(0.25, 0.25), speed=0.08), fps=30,
                                   seed=6, marker=False, body_r=0.06, **SMALL)
     return path, truth
 
@@ -53,7 +53,7 @@ def no_marker_video(video_dir):
 @pytest.fixture(scope="session")
 def occluded_video(video_dir):
     path = video_dir / "occluded.mp4"
-    truth = synthetic.render_swim(path, *synthetic.arc_path(2.5, 30, start=(0.3, 0.25)), fps=30, seed=7,
+    truth = render.render_swim(path, *render.arc_path(2.5, 30, start=(0.3, 0.25)), fps=30, seed=7,
                                   occlude=(1.0, 1.5), body_r=0.06, **SMALL)
     return path, truth
 
@@ -62,9 +62,9 @@ def occluded_video(video_dir):
 def leaving_video(video_dir):
     """Swims straight out through the right edge of the frame at 0.2 m/s."""
     path = video_dir / "leaving.mp4"
-    t, x, y, h, s = synthetic.arc_path(2.0, 30, start=(0.72, 0.3), heading0_deg=0.0, speed=0.2, pulse=0.0,
+    t, x, y, h, s = render.arc_path(2.0, 30, start=(0.72, 0.3), heading0_deg=0.0, speed=0.2, pulse=0.0,
                                        turn_deg_s=0.0)
-    truth = synthetic.render_swim(path, t, x, y, h, s, fps=30, seed=8, body_r=0.06, **SMALL)
+    truth = render.render_swim(path, t, x, y, h, s, fps=30, seed=8, body_r=0.06, **SMALL)
     return path, truth
 
 

@@ -6,10 +6,10 @@ import json
 
 import numpy as np
 import pytest
-import synthetic
 import xarray as xr
 
 from featherstar.cli import main
+from featherstar.track import render
 
 POSITION_RMS_M = 2e-3   # the tracker's target (issue 10): the same run must agree within it
 SPEED_REL = 0.02
@@ -17,7 +17,7 @@ SPEED_REL = 0.02
 
 def _sim(speed=0.06, duration=2.0):
     """A trajectory Dataset in `featherstar swim`'s layout for the small video's arc, at 300 Hz."""
-    t, x, y, h, s = synthetic.arc_path(duration, 300, start=(0.3, 0.25), speed=speed)
+    t, x, y, h, s = render.arc_path(duration, 300, start=(0.3, 0.25), speed=speed)
     pos = np.stack([x, y, np.zeros_like(x)], axis=1)
     vel = np.stack([s * np.cos(h), s * np.sin(h), np.zeros_like(s)], axis=1)
     return xr.Dataset({"position": (("time", "xyz"), pos), "velocity_world": (("time", "xyz"), vel),

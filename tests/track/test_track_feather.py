@@ -6,10 +6,10 @@ import json
 
 import numpy as np
 import pytest
-import synthetic
 import xarray as xr
 
 from featherstar.cli import main
+from featherstar.track import render
 
 TIP_DEFLECTION_M = 1e-3   # issue 10's target
 NODE_RMS_M = 2e-3         # centreline points against the truth at the same arc-length fraction
@@ -19,9 +19,9 @@ PX_PER_M = 2000.0         # 640 x 360 view of 0.32 m: 0.5 mm per pixel
 @pytest.fixture(scope="module")
 def feather_video(video_dir):
     t = np.arange(30) / 30.0                      # one flap cycle at 1 Hz, 30 fps
-    shapes = synthetic.feather_shapes(t)
+    shapes = render.feather_shapes(t)
     path = video_dir / "feather.mp4"
-    synthetic.render_feather(path, t, shapes, fps=30, px_per_m=PX_PER_M, seed=11)
+    render.render_feather(path, t, shapes, fps=30, px_per_m=PX_PER_M, seed=11)
     return path, t, shapes
 
 

@@ -1,4 +1,4 @@
-"""featherstar track swim on synthetic videos with known truth (tests/track/synthetic.py).
+"""featherstar track swim on synthetic videos with known truth (tests/track/render.py).
 
 Targets from issue 10 on a 1280 x 720 view of a 1 m tank: position RMS <= 2 mm, mean speed within
 2 %, heading within 2 deg. Robustness cases use a 640 x 360 view to stay quick.

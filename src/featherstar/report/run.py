@@ -26,6 +26,7 @@ SECTIONS = [
     "featherstar.report.robot",
     "featherstar.report.swim",
     "featherstar.report.sweep",
+    "featherstar.report.track",
 ]
 
 

@@ -1,9 +1,13 @@
-"""Synthetic videos with known truth for the tracker's tests (test helper, not the tracker).
+"""Synthetic videos with known truth, for the tracker's tests and the report's accuracy check.
 
-``render_swim`` draws a top view of the robot -- a dark body disc with six feathers and an ArUco
+Not the tracker: this module shares no code with detect/link/smooth/scale (its pixel convention
+is stated here independently), so a test of the tracker against it is not a test of the tracker
+against itself. ``render_swim`` draws a top view of the robot -- a dark body disc with six feathers and an ArUco
 marker -- moving along a given trajectory over a textured, unevenly lit tank floor, with sensor
 noise, motion blur (three sub-exposures), a few drifting bubbles, optional occlusion, and H.264
-compression through imageio-ffmpeg. The robot is drawn 4x supersampled and averaged down, so its
+compression through imageio-ffmpeg; optionally radial lens distortion (:class:`Lens`, barrel
+for k1 < 0). ``render_board`` draws a checkerboard on the tank plane (for ``--calibration``),
+``render_feather`` a side view of one feather. The robot is drawn 4x supersampled and averaged down, so its
 position is sub-pixel exact. Convention (the same as the tracker's plain scale, stated here
 independently): pixel centres at integers, u = x s - 0.5, v = H - 0.5 - y s, heading counter-
 clockwise from +x. Every random draw comes from one seeded generator.
@@ -12,12 +16,56 @@ clockwise from +x. Every random draw comes from one seeded generator.
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
-import cv2
-import imageio_ffmpeg
 import numpy as np
 
+from featherstar.track import require
+
 SUPERSAMPLE = 4
+
+
+@dataclasses.dataclass(frozen=True)
+class Lens:
+    """Radial lens distortion drawn into a frame, OpenCV's model: a point at normalised undistorted
+    coordinates (x, y) appears at (x, y) (1 + k1 r^2), r^2 = x^2 + y^2, through a pinhole of focal
+    length ``focal_px`` [px] with the principal point at the frame's centre ((W - 1)/2, (H - 1)/2).
+    k1 < 0 is barrel distortion (straight lines bow outward)."""
+
+    k1: float = -0.15
+    focal_px: float = 1000.0
+
+    def camera(self, width: int, height: int):
+        """(camera matrix (3, 3), distortion (5,)) in OpenCV's layout."""
+        k = np.array([[self.focal_px, 0, (width - 1) / 2], [0, self.focal_px, (height - 1) / 2], [0, 0, 1.0]])
+        return k, np.array([self.k1, 0.0, 0.0, 0.0, 0.0])
+
+    def distort(self, u, v, width: int, height: int):
+        """Where undistorted pixels u, v (n,) [px] appear in the distorted frame."""
+        cx, cy, f = (width - 1) / 2, (height - 1) / 2, self.focal_px
+        x, y = (np.asarray(u, float) - cx) / f, (np.asarray(v, float) - cy) / f
+        g = 1 + self.k1 * (x * x + y * y)
+        return cx + f * x * g, cy + f * y * g
+
+    def maps(self, width: int, height: int):
+        """cv2.remap maps (H, W) float32: for each distorted output pixel, the undistorted pixel to
+        sample (the model inverted iteratively to 1e-6 px)."""
+        cv2 = require("cv2")
+        k, d = self.camera(width, height)
+        vv, uu = np.mgrid[0:height, 0:width].astype(np.float64)
+        pts = np.stack([uu.ravel(), vv.ravel()], axis=1).reshape(-1, 1, 2)
+        crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 50, 1e-9)
+        und = cv2.undistortPointsIter(pts, k, d, None, k, crit).reshape(height, width, 2)
+        return und[..., 0].astype(np.float32), und[..., 1].astype(np.float32)
+
+
+def _writer(path, width: int, height: int, fps: float, crf: int):
+    imageio_ffmpeg = require("imageio_ffmpeg")
+    w = imageio_ffmpeg.write_frames(str(path), (width, height), fps=fps, codec="libx264", pix_fmt_in="bgr24",
+                                    macro_block_size=1, ffmpeg_log_level="error",
+                                    output_params=["-preset", "veryfast", "-crf", str(crf)])
+    w.send(None)
+    return w
 
 
 @dataclasses.dataclass
@@ -34,6 +82,7 @@ class SwimTruth:
     px_per_m: float
     width: int
     height: int
+    lens: Lens | None = None
 
 
 def arc_path(duration: float, fps: float, start=(0.3, 0.3), heading0_deg=10.0, speed=0.06,
@@ -54,6 +103,7 @@ def arc_path(duration: float, fps: float, start=(0.3, 0.3), heading0_deg=10.0, s
 
 
 def _background(rng, width, height, colour=(150.0, 165.0, 175.0)):
+    cv2 = require("cv2")
     coarse = rng.normal(0, 1, (height // 16 + 2, width // 16 + 2)).astype(np.float32)
     blotch = cv2.resize(coarse, (width, height), interpolation=cv2.INTER_CUBIC)
     grain = cv2.GaussianBlur(rng.normal(0, 1, (height, width)).astype(np.float32), (0, 0), 1.2)
@@ -64,8 +114,9 @@ def _background(rng, width, height, colour=(150.0, 165.0, 175.0)):
     return (np.array(colour, np.float32)[None, None, :] * (tex * light)[..., None]).astype(np.float32)
 
 
-def _marker(marker_id: int, dictionary=cv2.aruco.DICT_4X4_50, module_px=16):
-    d = cv2.aruco.getPredefinedDictionary(dictionary)
+def _marker(marker_id: int, dictionary: str = "DICT_4X4_50", module_px=16):
+    cv2 = require("cv2")
+    d = cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, dictionary))
     m = cv2.aruco.generateImageMarker(d, marker_id, 6 * module_px)  # 4x4 bits + black border
     m = cv2.copyMakeBorder(m, module_px, module_px, module_px, module_px, cv2.BORDER_CONSTANT, value=255)
     return m.astype(np.float32), 8  # image and its side in modules (white quiet zone included)
@@ -73,6 +124,7 @@ def _marker(marker_id: int, dictionary=cv2.aruco.DICT_4X4_50, module_px=16):
 
 def _draw_robot(canvas, mask, cu, cv, heading, s, body_r, feather_l, phase, marker_img):
     """Draw into fine ``canvas`` (grey, float) / ``mask`` (coverage) with the centre at fine (cu, cv)."""
+    cv2 = require("cv2")
     k = SUPERSAMPLE
     shift = 4
     f = 1 << shift
@@ -104,9 +156,12 @@ def _draw_robot(canvas, mask, cu, cv, heading, s, body_r, feather_l, phase, mark
 
 def render_swim(path, t, x, y, heading, speed, *, fps, width=1280, height=720, px_per_m=1280.0, seed=0,
                 marker=True, marker_id=3, occlude=None, body_r=0.04, feather_l=0.05, noise=3.0,
-                bubbles=4, crf=20) -> SwimTruth:
+                bubbles=4, crf=20, lens: Lens | None = None) -> SwimTruth:
     """Write ``path`` (.mp4, H.264) of the robot at x, y (n,) [m] with heading (n,) [rad] at times
-    t (n,) [s]; ``occlude`` = (t0, t1) [s] covers the robot with a bright plate then; returns the truth."""
+    t (n,) [s]; ``occlude`` = (t0, t1) [s] covers the robot with a bright plate then; ``lens``
+    distorts each frame (before noise and compression). Returns the truth (undistorted, in metres)."""
+    cv2 = require("cv2")
+    maps = lens.maps(width, height) if lens is not None else None
     rng = np.random.default_rng(seed)
     bg = _background(rng, width, height)
     bg16 = np.round(bg).astype(np.int16)
@@ -119,10 +174,7 @@ def render_swim(path, t, x, y, heading, speed, *, fps, width=1280, height=720, p
                 "vv": rng.uniform(-60, -20)} for _ in range(bubbles)]
     dt = 1.0 / fps
     visible = np.zeros(len(t), bool)
-    w = imageio_ffmpeg.write_frames(str(path), (width, height), fps=fps, codec="libx264", pix_fmt_in="bgr24",
-                                    macro_block_size=1, ffmpeg_log_level="error",
-                                    output_params=["-preset", "veryfast", "-crf", str(crf)])
-    w.send(None)
+    w = _writer(path, width, height, fps, crf)
     for i, ti in enumerate(t):
         frame = bg16.copy()
         u = x[i] * px_per_m - 0.5
@@ -162,12 +214,15 @@ def render_swim(path, t, x, y, heading, speed, *, fps, width=1280, height=720, p
             bu, bv = b["u"] + b["vu"] * ti, (b["v"] + b["vv"] * ti) % height
             cv2.circle(frame, (int(bu * 16), int(bv * 16)), int(b["r"] * 16), (110, 110, 110), 2, cv2.LINE_AA, 4)
             cv2.circle(frame, (int(bu * 16), int(bv * 16)), int(b["r"] * 10), (245, 245, 245), -1, cv2.LINE_AA, 4)
+        if maps is not None:
+            frame = np.round(cv2.remap(frame.astype(np.float32), *maps, cv2.INTER_LINEAR,
+                                       borderMode=cv2.BORDER_REPLICATE)).astype(np.int16)
         j, du, dv = rng.integers(len(bank)), rng.integers(pad), rng.integers(pad)
         frame += bank[j, dv:dv + height, du:du + width, None]
         w.send(np.clip(frame, 0, 255).astype(np.uint8))
     w.close()
     return SwimTruth(np.asarray(t), np.asarray(x), np.asarray(y), np.asarray(heading), np.asarray(speed),
-                     visible, px_per_m, width, height)
+                     visible, px_per_m, width, height, lens)
 
 
 def feather_shapes(t, length=0.12, nodes=200, tip_angle_amp_deg=35.0, hz=1.0):
@@ -189,12 +244,10 @@ def render_feather(path, t, shapes, *, fps, root_px=(120.0, 180.0), width=640, h
     """Write ``path`` (.mp4, H.264): a side view of a dark feather (centrelines (n, m, 2) [m],
     root frame, x right, z up) on a light, unevenly lit background with noise. The feather is drawn
     anti-aliased at 1/16 px; its round end caps reach half the thickness beyond the tip."""
+    cv2 = require("cv2")
     rng = np.random.default_rng(seed)
     bg = _background(rng, width, height, colour=(215.0, 215.0, 210.0))
-    w = imageio_ffmpeg.write_frames(str(path), (width, height), fps=fps, codec="libx264", pix_fmt_in="bgr24",
-                                    macro_block_size=1, ffmpeg_log_level="error",
-                                    output_params=["-preset", "veryfast", "-crf", str(crf)])
-    w.send(None)
+    w = _writer(path, width, height, fps, crf)
     for shape in shapes:
         frame = bg.copy()
         u = root_px[0] + shape[:, 0] * px_per_m
@@ -206,3 +259,61 @@ def render_feather(path, t, shapes, *, fps, root_px=(120.0, 180.0), width=640, h
         frame += rng.normal(0, noise, (height, width, 1)).astype(np.float32)
         w.send(np.clip(frame, 0, 255).astype(np.uint8))
     w.close()
+
+
+def board_corners(cols: int, rows: int, square_m: float, origin_m=(0.1, 0.05)):
+    """(rows, cols, 2) tank positions [m] of a checkerboard's inner corners: corner (j, i) at
+    origin + (i, j) square_m, the first row along +x at the bottom (origin: the bottom-left one)."""
+    i, j = np.meshgrid(np.arange(cols), np.arange(rows))
+    return np.stack([origin_m[0] + i * square_m, origin_m[1] + j * square_m], axis=-1)
+
+
+def render_board(path, cols: int, rows: int, square_m: float, origin_m=(0.1, 0.05), *, width=1280, height=720,
+                 px_per_m=1280.0, lens: Lens | None = None, seed=0, noise=3.0, frames: int = 1, fps: float = 30.0,
+                 crf: int = 18) -> np.ndarray:
+    """Write a checkerboard lying on the tank plane with ``cols`` x ``rows`` inner corners of
+    ``square_m`` [m] squares (see :func:`board_corners`), on the textured floor, with a white
+    margin of half a square, 4x supersampled, optionally distorted by ``lens``: a still image
+    (``path`` .png) or ``frames`` frames of video (.mp4). Returns the inner corners' undistorted
+    pixels (rows, cols, 2) [px] (u = x s - 0.5, v = H - 0.5 - y s)."""
+    cv2 = require("cv2")
+    rng = np.random.default_rng(seed)
+    k = SUPERSAMPLE
+    fine = np.zeros((height * k, width * k), np.float32)
+    cover = np.zeros_like(fine)
+
+    def poly(xy_m, value, target):
+        u = (xy_m[:, 0] * px_per_m - 0.5 + 0.5) * k - 0.5   # fine-pixel centres of the u = x s - 0.5 rule
+        v = (height - 0.5 - xy_m[:, 1] * px_per_m + 0.5) * k - 0.5
+        pts = np.round(np.stack([u, v], axis=1) * 16).astype(np.int32)
+        cv2.fillPoly(target, [pts], value, cv2.LINE_8, 4)
+
+    x0, y0 = origin_m[0] - square_m, origin_m[1] - square_m  # the outer squares' corner
+    m = square_m / 2
+    rect = lambda a, b, c, d: np.array([[a, b], [c, b], [c, d], [a, d]], float)
+    poly(rect(x0 - m, y0 - m, x0 + (cols + 1) * square_m + m, y0 + (rows + 1) * square_m + m), 1.0, cover)
+    for jj in range(rows + 1):
+        for ii in range(cols + 1):
+            if (ii + jj) % 2 == 0:
+                xa, ya = x0 + ii * square_m, y0 + jj * square_m
+                poly(rect(xa, ya, xa + square_m, ya + square_m), 1.0, fine)
+    grey = cv2.resize(np.where(fine > 0, 30.0, 235.0).astype(np.float32) * cover, (width, height),
+                      interpolation=cv2.INTER_AREA)
+    alpha = cv2.resize(cover, (width, height), interpolation=cv2.INTER_AREA)
+    bg = _background(rng, width, height)
+    light = bg.mean(axis=2) / bg.mean()
+    img = bg * (1 - alpha[..., None]) + (grey * light)[..., None] * np.ones(3, np.float32)
+    if lens is not None:
+        img = cv2.remap(img.astype(np.float32), *lens.maps(width, height), cv2.INTER_LINEAR,
+                        borderMode=cv2.BORDER_REPLICATE)
+    shots = [np.clip(img + rng.normal(0, noise, (height, width, 1)), 0, 255).astype(np.uint8)
+             for _ in range(frames)]
+    if Path(path).suffix.lower() == ".mp4":
+        w = _writer(path, width, height, fps, crf)
+        for s in shots:
+            w.send(s)
+        w.close()
+    elif not cv2.imwrite(str(path), shots[0]):
+        raise ValueError(f"cannot write image {str(path)!r}")
+    c = board_corners(cols, rows, square_m, origin_m)
+    return np.stack([c[..., 0] * px_per_m - 0.5, height - 0.5 - c[..., 1] * px_per_m], axis=-1)
