@@ -11,11 +11,11 @@ import pytest
 from console_helpers import feed, wait_for
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "device"))  # the device tests' boards
-from device_boards import F_CPU, ROBOT_ELF, SimavrBoard, TwinBoard, build_all  # noqa: E402
+from device_boards import F_CPU, ROBOT_ELF, SimavrBoard, TwinBoard, build_all
 
-from featherstar.console.recorder import Recorder  # noqa: E402
-from featherstar.console.session import ConsoleSession  # noqa: E402
-from featherstar.device.config import SafetyConfig  # noqa: E402
+from featherstar.console.recorder import Recorder
+from featherstar.console.session import ConsoleSession
+from featherstar.device.config import SafetyConfig
 
 #: Layer 2 slot 4 is solenoid (2 - 1) * 6 + (4 - 1) = 9: pin PC0 (docs/hardware.md).
 SOLENOID_2_4 = "C0"

@@ -15,7 +15,7 @@ pytestmark = pytest.mark.browser
 playwright_sync = pytest.importorskip("playwright.sync_api")
 pytest.importorskip("starlette")
 
-from featherstar.console import server as srv  # noqa: E402
+from featherstar.console import server as srv
 
 CHROMIUM = "/usr/bin/chromium"
 ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",

@@ -11,7 +11,12 @@ import sys
 import pytest
 
 from featherstar.console import commands as C
-from featherstar.console.mission import check_events, events_from_record, load_mission, run_mission
+from featherstar.console.mission import (
+    check_events,
+    events_from_record,
+    load_mission,
+    run_mission,
+)
 from featherstar.stroke import Stroke
 
 #: One servo frame [s]: the board applies a command at its next frame.
@@ -110,7 +115,7 @@ def test_mission_cli_json_on_the_twin(tmp_path):
     rec = tmp_path / "rec.jsonl"
     r = subprocess.run([sys.executable, "-m", "featherstar", "device", "mission", "--events", str(f), "--port",
                         "sim://", "--duration", "0.8", "--record", str(rec), "--json"],
-                       capture_output=True, text=True, timeout=120)
+                       capture_output=True, text=True, check=False, timeout=120)
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout)
     assert out["stopped"] == "end" and out["detached"] == ["2:4"]
@@ -120,7 +125,7 @@ def test_mission_cli_json_on_the_twin(tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text("[[event]]\ntime_s = 0.5\ndetach = [1, 2]\n[[event]]\ntime_s = 0.6\ndetach = [1, 2]\n")
     r = subprocess.run([sys.executable, "-m", "featherstar", "device", "mission", "--events", str(bad), "--port",
-                        "sim://", "--record", str(tmp_path / "r2.jsonl")], capture_output=True, text=True, timeout=120)
+                        "sim://", "--record", str(tmp_path / "r2.jsonl")], capture_output=True, text=True, check=False, timeout=120)
     assert r.returncode == 2 and "already detached" in r.stderr
     assert not (tmp_path / "r2.jsonl").exists()  # refused before the board was opened
 
@@ -128,7 +133,7 @@ def test_mission_cli_json_on_the_twin(tmp_path):
 def test_import_featherstar_needs_no_web_stack():
     code = ("import sys, featherstar, featherstar.console.cli, featherstar.console.session; "
             "print(sorted(m for m in ('starlette', 'uvicorn', 'websockets') if m in sys.modules))")
-    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False, timeout=120)
     assert r.returncode == 0, r.stderr
     assert r.stdout.strip() == "[]"
 
@@ -139,7 +144,7 @@ def test_dry_run_simulates_and_sends_nothing(tmp_path):
     # a port that does not exist: the dry run never opens it
     r = subprocess.run([sys.executable, "-m", "featherstar", "device", "mission", "--events", str(f), "--port",
                         "/dev/does-not-exist", "--duration", "3", "--dry-run", "--json"],
-                       capture_output=True, text=True, timeout=300)
+                       capture_output=True, text=True, check=False, timeout=300)
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout)
     assert out["dry_run"] and [e["kind"] for e in out["events"]] == ["detach", "layer_off"]

@@ -13,10 +13,10 @@ from console_helpers import wait_for
 
 pytest.importorskip("starlette")
 pytest.importorskip("httpx")
-from starlette.testclient import TestClient  # noqa: E402
-from starlette.websockets import WebSocketDisconnect  # noqa: E402
+from starlette.testclient import TestClient
+from starlette.websockets import WebSocketDisconnect
 
-from featherstar.console import server as srv  # noqa: E402
+from featherstar.console import server as srv
 
 TOKEN = "t0ken-for-tests"
 
@@ -56,12 +56,10 @@ def test_token_is_needed_on_every_request_when_set(make_session):
         assert c.get("/static/app.js").status_code == 200
     with TestClient(app) as c:
         assert c.get("/api/state", headers={"Authorization": f"token {TOKEN}"}).json()["type"] == "state"
-    with TestClient(app) as c:
-        with pytest.raises(WebSocketDisconnect):
-            with c.websocket_connect("/ws") as ws:
-                ws.receive_json()
-        with c.websocket_connect(f"/ws?token={TOKEN}") as ws:
-            assert ws.receive_json()["type"] == "hello"
+    with TestClient(app) as c, pytest.raises(WebSocketDisconnect), c.websocket_connect("/ws") as ws:
+        ws.receive_json()
+    with TestClient(app) as c, c.websocket_connect(f"/ws?token={TOKEN}") as ws:
+        assert ws.receive_json()["type"] == "hello"
 
 
 def test_other_origins_and_hosts_are_refused(make_session):
@@ -70,9 +68,9 @@ def test_other_origins_and_hosts_are_refused(make_session):
         assert c.get("/").status_code == 200
         assert c.get("/", headers={"host": "evil.example"}).status_code == 403  # DNS rebinding
         assert c.post("/api/estop", headers={"origin": "http://evil.example"}).status_code == 403
-        with pytest.raises(WebSocketDisconnect):
-            with c.websocket_connect("/ws", headers={"origin": "http://evil.example"}) as ws:
-                ws.receive_json()
+        with pytest.raises(WebSocketDisconnect), c.websocket_connect(
+                "/ws", headers={"origin": "http://evil.example"}) as ws:
+            ws.receive_json()
         with c.websocket_connect("/ws", headers={"origin": "http://testserver"}) as ws:
             assert ws.receive_json()["role"] == "controller"
 

@@ -4,6 +4,7 @@ reconnecting after a reset, and the session record."""
 
 from __future__ import annotations
 
+import itertools
 import time
 
 import pytest
@@ -193,7 +194,7 @@ def test_rig_samples_reach_the_plot_and_the_cycle_mean(make_session):
     while s.cycle_mean_N is None and time.monotonic() < end:  # a cycle of 0.6 s, after the set-up
         feed(s, "a", 0.2)
     samples = s.samples_since(0)
-    gaps = {round(b[1] - a[1], 4) for a, b in zip(samples, samples[1:])}
+    gaps = {round(b[1] - a[1], 4) for a, b in itertools.pairwise(samples)}
     assert len(samples) > 40 and gaps == {0.0125}  # 80 per second, none dropped
     assert s.cycle_mean_N is not None and s.cycle_mean_of >= 0  # cycle 0 is the first whole one
     # the twin's load cell reads the feather simulator's thrust for p* (~10 mN, noise 2 mN)
@@ -213,7 +214,7 @@ def test_session_file_records_commands_replies_events_and_status(make_session, t
     kinds = {r["kind"] for r in recs}
     assert {"session", "command", "reply", "refused", "event", "status", "end"} <= kinds
     assert recs[0]["schema"] == "featherstar-console-session" and recs[-1]["kind"] == "end"
-    assert all(b["t"] >= a["t"] - 1e-3 for a, b in zip(recs, recs[1:]))  # host time, in order
+    assert all(b["t"] >= a["t"] - 1e-3 for a, b in itertools.pairwise(recs))  # host time, in order
     fire = [r for r in recs if r["kind"] == "command" and r["text"].startswith("FIRE")]
     assert fire and fire[0]["layer"] == 1 and fire[0]["slot"] == 2
     assert all(r.get("command", {}).get("confirm_code") in (None, "***") for r in recs if isinstance(r.get("command"), dict))

@@ -7,7 +7,7 @@ import sys
 import time
 from pathlib import Path
 
-from featherstar.output import EXIT_BAD_INPUT, EXIT_DEVICE_ERROR, print_json
+from featherstar.output import EXIT_BAD_INPUT, EXIT_DEVICE_ERROR
 
 
 def _default_record(prefix: str) -> Path:

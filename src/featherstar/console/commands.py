@@ -13,7 +13,13 @@ import math
 from typing import Any
 
 from featherstar.constants import MAX_STROKE_AMPLITUDE_DEG
-from featherstar.device.limits import N_LAYERS, N_SLOTS, PERIOD_MAX_MS, PULSE_HARD_MAX_MS, RISE_MIN_MS
+from featherstar.device.limits import (
+    N_LAYERS,
+    N_SLOTS,
+    PERIOD_MAX_MS,
+    PULSE_HARD_MAX_MS,
+    RISE_MIN_MS,
+)
 from featherstar.stroke import SHAPES, Stroke
 
 #: The board's longest stroke period [s] (SET_STROKE: rise + fall + 2 hold).

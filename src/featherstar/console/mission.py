@@ -14,10 +14,9 @@ from __future__ import annotations
 
 import dataclasses
 import logging
-import math
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 from featherstar.console import commands as C
 from featherstar.console.session import Refused, board_reason
@@ -195,7 +194,8 @@ def predict(mission: Mission, robot: str = "paper", attached: str | None = None)
     config = Configuration.parse(r, attached) if attached else Configuration.full(r)
     events = [Event(e.time, e.kind, e.layer, e.slot) for e in mission.events]
     ds = swim(config, SwimOptions(duration=mission.duration, layers_on=mission.layers_on), events)
-    step = max(1, int(round(0.5 / float(ds["time"].values[1] - ds["time"].values[0])))) if ds.sizes["time"] > 1 else 1
+    t = ds["time"].values
+    step = max(1, round(0.5 / float(t[1] - t[0]))) if len(t) > 1 else 1
     path = [[float(t), *(float(v) for v in p)] for t, p in
             zip(ds["time"].values[::step], ds["position"].values[::step])]
     return {"summary": summary(ds), "path_t_xyz_m": path}

@@ -44,7 +44,7 @@ class Recorder:
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         try:
-            self._f = open(self.path, "x", encoding="utf-8")
+            self._f = open(self.path, "x", encoding="utf-8")  # noqa: SIM115 - open for the session
         except FileExistsError:
             raise ValueError(f"session file {str(self.path)!r} already exists; choose another --record path") from None
         self._lock = threading.Lock()

@@ -22,6 +22,7 @@ import http.cookies
 import ipaddress
 import json
 import logging
+import math
 import secrets
 import urllib.parse
 from importlib import resources
@@ -74,9 +75,9 @@ class Guard:
         if self.allowed_hosts is not None and host not in self.allowed_hosts:
             return f"host {host!r} is not this console's"
         origin = headers.get("origin")
-        if origin and (scope["type"] == "websocket" or scope.get("method") not in ("GET", "HEAD")):
-            if urllib.parse.urlsplit(origin).netloc != host:
-                return f"origin {origin!r} is another site"
+        if (origin and (scope["type"] == "websocket" or scope.get("method") not in ("GET", "HEAD"))
+                and urllib.parse.urlsplit(origin).netloc != host):
+            return f"origin {origin!r} is another site"
         if self.token is None:
             return None
         given = urllib.parse.parse_qs(scope.get("query_string", b"").decode("latin-1")).get("token", [None])[-1]
@@ -222,7 +223,7 @@ def _limits() -> dict:
 
 def _jsonable(obj: Any) -> Any:
     if isinstance(obj, float):
-        return obj if obj == obj and obj not in (float("inf"), float("-inf")) else None
+        return obj if math.isfinite(obj) else None
     if isinstance(obj, dict):
         return {str(k): _jsonable(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
@@ -263,7 +264,7 @@ class Server:
                 return sock.getsockname()[1]
         return self.port
 
-    def start(self, timeout: float = 10.0) -> "Server":
+    def start(self, timeout: float = 10.0) -> Server:
         import threading
         import time
 

@@ -23,14 +23,22 @@ import math
 import secrets
 import threading
 import time
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 from featherstar.console import commands as C
 from featherstar.console.recorder import Recorder
 from featherstar.device import protocol as P
 from featherstar.device.config import SafetyConfig
 from featherstar.device.driver import Device
-from featherstar.device.errors import BadState, Busy, DeviceError, DeviceRejected, NotArmed, OutOfRange
+from featherstar.device.errors import (
+    BadState,
+    Busy,
+    DeviceError,
+    DeviceRejected,
+    NotArmed,
+    OutOfRange,
+)
 
 log = logging.getLogger(__name__)
 
@@ -149,7 +157,7 @@ class ConsoleSession:
         self._watchdog_ms = self.safety.watchdog_ms
 
     # ---- life ------------------------------------------------------------------------
-    def open(self) -> "ConsoleSession":
+    def open(self) -> ConsoleSession:
         """Open the board (DeviceError if it cannot be reached) and start the loop thread."""
         from featherstar.swim.experiments import CONTROLLERS
 
@@ -183,7 +191,7 @@ class ConsoleSession:
         if self.recorder is not None:
             self.recorder.close()
 
-    def __enter__(self) -> "ConsoleSession":
+    def __enter__(self) -> ConsoleSession:  # noqa: PYI034 - open() returns self
         return self.open()
 
     def __exit__(self, *exc) -> None:
@@ -224,7 +232,7 @@ class ConsoleSession:
             c3 = tuple(float(v) for v in controller3(False))
             with self._state:
                 self.presets[3] = c3
-        except Exception as exc:  # the console still runs with custom strokes; the page says why
+        except Exception as exc:  # noqa: BLE001 - the console still runs with custom strokes; the page says why
             log.warning("controller presets unavailable: %s", exc)
             with self._state:
                 self.preset_error = f"controller presets unavailable: {exc}"
