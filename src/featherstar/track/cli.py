@@ -39,6 +39,8 @@ def _scale(args):
     from featherstar.track.scale import from_scale, parse_ruler
 
     given = [n for n in ("scale", "ruler", "calibration") if getattr(args, n, None) is not None]
+    if getattr(args, "board", None) is not None and getattr(args, "calibration", None) is None:
+        raise ValueError(f"--board {args.board!r} describes the board of --calibration, which is not given")
     if len(given) != 1:
         raise ValueError("give exactly one of --scale PX_PER_M, --ruler X1,Y1,X2,Y2,METRES"
                          + (" or --calibration IMAGE" if hasattr(args, "calibration") else "")
@@ -49,7 +51,7 @@ def _scale(args):
         return parse_ruler(args.ruler)
     from featherstar.track.calibrate import from_calibration
 
-    return from_calibration(args.calibration, args.board, args.square_mm)
+    return from_calibration(args.calibration, args.board)
 
 
 def _guard(func):
@@ -180,6 +182,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         "auto: aruco if a marker is seen in the first 2 s (default)")
     p.add_argument("--scale", type=float, metavar="PX_PER_M", help="pixels per metre on the tank plane")
     p.add_argument("--ruler", metavar="X1,Y1,X2,Y2,METRES", help="two pixels and their distance on the plane")
+    p.add_argument("--calibration", metavar="VIDEO_OR_IMAGE",
+                   help="a checkerboard lying on the tank plane, seen by the same camera: removes lens "
+                        "distortion (one radial term) and maps the plane by homography (needs --board)")
+    p.add_argument("--board", metavar="COLSxROWS,SQUARE_M",
+                   help="the calibration board: inner corners across x down, square side [m] (e.g. 9x6,0.025)")
     p.add_argument("--start-at", type=float, default=0.0, metavar="S", help="video time that becomes t = 0 [s]")
     p.add_argument("--dictionary", choices=DICTIONARIES, default="4x4_50", help="ArUco dictionary")
     p.add_argument("--marker-id", type=int, help="follow this marker (default: the first seen)")

@@ -55,7 +55,7 @@ class Lens:
         vv, uu = np.mgrid[0:height, 0:width].astype(np.float64)
         pts = np.stack([uu.ravel(), vv.ravel()], axis=1).reshape(-1, 1, 2)
         crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 50, 1e-9)
-        und = cv2.undistortPointsIter(pts, k, d, None, k, crit).reshape(height, width, 2)
+        und = cv2.undistortPoints(pts, k, d, None, None, k, crit).reshape(height, width, 2)
         return und[..., 0].astype(np.float32), und[..., 1].astype(np.float32)
 
 

@@ -21,13 +21,38 @@ from featherstar.errors import require_positive
 class PlaneScale:
     """How pixels map to the tank plane. ``px_per_m`` [px/m] for a uniform scale; when
     ``homography`` (3, 3) is set it maps undistorted pixels to metres on the plane instead, and
-    ``camera_matrix`` (3, 3) / ``distortion`` (k,) undistort first. ``method`` says where it came from."""
+    ``camera_matrix`` (3, 3) / ``distortion`` (k,) undistort first. ``method`` says where it came from;
+    a calibration also states the ``image_size`` (W, H) [px] it holds for, its fit's ``residual_px``
+    and its ``source`` (file and frame)."""
 
     px_per_m: float
     method: str = "scale"
     homography: tuple | None = None
     camera_matrix: tuple | None = None
     distortion: tuple | None = None
+    image_size: tuple[int, int] | None = None
+    residual_px: float | None = None
+    source: str | None = None
+
+    def check_frame(self, width: int, height: int, what: str) -> None:
+        """ValueError when a calibration for another frame size is used on a ``width`` x ``height`` ``what``."""
+        if self.image_size is not None and tuple(self.image_size) != (width, height):
+            raise ValueError(f"the calibration ({self.source or self.method}) is for "
+                             f"{self.image_size[0]} x {self.image_size[1]} px frames; {what} is {width} x {height}")
+
+    def attrs(self) -> dict:
+        """The scale as netCDF attributes (a calibration's matrices flattened)."""
+        out: dict = {"scale_px_per_m": float(self.px_per_m), "scale_method": self.method}
+        if self.homography is not None:
+            out["plane_homography"] = np.asarray(self.homography, float).ravel()
+        if self.camera_matrix is not None:
+            out["camera_matrix"] = np.asarray(self.camera_matrix, float).ravel()
+            out["distortion"] = np.asarray(self.distortion, float)
+        if self.residual_px is not None:
+            out["calibration_rms_px"] = float(self.residual_px)
+        if self.source is not None:
+            out["calibration_source"] = self.source
+        return out
 
     def to_world(self, u: np.ndarray, v: np.ndarray, height: int) -> tuple[np.ndarray, np.ndarray]:
         """(x, y) [m] of pixel positions u, v (n,) [px] in a frame ``height`` px tall."""
@@ -44,7 +69,8 @@ class PlaneScale:
             und = np.full_like(pts, np.nan)
             if ok.any():
                 k = np.array(self.camera_matrix)
-                und[ok] = cv2.undistortPoints(pts[ok], k, np.array(self.distortion), P=k)
+                crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 50, 1e-10)  # the default stops at 5
+                und[ok] = cv2.undistortPoints(pts[ok], k, np.array(self.distortion), None, None, k, crit)
             pts = und
         h = np.array(self.homography)
         p = np.concatenate([pts.reshape(-1, 2), np.ones((pts.shape[0], 1))], axis=1) @ h.T

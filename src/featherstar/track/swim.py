@@ -129,6 +129,7 @@ def track_swim(path: str | Path, scale: PlaneScale, options: SwimTrackOptions | 
     video is unreadable or the robot is found in no frame."""
     options = options or SwimTrackOptions()
     info, _ = probe(path)
+    scale.check_frame(info.width, info.height, f"video {str(path)!r}")
     idx, times, cands, detector = detect_all(path, options.detector, options, progress)
     dt = frame_interval(times)
     max_step = options.max_speed_m_s * scale.px_per_m * dt
@@ -179,7 +180,7 @@ def to_dataset(track: linking.Linked, idx, times, dt: float, scale: PlaneScale, 
         },
         coords={"time": ("time", np.asarray(times, float), {"units": "s", "long_name": "video time less start_at"})},
         attrs={"detector": detector, "marker_id": int(track.marker_id), "dictionary": options.dictionary,
-                   "scale_px_per_m": float(scale.px_per_m), "scale_method": scale.method, "start_at_s": float(options.start_at),
+                   **scale.attrs(), "start_at_s": float(options.start_at),
                    "frame_interval_s": float(dt), "savgol_window_frames": int(vel.window),
                    "savgol_window_s": float(vel.window * dt), "savgol_polyorder": int(vel.polyorder),
                    "frames_lost": int(np.sum(~ok)), "frame_height_px": int(height)},
@@ -217,6 +218,7 @@ def summary(ds: xr.Dataset) -> dict:
         "detector": ds.attrs["detector"],
         "marker_id": ds.attrs["marker_id"],
         "scale_px_per_m": ds.attrs["scale_px_per_m"],
+        "scale_method": ds.attrs["scale_method"],
         "savgol_window_s": ds.attrs["savgol_window_s"],
         "savgol_window_frames": ds.attrs["savgol_window_frames"],
     }
