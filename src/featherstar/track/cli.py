@@ -76,7 +76,15 @@ def cmd_track_swim(args) -> int:
     opts = SwimTrackOptions(detector=args.detector, dictionary=args.dictionary, marker_id=args.marker_id,
                             start_at=args.start_at, window_s=args.window_s, max_speed_m_s=args.max_speed)
     _, first = probe(args.video)  # not a video / no frames: refused before anything is written
+    if args.video_start_host_time is not None and args.events_log is None:
+        raise ValueError("--video-start-host-time places an --events-log on the video, which is not given")
+    if args.events_log is not None:
+        from featherstar.track.events import add_events, load_log
+
+        load_log(args.events_log, args.video_start_host_time)  # a bad log is refused before the tracking
     ds = track_swim(args.video, scale, opts)
+    if args.events_log is not None:
+        ds = add_events(ds, args.events_log, args.video_start_host_time)
     out.mkdir(parents=True, exist_ok=True)
     with atomic_path(out / "track.nc") as tmp:
         ds.to_netcdf(tmp, engine="h5netcdf")
@@ -188,6 +196,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--board", metavar="COLSxROWS,SQUARE_M",
                    help="the calibration board: inner corners across x down, square side [m] (e.g. 9x6,0.025)")
     p.add_argument("--start-at", type=float, default=0.0, metavar="S", help="video time that becomes t = 0 [s]")
+    p.add_argument("--events-log", metavar="FILE.jsonl",
+                   help="device events with host time stamps (the console's session file, or lines "
+                        "{\"t_host\": s, \"kind\": ...}) put on the video's time axis in track.nc")
+    p.add_argument("--video-start-host-time", type=float, metavar="S",
+                   help="host wall-clock time (Unix s) of the video's first time stamp, for --events-log "
+                        "(or a 'video_start' record in the log)")
     p.add_argument("--dictionary", choices=DICTIONARIES, default="4x4_50", help="ArUco dictionary")
     p.add_argument("--marker-id", type=int, help="follow this marker (default: the first seen)")
     p.add_argument("--window-s", type=float, default=0.5, help="Savitzky-Golay window for speed [s] (default 0.5)")

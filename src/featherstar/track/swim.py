@@ -24,6 +24,7 @@ from featherstar.track.detect import (
     detect_aruco,
     detect_blob,
 )
+from featherstar.track.events import event_list
 from featherstar.track.scale import PlaneScale
 from featherstar.track.smooth import savgol_velocity, window_frames
 from featherstar.track.video import frames, probe
@@ -199,7 +200,8 @@ def summary(ds: xr.Dataset) -> dict:
     tracked frame), mean_speed_m_s (time mean of the smoothed speed where it is defined; a path
     length of raw positions would count their noise as distance), heading_change_deg (last less
     first tracked heading; None for a blob), duration_s (first to last frame); plus frames,
-    frames_lost and their reasons, and the detector and smoothing used."""
+    frames_lost and their reasons, the detector and smoothing used, and the events of an
+    ``--events-log`` on the track's time axis (:func:`featherstar.track.events.event_list`)."""
     ok = ds["quality"].values == linking.OK
     t = ds["time"].values
     x, y, h = ds["x"].values, ds["y"].values, ds["heading"].values
@@ -221,4 +223,5 @@ def summary(ds: xr.Dataset) -> dict:
         "scale_method": ds.attrs["scale_method"],
         "savgol_window_s": ds.attrs["savgol_window_s"],
         "savgol_window_frames": ds.attrs["savgol_window_frames"],
+        "events": event_list(ds),
     }
