@@ -176,6 +176,26 @@ def cmd_compare_swim(args) -> int:
     return 0
 
 
+def cmd_compare_feather(args) -> int:
+    from featherstar.track.compare import compare_feather, plot_compare_feather
+
+    if args.fit_offset and args.offset_s is not None:
+        raise ValueError("give --offset-s S or --fit-offset, not both")
+    track = _open_dataset(args.track, "--track")
+    sim = _open_dataset(args.sim, "--sim")
+    res = compare_feather(track, sim, None if args.fit_offset else (args.offset_s or 0.0))
+    if args.out:
+        res["figure"] = str(plot_compare_feather(res, Path(args.out)))
+    res.pop("series")
+    if args.json:
+        print_json(res)
+    else:
+        print(f"tip deflection RMS {1e3 * res['tip_deflection_rms_m']:.2f} mm, tip angle RMS "
+              f"{res['tip_angle_rms_deg']:.2f} deg, shape RMS {1e3 * res['shape_rms_m']:.2f} mm over "
+              f"{res['frames_compared']} frames (stroke start at {res['offset_s']:.3f} s)")
+    return 0
+
+
 def register(subparsers: argparse._SubParsersAction) -> None:
     from featherstar.track.detect import DICTIONARIES
     from featherstar.track.swim import DETECTORS
@@ -234,4 +254,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     c.add_argument("--out", metavar="FIG.png", help="write both paths and speeds to this figure")
     c.add_argument("--json", action="store_true", help="print the differences as one JSON object")
     c.set_defaults(func=_guard(cmd_compare_swim))
+    cf = csub.add_parser("feather", help="tracked vs simulated feather shape, tip deflection and tip angle")
+    cf.add_argument("--track", required=True, metavar="shape.nc", help="from `featherstar track feather`")
+    cf.add_argument("--sim", required=True, metavar="run.nc", help="from `featherstar feather thrust --out`")
+    cf.add_argument("--offset-s", type=float, metavar="S",
+                    help="video time at which a stroke starts (default 0): places the simulated cycle")
+    cf.add_argument("--fit-offset", action="store_true",
+                    help="instead, the offset that minimises the tip-deflection RMS (reported)")
+    cf.add_argument("--out", metavar="FIG.png", help="write the shapes and tip deflections to this figure")
+    cf.add_argument("--json", action="store_true", help="print the differences as one JSON object")
+    cf.set_defaults(func=_guard(cmd_compare_feather))
     compare.set_defaults(func=lambda a: (compare.print_help(), EXIT_BAD_INPUT)[1])
