@@ -90,7 +90,8 @@ def test_store_refuses_other_schema(tmp_path):
 # against the dataclasses' fields, so a field added to the simulator later fails this test until
 # someone decides (here) that the key sees it.
 FEATHER_VARIANTS = {"width": 0.041, "length": 0.121, "thickness": 0.0005, "youngs_modulus": 1.1e9,
-                    "density": 950.0, "elements": 5, "damping_time": 0.01}
+                    "density": 950.0, "elements": 5, "damping_time": 0.01, "added_mass_coefficient": 0.9,
+                    "drag_scale": 1.2}
 STROKE_VARIANTS = {"rise": 0.2, "fall": 0.6, "hold": 0.5, "amplitude": math.radians(30.0), "shape": "linear"}
 OPTION_VARIANTS = {"medium": AIR, "drag": ConstantDrag(2.0, 0.0), "cycles": 3, "servo": ServoModel(),
                    "added_mass": False, "samples_per_cycle": 50, "dt_scale": 0.5, "gravity": 9.7}

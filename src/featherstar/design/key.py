@@ -43,10 +43,20 @@ def _plain(obj: Any) -> Any:
     raise TypeError(f"cannot key a {type(obj).__name__}: {obj!r}")
 
 
+#: FeatherParams fields added after stores existed (the calibration multipliers of
+#: ``featherstar.model``): keyed only when they differ from their default, so that keys of designs
+#: that do not use them stay what they were (and stored results stay valid).
+KEYED_WHEN_SET = {"added_mass_coefficient": 1.0, "drag_scale": 1.0}
+
+
 def canonical_design(feather: FeatherParams, stroke: Stroke, options: SimulationOptions) -> str:
     """Canonical JSON text of one design and its simulation options."""
     opts = dataclasses.replace(options, drag=options.drag or default_drag())
-    doc = {"model_version": MODEL_VERSION, "feather": _plain(feather), "stroke": _plain(stroke),
+    plain_feather = _plain(feather)
+    for name, default in KEYED_WHEN_SET.items():
+        if plain_feather.get(name) == default:
+            del plain_feather[name]
+    doc = {"model_version": MODEL_VERSION, "feather": plain_feather, "stroke": _plain(stroke),
            "options": _plain(opts)}
     return json.dumps(doc, sort_keys=True, separators=(",", ":"), allow_nan=False)
 

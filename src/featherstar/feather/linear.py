@@ -43,10 +43,12 @@ def stiffness_matrix(feather: FeatherParams) -> np.ndarray:
 
 
 def element_added_mass(feather: FeatherParams, medium: Medium, added_mass: bool = True) -> float:
-    """Strip-theory added mass of one element on its normal motion, rho_f pi (w/2)^2 l_e [kg]."""
+    """Added mass of one element on its normal motion [kg]: strip theory rho_f pi (w/2)^2 l_e times
+    the feather's ``added_mass_coefficient`` (1 by default)."""
     if not added_mass:
         return 0.0
-    return medium.density * math.pi * (feather.width / 2.0) ** 2 * feather.element_length
+    strip = medium.density * math.pi * (feather.width / 2.0) ** 2 * feather.element_length
+    return feather.added_mass_coefficient * strip
 
 
 def element_mass(feather: FeatherParams) -> float:

@@ -21,6 +21,10 @@ class FeatherParams:
         elements: N rigid elements of the chain, >= 2 (10 in the source).
         damping_time: Kelvin-Voigt structural damping, each spring gets a parallel damper of
             ``damping_time * k`` [s]; 0 (the default, as in the source) is none.
+        added_mass_coefficient: multiplier on the strip-theory added mass (dimensionless, >= 0;
+            1, the default, is strip theory). A calibration parameter (``featherstar.model``).
+        drag_scale: multiplier on both drag coefficients C_n and C_t of the drag model
+            (dimensionless, >= 0; 1, the default, is the model as given). A calibration parameter.
     """
 
     width: float
@@ -30,6 +34,8 @@ class FeatherParams:
     density: float = constants.POLYPROPYLENE_DENSITY
     elements: int = 10
     damping_time: float = 0.0
+    added_mass_coefficient: float = 1.0
+    drag_scale: float = 1.0
 
     def __post_init__(self) -> None:
         require_positive("feather width", self.width, "m")
@@ -39,6 +45,8 @@ class FeatherParams:
         require_positive("feather density", self.density, "kg/m^3")
         require_int_at_least("number of elements", self.elements, 2)
         require_nonnegative("structural damping time", self.damping_time, "s")
+        require_nonnegative("added-mass coefficient", self.added_mass_coefficient)
+        require_nonnegative("drag scale", self.drag_scale)
         object.__setattr__(self, "elements", int(self.elements))
 
     @classmethod

@@ -124,7 +124,8 @@ def kernel_inputs(feather: FeatherParams, stroke: Stroke, opts: SimulationOption
         fluid_density=medium.density,
         width=feather.width,
         kinematic_viscosity=medium.kinematic_viscosity if medium.kinematic_viscosity > 0 else 1.0,
-        drag_kind=drag.kind, cn0=drag.cn0, cn1=drag.cn1, ct0=drag.ct0, ct1=drag.ct1,
+        drag_kind=drag.kind, cn0=drag.cn0 * feather.drag_scale, cn1=drag.cn1 * feather.drag_scale,
+        ct0=drag.ct0 * feather.drag_scale, ct1=drag.ct1 * feather.drag_scale,
         rise=stroke.rise, fall=stroke.fall, hold=stroke.hold, amplitude=stroke.amplitude, shape=stroke.shape_code,
         servo=layout.SERVO_OFF if servo is None else layout.SERVO_ON,
         servo_no_load_speed=0.0 if servo is None else servo.no_load_speed,
@@ -133,7 +134,7 @@ def kernel_inputs(feather: FeatherParams, stroke: Stroke, opts: SimulationOption
         rise_steps=n_rise, hold_steps=n_hold, fall_steps=n_fall,
         cycles=opts.cycles,
     )
-    table = drag.table if drag.kind == KIND_TABLE else np.zeros((2, TABLE_POINTS))
+    table = drag.table * feather.drag_scale if drag.kind == KIND_TABLE else np.zeros((2, TABLE_POINTS))
     return p, table
 
 
