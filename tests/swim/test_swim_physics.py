@@ -60,8 +60,10 @@ def test_mirror_configurations_turn_opposite_ways():
     assert np.allclose(pa[:, 0], pb[:, 0], atol=1e-9)
     assert np.allclose(pa[:, 1], -pb[:, 1], atol=1e-9)
     assert np.allclose(pa[:, 2], pb[:, 2], atol=1e-9)
-    ha, hb = summary(a)["heading_change_deg"], summary(b)["heading_change_deg"]
-    assert abs(ha) > 1 and ha == pytest.approx(-hb, abs=1e-6)
+    sa, sb = summary(a), summary(b)
+    for key, least in (("heading_change_deg", 0.3), ("yaw_turn_deg", 1.0)):   # travel: 0.70, yaw: > 1 deg
+        assert abs(sa[key]) > least and sa[key] == pytest.approx(-sb[key], abs=1e-6)
+    assert sa["vertical_turn_deg"] == pytest.approx(sb["vertical_turn_deg"], abs=1e-6)
 
 
 @pytest.mark.validation

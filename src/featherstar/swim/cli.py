@@ -78,9 +78,11 @@ def _swim(args) -> int:
         print_json(res)
     else:
         p = res["final_position_m"]
+        h = res["heading_change_deg"]
+        heading = f"{h:.1f} deg" if h is not None else "undefined (vertical travel)"
         print(f"{res['attached_start']} -> {res['attached_end']}: final position ({p[0]:.3f}, {p[1]:.3f}, "
               f"{p[2]:.3f}) m, mean speed {1e3 * res['mean_speed_m_s']:.1f} mm/s, heading change "
-              f"{res['heading_change_deg']:.1f} deg, stop: {res['stop_reason']}")
+              f"{heading}, vertical turn {res['vertical_turn_deg'] or 0.0:.1f} deg, stop: {res['stop_reason']}")
     return 0
 
 

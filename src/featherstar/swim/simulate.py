@@ -19,6 +19,7 @@ from featherstar.errors import SimulationDiverged, require_choice, require_posit
 from featherstar.robot.configuration import Configuration
 from featherstar.swim import kernel, layout
 from featherstar.swim.events import Event, validate_events
+from featherstar.swim.heading import travel_turns
 from featherstar.swim.model import feather_arrays, mass_properties
 from featherstar.swim.thrust import THRUST_MODES, THRUST_SOURCES, layer_thrust
 
@@ -239,6 +240,7 @@ def _dataset(data, n_att, config, final, events, opts, th, stop, dt) -> xr.Datas
     nu = data[:, 8:14]
     R = np.stack([kernel.quat_to_matrix(qq) for qq in q])
     vworld = np.einsum("nij,nj->ni", R, nu[:, :3])
+    turns = travel_turns(vworld)
     ds = xr.Dataset(
         data_vars=dict(
             position=(("time", "xyz"), pos),
@@ -249,6 +251,8 @@ def _dataset(data, n_att, config, final, events, opts, th, stop, dt) -> xr.Datas
             speed=(("time",), np.linalg.norm(vworld, axis=1)),
             heading=(("time",), heading(q)),
             yaw_turn=(("time",), yaw_turn(t, q, nu[:, 3:])),
+            travel_heading=(("time",), turns.heading),
+            climb_angle=(("time",), turns.climb),
             n_attached=(("time",), n_att),
             event_time=(("event",), np.array([e.time for e in events], dtype=float)),
             event_kind=(("event",), np.array([e.kind for e in events], dtype=object).astype(str)),
@@ -268,21 +272,28 @@ def _dataset(data, n_att, config, final, events, opts, th, stop, dt) -> xr.Datas
     ds["speed"].attrs["units"] = "m/s"
     ds["heading"].attrs["units"] = "rad"
     ds["yaw_turn"].attrs["units"] = "rad"
+    ds["travel_heading"].attrs.update(units="rad", long_name="azimuth of the horizontal direction of travel, "
+                                      "unwrapped; NaN where the horizontal speed is not meaningful")
+    ds["climb_angle"].attrs.update(units="rad", long_name="elevation of the direction of travel")
     return ds
 
 
 def summary(ds: xr.Dataset) -> dict:
     """Numbers of a run: final position, mean speed, heading change, events, stop reason.
 
-    ``heading_change_deg`` is the yaw change: the rotation about the world vertical over the run
-    (:func:`yaw_turn`), not the difference of the azimuths in ``heading``, which jumps when the
-    thrust axis passes near the vertical."""
+    ``heading_change_deg`` is the change of the horizontal direction of travel
+    (:mod:`featherstar.swim.heading`), None with ``heading_undefined_reason`` when the run never
+    moves horizontally; ``vertical_turn_deg`` the change of the climb angle and ``total_turn_deg``
+    the angle swept by the 3-D direction of travel. ``yaw_turn_deg`` is the body's rotation about
+    the world vertical (:func:`yaw_turn`), which is not a heading while the thrust axis is near
+    vertical."""
     t = ds["time"].values
     pos = ds["position"].values
     elapsed = float(t[-1] - t[0]) if len(t) > 1 else 0.0
     path = float(np.sum(np.linalg.norm(np.diff(pos, axis=0), axis=1)))
     disp = pos[-1] - pos[0]
     yaw = ds["yaw_turn"].values
+    turns = travel_turns(ds["velocity_world"].values).as_dict()
     events = [{"time_s": float(a), "kind": str(k), "layer": int(l), **({"slot": int(s)} if k == "detach" else {})}
               for a, k, l, s in zip(ds.event_time.values, ds.event_kind.values, ds.event_layer.values,
                                     ds.event_slot.values)]
@@ -293,7 +304,8 @@ def summary(ds: xr.Dataset) -> dict:
         "mean_speed_m_s": path / elapsed if elapsed > 0 else 0.0,
         "mean_downward_speed_m_s": float(-disp[2] / elapsed) if elapsed > 0 else 0.0,
         "displacement_m": float(np.linalg.norm(disp)),
-        "heading_change_deg": float(np.degrees(yaw[-1] - yaw[0])),
+        **turns,
+        "yaw_turn_deg": float(np.degrees(yaw[-1] - yaw[0])),
         "duration_s": elapsed,
         "stop_reason": ds.attrs["stop_reason"],
         "mode": ds.attrs["mode"],
