@@ -118,7 +118,7 @@ def test_every_sweepable_parameter_reaches_the_simulator(write_toml, tmp_path):
     from featherstar.sweep import ResultStore, build_dataset, run_sweep
     from featherstar.design.parameters import PARAMETERS
     from featherstar.sweep.runner import iter_tasks
-    from featherstar.sweep.schema import row_key as design_key
+    from featherstar.sweep.schema import row_key
 
     spec = load_config(write_toml("""
         [grid]
@@ -146,7 +146,7 @@ def test_every_sweepable_parameter_reaches_the_simulator(write_toml, tmp_path):
     stroke = Stroke(rise=0.2, fall=0.7, hold=0.25, amplitude=math.radians(30.0), shape="linear")
     assert task.feather == feather and task.stroke == stroke
     assert opts.drag == ConstantDrag(1.8, 0.05) and opts.cycles == 1
-    assert task.key == design_key(feather, stroke, opts)
+    assert task.key == row_key(feather, stroke, opts)
     with ResultStore(tmp_path / "store.sqlite") as store:
         run_sweep(spec, store)
         ds = build_dataset(spec, store)

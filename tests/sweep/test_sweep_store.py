@@ -133,13 +133,22 @@ def test_key_sees_every_field_of_the_simulators_inputs():
         seen[key] = name
 
 
-def test_row_version_is_part_of_the_key(monkeypatch):
+def test_row_version_is_part_of_the_row_key(monkeypatch):
     from featherstar.sweep import schema as keys_mod
-    from featherstar.sweep.schema import row_key as design_key
+    from featherstar.sweep.schema import row_key
 
-    base = design_key(F, S, O)
+    base = row_key(F, S, O)
     monkeypatch.setattr(keys_mod, "ROW_VERSION", "sweep-row-999")
-    assert design_key(F, S, O) != base, "a new reduction to store rows must not reuse old rows"
+    assert row_key(F, S, O) != base, "a new reduction to store rows must not reuse old rows"
+
+
+def test_a_designs_key_does_not_depend_on_the_row_format(monkeypatch):
+    from featherstar.design.key import design_key as pure_key
+    from featherstar.sweep import schema
+
+    before = pure_key(F, S, O)
+    monkeypatch.setattr(schema, "ROW_VERSION", "sweep-row-999")
+    assert pure_key(F, S, O) == before
 
 
 def test_a_drag_model_that_cannot_be_keyed_is_refused():
