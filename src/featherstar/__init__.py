@@ -16,3 +16,7 @@ edges (command line, files, wire protocol), e.g. ``width_mm``.
 """
 
 __version__ = "0.1.0"
+
+from featherstar.numba_cache import ensure_cache_dir as _ensure_cache_dir  # noqa: E402  (before numba loads)
+
+_ensure_cache_dir()

@@ -18,6 +18,7 @@ from featherstar import __version__
 from featherstar.errors import SimulationDiverged
 from featherstar.extras import missing_extra_message
 from featherstar.output import EXIT_BAD_INPUT, EXIT_SIMULATION_FAILED
+from featherstar.paths import OutputError
 
 #: Modules that add subcommands, in the order their help is listed.
 COMMAND_MODULES = [
@@ -40,6 +41,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"featherstar {__version__}")
     parser.add_argument("-v", "--verbose", action="count", default=0, help="more log output on stderr")
+    parser.add_argument("-q", "--quiet", action="store_true", help="only warnings and errors on stderr")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMAND_MODULES:
         importlib.import_module(name).register(subparsers)
@@ -52,12 +54,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     logging.basicConfig(level=logging.WARNING - 10 * min(args.verbose, 2), stream=sys.stderr,
                         format="%(levelname)s %(name)s: %(message)s")
     # Our own progress messages (INFO) show by default; other libraries' only with -v.
-    logging.getLogger("featherstar").setLevel(logging.DEBUG if args.verbose > 1 else logging.INFO)
+    logging.getLogger("featherstar").setLevel(
+        logging.WARNING if args.quiet else logging.DEBUG if args.verbose > 1 else logging.INFO)
     if not getattr(args, "func", None):
         parser.print_help(sys.stderr)
         return EXIT_BAD_INPUT
     try:
-        return int(args.func(args) or 0)
+        from tqdm.contrib.logging import logging_redirect_tqdm
+
+        # Log records go through tqdm.write while a progress bar is drawn, so they do not break it.
+        with logging_redirect_tqdm(loggers=[logging.getLogger()]):
+            return int(args.func(args) or 0)
+    except OutputError as exc:  # disk full or another failed write: named file, nothing replaced
+        print(f"featherstar: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     except SimulationDiverged as exc:
         print(f"featherstar: simulation failed: {exc}", file=sys.stderr)
         return EXIT_SIMULATION_FAILED

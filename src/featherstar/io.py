@@ -15,11 +15,18 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
     """Yield a temporary path beside ``path``; on success rename it onto ``path`` atomically.
 
     Use for writers that want a file name (matplotlib, xarray): write to the yielded path; if the
-    block raises, the temporary file is removed and ``path`` is untouched.
+    block raises, the temporary file is removed and ``path`` is untouched. A write that fails for
+    want of space (ENOSPC, EFBIG under ``ulimit -f``) or another OS error becomes
+    ``featherstar.paths.OutputError`` naming ``path`` and the free space.
     """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix or ".tmp", dir=path.parent)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix or ".tmp", dir=path.parent)
+    except OSError as exc:
+        from featherstar.paths import output_error
+
+        raise output_error(path, exc) from exc
     os.close(fd)
     tmp_path = Path(tmp)
     # mkstemp makes the file private (0600); give the result the permissions open() would.
@@ -27,10 +34,17 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
     os.umask(umask)
     os.chmod(tmp_path, 0o666 & ~umask)
     try:
-        yield tmp_path
-        with open(tmp_path, "rb") as f:
-            os.fsync(f.fileno())
-        os.replace(tmp_path, path)
+        try:
+            yield tmp_path
+            with open(tmp_path, "rb") as f:
+                os.fsync(f.fileno())
+            os.replace(tmp_path, path)
+        except Exception as exc:
+            from featherstar.paths import OutputError, is_no_space, output_error
+
+            if isinstance(exc, OutputError) or not (is_no_space(exc) or isinstance(exc, OSError)):
+                raise
+            raise output_error(path, exc) from exc
     finally:
         if tmp_path.exists():
             tmp_path.unlink()

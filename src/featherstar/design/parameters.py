@@ -3,7 +3,8 @@
 Every parameter has an edge name that carries its unit (``width_mm``, ``rise_s``,
 ``amplitude_deg``, ``modulus_gpa``), the SI field it sets (``FeatherParams.width``,
 ``Stroke.rise``, ...), one factor from the edge unit to SI, a default (edge units) and a check that
-refuses bad values with a message naming the key and the value. ``feather_and_stroke`` is the one
+refuses bad values with a message naming the key and the value, and outside the quantity's physical
+range (``featherstar.design.ranges``, with its reason). ``feather_and_stroke`` is the one
 edge -> SI conversion of a design and ``edge_values`` the one SI -> edge conversion. Bare names
 (``width``, ``rise``, ...) are accepted in config files as aliases of the edge names, in the same
 units.
@@ -17,6 +18,7 @@ from typing import Any
 
 from featherstar import constants
 from featherstar.design.presets import FeatherDesign, P_STAR
+from featherstar.design.ranges import RANGES
 from featherstar.feather import FeatherParams
 from featherstar.stroke import Stroke
 
@@ -85,7 +87,7 @@ class Parameter:
         if self.check == "elements":
             if not float(value).is_integer() or value < 2:
                 raise ValueError(f"{where}: {self.name} must be an integer >= 2, got {value!r}")
-            return int(value)
+            return self.in_range(int(value), where)
         v = float(value)
         if self.check == "positive" and v <= 0:
             raise ValueError(f"{where}: {self.name} must be > 0 {self.unit}, got {value!r}")
@@ -93,7 +95,12 @@ class Parameter:
             raise ValueError(f"{where}: {self.name} must be >= 0 {self.unit}, got {value!r}")
         if self.check == "amplitude" and not 0 < v <= 90:
             raise ValueError(f"{where}: {self.name} must be in (0, 90] deg, got {value!r}")
-        return v
+        return self.in_range(v, where)
+
+    def in_range(self, value: Any, where: str) -> Any:
+        """``value`` checked against the parameter's physical range (``design.ranges``), if it has one."""
+        rng = RANGES.get(self.name)
+        return value if rng is None else rng.check(value, where)
 
 
 #: Factors from the edge units to SI: mm -> m, GPa -> Pa, deg -> rad.
