@@ -12,6 +12,7 @@ import numpy as np
 from featherstar import constants
 from featherstar.feather.modes import natural_frequencies
 from featherstar.feather.params import FeatherParams
+from featherstar.model.arguments import add_model_file_argument, model_from_args
 from featherstar.feather.simulate import SimulationOptions, simulate
 from featherstar.feather.statics import static_equilibrium
 from featherstar.hydro import ConstantDrag, FlatPlateDrag, TableDrag, medium_by_name
@@ -38,12 +39,15 @@ def _add_feather_flags(p: argparse.ArgumentParser, media=tuple(MEDIA)) -> None:
     p.add_argument("--fluid-density", type=float, help="override the medium's density [kg/m^3]")
     p.add_argument("--no-added-mass", action="store_true", help="leave out the fluid's added mass")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    add_model_file_argument(p)
 
 
 def _feather(args) -> FeatherParams:
-    return FeatherParams.from_mm(args.width_mm, args.length_mm, args.thickness_mm,
-                                 youngs_modulus=_youngs_modulus(args), density=args.density,
-                                 elements=args.elements, damping_time=getattr(args, "damping_time", 0.0))
+    feather = FeatherParams.from_mm(args.width_mm, args.length_mm, args.thickness_mm,
+                                    youngs_modulus=_youngs_modulus(args), density=args.density,
+                                    elements=args.elements, damping_time=getattr(args, "damping_time", 0.0))
+    model = model_from_args(args)  # --model-file: its values replace the flags' (featherstar.model)
+    return model.apply_feather(feather) if model else feather
 
 
 def _youngs_modulus(args) -> float:
@@ -71,6 +75,9 @@ def _drag(args):
         return TableDrag.from_csv(args.drag_table, nu)
     if args.cn is not None or args.ct is not None:
         return ConstantDrag(cn=2.0 if args.cn is None else args.cn, ct=0.0 if args.ct is None else args.ct)
+    model = model_from_args(args)  # --model-file's drag law, when it has one (flags above win)
+    if model is not None and model.drag is not None:
+        return model.drag
     return FlatPlateDrag()
 
 

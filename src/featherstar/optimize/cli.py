@@ -10,12 +10,14 @@ already simulated there (the paper grid, an earlier search with the same seed) a
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import sys
 import tomllib
 from pathlib import Path
 from typing import Any
 
+from featherstar.model.arguments import add_model_file_argument, model_from_args
 from featherstar.optimize.cmaes import DEFAULT_EVALUATIONS, DEFAULT_POPSIZE, DEFAULT_SIGMA0, check_settings, optimize
 from featherstar.optimize.objective import Constraints, feasible
 from featherstar.optimize.space import DEFAULT_BOUNDS, OPTIONAL_VARIABLES, SearchSpace
@@ -83,6 +85,12 @@ def _run(args: argparse.Namespace) -> int:
     options = with_cli_overrides(options, args.cycles, args.elements, args.servo)
     bounds |= dict(parse_bound(b) for b in args.bound or [])
     space = SearchSpace.default(tuple(args.vary or ()), bounds)
+    model = model_from_args(args)  # --model-file: applied to every design (and the grid it compares with)
+    if model is not None:
+        from featherstar.model.modelfile import check_against_grid
+
+        check_against_grid(model, space.names)
+        options = dataclasses.replace(options, model=model)
     constraints = Constraints(args.min_reach)
     check_settings(args.evaluations, args.popsize, args.seed, args.sigma0)  # before any simulation
     if args.start == "grid" and args.compare != "paper":
@@ -167,5 +175,6 @@ def register(subparsers) -> None:
                    help="with --servo: least fraction of the commanded amplitude the root must reach (default 0.95)")
     p.add_argument("--store", default=DEFAULT_STORE, help=f"result store (default {DEFAULT_STORE}, the sweep's)")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    add_model_file_argument(p)
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_run)

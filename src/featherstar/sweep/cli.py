@@ -23,6 +23,7 @@ from typing import Any, Iterable
 
 from featherstar.feather import MODEL_VERSION
 from featherstar.io import write_json_atomic
+from featherstar.model.arguments import add_model_file_argument, model_from_args
 from featherstar.sweep.analysis import best_design, controller_stats
 from featherstar.sweep.config import SweepSpec, load_config, paper_spec
 from featherstar.sweep.options import with_cli_overrides
@@ -42,6 +43,12 @@ def spec_from_args(args: argparse.Namespace) -> SweepSpec:
     """The sweep the command line asks for (config checked before anything runs)."""
     spec = paper_spec() if args.grid == "paper" else load_config(args.config)
     options = with_cli_overrides(spec.options, args.cycles, args.elements, args.servo)
+    model = model_from_args(args)
+    if model is not None:
+        from featherstar.model.modelfile import check_against_grid
+
+        check_against_grid(model, spec.grid.names)
+        options = dataclasses.replace(options, model=model)
     return spec if options is spec.options else dataclasses.replace(spec, options=options)
 
 
@@ -191,6 +198,7 @@ def register(subparsers) -> None:
     p.add_argument("--out", default="sweep", metavar="DIR", help="output folder (default: ./sweep)")
     p.add_argument("--store", metavar="PATH", help="result store (default: DIR/store.sqlite)")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    add_model_file_argument(p)
     p.add_argument("--scheduler", metavar="ADDRESS", help="run chunks on a Dask cluster (tcp://host:8786)")
     p.add_argument("--suggest", type=int, metavar="K",
                    help="propose the top-K geometries x top controllers + a control")

@@ -30,6 +30,8 @@ class SweepOptions:
         added_mass: strip-theory added mass on (default) or off.
         shape: stroke ramp shape, "cosine" (default) or "linear".
         samples_per_cycle: output samples per period (also sets the time step's grid).
+        model: a model file (``featherstar.model.Model``) applied to every design, or None; its
+            values enter each design's key, so a calibrated sweep never reuses an uncalibrated row.
     """
 
     cycles: int = 10
@@ -41,6 +43,7 @@ class SweepOptions:
     added_mass: bool = True
     shape: str = "cosine"
     samples_per_cycle: int = 100
+    model: Any = None
 
     def __post_init__(self) -> None:
         require_int_at_least("options.cycles", self.cycles, 1)
@@ -74,6 +77,8 @@ class SweepOptions:
         values = {name: p.default for name, p in PARAMETERS.items()}
         values["elements"] = self.elements
         values["drag"] = self.drag
+        if self.model is not None:  # the model file's modulus and thickness show in the coordinates
+            values.update({k: self.model.value(k) for k in ("modulus_gpa", "thickness_mm") if k in self.model.feather})
         return values
 
 
@@ -84,7 +89,10 @@ def design_objects(values: dict[str, Any], options: SweepOptions) -> tuple[Feath
     conversion is the design layer's (``featherstar.design.parameters.feather_and_stroke``).
     """
     feather, stroke = feather_and_stroke(values, options.shape)
-    return feather, stroke, options.simulation_options(values["drag"])
+    sim = options.simulation_options(values["drag"])
+    if options.model is not None:
+        return options.model.apply_feather(feather), stroke, options.model.apply_options(sim)
+    return feather, stroke, sim
 
 
 def with_cli_overrides(options: SweepOptions, cycles: int | None = None, elements: int | None = None,
