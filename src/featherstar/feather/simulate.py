@@ -34,6 +34,7 @@ from featherstar.feather.linear import (
     element_added_mass, element_mass, element_net_weight, highest_frequency, joint_stiffness,
 )
 from featherstar.feather.params import FeatherParams
+from featherstar.feather.periodic import DRIFT_TOLERANCE, remaining_drift
 from featherstar.feather.statics import node_positions, static_equilibrium
 from featherstar.hydro.drag import DragModel, default_drag
 from featherstar.hydro.drag_kernel import KIND_TABLE, TABLE_POINTS
@@ -51,8 +52,9 @@ MODEL_VERSION = "feather-chain-5"  # 4: linear ramps' corner impulses; 5: added 
 STABILITY_FRACTION = 0.6
 #: Time steps per ramp (rise, fall) at least.
 STEPS_PER_RAMP = 40
-#: Relative change of the last two cycle means above which a run is flagged not yet periodic.
-PERIODIC_TOLERANCE = 0.01
+#: Estimated remaining drift of the cycle means (``featherstar.feather.periodic``) above which a
+#: run is flagged not yet periodic.
+PERIODIC_TOLERANCE = DRIFT_TOLERANCE
 
 
 @dataclasses.dataclass(frozen=True)
@@ -204,7 +206,9 @@ def simulate(feathers: FeatherParams | Sequence[FeatherParams], strokes: Stroke 
         rest, z up); thrust (sample) [N] its z part less the static net weight (what a load cell
         tared at rest reads); root_torque (sample) [N m] actuator torque on the feather;
         root_angle, commanded_angle (sample) [rad]; cycle_mean_thrust (cycle) [N];
-        mean_thrust [N] (last cycle); periodic (bool: last two cycle means within 1 %);
+        mean_thrust [N] (last cycle); remaining_drift (estimated relative distance of the last
+        cycle mean from the periodic limit, ``featherstar.feather.periodic``); periodic (bool:
+        remaining drift <= PERIODIC_TOLERANCE, 0.5 %);
         peak_force [N] (largest |dynamic root force| in the last cycle); peak_thrust [N];
         mean_servo_power [W] (mean torque x rate over the last cycle); shape (frame, node, axis) [m]
         node positions over the last cycle. Coordinates: time (sample) [s], phase (sample)
@@ -255,12 +259,8 @@ def _to_dataset(fl: list[FeatherParams], sl: list[Stroke], opts: SimulationOptio
     static_fz = np.array([-f.elements * element_net_weight(f, opts.medium, opts.gravity) for f in fl])
     dyn = samples[:, last, layout.OUT_FX] ** 2 + (samples[:, last, layout.OUT_FZ] - static_fz[:, None]) ** 2
     mean_thrust = cycle_thrust[:, -1]
-    if opts.cycles >= 2:
-        prev = cycle_thrust[:, -2]
-        scale = np.maximum(np.abs(mean_thrust), 1e-12)
-        periodic = np.abs(mean_thrust - prev) <= PERIODIC_TOLERANCE * scale
-    else:
-        periodic = np.zeros(count, bool)
+    drift = remaining_drift(cycle_thrust)
+    periodic = drift <= PERIODIC_TOLERANCE
     design = np.arange(count)
     ds = xr.Dataset(
         data_vars=dict(
@@ -275,7 +275,9 @@ def _to_dataset(fl: list[FeatherParams], sl: list[Stroke], opts: SimulationOptio
             cycle_mean_thrust=(("design", "cycle"), cycle_thrust, {"units": "N"}),
             cycle_mean_servo_power=(("design", "cycle"), cycle_power, {"units": "W"}),
             mean_thrust=(("design",), mean_thrust, {"units": "N", "long_name": "mean thrust of the last cycle"}),
-            periodic=(("design",), periodic, {"long_name": "last two cycle means within 1 %"}),
+            remaining_drift=(("design",), drift, {"long_name": "estimated remaining drift of the cycle-mean thrust "
+                                                   "(relative)"}),
+            periodic=(("design",), periodic, {"long_name": f"remaining drift <= {PERIODIC_TOLERANCE:g}"}),
             peak_force=(("design",), np.sqrt(dyn.max(axis=1)), {"units": "N"}),
             peak_thrust=(("design",), samples[:, last, layout.OUT_THRUST].max(axis=1), {"units": "N"}),
             mean_servo_power=(("design",), cycle_power[:, -1], {"units": "W"}),
