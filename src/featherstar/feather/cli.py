@@ -85,10 +85,33 @@ def _stroke(args) -> Stroke:
     return Stroke.from_deg(args.rise, args.fall, args.hold, args.amplitude_deg, args.shape)
 
 
+def _cycles(text: str):
+    """``--cycles``: a whole number >= 1, or ``auto`` (run until the remaining drift is under
+    ``--periodic-tolerance``; ``featherstar.feather.periodic``)."""
+    if text.strip().lower() == "auto":
+        return "auto"
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a whole number of stroke periods or 'auto', got {text!r}") from None
+
+
 def _options(args) -> SimulationOptions:
     servo = ServoModel(math.radians(60.0) / args.servo_s_per_60deg, args.servo_stall_torque) if args.servo else None
-    return SimulationOptions(medium=_medium(args), drag=_drag(args), cycles=args.cycles, servo=servo,
+    cycles = 10 if args.cycles == "auto" else args.cycles   # auto starts from the source's 10
+    return SimulationOptions(medium=_medium(args), drag=_drag(args), cycles=cycles, servo=servo,
                              added_mass=not args.no_added_mass)
+
+
+def _run(args):
+    """Simulate the command's design, with ``--cycles auto`` until the remaining drift is small."""
+    opts = _options(args)
+    if args.cycles == "auto":
+        from featherstar.feather.periodic import simulate_until_periodic
+
+        return simulate_until_periodic(_feather(args), _stroke(args), opts, tolerance=args.periodic_tolerance,
+                                       max_cycles=args.max_cycles)
+    return simulate(_feather(args), _stroke(args), opts)
 
 
 def thrust_summary(ds) -> dict:
@@ -96,7 +119,9 @@ def thrust_summary(ds) -> dict:
     return {
         "mean_thrust_N": float(ds.mean_thrust),
         "cycle_mean_thrust_N": [float(v) for v in ds.cycle_mean_thrust.values],
+        "remaining_drift": float(ds.remaining_drift),
         "periodic": bool(ds.periodic),
+        "cycles": int(ds.attrs["cycles"]),
         "peak_force_N": float(ds.peak_force),
         "peak_thrust_N": float(ds.peak_thrust),
         "mean_servo_power_W": float(ds.mean_servo_power),
@@ -107,7 +132,7 @@ def thrust_summary(ds) -> dict:
 
 
 def _thrust(args) -> int:
-    ds = simulate(_feather(args), _stroke(args), _options(args))
+    ds = _run(args)
     summary = thrust_summary(ds)
     if args.out:
         from featherstar.io import atomic_path
@@ -119,11 +144,12 @@ def _thrust(args) -> int:
 
         print_json(summary)
     else:
-        print(f"mean thrust (last cycle): {summary['mean_thrust_N'] * 1e3:.3f} mN")
+        print(f"mean thrust (last cycle): {summary['mean_thrust_N'] * 1e3:.3f} mN "
+              f"(remaining drift {100 * summary['remaining_drift']:.2f} %, {summary['cycles']} cycles)")
         print("cycle means [mN]: " + " ".join(f"{v * 1e3:.3f}" for v in summary["cycle_mean_thrust_N"]))
         if not summary["periodic"]:
-            print("warning: not yet periodic (last two cycle means differ by > 1 %); run more --cycles",
-                  file=sys.stderr)
+            print(f"warning: not yet periodic (estimated remaining drift {100 * summary['remaining_drift']:.2f} % "
+                  f"> 0.5 %); run more --cycles or --cycles auto", file=sys.stderr)
     return 0
 
 
@@ -156,7 +182,7 @@ def _animate(args) -> int:
     from featherstar.feather.plots import animate_stroke, check_animation_path
 
     check_animation_path(args.out)
-    ds = simulate(_feather(args), _stroke(args), _options(args))
+    ds = _run(args)
     path = animate_stroke(ds, args.out, fps=args.fps)
     print(f"animation written to {path}", file=sys.stderr)
     return 0
@@ -169,7 +195,12 @@ def _add_stroke_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--amplitude-deg", type=float, default=constants.MAX_STROKE_AMPLITUDE_DEG,
                    help="stroke amplitude [deg] (default 40, the mechanism's maximum)")
     p.add_argument("--shape", choices=tuple(SHAPES), default="cosine", help="ramp shape (default cosine)")
-    p.add_argument("--cycles", type=int, default=10, help="stroke periods to simulate (default 10)")
+    p.add_argument("--cycles", type=_cycles, default=10,
+                   help="stroke periods to simulate (default 10, the source's), or 'auto': until the "
+                        "estimated remaining drift of the cycle means is under --periodic-tolerance")
+    p.add_argument("--periodic-tolerance", type=float, default=0.005,
+                   help="with --cycles auto: remaining drift to reach (relative, default 0.005 = 0.5 %%)")
+    p.add_argument("--max-cycles", type=int, default=80, help="with --cycles auto: at most this many (default 80)")
     p.add_argument("--cn", type=float, help="constant normal drag coefficient (with --ct; default model: flat plate)")
     p.add_argument("--ct", type=float, help="constant longitudinal drag coefficient")
     p.add_argument("--drag-table", metavar="CSV", help="drag table: columns re|velocity_m_s, cn[, ct]")
