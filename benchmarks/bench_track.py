@@ -40,11 +40,13 @@ def main() -> None:
         path = Path(d) / "bench.mp4"
         truth = render.render_swim(path, *render.arc_path(4.0, 60), fps=60, seed=1)
         n = len(truth.t)
-        t_dec, _ = best_of(lambda: sum(1 for _, _, f in frames(path) if cv2.cvtColor(f, cv2.COLOR_BGR2GRAY) is not None))
+        t_dec, _ = best_of(
+            lambda: sum(1 for _, _, f in frames(path) if cv2.cvtColor(f, cv2.COLOR_BGR2GRAY) is not None))
         print(f"1280 x 720 H.264, {n} frames at 60 fps, one core")
         print(f"  decode + grey (baseline): {n / t_dec:7.1f} fps")
         for det in ("aruco", "blob"):
-            t, ds = best_of(lambda det=det: track_swim(path, from_scale(truth.px_per_m), SwimTrackOptions(detector=det)))
+            t, ds = best_of(
+                lambda det=det: track_swim(path, from_scale(truth.px_per_m), SwimTrackOptions(detector=det)))
             ok = ds["quality"].values == 0
             f = ds["frame"].values[ok]
             rms = np.sqrt(np.mean((ds["x"].values[ok] - truth.x[f]) ** 2 + (ds["y"].values[ok] - truth.y[f]) ** 2))

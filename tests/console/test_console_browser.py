@@ -11,11 +11,11 @@ import os
 import pytest
 from console_helpers import wait_for
 
+from featherstar.console import server as srv
+
 pytestmark = pytest.mark.browser
 playwright_sync = pytest.importorskip("playwright.sync_api")
 pytest.importorskip("starlette")
-
-from featherstar.console import server as srv
 
 CHROMIUM = "/usr/bin/chromium"
 ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",

@@ -125,7 +125,8 @@ def test_mission_cli_json_on_the_twin(tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text("[[event]]\ntime_s = 0.5\ndetach = [1, 2]\n[[event]]\ntime_s = 0.6\ndetach = [1, 2]\n")
     r = subprocess.run([sys.executable, "-m", "featherstar", "device", "mission", "--events", str(bad), "--port",
-                        "sim://", "--record", str(tmp_path / "r2.jsonl")], capture_output=True, text=True, check=False, timeout=120)
+                        "sim://", "--record", str(tmp_path / "r2.jsonl")],
+                       capture_output=True, text=True, check=False, timeout=120)
     assert r.returncode == 2 and "already detached" in r.stderr
     assert not (tmp_path / "r2.jsonl").exists()  # refused before the board was opened
 

@@ -33,7 +33,8 @@ def _stroke(layer=1, **kw):
     ({"type": "arm", "layer": 0, "slot": 1}, "layer must be in 1..2, got 0"),
     ({"type": "fire", "layer": 2, "slot": 4, "confirm_code": "x"}, "not armed: ARM 2:4 first"),
     ({"type": "fire", "layer": 2, "slot": 4}, "FIRE needs the page's confirmation"),
-    ({"type": "fire", "layer": 1, "slot": 1, "confirm_code": "x", "pulse_ms": 501}, "detach pulse (ms) must be in 1..500"),
+    ({"type": "fire", "layer": 1, "slot": 1, "confirm_code": "x", "pulse_ms": 501},
+     "detach pulse (ms) must be in 1..500"),
     ({"type": "start", "layers": []}, "layers must be a non-empty list"),
     ({"type": "start", "layers": [1]}, "layer 1 has no stroke on the board"),
     ({"type": "self_destruct"}, "unknown command 'self_destruct'"),
@@ -217,7 +218,8 @@ def test_session_file_records_commands_replies_events_and_status(make_session, t
     assert all(b["t"] >= a["t"] - 1e-3 for a, b in itertools.pairwise(recs))  # host time, in order
     fire = [r for r in recs if r["kind"] == "command" and r["text"].startswith("FIRE")]
     assert fire and fire[0]["layer"] == 1 and fire[0]["slot"] == 2
-    assert all(r.get("command", {}).get("confirm_code") in (None, "***") for r in recs if isinstance(r.get("command"), dict))
+    assert all(r.get("command", {}).get("confirm_code") in (None, "***")
+               for r in recs if isinstance(r.get("command"), dict))
     assert any(r["kind"] == "event" and r["event"] == "PULSE_DONE" for r in recs)
 
 

@@ -31,7 +31,8 @@ def test_link_follows_nearest_and_flags_jumps_lost_and_edges():
 
 
 def test_link_keeps_to_one_marker_id():
-    frames = [_c((10, 10, 20, 7, False), (50, 50, 20, 3, False)), _c((12, 10, 20, 7, False)), _c((52, 50, 20, 3, False))]
+    frames = [_c((10, 10, 20, 7, False), (50, 50, 20, 3, False)), _c((12, 10, 20, 7, False)),
+              _c((52, 50, 20, 3, False))]
     tr = link(frames, max_step_px=100, marker_id=3)
     assert tr.marker_id == 3 and list(tr.quality) == [OK, LOST, OK] and tr.u[2] == 52
 

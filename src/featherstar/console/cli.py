@@ -57,9 +57,12 @@ def _console(args) -> int:
             import webbrowser
 
             webbrowser.open(url)
+        thread = server._thread
+        if thread is None:
+            raise RuntimeError("the console's web server thread is not running after start()")
         try:
-            while server._thread.is_alive():
-                server._thread.join(0.5)
+            while thread.is_alive():
+                thread.join(0.5)
         except KeyboardInterrupt:
             print("featherstar: stopping the console (servos to neutral)", file=sys.stderr)
         server.stop()
@@ -101,7 +104,8 @@ def register(subparsers) -> None:
 
     sub = _find_device_subparsers(subparsers)
     if sub is None:
-        raise RuntimeError("featherstar.console.cli registers 'device mission' and must come after featherstar.device.cli")
+        raise RuntimeError("featherstar.console.cli registers 'device mission' and must come after "
+                           "featherstar.device.cli")
     from featherstar.console.mission import add_mission_flags
 
     m = sub.add_parser("mission", help="run an events file (as `featherstar swim --events` takes) on the board")

@@ -24,6 +24,7 @@ import json
 import logging
 import math
 import secrets
+import threading
 import urllib.parse
 from importlib import resources
 from typing import Any
@@ -115,7 +116,8 @@ class Guard:
             async def send_cookie(message):
                 if message["type"] == "http.response.start":
                     cookie = f"{COOKIE}={self.token}; Path=/; HttpOnly; SameSite=Strict"
-                    message = dict(message, headers=list(message.get("headers", [])) + [(b"set-cookie", cookie.encode())])
+                    headers = list(message.get("headers", [])) + [(b"set-cookie", cookie.encode())]
+                    message = dict(message, headers=headers)
                 await send(message)
             return await self.app(scope, receive, send_cookie)
         return await self.app(scope, receive, send)
@@ -256,7 +258,7 @@ class Server:
                                      lifespan="off")
         self.server = uvicorn.Server(self.config)
         self.port = port
-        self._thread = None
+        self._thread: threading.Thread | None = None
 
     def _bound_port(self) -> int:
         for srv in self.server.servers:
@@ -265,14 +267,14 @@ class Server:
         return self.port
 
     def start(self, timeout: float = 10.0) -> Server:
-        import threading
         import time
 
-        self._thread = threading.Thread(target=self.server.run, name="console-http", daemon=True)
-        self._thread.start()
+        thread = threading.Thread(target=self.server.run, name="console-http", daemon=True)
+        self._thread = thread
+        thread.start()
         end = time.monotonic() + timeout
         while not self.server.started:
-            if not self._thread.is_alive() or time.monotonic() > end:
+            if not thread.is_alive() or time.monotonic() > end:
                 raise OSError(f"the console's web server did not start on {self.host}:{self.port}")
             time.sleep(0.02)
         self.port = self._bound_port()

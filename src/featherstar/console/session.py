@@ -23,7 +23,7 @@ import math
 import secrets
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from typing import Any
 
 from featherstar.console import commands as C
@@ -150,7 +150,7 @@ class ConsoleSession:
         self.cycle_mean_N: float | None = None
         self.cycle_mean_of: int | None = None
         self._events_seen = 0
-        self._status_recorded = (0.0, None)
+        self._status_recorded: tuple[float, P.BoardStatus | None] = (0.0, None)
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self.safety = safety or SafetyConfig()
@@ -162,8 +162,8 @@ class ConsoleSession:
         from featherstar.swim.experiments import CONTROLLERS
 
         # Controllers 1 and 2 of the source, as the report runs them.
-        self.presets[1] = tuple(CONTROLLERS["controller 1"])
-        self.presets[2] = tuple(CONTROLLERS["controller 2"])
+        self.presets[1] = _stroke_preset(CONTROLLERS["controller 1"])
+        self.presets[2] = _stroke_preset(CONTROLLERS["controller 2"])
         self._connect()
         threading.Thread(target=self._load_presets, name="console-presets", daemon=True).start()
         self._thread = threading.Thread(target=self._run, name="console-session", daemon=True)
@@ -201,6 +201,9 @@ class ConsoleSession:
         d = self._factory(self.url, timeout=self.timeout)
         d.open()
         info = d.info
+        if info is None:
+            d.close()
+            raise RuntimeError(f"the board at {self.url} opened without a HELLO reply (no board info)")
         try:
             d.set_safety(self.safety)
             st = d.status()
@@ -229,7 +232,7 @@ class ConsoleSession:
         try:
             from featherstar.swim.experiments import controller3
 
-            c3 = tuple(float(v) for v in controller3(False))
+            c3 = _stroke_preset(float(v) for v in controller3(False))
             with self._state:
                 self.presets[3] = c3
         except Exception as exc:  # noqa: BLE001 - the console still runs with custom strokes; the page says why
@@ -337,7 +340,10 @@ class ConsoleSession:
                 if tripped or now - since > self._watchdog_ms / 1000 + 0.5:
                     self._poll_status(uptime=False)
                     with self._state:
-                        self.silent_since = None if not self.status.running else now
+                        st = self.status
+                        if st is None:
+                            raise RuntimeError("the board's status is unknown right after polling it")
+                        self.silent_since = None if not st.running else now
             return
         with self._io:
             if self.device is None:
@@ -350,6 +356,8 @@ class ConsoleSession:
 
     def _poll_status(self, uptime: bool) -> None:
         d = self.device
+        if d is None:
+            raise RuntimeError(f"cannot poll the board at {self.url}: not connected")
         info = d.info
         st = d.status()
         up = d.heartbeat() if uptime else None
@@ -389,11 +397,13 @@ class ConsoleSession:
         hit = False
         for when, code, arg in new:
             name = getattr(code, "name", str(code))
-            text = {P.Event.WATCHDOG: "WATCHDOG: no valid frame within the watchdog time; servos to neutral, "
-                                      "solenoids off, arming dropped",
-                    P.Event.PULSE_DONE: f"PULSE_DONE: solenoid {arg} (layer {arg // P.N_SLOTS + 1} slot "
-                                        f"{arg % P.N_SLOTS + 1}) off",
-                    P.Event.BOOT: f"BOOT: the board started (reset flags 0x{arg:02x})"}.get(code, f"{name} {arg}")
+            texts: dict[int, str] = {
+                P.Event.WATCHDOG: "WATCHDOG: no valid frame within the watchdog time; servos to neutral, "
+                                  "solenoids off, arming dropped",
+                P.Event.PULSE_DONE: f"PULSE_DONE: solenoid {arg} (layer {arg // P.N_SLOTS + 1} slot "
+                                    f"{arg % P.N_SLOTS + 1}) off",
+                P.Event.BOOT: f"BOOT: the board started (reset flags 0x{arg:02x})"}
+            text = texts.get(code, f"{name} {arg}")
             self._note("event", text, mono=when, event=name, arg=arg)
             if code == P.Event.WATCHDOG:
                 with self._state:
@@ -516,7 +526,8 @@ class ConsoleSession:
                     "watchdog_trips": st.watchdog_trips if st else None,
                     "watchdog_events": self.watchdog_events,
                     "resets": self.resets,
-                    "uptime_ms": None if self.uptime_ms is None else int(self.uptime_ms + (now - self._uptime_at) * 1000),
+                    "uptime_ms": (None if self.uptime_ms is None
+                                  else int(self.uptime_ms + (now - self._uptime_at) * 1000)),
                     "firmware": ".".join(map(str, info.firmware)) if info else None,
                     "protocol": f"{info.protocol[0]}.{info.protocol[1]}" if info else None,
                     "rig": bool(info and info.rig),
@@ -601,7 +612,7 @@ class ConsoleSession:
         with self._state:
             if self.estop:
                 raise Refused("emergency stop is engaged: clear it first")
-            missing = [k for k in layers if not (self.strokes[k] and self.strokes[k]["on_board"])]
+            missing = [k for k in layers if not ((stroke := self.strokes[k]) and stroke["on_board"])]
             if missing:
                 raise Refused(f"layer {missing[0]} has no stroke on the board: set one first")
             running = set(self.status.running_layers) if self.status else set()
@@ -731,6 +742,12 @@ class ConsoleSession:
             self.controller, self._arming = None, None
         self._note("info", f"page {client} released control", source=client)
         return {"ok": True, "role": "viewer"}
+
+
+def _stroke_preset(values: Iterable[float]) -> tuple[float, float, float]:
+    """A preset's (rise, fall, hold) [s] as the 3-tuple the presets hold."""
+    rise, fall, hold = values
+    return (rise, fall, hold)
 
 
 def _flags(st: P.BoardStatus) -> tuple:

@@ -15,6 +15,7 @@ import logging
 import math
 import tempfile
 from pathlib import Path
+from typing import TypedDict
 
 import numpy as np
 import xarray as xr
@@ -25,7 +26,17 @@ log = logging.getLogger(__name__)
 
 #: Issue 10's targets on a 1280 x 720 view of a 1 m tank.
 TARGETS = {"position_rms_m": 2e-3, "mean_speed_rel": 0.02, "heading_deg": 2.0}
-VIEW = {"width": 1280, "height": 720, "px_per_m": 1280.0}
+
+
+class _View(TypedDict):
+    """The rendered view, as keyword arguments of :func:`featherstar.track.render.render_swim`."""
+
+    width: int
+    height: int
+    px_per_m: float
+
+
+VIEW: _View = {"width": 1280, "height": 720, "px_per_m": 1280.0}
 START_M = (0.2, 0.28)        # where the simulated origin is drawn in the view [m]
 CONFIGURATION = "011111"     # the single ring with feather 1 shed: a slow turn
 
@@ -114,7 +125,8 @@ def _table(cases: list[dict]) -> str:
     def row(name, cells, target):
         rows.append(f"| {name} | " + " | ".join(cells) + f" | {target} |")
 
-    row("final position x, y [mm]", [f"{1e3 * c['sim_final_position_m'][0]:.1f}, {1e3 * c['sim_final_position_m'][1]:.1f}"
+    row("final position x, y [mm]", [f"{1e3 * c['sim_final_position_m'][0]:.1f}, "
+                                     f"{1e3 * c['sim_final_position_m'][1]:.1f}"
                                      f" / {1e3 * c['track_final_position_m'][0]:.1f}, "
                                      f"{1e3 * c['track_final_position_m'][1]:.1f} / "
                                      f"{1e3 * math.dist(c['sim_final_position_m'], c['track_final_position_m']):.3f} mm"
@@ -130,8 +142,9 @@ def _table(cases: list[dict]) -> str:
     row("heading change [deg]", [f"{c['sim_heading_change_deg']:.2f} / {c['track_heading_change_deg']:.2f} / "
                                  f"{c['heading_change_error_deg']:+.2f}" for c in cases],
         f"within {TARGETS['heading_deg']:g} deg")
-    row("heading, every frame: RMS (max) error [deg]", [f"- / - / {c['heading_rms_deg']:.2f} ({c['heading_max_deg']:.2f})"
-                                                       for c in cases], f"within {TARGETS['heading_deg']:g} deg")
+    row("heading, every frame: RMS (max) error [deg]",
+        [f"- / - / {c['heading_rms_deg']:.2f} ({c['heading_max_deg']:.2f})" for c in cases],
+        f"within {TARGETS['heading_deg']:g} deg")
     row("frames lost", [f"- / {c['frames_lost']} of {c['frames']} / -" for c in cases], "0")
     return "\n".join(rows)
 

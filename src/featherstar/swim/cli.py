@@ -48,7 +48,7 @@ def _setup(args):
     return config, opts, events
 
 
-def _write(ds, out: Path, animate: bool) -> list[str]:
+def _write(ds, out: Path, animate: bool, goal=None) -> list[str]:
     from featherstar.io import atomic_path
     from featherstar.swim.plots import animate as make_gif, plot_paths, plot_speed
 
@@ -57,7 +57,7 @@ def _write(ds, out: Path, animate: bool) -> list[str]:
     with atomic_path(out / "trajectory.nc") as tmp:
         ds.to_netcdf(tmp, engine="h5netcdf")
     files.append(str(out / "trajectory.nc"))
-    files.append(str(plot_paths({ds.attrs["attached_start"]: ds}, out / "paths.png")))
+    files.append(str(plot_paths({ds.attrs["attached_start"]: ds}, out / "paths.png", goal=goal)))
     files.append(str(plot_speed({ds.attrs["attached_start"]: ds}, out / "speed.png")))
     if animate:
         files.append(str(make_gif(ds, out / "animation.gif")))
@@ -95,7 +95,7 @@ def _plan(args) -> int:
     config, opts, _ = _setup(args)
     miss = point_miss(_numbers(args.goal, "--goal", 3)) if args.goal else heading_miss(args.heading)
     unit = "m" if args.goal else "deg"
-    res = plan(config, miss, opts, max_detach=args.max_detach, n_times=args.times)
+    res = plan(config, miss, opts, max_detach=args.max_detach, n_times=args.times, min_gain=args.min_gain)
     s = summary(res.trajectory)
     out = {
         "goal": {"point_m": list(_numbers(args.goal, "--goal", 3))} if args.goal else {"heading_deg": args.heading},
@@ -103,11 +103,15 @@ def _plan(args) -> int:
         "detach": [f"{e.time:g}:{e.layer}:{e.slot}" for e in res.events],
         f"miss_{unit}": res.miss, f"miss_without_detachment_{unit}": res.miss_without,
         "n_simulations": res.n_simulations,
+        "min_gain": res.min_gain,
+        "declined": ({k: (v if k in ("layer", "slot") else float(v)) for k, v in res.declined.items()}
+                     if res.declined else None),
         "path_m": res.trajectory["position"].values[:: max(1, len(res.trajectory.time) // 50)].tolist(),
         **{k: s[k] for k in ("final_position_m", "mean_speed_m_s", "heading_change_deg", "attached_end")},
     }
     if args.out:
-        out["files"] = _write(res.trajectory, Path(args.out), False)
+        out["files"] = _write(res.trajectory, Path(args.out), False,
+                              goal=_numbers(args.goal, "--goal", 3) if args.goal else None)
     if args.json:
         print_json(out)
     else:
@@ -155,4 +159,7 @@ def register(subparsers) -> None:
     p.add_argument("--heading", type=float, help="goal heading [deg] in the horizontal plane (from +x)")
     p.add_argument("--max-detach", type=int, default=2, help="at most K detachments (default 2)")
     p.add_argument("--times", type=int, default=4, help="candidate detachment times (default 4)")
+    p.add_argument("--min-gain", type=float, default=0.05,
+                   help="shed only when a detachment cuts the miss by at least this fraction of it "
+                        "(default 0.05: shedding is irreversible)")
     p.set_defaults(func=_plan)

@@ -31,8 +31,9 @@ def _events(ax, ds: xr.Dataset, i: int, j: int) -> None:
         ax.annotate(f"{label} @{te:g}s", (pos[k, i], pos[k, j]), fontsize=6, xytext=(3, 3), textcoords="offset points")
 
 
-def plot_paths(runs: dict[str, xr.Dataset], path: str | Path, title: str = "") -> Path:
-    """Top (x-y) and side (x-z) views of several runs in one PNG, events marked with x."""
+def plot_paths(runs: dict[str, xr.Dataset], path: str | Path, title: str = "", goal=None) -> Path:
+    """Top (x-y) and side (x-z) views of several runs in one PNG, events marked with x; ``goal``
+    (3,) [m], if given, drawn as a star in both views."""
     plt = _plt()
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 4.4))
     for name, ds in runs.items():
@@ -41,6 +42,10 @@ def plot_paths(runs: dict[str, xr.Dataset], path: str | Path, title: str = "") -
             line, = ax.plot(p[:, i], p[:, j], lw=1.2, label=name)
             ax.plot(p[0, i], p[0, j], "o", color=line.get_color(), ms=3)
             _events(ax, ds, i, j)
+    if goal is not None:
+        g = np.asarray(goal, dtype=float)
+        for ax, (i, j) in ((a1, (0, 1)), (a2, (0, 2))):
+            ax.plot(g[i], g[j], "*", color="crimson", ms=12, label="goal" if ax is a1 else None)
     for ax, lab in ((a1, ("x [m]", "y [m]")), (a2, ("x [m]", "z [m]"))):
         ax.set_xlabel(lab[0])
         ax.set_ylabel(lab[1])

@@ -260,6 +260,7 @@ def _dataset(data, n_att, config, final, events, opts, th, stop, dt) -> xr.Datas
             event_slot=(("event",), np.array([e.slot for e in events], dtype=np.int64)),
             layer_mean_thrust=(("layer",), np.array([x.mean for x in th])),
             layer_periodic=(("layer",), np.array([x.periodic for x in th])),
+            layer_remaining_drift=(("layer",), np.array([x.remaining_drift for x in th])),
         ),
         coords=dict(time=t, xyz=["x", "y", "z"], wxyz=["w", "x", "y", "z"],
                     dof=["u", "v", "w", "p", "q", "r"], layer=np.arange(1, config.robot.n_layers + 1)),
@@ -311,5 +312,6 @@ def summary(ds: xr.Dataset) -> dict:
         "mode": ds.attrs["mode"],
         "thrust": ds.attrs["thrust"],
         "layer_mean_thrust_N": [float(v) for v in ds["layer_mean_thrust"].values],
+        "layer_remaining_drift": [float(v) for v in ds["layer_remaining_drift"].values],
         "events": events,
     }

@@ -43,7 +43,9 @@ class LayerThrust:
         axial: (S,) force along the feather's thrust direction [N], S = 1 for a constant.
         radial: (S,) force along the feather, outwards [N].
         period: stroke period [s]; mean: the last-cycle mean axial thrust [N];
-        periodic: whether the feather simulation had settled (last two cycle means within 1 %).
+        periodic: whether the feather simulation had settled (remaining drift <= 0.5 %);
+        remaining_drift: the estimated remaining drift of its cycle means (relative,
+        ``featherstar.feather.periodic``; 0 for the robot file's thrust).
     """
 
     axial: np.ndarray
@@ -51,6 +53,7 @@ class LayerThrust:
     period: float
     mean: float
     periodic: bool = True
+    remaining_drift: float = 0.0
 
 
 @functools.lru_cache(maxsize=256)
@@ -67,7 +70,7 @@ def _feather_run(width: float, length: float, stroke, servo: bool):
     radial = np.asarray(ds["root_force"].values[last, 0], dtype=float)
     log.debug("feather %.0f x %.0f mm %s servo=%s: mean thrust %.4g N", width * 1e3, length * 1e3, stroke, servo,
               float(ds["mean_thrust"]))
-    return axial, radial, float(ds["mean_thrust"]), bool(ds["periodic"])
+    return axial, radial, float(ds["mean_thrust"]), bool(ds["periodic"]), float(ds["remaining_drift"])
 
 
 def layer_thrust(layer: Layer, mode: str = "mean", source: str = "feather", servo: bool = False,
@@ -79,8 +82,8 @@ def layer_thrust(layer: Layer, mode: str = "mean", source: str = "feather", serv
     if source == "robot":
         return LayerThrust(np.array([layer.thrust]), np.zeros(1), period, layer.thrust)
     radial_on = radial
-    axial, radial, mean, periodic = _feather_run(layer.feather_width, layer.feather_length, layer.stroke, servo)
+    axial, radial, mean, periodic, drift = _feather_run(layer.feather_width, layer.feather_length, layer.stroke, servo)
     rad = radial if radial_on else np.zeros_like(radial)
     if mode == "mean":
-        return LayerThrust(np.array([mean]), np.array([float(rad.mean())]), period, mean, periodic)
-    return LayerThrust(axial.copy(), rad.copy(), period, mean, periodic)
+        return LayerThrust(np.array([mean]), np.array([float(rad.mean())]), period, mean, periodic, drift)
+    return LayerThrust(axial.copy(), rad.copy(), period, mean, periodic, drift)

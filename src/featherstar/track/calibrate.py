@@ -104,7 +104,10 @@ def orient(corners: np.ndarray) -> np.ndarray:
     """``corners`` (rows, cols, 2) reordered so [0, 0] is the outer corner nearest the image's
     bottom-left (least u - v) and the first row runs from it along the edge most to the right."""
     variants = [a for g in (corners, corners.transpose(1, 0, 2)) for a in (g, g[::-1], g[:, ::-1], g[::-1, ::-1])]
-    score = lambda a: a[0, 0, 0] - a[0, 0, 1]
+
+    def score(a: np.ndarray) -> float:
+        return a[0, 0, 0] - a[0, 0, 1]
+
     best = min(score(a) for a in variants)
     at_origin = [a for a in variants if score(a) <= best + 1e-9]
 

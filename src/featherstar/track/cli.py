@@ -163,7 +163,8 @@ def cmd_compare_swim(args) -> int:
     sim = _open_dataset(args.sim, "--sim")
     for name in ("x", "y", "speed", "quality", "heading"):
         if name not in track:
-            raise ValueError(f"--track {args.track!r} has no {name!r}: expected the track.nc of `featherstar track swim`")
+            raise ValueError(f"--track {args.track!r} has no {name!r}: "
+                             "expected the track.nc of `featherstar track swim`")
     res = compare_swim(track, sim, args.plane)
     if args.out:
         res["figure"] = str(plot_compare(res, Path(args.out)))
@@ -250,7 +251,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     c = csub.add_parser("swim", help="tracked vs simulated path and speed")
     c.add_argument("--track", required=True, metavar="track.nc", help="from `featherstar track swim`")
     c.add_argument("--sim", required=True, metavar="trajectory.nc", help="from `featherstar swim --out`")
-    c.add_argument("--plane", choices=("xy", "xz"), default="xy", help="the camera's plane: xy top view (default), xz side")
+    c.add_argument("--plane", choices=("xy", "xz"), default="xy",
+                   help="the camera's plane: xy top view (default), xz side")
     c.add_argument("--out", metavar="FIG.png", help="write both paths and speeds to this figure")
     c.add_argument("--json", action="store_true", help="print the differences as one JSON object")
     c.set_defaults(func=_guard(cmd_compare_swim))

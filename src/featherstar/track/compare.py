@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import xarray as xr
@@ -60,7 +61,7 @@ def compare_swim(track: xr.Dataset, sim: xr.Dataset, plane: str = "xy") -> dict:
     both = ok & np.isfinite(speed)
     st = float(np.mean(speed[both])) if both.any() else math.nan
     ss = float(np.mean(np.linalg.norm(vsim, axis=1)[both])) if both.any() else math.nan
-    out = {
+    out: dict[str, Any] = {
         "rms_path_deviation_m": float(np.sqrt(np.mean(dev ** 2))),
         "max_path_deviation_m": float(dev.max()),
         "track_mean_speed_m_s": st,
@@ -133,7 +134,8 @@ def _sim_feather(sim: xr.Dataset):
             raise ValueError(f"simulation has no {name!r}: expected the --out file of `featherstar feather thrust`")
     if "design" in sim.dims:
         if sim.sizes["design"] != 1:
-            raise ValueError(f"simulation holds {sim.sizes['design']} designs; compare one (featherstar feather thrust)")
+            raise ValueError(f"simulation holds {sim.sizes['design']} designs; "
+                             "compare one (featherstar feather thrust)")
         sim = sim.isel(design=0)
     shape = sim["shape"].transpose("frame", "node", "axis").values
     good = np.isfinite(shape).all(axis=-1).all(axis=0)   # a batch pads shorter chains with NaN nodes
@@ -202,8 +204,9 @@ def compare_feather(track: xr.Dataset, sim: xr.Dataset, offset_s: float | None =
         "offset_s": float(offset_s),
         "period_s": period,
         "frames_compared": int(ok.sum()),
-        "series": {"time": t, "ok": ok, "track_tip": tip_t, "sim_tip": tip_sim, "track_angle": track["tip_angle"].values,
-                   "sim_angle": ang_sim, "track_nodes": tr_nodes, "sim_nodes": sim_nodes},
+        "series": {"time": t, "ok": ok, "track_tip": tip_t, "sim_tip": tip_sim,
+                   "track_angle": track["tip_angle"].values, "sim_angle": ang_sim, "track_nodes": tr_nodes,
+                   "sim_nodes": sim_nodes},
     }
 
 
@@ -232,7 +235,8 @@ def plot_compare_feather(result: dict, path: Path, shapes: int = 6) -> Path:
     b.plot(s["time"], 1e3 * np.where(s["ok"], s["track_tip"], np.nan), ".", color="tab:red", label="tracked")
     b.set_xlabel("time [s]")
     b.set_ylabel("tip deflection [mm]")
-    b.set_title(f"tip RMS {1e3 * result['tip_deflection_rms_m']:.2f} mm, angle RMS {result['tip_angle_rms_deg']:.2f} deg")
+    b.set_title(f"tip RMS {1e3 * result['tip_deflection_rms_m']:.2f} mm, "
+                f"angle RMS {result['tip_angle_rms_deg']:.2f} deg")
     b.legend(fontsize=8)
     for ax in (a, b):
         ax.grid(alpha=0.3)

@@ -83,7 +83,8 @@ def load_log(path: str | Path, video_start_host_time: float | None = None) -> tu
     events, anchor = read_events(path)
     if video_start_host_time is not None:
         if not math.isfinite(video_start_host_time):
-            raise ValueError(f"--video-start-host-time must be a finite number of seconds, got {video_start_host_time!r}")
+            raise ValueError("--video-start-host-time must be a finite number of seconds, "
+                             f"got {video_start_host_time!r}")
         if anchor is not None and abs(anchor - video_start_host_time) > 1e-6:
             raise ValueError(f"--video-start-host-time {video_start_host_time} disagrees with the log's "
                              f"{ANCHOR!r} record at {anchor}; give one of them")
@@ -105,7 +106,8 @@ def add_events(ds: xr.Dataset, path: str | Path, video_start_host_time: float | 
     t = host - start - float(ds.attrs.get("start_at_s", 0.0))
     times = ds["time"].values
     out = ds.assign(
-        event_time=("event", t, {"units": "s", "long_name": "event on the track's time axis (video time less start_at)"}),
+        event_time=("event", t,
+                    {"units": "s", "long_name": "event on the track's time axis (video time less start_at)"}),
         event_host_time=("event", host, {"units": "s", "long_name": "host wall-clock time (Unix) of the event"}),
         event_kind=("event", np.array([e["kind"] for e in events], dtype=str)),
         event_name=("event", np.array([e["name"] for e in events], dtype=str)),

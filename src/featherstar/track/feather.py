@@ -174,20 +174,21 @@ def track_feather(path: str | Path, scale: PlaneScale, root_px: tuple[float, flo
         raise ValueError(f"video {str(path)!r} has no frames after --start-at {options.start_at} s")
     shape = np.stack(shapes)
     d = shape[:, -1] - shape[:, -2]
-    q = np.array(quality, np.int8)
-    if not (q == OK).any():
+    flags = np.array(quality, np.int8)
+    if not (flags == OK).any():
         raise ValueError(f"no feather was found next to --root {u0:g},{v0:g} in any of the {len(idx)} frames")
-    lost = int((q != OK).sum())
+    lost = int((flags != OK).sum())
     if lost:
         log.warning("feather not found in %d of %d frames; they are NaN and flagged", lost, len(idx))
     return xr.Dataset(
         data_vars={
             "shape": (("frame", "node", "axis"), shape, {"units": "m", "long_name": "centreline, root frame"}),
-            "tip_angle": ("frame", np.arctan2(d[:, 1], d[:, 0]), {"units": "rad", "long_name": "tip angle, up positive"}),
+            "tip_angle": ("frame", np.arctan2(d[:, 1], d[:, 0]),
+                          {"units": "rad", "long_name": "tip angle, up positive"}),
             "tip_deflection": ("frame", shape[:, -1, 1], {"units": "m", "long_name": "tip height above the root"}),
             "length": ("frame", np.array(lengths), {"units": "m", "long_name": "arc length seen"}),
             "video_frame": ("frame", np.array(idx, np.int64)),
-            "quality": ("frame", q, {"flag_values": np.arange(4, dtype=np.int8), "flag_meanings": FLAG_MEANINGS}),
+            "quality": ("frame", flags, {"flag_values": np.arange(4, dtype=np.int8), "flag_meanings": FLAG_MEANINGS}),
         },
         coords={"frame": np.arange(len(idx)), "node": np.arange(options.nodes), "axis": ["x", "z"],
                     "frame_time": ("frame", np.array(times), {"units": "s"})},

@@ -40,7 +40,8 @@ def link(candidates: list[np.ndarray], max_step_px: float, marker_id: int | None
     """
     max_step_px = require_positive("max step", max_step_px, "px per frame")
     n = len(candidates)
-    out = Linked(*(np.full(n, np.nan) for _ in range(4)), np.full(n, LOST, np.int8), -1)
+    out = Linked(u=np.full(n, np.nan), v=np.full(n, np.nan), angle_px=np.full(n, np.nan), size_px=np.full(n, np.nan),
+                 quality=np.full(n, LOST, np.int8), marker_id=-1)
     last = None
     last_frame = 0
     for i, c in enumerate(candidates):

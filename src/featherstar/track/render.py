@@ -290,7 +290,10 @@ def render_board(path, cols: int, rows: int, square_m: float, origin_m=(0.1, 0.0
 
     x0, y0 = origin_m[0] - square_m, origin_m[1] - square_m  # the outer squares' corner
     m = square_m / 2
-    rect = lambda a, b, c, d: np.array([[a, b], [c, b], [c, d], [a, d]], float)
+
+    def rect(a: float, b: float, c: float, d: float) -> np.ndarray:
+        return np.array([[a, b], [c, b], [c, d], [a, d]], float)
+
     poly(rect(x0 - m, y0 - m, x0 + (cols + 1) * square_m + m, y0 + (rows + 1) * square_m + m), 1.0, cover)
     for jj in range(rows + 1):
         for ii in range(cols + 1):

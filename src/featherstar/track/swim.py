@@ -87,10 +87,14 @@ def detect_all(path: str | Path, detector: str, options: SwimTrackOptions,
     auto = detector == "auto"
     if detector in ("aruco", "auto"):
         det = aruco_detector(options.dictionary)
-        find = lambda g: detect_aruco(g, det)
+
+        def find(g: np.ndarray) -> np.ndarray:
+            return detect_aruco(g, det)
     else:
         bg = _background(path, options, info.frame_count)
-        find = lambda g: detect_blob(g, bg, options.blob)
+
+        def find(g: np.ndarray) -> np.ndarray:
+            return detect_blob(g, bg, options.blob)
     idx, times, cands = [], [], []
     seen = False
     for i, t, frame in frames(path, options.start_at):
