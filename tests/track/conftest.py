@@ -5,19 +5,16 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 pytest.importorskip("cv2", reason="the video extra: pip install 'featherstar[video]'")
 pytest.importorskip("imageio_ffmpeg", reason="the video extra: pip install 'featherstar[video]'")
 
-sys.path.insert(0, str(Path(__file__).parent))  # for `from conftest import errors`
+sys.path.insert(0, str(Path(__file__).parent))  # for track_helpers
+
+from track_helpers import SMALL
 
 from featherstar.track import render
-
-#: Robustness videos: 640 x 360 view of a 1 m tank (smaller, so the file stays quick).
-SMALL = {"width": 640, "height": 360, "px_per_m": 640.0}
-
 
 @pytest.fixture(scope="session")
 def video_dir(tmp_path_factory):
@@ -66,10 +63,3 @@ def leaving_video(video_dir):
                                        turn_deg_s=0.0)
     truth = render.render_swim(path, t, x, y, h, s, fps=30, seed=8, body_r=0.06, **SMALL)
     return path, truth
-
-
-def errors(ds, truth):
-    """Per-frame position errors (n,) [m] of the tracked frames against the truth, by frame index."""
-    ok = ds["quality"].values == 0
-    f = ds["frame"].values[ok]
-    return np.hypot(ds["x"].values[ok] - truth.x[f], ds["y"].values[ok] - truth.y[f])

@@ -11,7 +11,7 @@ import json
 import numpy as np
 import pytest
 import xarray as xr
-from conftest import SMALL
+from track_helpers import SMALL
 
 from featherstar.cli import main
 from featherstar.track import render

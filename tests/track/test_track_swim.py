@@ -13,7 +13,7 @@ import math
 import numpy as np
 import pytest
 import xarray as xr
-from conftest import errors
+from track_helpers import errors
 
 from featherstar.cli import main
 from featherstar.track.scale import from_ruler, from_scale
