@@ -31,6 +31,7 @@ COMMAND_MODULES = [
     "featherstar.console.cli",
     "featherstar.rig.cli",
     "featherstar.track.cli",
+    "featherstar.calibrate.cli",  # after track.cli: adds `compare thrust` to its `compare`
     "featherstar.report.run",
 ]
 

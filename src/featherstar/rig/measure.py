@@ -32,7 +32,8 @@ SAMPLE_RATE = 80.0
 def measure(device: Device, stroke: Stroke, cycles: int, repeats: int = 5, *,
             counts_per_newton: float = DEFAULT_COUNTS_PER_NEWTON, settle_cycles: int = 1,
             tare_samples: int = 16, rest: float = 0.3, layer: int = 1,
-            progress: Callable[[int, int], None] | None = None) -> xr.Dataset:
+            progress: Callable[[int, int], None] | None = None,
+            geometry_mm: tuple[float, float] | None = None) -> xr.Dataset:
     """Measure the thrust of ``stroke`` on an open rig ``device``.
 
     Args:
@@ -48,8 +49,13 @@ def measure(device: Device, stroke: Stroke, cycles: int, repeats: int = 5, *,
         over its cycles; ``mean_thrust`` [N] over all cycles; ``spread`` [N] standard deviation of
         the repeat means (ddof 1; 0 for one repeat); ``profile`` (repeat, phase) [N] mean thrust
         per phase bin; ``samples`` (repeat) number of samples used; ``tare_counts`` (repeat) the
-        load-cell zero [counts]. Coordinates: repeat, cycle,
-        phase [fraction of the period].
+        load-cell zero [counts]; the raw samples of every repeat (dimension ``raw``, in order):
+        ``raw_repeat``, ``raw_time`` [s] board time, ``raw_counts`` (net of the tare), ``raw_force``
+        [N], ``raw_cycle`` (the board's stroke cycle, 0-based), ``raw_phase`` [fraction of the
+        period] and ``raw_used`` (inside the measured cycles), so that a fit can use the thrust
+        profile over the stroke. Coordinates: repeat, cycle, phase [fraction of the period].
+        ``geometry_mm`` (width, length) of the feather, when given, is kept as attributes
+        ``width_mm``, ``length_mm`` (``featherstar calibrate`` needs them).
 
     Raises:
         DeviceError: the board is not a rig build, or it stopped sending samples.
@@ -68,6 +74,7 @@ def measure(device: Device, stroke: Stroke, cycles: int, repeats: int = 5, *,
     profile = np.full((repeats, n_bins), np.nan)
     used = np.zeros(repeats, dtype=int)
     tares = np.zeros(repeats, dtype=int)
+    raw: dict[str, list] = {k: [] for k in ("repeat", "time", "counts", "force", "cycle", "phase", "used")}
     device.set_stroke(layer, stroke)
     for r in range(repeats):
         device.stop()
@@ -95,6 +102,11 @@ def measure(device: Device, stroke: Stroke, cycles: int, repeats: int = 5, *,
         force = np.array([s.value for s in samples if s.running], dtype=float) / counts_per_newton
         keep = (cyc >= settle_cycles) & (cyc < total) & ~((cyc == 0) & (phase == 0))
         used[r] = int(keep.sum())
+        counts = np.array([s.value for s in samples if s.running], dtype=np.int64)
+        for name, v in (("repeat", np.full(cyc.size, r + 1)), ("cycle", cyc), ("phase", phase), ("force", force),
+                        ("counts", counts), ("used", keep),
+                        ("time", np.array([s.t_us for s in samples if s.running], dtype=float) * 1e-6)):
+            raw[name].append(v)
         for c in range(cycles):
             sel = keep & (cyc == settle_cycles + c)
             if sel.any():
@@ -126,6 +138,8 @@ def measure(device: Device, stroke: Stroke, cycles: int, repeats: int = 5, *,
             "profile": (("repeat", "phase"), profile, {"units": "N", "long_name": "mean thrust over the stroke"}),
             "samples": ("repeat", used),
             "tare_counts": ("repeat", tares, {"units": "counts", "long_name": "load-cell zero of each repeat"}),
+            **{f"raw_{k}": ("raw", np.concatenate(v), {"units": u}) for (k, v), u in zip(
+                raw.items(), ("", "s", "counts", "N", "", "period", ""))},
         },
         coords={
             "repeat": np.arange(1, repeats + 1),
@@ -137,6 +151,7 @@ def measure(device: Device, stroke: Stroke, cycles: int, repeats: int = 5, *,
             "amplitude_deg": math.degrees(stroke.amplitude), "shape": stroke.shape,
             "counts_per_newton": float(counts_per_newton), "settle_cycles": settle_cycles,
             "device": device.url,
+            **({"width_mm": float(geometry_mm[0]), "length_mm": float(geometry_mm[1])} if geometry_mm else {}),
         },
     )
     return ds

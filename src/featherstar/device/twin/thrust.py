@@ -20,8 +20,10 @@ class FeatherThrust:
     The feather is ``width`` x ``length`` [m] (default p*).
     """
 
-    def __init__(self, width: float = P_STAR.width, length: float = P_STAR.length, cycles: int = 10):
-        self.width, self.length, self.cycles = width, length, cycles
+    def __init__(self, width: float = P_STAR.width, length: float = P_STAR.length, cycles: int = 10,
+                 model=None):
+        # model: a featherstar.model.Model (the twin's hidden truth, e.g. for calibration tests) or None
+        self.width, self.length, self.cycles, self.model = width, length, cycles, model
         self._cache: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
 
     def __call__(self, s: BoardStroke, t: float) -> float:
@@ -35,14 +37,18 @@ class FeatherThrust:
 
     def _last_cycle(self, s: BoardStroke) -> tuple[np.ndarray, np.ndarray]:
         """(phase fraction 0..1 ascending, thrust [N]) over the simulation's last cycle."""
-        from featherstar.feather import FeatherParams, simulate
+        from featherstar.feather import FeatherParams, SimulationOptions, simulate
         from featherstar.stroke import Stroke
 
         stroke = Stroke(s.rise_ms / 1000, s.fall_ms / 1000, s.hold_ms / 1000,
                         math.radians(s.amplitude_cdeg / 100), "cosine" if s.shape == 0 else "linear")
         log.info("twin: simulating the feather for stroke %s", stroke)
         try:
-            ds = simulate(FeatherParams(width=self.width, length=self.length), stroke, cycles=self.cycles)
+            feather = FeatherParams(width=self.width, length=self.length)
+            opts = SimulationOptions(cycles=self.cycles)
+            if self.model is not None:
+                feather, opts = self.model.apply_feather(feather), self.model.apply_options(opts)
+            ds = simulate(feather, stroke, opts)
             phase = np.asarray(ds["phase"].values, dtype=float)
             last = phase >= phase.max() - 1.0
             frac = phase[last] - np.floor(phase[last])

@@ -1,0 +1,168 @@
+"""``featherstar calibrate feather | findings`` and ``featherstar compare thrust``.
+
+    featherstar calibrate feather --data FILE [FILE...] --fit modulus[,drag_scale,...] --out DIR [--json]
+    featherstar compare thrust --data FILE [FILE...] [--model-file F] --out DIR [--json]
+    featherstar calibrate findings [--out DIR] [--json]
+
+Everything is checked (data files, --fit names, the model file, the output folder) before any
+simulation; outputs are written atomically at the end. Exit codes: 0, 2 bad input, 3 a simulation
+failed, 130 interrupted (the evaluated points stay in DIR/evaluations.jsonl and a rerun resumes).
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+from pathlib import Path
+
+from featherstar.model.arguments import add_model_file_argument, model_from_args
+
+log = logging.getLogger(__name__)
+
+
+def _out_dir(text: str) -> Path:
+    out = Path(text)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {text!r} is a file, not a folder")
+    return out
+
+
+def _options(args):
+    from featherstar.errors import require_int_at_least
+    from featherstar.feather import SimulationOptions
+
+    return SimulationOptions(cycles=require_int_at_least("--cycles", args.cycles, 1))
+
+
+def _calibrate_feather(args) -> int:
+    from featherstar.calibrate.data import load_data
+    from featherstar.calibrate.fit import fit
+    from featherstar.calibrate.parameters import parse_fit
+    from featherstar.calibrate.predict import last_cycles
+    from featherstar.calibrate.result import fit_summary, fitted_model
+    from featherstar.model import save_model
+    from featherstar.output import print_json
+
+    names = parse_fit(args.fit)
+    out = _out_dir(args.out)
+    model = model_from_args(args)
+    if model is not None:
+        from featherstar.model.modelfile import check_against_grid
+
+        check_against_grid(model, names)
+    start = None
+    if args.start:
+        start = [float(v) for v in args.start.split(",")]
+        if len(start) != len(names):
+            raise ValueError(f"--start needs {len(names)} values ({', '.join(names)}), got {args.start!r}")
+    data = load_data(args.data)
+    opts = _options(args)
+    log.info("calibrate: fitting %s to %d measurements from %d files", ", ".join(names), len(data), len(args.data))
+    res = fit(data, names, model=model, options=opts, start=start, scan=not args.no_scan,
+              cache=out / "evaluations.jsonl", progress=log.info)
+    model_path = out / "model.toml"
+    save_model(fitted_model(res, args.data, model, note=f"featherstar calibrate feather --fit {','.join(names)}"),
+               model_path)
+    files = [str(model_path)]
+    if not args.no_figures:
+        from featherstar.calibrate.figures import grouped_bars, profiles
+
+        files.append(str(grouped_bars(data, res.predicted, out / "fit_bars.png", "measured vs fitted thrust")))
+        if any(m.profile_N is not None for m in data):
+            prof = profiles(data, last_cycles(data, names, res.best, model, opts), out / "fit_profiles.png")
+            if prof:
+                files.append(str(prof))
+    summary = fit_summary(res, data, str(model_path))
+    summary["files"] = files
+    from featherstar.io import write_json_atomic
+
+    write_json_atomic(out / "fit.json", summary)
+    if args.json:
+        print_json(summary)
+        return 0
+    for n in names:
+        v, s = summary["fitted"][n], summary["std"][n]
+        print(f"{n}: " + (f"{v:.5g} +- {s:.2g}" if v is not None else "not identifiable"))
+    if res.unidentifiable_reason:
+        print(f"unidentifiable: {res.unidentifiable_reason}")
+    print(f"cost {res.cost:.4g}, converged {res.converged}, {res.simulations} simulations; model file {model_path}")
+    return 0
+
+
+def _compare_thrust(args) -> int:
+    from featherstar.calibrate.compare import compare_thrust
+    from featherstar.calibrate.data import load_data
+    from featherstar.output import print_json
+
+    out = _out_dir(args.out)
+    model = model_from_args(args)
+    data = load_data(args.data)
+    summary = compare_thrust(data, model, _options(args), out, figures=not args.no_figures)
+    if args.json:
+        print_json(summary)
+        return 0
+    for d in summary["designs"]:
+        print(f"{d['label']}: measured {d['measured_N'] * 1e3:.2f} mN, simulated {d['simulated_N'] * 1e3:.2f} mN, "
+              f"ratio {d['ratio']:.3f}" if d["ratio"] is not None else f"{d['label']}: measured 0")
+    r = summary["rank_agreement"]
+    print(f"rank agreement: Spearman {r['spearman']:.3f} (p {r['spearman_p']:.3g}), "
+          f"Kendall {r['kendall']:.3f} (p {r['kendall_p']:.3g})")
+    return 0
+
+
+def _calibrate_findings(args) -> int:
+    from featherstar.calibrate.findings import run_findings
+    from featherstar.output import print_json
+
+    out = _out_dir(args.out)
+    summary = run_findings(out, quick=args.quick, cycles=args.cycles)
+    if args.json:
+        print_json(summary)
+        return 0
+    for f in summary["findings"]:
+        print(f"{f['id']}: {f['text']} ({f['source']}): defaults {f['holds_default']}, "
+              f"best set {f['holds_best']}, holds at {f['fraction_holding']:.0%} of the points")
+    print("best set: " + ", ".join(f"{k}={v:g}" for k, v in summary["best"]["parameters"].items())
+          + f" satisfies {summary['best']['satisfied']} of {len(summary['findings'])}")
+    return 0
+
+
+def _data_flags(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--data", nargs="+", required=True, metavar="FILE",
+                   help="rig netCDF (featherstar rig measure) or CSV of mean thrust per design "
+                        "(width_mm,length_mm,rise_s,fall_s,hold_s,thrust_N,thrust_std_N,repeats)")
+    p.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    p.add_argument("--cycles", type=int, default=10,
+                   help="stroke periods per simulation (default 10, as the source and the rig twin)")
+    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    p.add_argument("--no-figures", action="store_true", help="write no figures")
+    add_model_file_argument(p)
+
+
+def register(subparsers) -> None:
+    """Add ``featherstar calibrate`` and, under the existing ``compare``, ``compare thrust``."""
+    cal = subparsers.add_parser("calibrate", help="fit the model's physical parameters to measurements")
+    sub = cal.add_subparsers(dest="calibrate_command", metavar="SUBCOMMAND", required=True)
+    p = sub.add_parser("feather", help="fit modulus, drag scale, added mass, damping to thrust measurements")
+    _data_flags(p)
+    p.add_argument("--fit", required=True, metavar="NAMES",
+                   help="comma-separated: modulus_gpa, drag_scale, added_mass_coefficient, damping_time_s")
+    p.add_argument("--start", metavar="V1,V2,...", help="start values instead of the coarse scan (edge units)")
+    p.add_argument("--no-scan", action="store_true", help="start from the defaults without the coarse scan")
+    p.set_defaults(func=_calibrate_feather)
+    p = sub.add_parser("findings", help="where in plausible parameter ranges do the source's findings hold?")
+    p.add_argument("--out", default="findings", metavar="DIR", help="output folder (default ./findings)")
+    p.add_argument("--cycles", type=int, default=10, help="stroke periods per simulation (default 10)")
+    p.add_argument("--quick", action="store_true", help="a coarse search (for the report's quick mode)")
+    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    p.set_defaults(func=_calibrate_findings)
+
+    compare = subparsers.choices.get("compare")
+    if compare is None:
+        compare = subparsers.add_parser("compare", help="set simulation beside measurement")
+        csub = compare.add_subparsers(dest="compare_command", metavar="SUBCOMMAND", required=True)
+    else:
+        csub = next(a for a in compare._actions if isinstance(a, argparse._SubParsersAction))
+    p = csub.add_parser("thrust", help="measured vs simulated thrust per design (the source's Fig. 5), rank agreement")
+    _data_flags(p)
+    p.set_defaults(func=_compare_thrust)

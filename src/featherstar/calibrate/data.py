@@ -1,0 +1,193 @@
+"""Measurements a fit can use, read and checked before any simulation.
+
+Two sources:
+
+- rig netCDF (``featherstar rig measure``): one design per file; the feather's ``width_mm`` and
+  ``length_mm`` attributes, the stroke's attributes and the raw samples (``raw_*``). The model's
+  prediction is the simulated last cycle's thrust at the phases of the used samples, averaged as the
+  rig averages them, so that the rig's sampling (80 per second) biases nothing; the measured value
+  is the mean of those samples and its standard error the spread of the repeat means / sqrt(repeats)
+  (or, for one repeat, the samples' spread / sqrt(samples)).
+- CSV of mean thrust per design, columns ``width_mm, length_mm, rise_s, fall_s, hold_s, thrust_N,
+  thrust_std_N, repeats`` (published tables, other labs): the prediction is the last cycle's mean,
+  the standard error thrust_std_N / sqrt(repeats) (thrust_std_N is the spread of the repeats).
+
+Refused, naming the file, the row and the value: missing columns, non-numbers and NaN, repeats
+not a whole number >= 1, thrust_std_N <= 0, |thrust| above MAX_THRUST_N (no feather of this
+robot gives 10 N: the largest simulated in the design range are ~0.3 N; a file in mN reads 1000x
+too large), and designs outside VALIDITY (the model's range, see there).
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import math
+from pathlib import Path
+
+import numpy as np
+
+from featherstar.stroke import Stroke
+
+#: Largest plausible |mean thrust| of one feather [N] (see the module docstring).
+MAX_THRUST_N = 10.0
+#: The model's validity per design key (edge units): the chain model and the flat-plate drag law
+#: were checked over the source's design range (w 15-50 mm, l 80-140 mm, ramps 0.1-1 s); we accept
+#: a margin around it, and refuse what is far outside (a feather wider than long falls outside
+#: the strip theory of the added mass, ramps under 20 ms outside the servo's reach).
+VALIDITY = {"width_mm": (5.0, 100.0), "length_mm": (20.0, 300.0), "rise_s": (0.02, 10.0),
+            "fall_s": (0.02, 10.0), "hold_s": (0.0, 10.0)}
+CSV_COLUMNS = ("width_mm", "length_mm", "rise_s", "fall_s", "hold_s", "thrust_N", "thrust_std_N", "repeats")
+
+
+@dataclasses.dataclass(frozen=True)
+class Measurement:
+    """One measured design.
+
+    Attributes:
+        width_mm, length_mm: the feather [mm].
+        stroke: its Stroke (SI).
+        thrust_N: measured mean thrust [N].
+        sigma_N: standard error of ``thrust_N`` [N] (the fit's weight is 1 / sigma_N).
+        phases: (K,) phases [fraction of the period] of the samples averaged into thrust_N, or None
+            (the prediction is then the exact cycle mean).
+        profile_phase, profile_N: (B,) the measured mean thrust per phase bin, or None.
+        source: the file and row it came from.
+    """
+
+    width_mm: float
+    length_mm: float
+    stroke: Stroke
+    thrust_N: float
+    sigma_N: float
+    phases: np.ndarray | None = None
+    profile_phase: np.ndarray | None = None
+    profile_N: np.ndarray | None = None
+    source: str = ""
+
+    @property
+    def label(self) -> str:
+        s = self.stroke
+        return f"{self.width_mm:g}x{self.length_mm:g} [{s.rise:g},{s.fall:g},{s.hold:g}]"
+
+    @property
+    def geometry(self) -> tuple[float, float]:
+        return (self.width_mm, self.length_mm)
+
+    @property
+    def controller(self) -> tuple[float, float, float]:
+        return (self.stroke.rise, self.stroke.fall, self.stroke.hold)
+
+
+def _check_design(values: dict[str, float], where: str) -> None:
+    for key, (low, high) in VALIDITY.items():
+        v = values[key]
+        if not low <= v <= high:
+            raise ValueError(f"{where}: {key} = {v!r} is outside the model's validity [{low:g}, {high:g}]")
+
+
+def _check_thrust(v: float, where: str) -> None:
+    if abs(v) > MAX_THRUST_N:
+        raise ValueError(f"{where}: thrust {v!r} N is above {MAX_THRUST_N:g} N for one feather "
+                         f"(a file in mN? thrust_N must be in newtons)")
+
+
+def read_csv(path: Path) -> list[Measurement]:
+    with open(path, newline="", encoding="utf-8") as f:
+        reader = csv.DictReader(f)
+        header = [h.strip() for h in (reader.fieldnames or [])]
+        missing = [c for c in CSV_COLUMNS if c not in header]
+        if missing:
+            raise ValueError(f"data file {str(path)!r}: missing columns {', '.join(missing)} "
+                             f"(needs {', '.join(CSV_COLUMNS)})")
+        rows = list(reader)
+    if not rows:
+        raise ValueError(f"data file {str(path)!r} has no rows")
+    out = []
+    for i, row in enumerate(rows, start=2):
+        where = f"data file {str(path)!r} line {i}"
+        values = {}
+        for c in CSV_COLUMNS:
+            text = (row.get(c) or "").strip()
+            try:
+                v = float(text)
+            except ValueError:
+                raise ValueError(f"{where}: {c} must be a number, got {text!r}") from None
+            if not math.isfinite(v):
+                raise ValueError(f"{where}: {c} must be finite, got {text!r}")
+            values[c] = v
+        if not values["repeats"].is_integer() or values["repeats"] < 1:
+            raise ValueError(f"{where}: repeats must be a whole number >= 1, got {row['repeats']!r}")
+        if values["thrust_std_N"] <= 0:
+            raise ValueError(f"{where}: thrust_std_N must be > 0 N (the spread of the repeats), "
+                             f"got {row['thrust_std_N']!r}")
+        _check_thrust(values["thrust_N"], where)
+        _check_design(values, where)
+        stroke = Stroke(values["rise_s"], values["fall_s"], values["hold_s"])
+        out.append(Measurement(values["width_mm"], values["length_mm"], stroke, values["thrust_N"],
+                               values["thrust_std_N"] / math.sqrt(values["repeats"]), source=f"{path}:{i}"))
+    return out
+
+
+def read_rig(path: Path) -> list[Measurement]:
+    import xarray as xr
+
+    with xr.open_dataset(path, engine="h5netcdf") as ds:
+        ds = ds.load()
+    where = f"rig file {str(path)!r}"
+    for key in ("width_mm", "length_mm", "rise_s", "fall_s", "hold_s", "amplitude_deg"):
+        if key not in ds.attrs:
+            raise ValueError(f"{where}: attribute {key} is missing (record the feather with "
+                             f"`rig measure --width-mm W --length-mm L`)")
+    missing = [v for v in ("raw_force", "raw_phase", "raw_used", "raw_repeat", "repeat_thrust") if v not in ds]
+    if missing:
+        raise ValueError(f"{where}: variables {', '.join(missing)} are missing (measured before raw samples "
+                         f"were kept?)")
+    values = {k: float(ds.attrs[k]) for k in VALIDITY}
+    _check_design(values, where)
+    used = np.asarray(ds.raw_used.values).astype(bool)
+    force = np.asarray(ds.raw_force.values, float)[used]
+    phase = np.asarray(ds.raw_phase.values, float)[used]
+    if force.size < 2 or not np.all(np.isfinite(force)) or not np.all(np.isfinite(phase)):
+        raise ValueError(f"{where}: needs >= 2 finite used samples, got {force.size}")
+    mean = float(force.mean())
+    _check_thrust(mean, where)
+    reps = np.asarray(ds.repeat_thrust.values, float)
+    sigma = float(np.std(reps, ddof=1) / math.sqrt(reps.size)) if reps.size > 1 else \
+        float(np.std(force, ddof=1) / math.sqrt(force.size))
+    if not sigma > 0:
+        raise ValueError(f"{where}: the repeats' spread is 0; cannot weigh this measurement")
+    stroke = Stroke(values["rise_s"], values["fall_s"], values["hold_s"], math.radians(float(ds.attrs["amplitude_deg"])),
+                    str(ds.attrs.get("shape", "cosine")))
+    prof = np.asarray(ds.profile.values, float)
+    return [Measurement(values["width_mm"], values["length_mm"], stroke, mean, sigma, phase % 1.0,
+                        np.asarray(ds.phase.values, float), np.nanmean(prof, axis=0), source=str(path))]
+
+
+def load_data(paths: list[str | Path]) -> list[Measurement]:
+    """Every measurement of ``paths`` (.csv or .nc), checked; ValueError naming the file and value."""
+    if not paths:
+        raise ValueError("calibration needs at least one --data file")
+    out: list[Measurement] = []
+    for p in map(Path, paths):
+        if not p.is_file():
+            raise ValueError(f"data file {str(p)!r} does not exist")
+        if p.suffix.lower() == ".csv":
+            out += read_csv(p)
+        elif p.suffix.lower() in (".nc", ".h5", ".netcdf"):
+            out += read_rig(p)
+        else:
+            raise ValueError(f"data file {str(p)!r}: expected .csv (mean thrust per design) or .nc (rig measure)")
+    return out
+
+
+def write_csv(path: str | Path, measurements: list[Measurement], repeats: int = 1) -> None:
+    """Write ``measurements`` as a mean-thrust CSV (thrust_std_N = sigma_N sqrt(repeats)); atomic."""
+    from featherstar.io import write_text_atomic
+
+    lines = [",".join(CSV_COLUMNS)]
+    for m in measurements:
+        s = m.stroke
+        lines.append(",".join(repr(float(v)) for v in (m.width_mm, m.length_mm, s.rise, s.fall, s.hold, m.thrust_N,
+                                                        m.sigma_N * math.sqrt(repeats))) + f",{repeats}")
+    write_text_atomic(path, "\n".join(lines) + "\n")

@@ -1,0 +1,86 @@
+"""Figures of calibration and comparison (matplotlib, the [plot] extra; written atomically)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from featherstar.calibrate.data import Measurement
+from featherstar.io import atomic_path
+
+
+def _save(fig, path: Path) -> Path:
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format=path.suffix.lstrip("."), dpi=120)
+    return path
+
+
+def grouped_bars(measurements: Sequence[Measurement], simulated: Sequence[float], path: Path,
+                 title: str = "measured vs simulated thrust") -> Path:
+    """The source's Fig. 5 layout: geometries on the axis, one pair of bars (measured with its
+    error bar of 2 standard errors, simulated hatched) per controller."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    geoms = list(dict.fromkeys(m.geometry for m in measurements))
+    ctrls = list(dict.fromkeys(m.controller for m in measurements))
+    width = 0.8 / max(1, len(ctrls))
+    fig, ax = plt.subplots(figsize=(max(6, 1.6 * len(geoms)), 4))
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for j, c in enumerate(ctrls):
+        xs, meas, err, sim = [], [], [], []
+        for i, g in enumerate(geoms):
+            for m, s in zip(measurements, simulated):
+                if m.geometry == g and m.controller == c:
+                    xs.append(i - 0.4 + width * (j + 0.5))
+                    meas.append(m.thrust_N * 1e3)
+                    err.append(2 * m.sigma_N * 1e3)
+                    sim.append(s * 1e3)
+        col = colours[j % len(colours)]
+        ax.bar(np.array(xs) - width / 4, meas, width / 2, yerr=err, color=col, capsize=2,
+               label=f"controller [{c[0]:g}, {c[1]:g}, {c[2]:g}] s measured")
+        ax.bar(np.array(xs) + width / 4, sim, width / 2, color="none", edgecolor=col, hatch="//",
+               label="simulated" if j == 0 else None)
+    ax.set_xticks(range(len(geoms)), [f"{w:g} x {l:g}" for w, l in geoms])
+    ax.set_xlabel("feather width x length [mm]")
+    ax.set_ylabel("mean thrust [mN]")
+    ax.set_title(title)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    out = _save(fig, path)
+    plt.close(fig)
+    return out
+
+
+def profiles(measurements: Sequence[Measurement], model_profiles: Sequence[tuple[np.ndarray, np.ndarray] | None],
+             path: Path) -> Path | None:
+    """Measured (rig) thrust profiles over the stroke with the fitted model's last cycle overlaid."""
+    pairs = [(m, p) for m, p in zip(measurements, model_profiles) if m.profile_N is not None and p is not None]
+    if not pairs:
+        return None
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    n = len(pairs)
+    cols = min(5, n)
+    rows = (n + cols - 1) // cols
+    fig, axes = plt.subplots(rows, cols, figsize=(3 * cols, 2.4 * rows), squeeze=False)
+    for ax, (m, (ph, th)) in zip(axes.ravel(), pairs):
+        ax.plot(m.profile_phase, m.profile_N * 1e3, "o", ms=3, label="measured")
+        ax.plot(ph, th * 1e3, "-", label="fitted model")
+        ax.set_title(m.label, fontsize=8)
+        ax.set_xlabel("phase [period]", fontsize=7)
+        ax.set_ylabel("thrust [mN]", fontsize=7)
+    for ax in axes.ravel()[n:]:
+        ax.axis("off")
+    axes[0, 0].legend(fontsize=7)
+    fig.tight_layout()
+    out = _save(fig, path)
+    plt.close(fig)
+    return out

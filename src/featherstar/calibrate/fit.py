@@ -1,0 +1,240 @@
+"""Fit model parameters to measurements: coarse scan, weighted least squares, covariance and
+identifiability.
+
+Objective: r_i = (predicted_i - measured_i) / sigma_i over the measurements (cycle-mean thrust;
+for rig files the mean over the measured samples' phases, ``predict``). Steps:
+
+1. Coarse scan: every combination of the parameters' scan values (``FitParameter.scan``; E over
+   0.8-3 GPa), all in one simulate batch; the best MULTISTART points that are not neighbours start
+   local fits (thrust is not monotone in E, so a fit from the default alone may end in the wrong basin).
+2. ``scipy.optimize.least_squares`` (trust-region reflective, within the bounds), its Jacobian by
+   forward differences with every perturbation in one batch (``predict``).
+3. Covariance (J^T J)^-1, scaled by the reduced chi-square when there are more measurements than
+   parameters (as lmfit does), correlations from it. Unidentifiable: the Jacobian's rank (singular
+   values above RANK_TOLERANCE of the largest, on parameters scaled to their typical size) is below
+   the parameter count, or a correlation exceeds CORRELATION_LIMIT in magnitude; those parameters are
+   reported without values.
+
+Evaluated points can be kept in a cache file (JSON lines keyed by the data, the options and the
+point), so an interrupted fit resumes without re-simulating them.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import logging
+import math
+from pathlib import Path
+from typing import Callable, Sequence
+
+import numpy as np
+
+from featherstar.calibrate.data import Measurement
+from featherstar.calibrate.parameters import FIT_PARAMETERS
+from featherstar.calibrate.predict import predict
+from featherstar.feather import MODEL_VERSION, SimulationOptions
+
+log = logging.getLogger(__name__)
+
+#: Singular values of the scaled Jacobian below this fraction of the largest count as zero: finite
+#: differences of a fixed-step simulation carry relative noise ~1e-6 (step counts change with E).
+RANK_TOLERANCE = 1e-6
+#: |correlation| above which two parameters cannot be told apart by the data.
+CORRELATION_LIMIT = 0.99
+#: Relative forward-difference step (of the parameter's typical size ``scale``): large against the
+#: simulation's step-count noise (~1e-6), small against the curvature of thrust in the parameters.
+FD_STEP = 1e-4
+#: Local fits started from the best scan points.
+MULTISTART = 2
+#: A second local fit starts only from a scan point whose cost is within this factor of the best's.
+SECOND_START_COST = 3.0
+
+
+@dataclasses.dataclass
+class FitResult:
+    """What a fit found and what it could not tell.
+
+    Attributes:
+        names: fitted parameters (model-file keys).
+        best: (P,) the least-squares point [edge units].
+        std: (P,) one standard deviation [edge units] (NaN where unidentifiable).
+        correlation: (P, P).
+        identifiable: (P,) bool.
+        unidentifiable_reason: text, or "".
+        residuals: (M,) weighted residuals at ``best``; predicted, measured: (M,) [N].
+        cost: 1/2 sum r^2; converged: least_squares reported success; message: its message.
+        simulations: designs simulated (the cache's not counted); scan: (S, P+1) points and costs.
+        singular_values: of the scaled Jacobian.
+    """
+
+    names: tuple[str, ...]
+    best: np.ndarray
+    std: np.ndarray
+    correlation: np.ndarray
+    identifiable: np.ndarray
+    unidentifiable_reason: str
+    residuals: np.ndarray
+    predicted: np.ndarray
+    measured: np.ndarray
+    cost: float
+    converged: bool
+    message: str
+    simulations: int
+    scan: np.ndarray
+    singular_values: np.ndarray
+
+    def fitted(self) -> dict[str, float | None]:
+        return {n: (float(v) if ok else None) for n, v, ok in zip(self.names, self.best, self.identifiable)}
+
+
+class Evaluator:
+    """Predictions with a memo (and an optional JSON-lines cache file for resuming)."""
+
+    def __init__(self, measurements: Sequence[Measurement], names: Sequence[str], model, options: SimulationOptions,
+                 cache: Path | None = None):
+        self.measurements, self.names, self.model, self.options = list(measurements), tuple(names), model, options
+        self.memo: dict[tuple, np.ndarray] = {}
+        self.simulations = 0
+        self.cache = cache
+        ident = json.dumps([MODEL_VERSION, repr(options), repr(model.to_dict() if model else None), self.names,
+                            [(m.width_mm, m.length_mm, repr(m.stroke), None if m.phases is None else
+                              hashlib.sha256(m.phases.tobytes()).hexdigest()) for m in self.measurements]])
+        self.ident = hashlib.sha256(ident.encode()).hexdigest()
+        if cache is not None and cache.is_file():
+            for line in cache.read_text(encoding="utf-8").splitlines():
+                try:
+                    rec = json.loads(line)
+                except json.JSONDecodeError:
+                    continue  # a line cut by an interruption
+                if rec.get("id") == self.ident:
+                    self.memo[tuple(rec["theta"])] = np.array(rec["pred"], float)
+            log.info("calibrate: %d evaluated points from %s", len(self.memo), cache)
+
+    def __call__(self, thetas: np.ndarray) -> np.ndarray:
+        thetas = np.atleast_2d(thetas)
+        keys = [tuple(float(v) for v in t) for t in thetas]
+        todo = [i for i, k in enumerate(keys) if k not in self.memo]
+        if todo:
+            pred = predict(self.measurements, self.names, thetas[todo], self.model, self.options)
+            self.simulations += len(todo) * len(self.measurements)
+            lines = []
+            for i, p in zip(todo, pred):
+                self.memo[keys[i]] = p
+                lines.append(json.dumps({"id": self.ident, "theta": list(keys[i]),
+                                         "pred": [None if not math.isfinite(v) else v for v in p]}))
+            if self.cache is not None:
+                self.cache.parent.mkdir(parents=True, exist_ok=True)
+                with open(self.cache, "a", encoding="utf-8") as f:
+                    f.write("\n".join(lines) + "\n")
+        return np.array([np.asarray(self.memo[k], float) for k in keys])
+
+
+def _scan_points(names: Sequence[str]) -> np.ndarray:
+    grids = np.meshgrid(*[np.array(FIT_PARAMETERS[n].scan) for n in names], indexing="ij")
+    return np.column_stack([g.ravel() for g in grids])
+
+
+def fit(measurements: Sequence[Measurement], names: Sequence[str], *, model=None,
+        options: SimulationOptions | None = None, start: Sequence[float] | None = None, scan: bool = True,
+        cache: Path | None = None, max_nfev: int = 40,
+        progress: Callable[[str], None] | None = None) -> FitResult:
+    """Fit ``names`` to ``measurements`` (see the module docstring).
+
+    Args:
+        model: a featherstar.model.Model the fit starts from (its other values held), or None.
+        options: simulation options (cycles etc.); the fit and the data's model must agree on them.
+        start: a start point instead of the scan's (edge units).
+        cache: JSON-lines file of evaluated points (resume).
+    """
+    from scipy.optimize import least_squares
+
+    names = tuple(names)
+    opts = options or SimulationOptions()
+    params = [FIT_PARAMETERS[n] for n in names]
+    low = np.array([p.low for p in params])
+    high = np.array([p.high for p in params])
+    scale = np.array([p.scale for p in params])
+    measured = np.array([m.thrust_N for m in measurements])
+    sigma = np.array([m.sigma_N for m in measurements])
+    ev = Evaluator(measurements, names, model, opts, cache)
+
+    def residuals(pred: np.ndarray) -> np.ndarray:
+        r = (pred - measured) / sigma
+        return np.where(np.isfinite(r), r, 1e6)  # a diverged point is far from the data
+
+    if start is not None:
+        starts = [np.clip(np.asarray(start, float), low, high)]
+        scan_table = np.zeros((0, len(names) + 1))
+    elif scan:
+        pts = _scan_points(names)
+        costs = np.array([0.5 * float(np.sum(residuals(p) ** 2)) for p in ev(pts)])
+        scan_table = np.column_stack([pts, costs])
+        order = np.argsort(costs)
+        starts = [pts[order[0]]]
+        for i in order[1:]:  # a competing basin: the next best non-neighbour within SECOND_START_COST
+            if len(starts) >= MULTISTART or costs[i] > SECOND_START_COST * costs[order[0]]:
+                break
+            if all(np.max(np.abs(pts[i] - s) / scale) > 0.35 for s in starts):
+                starts.append(pts[i])
+        if progress:
+            progress(f"scan: {len(pts)} points, best cost {costs[order[0]]:.3g} at "
+                     + ", ".join(f"{n}={v:g}" for n, v in zip(names, starts[0])))
+    else:
+        starts = [np.array([p.default for p in params])]
+        scan_table = np.zeros((0, len(names) + 1))
+
+    def fun(x):
+        return residuals(ev(x[None])[0])
+
+    def jac(x):
+        steps = FD_STEP * scale
+        # step inward at an upper bound so every perturbed point is feasible
+        steps = np.where(x + steps > high, -steps, steps)
+        pts = np.vstack([x[None], x[None] + np.diag(steps)])
+        r = np.array([residuals(p) for p in ev(pts)])
+        return ((r[1:] - r[0]) / steps[:, None]).T
+
+    best = None
+    for x0 in starts:
+        x0 = np.clip(x0, low + 1e-12 * scale, high - 1e-12 * scale)
+        res = least_squares(fun, x0, jac=jac, bounds=(low, high), x_scale=scale, method="trf",
+                            xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=max_nfev)
+        if progress:
+            progress(f"local fit from {np.array2string(x0, precision=4)}: cost {res.cost:.4g}, {res.message}")
+        if best is None or res.cost < best.cost:
+            best = res
+    assert best is not None
+    J = jac(best.x)
+    r = fun(best.x)
+    js = J * scale[None, :]
+    sv = np.linalg.svd(js, compute_uv=False) if js.size else np.zeros(0)
+    rank = int(np.sum(sv > RANK_TOLERANCE * (sv[0] if sv.size else 1.0)))
+    dof = len(measured) - len(names)
+    reason = ""
+    identifiable = np.ones(len(names), bool)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        cov = np.linalg.pinv(J.T @ J)
+        if dof > 0:
+            cov *= max(float(np.sum(r**2)) / dof, 0.0)
+        d = np.sqrt(np.clip(np.diag(cov), 0, None))
+        corr = cov / np.outer(d, d)
+    if rank < len(names):
+        identifiable[:] = False
+        reason = (f"rank-deficient Jacobian: rank {rank} < {len(names)} parameters "
+                  f"(singular values {', '.join(f'{s:.3g}' for s in sv)}); the data cannot separate "
+                  + ", ".join(names))
+        corr = np.full_like(corr, np.nan) if len(measured) < len(names) else corr
+    else:
+        pairs = [(names[i], names[j], corr[i, j]) for i in range(len(names)) for j in range(i + 1, len(names))
+                 if abs(corr[i, j]) > CORRELATION_LIMIT]
+        if pairs:
+            for a, b, _ in pairs:
+                identifiable[names.index(a)] = identifiable[names.index(b)] = False
+            reason = "; ".join(f"{a} and {b} correlated {c:+.4f}" for a, b, c in pairs) + \
+                f" (|correlation| > {CORRELATION_LIMIT}): the data fix only a combination of them"
+    std = np.where(identifiable, d, np.nan)
+    pred = ev(best.x[None])[0]
+    return FitResult(names, best.x, std, corr, identifiable, reason, r, pred, measured, float(best.cost),
+                     bool(best.success), str(best.message), ev.simulations, scan_table, sv)

@@ -1,0 +1,62 @@
+"""A fit's outputs: its JSON summary and the model file it makes (values with provenance)."""
+
+from __future__ import annotations
+
+import datetime
+import math
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+
+from featherstar.calibrate.data import Measurement
+from featherstar.calibrate.fit import FitResult
+
+
+def _num(v: float) -> float | None:
+    return float(v) if math.isfinite(v) else None
+
+
+def fit_summary(res: FitResult, measurements: Sequence[Measurement], model_file: str | None) -> dict[str, Any]:
+    """The ``--json`` object: fitted {name: value or null}, std, correlation, residuals, cost, ..."""
+    n = len(res.names)
+    return {
+        "fitted": res.fitted(),
+        "std": {k: _num(s) for k, s in zip(res.names, res.std)},
+        "best_point": {k: float(v) for k, v in zip(res.names, res.best)},
+        "identifiable": {k: bool(v) for k, v in zip(res.names, res.identifiable)},
+        "unidentifiable": res.unidentifiable_reason or None,
+        "correlation": [[_num(res.correlation[i, j]) for j in range(n)] for i in range(n)],
+        "singular_values": [float(s) for s in res.singular_values],
+        "residuals": [float(r) for r in res.residuals],
+        "designs": [{"label": m.label, "source": m.source, "measured_N": float(m.thrust_N),
+                     "sigma_N": float(m.sigma_N), "fitted_N": float(p), "ratio": _num(p / m.thrust_N)
+                     if m.thrust_N else None} for m, p in zip(measurements, res.predicted)],
+        "cost": res.cost,
+        "converged": res.converged,
+        "message": res.message,
+        "simulations": res.simulations,
+        "model_file": model_file,
+    }
+
+
+def fitted_model(res: FitResult, data_paths: Sequence[str | Path], base=None, note: str = ""):
+    """The Model of ``base`` (or an empty one) with the identifiable fitted values, each with its
+    std, the data files' SHA-256 and the time; plus a ``[fit]`` summary."""
+    import dataclasses
+
+    from featherstar.model import DataRef, Model, Provenance
+
+    when = datetime.datetime.now(datetime.timezone.utc).replace(microsecond=0).isoformat()
+    refs = tuple(DataRef.of(p) for p in data_paths)
+    feather = dict(base.feather) if base is not None else {}
+    for name, v, s, ok in zip(res.names, res.best, res.std, res.identifiable):
+        if ok:
+            feather[name] = (float(v), Provenance("fitted", float(s) if math.isfinite(s) else None, refs, when, note))
+    fit = {"parameters": list(res.names), "cost": res.cost, "converged": res.converged,
+           "measurements": int(len(res.residuals)),
+           "correlation": [[float(x) if math.isfinite(x) else 0.0 for x in row] for row in np.asarray(res.correlation)]}
+    if res.unidentifiable_reason:
+        fit["unidentifiable"] = res.unidentifiable_reason
+    return dataclasses.replace(base, feather=feather, fit=fit, path=None) if base is not None else \
+        Model(feather=feather, fit=fit)
