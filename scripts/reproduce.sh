@@ -6,4 +6,5 @@ cd "$(dirname "$0")/.."
 [ -x .venv/bin/python ] || python3 -m venv .venv
 .venv/bin/python -m pip install -q --upgrade pip
 .venv/bin/python -m pip install -q -e ".[plot]"
+.venv/bin/featherstar warmup   # compile the kernels once, with a message (about 30 s)
 exec .venv/bin/featherstar reproduce --out "${1:-report}"

@@ -20,4 +20,5 @@ fi
 [ -x .venv/bin/python ] || python3 -m venv .venv
 .venv/bin/python -m pip install -q --upgrade pip
 .venv/bin/python -m pip install -q -e ".[test]"
+.venv/bin/featherstar warmup   # compile the kernels once, with a message (about 30 s)
 exec .venv/bin/python -m pytest "$@"

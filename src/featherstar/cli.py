@@ -33,6 +33,7 @@ COMMAND_MODULES = [
     "featherstar.track.cli",
     "featherstar.calibrate.cli",  # after track.cli: adds `compare thrust` to its `compare`
     "featherstar.report.run",
+    "featherstar.warmup",
 ]
 
 def build_parser() -> argparse.ArgumentParser:
@@ -51,7 +52,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # argparse's own exit (bad value: 2, --help: 0), as a return code
+        return exc.code if isinstance(exc.code, int) else EXIT_BAD_INPUT
     logging.basicConfig(level=logging.WARNING - 10 * min(args.verbose, 2), stream=sys.stderr,
                         format="%(levelname)s %(name)s: %(message)s")
     # Our own progress messages (INFO) show by default; other libraries' only with -v.

@@ -11,7 +11,8 @@ import math
 import sys
 from typing import Any
 
-import numpy as np
+# numpy is not imported here (every command-line parser imports this module): a numpy value can
+# only reach print_json once numpy is loaded, so it is looked up in sys.modules (_numpy).
 
 #: Exit codes of every ``featherstar`` command (0 is success; 2 is argparse's own convention).
 EXIT_BAD_INPUT = 2
@@ -25,21 +26,28 @@ def print_json(obj: Any) -> None:
     sys.stdout.write("\n")
 
 
+def _numpy():
+    """numpy if some caller has imported it, else None (then no numpy value can exist)."""
+    return sys.modules.get("numpy")
+
+
 def _finite(obj: Any) -> Any:
-    if isinstance(obj, (float, np.floating)):
+    np = _numpy()
+    if isinstance(obj, float) or (np is not None and isinstance(obj, np.floating)):
         return float(obj) if math.isfinite(obj) else None
     if isinstance(obj, dict):
         return {k: _finite(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
         return [_finite(v) for v in obj]
-    if isinstance(obj, np.ndarray):
+    if np is not None and isinstance(obj, np.ndarray):
         return _finite(obj.tolist())
     return obj
 
 
 def _json_default(obj: Any) -> Any:
-    if isinstance(obj, np.generic):
+    np = _numpy()
+    if np is not None and isinstance(obj, np.generic):
         return obj.item()
-    if isinstance(obj, np.ndarray):
+    if np is not None and isinstance(obj, np.ndarray):
         return obj.tolist()
     raise TypeError(f"cannot encode {type(obj).__name__} as JSON")

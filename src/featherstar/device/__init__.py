@@ -5,13 +5,26 @@ twin at ``sim://`` (registered here through ``serial.protocol_handler_packages``
 firmware/PROTOCOL.md.
 """
 
+from typing import TYPE_CHECKING
+
 import serial
 
-from featherstar.device.config import SafetyConfig, ServoConfig
-from featherstar.device.driver import Device, parse_target
-from featherstar.device.errors import (BadState, Busy, DeviceError, DeviceRejected, DeviceTimeout, NotArmed,
-                                       OutOfRange, ProtocolError, Unsupported)
-from featherstar.device.protocol import BoardStatus, HelloInfo, Sample
+from featherstar.lazy import lazy_package
+
+if TYPE_CHECKING:
+    from featherstar.device.config import SafetyConfig, ServoConfig
+    from featherstar.device.driver import Device, parse_target
+    from featherstar.device.errors import (BadState, Busy, DeviceError, DeviceRejected, DeviceTimeout, NotArmed,
+                                           OutOfRange, ProtocolError, Unsupported)
+    from featherstar.device.protocol import BoardStatus, HelloInfo, Sample
+
+lazy_package(__name__, {
+    "featherstar.device.config": ("SafetyConfig", "ServoConfig"),
+    "featherstar.device.driver": ("Device", "parse_target"),
+    "featherstar.device.errors": ("BadState", "Busy", "DeviceError", "DeviceRejected", "DeviceTimeout", "NotArmed",
+                                  "OutOfRange", "ProtocolError", "Unsupported"),
+    "featherstar.device.protocol": ("BoardStatus", "HelloInfo", "Sample"),
+})
 
 if "featherstar.device.urlhandler" not in serial.protocol_handler_packages:
     serial.protocol_handler_packages.append("featherstar.device.urlhandler")

@@ -6,10 +6,22 @@
 >>> float(ds.mean_thrust)  # N, last cycle  # doctest: +SKIP
 """
 
-from featherstar.feather.modes import natural_frequencies
-from featherstar.feather.params import FeatherParams
-from featherstar.feather.simulate import MODEL_VERSION, SimulationOptions, simulate
-from featherstar.feather.statics import StaticShape, node_positions, static_equilibrium
+from typing import TYPE_CHECKING
+
+from featherstar.lazy import lazy_package
+
+if TYPE_CHECKING:
+    from featherstar.feather.modes import natural_frequencies
+    from featherstar.feather.params import FeatherParams
+    from featherstar.feather.simulate import MODEL_VERSION, SimulationOptions, simulate
+    from featherstar.feather.statics import StaticShape, node_positions, static_equilibrium
+
+lazy_package(__name__, {
+    "featherstar.feather.modes": ("natural_frequencies",),
+    "featherstar.feather.params": ("FeatherParams",),
+    "featherstar.feather.simulate": ("MODEL_VERSION", "SimulationOptions", "simulate"),
+    "featherstar.feather.statics": ("StaticShape", "node_positions", "static_equilibrium"),
+})
 
 __all__ = [
     "FeatherParams", "MODEL_VERSION", "SimulationOptions", "StaticShape", "natural_frequencies",

@@ -39,7 +39,7 @@ from featherstar.feather.layout import (
     P_WIDTH, P_WNET, SERVO_ON,
 )
 from featherstar.hydro.drag_kernel import element_drag
-from featherstar.stroke.profile import segment_angle_rate_acc
+from featherstar.stroke.compiled import segment_angle_rate_acc
 
 # Work-array rows (w has shape (N_WORK, n)): per-body constants, then per-evaluation scratch.
 W_L, W_M, W_MA, W_J, W_WN = range(5)
@@ -103,6 +103,14 @@ def project_forces(n, w, with_moments):
 @numba.njit(cache=True)
 def mass_solve(n, w, wm):
     """Solve M(theta) x = w[W_Q] in place (w[W_C], w[W_S] hold cos, sin of the body angles)."""
+    mass_matrix(n, w, wm)
+    cholesky(n, wm)
+    cholesky_solve(n, wm, w[W_Q])
+
+
+@numba.njit(cache=True)
+def mass_matrix(n, w, wm):
+    """wm (n, n) = M(theta) [kg m^2] (w[W_C], w[W_S] hold cos, sin of the body angles)."""
     # Mass matrix in O(n^2) from suffix sums over the outer bodies i > k.
     sm = 0.0
     sma = 0.0
@@ -130,7 +138,10 @@ def mass_solve(n, w, wm):
         sc += mak * (ck * ck - sk * sk)
         ss += mak * 2.0 * sk * ck
 
-    # Cholesky factorisation in place (lower triangle), then the two triangular solves.
+
+@numba.njit(cache=True)
+def cholesky(n, wm):
+    """Cholesky factor L (lower triangle, in place) of the symmetric positive definite wm (n, n)."""
     for j in range(n):
         d = wm[j, j]
         for q in range(j):
@@ -142,16 +153,21 @@ def mass_solve(n, w, wm):
             for q in range(j):
                 v -= wm[r, q] * wm[j, q]
             wm[r, j] = v / d
+
+
+@numba.njit(cache=True)
+def cholesky_solve(n, wm, x):
+    """Solve L L^T z = x in place (x (n,)), L the factor ``cholesky`` left in wm."""
     for j in range(n):
-        v = w[W_Q, j]
+        v = x[j]
         for q in range(j):
-            v -= wm[j, q] * w[W_Q, q]
-        w[W_Q, j] = v / wm[j, j]
+            v -= wm[j, q] * x[q]
+        x[j] = v / wm[j, j]
     for j in range(n - 1, -1, -1):
-        v = w[W_Q, j]
+        v = x[j]
         for q in range(j + 1, n):
-            v -= wm[q, j] * w[W_Q, q]
-        w[W_Q, j] = v / wm[j, j]
+            v -= wm[q, j] * x[q]
+        x[j] = v / wm[j, j]
 
 
 @numba.njit(cache=True)

@@ -6,37 +6,43 @@ import argparse
 import logging
 import math
 import sys
-
-import numpy as np
+from typing import TYPE_CHECKING
 
 from featherstar import constants
-from featherstar.feather.modes import natural_frequencies
 from featherstar.feather.params import FeatherParams
+from featherstar.feather.simulate import DEFAULT_INTEGRATOR, INTEGRATORS
 from featherstar.model.arguments import add_model_file_argument, model_from_args
-from featherstar.feather.simulate import SimulationOptions, simulate
-from featherstar.feather.statics import static_equilibrium
-from featherstar.hydro import ConstantDrag, FlatPlateDrag, TableDrag, medium_by_name
-from featherstar.hydro.medium import MEDIA
-from featherstar.stroke import SHAPES, ServoModel, Stroke
+from featherstar.hydro.medium import MEDIA, medium_by_name
+from featherstar.stroke.servo import ServoModel
+from featherstar.stroke.shapes import SHAPES
+from featherstar.cli_types import (add_max_steps, input_file, output_file, positive_float, positive_int, quantity,
+                                   int_at_least)
+
+if TYPE_CHECKING:
+    from featherstar.feather.simulate import SimulationOptions
+    from featherstar.stroke import Stroke
+
+# numpy, the kernels and xarray are imported by the commands that use them, so that
+# `featherstar --help` answers at once.
 
 log = logging.getLogger(__name__)
 
 
 def _add_feather_flags(p: argparse.ArgumentParser, media=tuple(MEDIA)) -> None:
-    p.add_argument("--width-mm", type=float, required=True, help="feather width w [mm]")
-    p.add_argument("--length-mm", type=float, required=True, help="feather length l [mm]")
-    p.add_argument("--thickness-mm", type=float, default=constants.FEATHER_THICKNESS * 1e3,
+    p.add_argument("--width-mm", type=quantity("width_mm"), required=True, help="feather width w [mm]")
+    p.add_argument("--length-mm", type=quantity("length_mm"), required=True, help="feather length l [mm]")
+    p.add_argument("--thickness-mm", type=quantity("thickness_mm"), default=constants.FEATHER_THICKNESS * 1e3,
                    help="sheet thickness [mm] (default 0.4)")
-    p.add_argument("--modulus-gpa", type=float,
+    p.add_argument("--modulus-gpa", type=quantity("modulus_gpa"),
                    help=f"Young's modulus E [GPa] (default {constants.POLYPROPYLENE_YOUNGS_MODULUS / 1e9:g}, "
                         f"polypropylene)")
-    p.add_argument("--youngs-modulus", type=float, metavar="PA",
+    p.add_argument("--youngs-modulus", type=positive_float, metavar="PA",
                    help="deprecated alias of --modulus-gpa, in Pa")
-    p.add_argument("--density", type=float, default=constants.POLYPROPYLENE_DENSITY,
+    p.add_argument("--density", type=quantity("density_kg_m3"), default=constants.POLYPROPYLENE_DENSITY,
                    help="feather density [kg/m^3] (default 905, polypropylene)")
-    p.add_argument("--elements", type=int, default=10, help="rigid elements N >= 2 (default 10)")
+    p.add_argument("--elements", type=quantity("elements"), default=10, help="rigid elements N >= 2 (default 10)")
     p.add_argument("--medium", choices=media, default="water", help="surrounding fluid (default water)")
-    p.add_argument("--fluid-density", type=float, help="override the medium's density [kg/m^3]")
+    p.add_argument("--fluid-density", type=quantity("fluid_density_kg_m3"), help="override the medium's density [kg/m^3]")
     p.add_argument("--no-added-mass", action="store_true", help="leave out the fluid's added mass")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     add_model_file_argument(p)
@@ -57,6 +63,9 @@ def _youngs_modulus(args) -> float:
     if args.modulus_gpa is not None:
         raise ValueError("give either --modulus-gpa or the deprecated --youngs-modulus, not both")
     log.warning("--youngs-modulus [Pa] is deprecated; use --modulus-gpa %g", args.youngs_modulus / 1e9)
+    from featherstar.design.ranges import RANGES
+
+    RANGES["modulus_gpa"].check(args.youngs_modulus / 1e9, "--youngs-modulus (in GPa)")
     return args.youngs_modulus
 
 
@@ -68,6 +77,8 @@ def _medium(args):
 
 
 def _drag(args):
+    from featherstar.hydro.drag import ConstantDrag, FlatPlateDrag, TableDrag
+
     if args.drag_table and (args.cn is not None or args.ct is not None):
         raise ValueError("give either --drag-table or --cn/--ct, not both")
     if args.drag_table:
@@ -82,6 +93,8 @@ def _drag(args):
 
 
 def _stroke(args) -> Stroke:
+    from featherstar.stroke import Stroke
+
     return Stroke.from_deg(args.rise, args.fall, args.hold, args.amplitude_deg, args.shape)
 
 
@@ -91,21 +104,31 @@ def _cycles(text: str):
     if text.strip().lower() == "auto":
         return "auto"
     try:
-        return int(text)
+        value = int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"must be a whole number of stroke periods or 'auto', got {text!r}") from None
+    return quantity("cycles")(str(value))
 
 
 def _options(args) -> SimulationOptions:
+    from featherstar.feather.simulate import SimulationOptions
+
     servo = ServoModel(math.radians(60.0) / args.servo_s_per_60deg, args.servo_stall_torque) if args.servo else None
     cycles = 10 if args.cycles == "auto" else args.cycles   # auto starts from the source's 10
     return SimulationOptions(medium=_medium(args), drag=_drag(args), cycles=cycles, servo=servo,
-                             added_mass=not args.no_added_mass)
+                             added_mass=not args.no_added_mass, integrator=args.integrator)
 
 
 def _run(args):
     """Simulate the command's design, with ``--cycles auto`` until the remaining drift is small."""
+    from featherstar.feather.simulate import simulate
+
     opts = _options(args)
+    from featherstar.work import check_work, feather_steps
+
+    # The work estimate before anything runs (--max-steps); auto counts its most cycles.
+    check_work(feather_steps(_feather(args), _stroke(args), opts)
+               * (args.max_cycles / opts.cycles if args.cycles == "auto" else 1.0), args.max_steps, "this feather run")
     if args.cycles == "auto":
         from featherstar.feather.periodic import simulate_until_periodic
 
@@ -116,6 +139,8 @@ def _run(args):
 
 def thrust_summary(ds) -> dict:
     """The JSON-ready summary of one simulated design (SI, units in the keys)."""
+    import numpy as np
+
     return {
         "mean_thrust_N": float(ds.mean_thrust),
         "cycle_mean_thrust_N": [float(v) for v in ds.cycle_mean_thrust.values],
@@ -154,6 +179,8 @@ def _thrust(args) -> int:
 
 
 def _modes(args) -> int:
+    from featherstar.feather.modes import natural_frequencies
+
     freqs = natural_frequencies(_feather(args), _medium(args), added_mass=not args.no_added_mass)
     count = min(args.count, len(freqs))
     if args.json:
@@ -167,6 +194,8 @@ def _modes(args) -> int:
 
 
 def _sag(args) -> int:
+    from featherstar.feather.statics import static_equilibrium
+
     shape = static_equilibrium(_feather(args), _medium(args))
     if args.json:
         from featherstar.output import print_json
@@ -189,26 +218,30 @@ def _animate(args) -> int:
 
 
 def _add_stroke_flags(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--rise", type=float, required=True, help="power-stroke time 0 -> A [s]")
-    p.add_argument("--fall", type=float, required=True, help="return-stroke time A -> 0 [s]")
-    p.add_argument("--hold", type=float, required=True, help="hold after each stroke [s]")
-    p.add_argument("--amplitude-deg", type=float, default=constants.MAX_STROKE_AMPLITUDE_DEG,
+    p.add_argument("--rise", type=quantity("rise_s"), required=True, help="power-stroke time 0 -> A [s]")
+    p.add_argument("--fall", type=quantity("fall_s"), required=True, help="return-stroke time A -> 0 [s]")
+    p.add_argument("--hold", type=quantity("hold_s"), required=True, help="hold after each stroke [s]")
+    p.add_argument("--amplitude-deg", type=quantity("amplitude_deg"), default=constants.MAX_STROKE_AMPLITUDE_DEG,
                    help="stroke amplitude [deg] (default 40, the mechanism's maximum)")
     p.add_argument("--shape", choices=tuple(SHAPES), default="cosine", help="ramp shape (default cosine)")
     p.add_argument("--cycles", type=_cycles, default=10,
                    help="stroke periods to simulate (default 10, the source's), or 'auto': until the "
                         "estimated remaining drift of the cycle means is under --periodic-tolerance")
-    p.add_argument("--periodic-tolerance", type=float, default=0.005,
+    p.add_argument("--periodic-tolerance", type=positive_float, default=0.005,
                    help="with --cycles auto: remaining drift to reach (relative, default 0.005 = 0.5 %%)")
-    p.add_argument("--max-cycles", type=int, default=80, help="with --cycles auto: at most this many (default 80)")
-    p.add_argument("--cn", type=float, help="constant normal drag coefficient (with --ct; default model: flat plate)")
-    p.add_argument("--ct", type=float, help="constant longitudinal drag coefficient")
-    p.add_argument("--drag-table", metavar="CSV", help="drag table: columns re|velocity_m_s, cn[, ct]")
-    p.add_argument("--damping-time", type=float, default=0.0, help="structural damping time [s] (default 0)")
+    p.add_argument("--max-cycles", type=quantity("cycles"), default=80, help="with --cycles auto: at most this many (default 80)")
+    p.add_argument("--cn", type=quantity("drag_coefficient"), help="constant normal drag coefficient (with --ct; default model: flat plate)")
+    p.add_argument("--ct", type=quantity("drag_coefficient"), help="constant longitudinal drag coefficient")
+    p.add_argument("--drag-table", type=input_file, metavar="CSV", help="drag table: columns re|velocity_m_s, cn[, ct]")
+    p.add_argument("--damping-time", type=quantity("damping_time_s"), default=0.0, help="structural damping time [s] (default 0)")
+    p.add_argument("--integrator", choices=tuple(INTEGRATORS), default=DEFAULT_INTEGRATOR,
+                   help=f"time stepping: rosw (linearly implicit Rosenbrock-W, step set by accuracy) or rk4 "
+                        f"(step set by the chain's stiffest mode) (default {DEFAULT_INTEGRATOR})")
     p.add_argument("--servo", action="store_true", help="put the servo model between command and root")
-    p.add_argument("--servo-s-per-60deg", type=float, default=0.17, help="servo no-load speed [s per 60 deg]")
-    p.add_argument("--servo-stall-torque", type=float, default=ServoModel().stall_torque,
+    p.add_argument("--servo-s-per-60deg", type=quantity("servo_s_per_60deg"), default=0.17, help="servo no-load speed [s per 60 deg]")
+    p.add_argument("--servo-stall-torque", type=quantity("servo_stall_torque_N_m"), default=ServoModel().stall_torque,
                    help="servo stall torque [N m]")
+    add_max_steps(p)
 
 
 def register(subparsers) -> None:
@@ -218,12 +251,12 @@ def register(subparsers) -> None:
     p = sub.add_parser("thrust", help="flap a feather and report its thrust")
     _add_feather_flags(p)
     _add_stroke_flags(p)
-    p.add_argument("--out", metavar="FILE.nc", help="also save the whole time series (netCDF)")
+    p.add_argument("--out", type=output_file(".nc"), metavar="FILE.nc", help="also save the whole time series (netCDF)")
     p.set_defaults(func=_thrust)
 
     p = sub.add_parser("modes", help="natural frequencies of the clamped feather (drag off)")
     _add_feather_flags(p)
-    p.add_argument("--count", type=int, default=5, help="how many modes to print (default 5)")
+    p.add_argument("--count", type=int_at_least(1, 1000), default=5, help="how many modes to print (default 5)")
     p.set_defaults(func=_modes)
 
     p = sub.add_parser("sag", help="static tip deflection under gravity and buoyancy")
@@ -233,6 +266,6 @@ def register(subparsers) -> None:
     p = sub.add_parser("animate", help="animate the feather bending through a stroke (GIF or MP4)")
     _add_feather_flags(p)
     _add_stroke_flags(p)
-    p.add_argument("--out", required=True, help="output file (.gif; .mp4 with ffmpeg; .png for a strip of frames)")
-    p.add_argument("--fps", type=int, default=25, help="frames per second of the animation")
+    p.add_argument("--out", type=output_file(".gif", ".mp4", ".png"), required=True, help="output file (.gif; .mp4 with ffmpeg; .png for a strip of frames)")
+    p.add_argument("--fps", type=quantity("fps"), default=25, help="frames per second of the animation")
     p.set_defaults(func=_animate)

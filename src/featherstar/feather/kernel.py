@@ -1,8 +1,9 @@
 """Compiled time stepping of the feather chain, batched over designs.
 
 Each design's period has four segments (rise, hold, fall, hold) with a whole number of equal
-RK4 steps each (``featherstar.integrate.rk4``), so that every jump of the stroke's acceleration
-falls on a step boundary. The right-hand side is ``featherstar.feather.chain.rhs``; a linear
+steps each, so that every jump of the stroke's acceleration falls on a step boundary. The step is
+RK4 (``featherstar.integrate.rk4``, METHOD_RK4) or the linearly implicit Rosenbrock-W method
+ROS34PW2 (``featherstar.feather.rosenbrock``, METHOD_ROSW), chosen per batch. The right-hand side is ``featherstar.feather.chain.rhs``; a linear
 ramp's corners pass their impulse to the chain (``featherstar.feather.impulse``) at segment
 starts. Rows, states and outputs are laid out in ``featherstar.feather.layout``.
 """
@@ -17,13 +18,20 @@ from featherstar.feather.impulse import corner_impulse
 from featherstar.feather.layout import (
     N_OUT, OUT_TIME, P_AMP, P_CYCLES, P_FALL, P_HOLD, P_NFALL, P_NHOLD, P_NRISE, P_RISE, P_SERVO, P_SHAPE, SERVO_ON,
 )
+from featherstar.feather.rosenbrock import F0, w_step
+from featherstar.feather.rosenbrock import N_WORK_ROWS as W_WORK_ROWS
 from featherstar.integrate.rk4 import K1, N_WORK_ROWS, make_step
-from featherstar.stroke.profile import SHAPES, segment_angle_rate_acc, stroke_segment
+from featherstar.stroke.compiled import segment_angle_rate_acc, stroke_segment
+from featherstar.stroke.shapes import SHAPES
 
 #: Angular rate [rad/s] beyond which a run is declared diverged (a real feather never nears it).
 DIVERGED_RATE = 1.0e4
 
 _LINEAR = SHAPES["linear"]
+
+#: Integrator codes of integrate_batch (``featherstar.feather.simulate.INTEGRATORS`` names them).
+METHOD_RK4 = 0
+METHOD_ROSW = 1
 
 
 @numba.njit(cache=True, inline="always")
@@ -37,8 +45,8 @@ _step = make_step(_derivative)
 
 
 @numba.njit(cache=True)
-def _integrate_one(p, table, n, y0, samples, cycle_thrust, cycle_power, shapes):
-    """RK4 over ``cycles`` periods from y0; returns 0 on success, 1 if it diverged.
+def _integrate_one(p, table, n, y0, samples, cycle_thrust, cycle_power, shapes, method):
+    """``cycles`` periods from y0 with RK4 or ROS34PW2 (``method``); 0 on success, 1 if it diverged.
 
     samples: (cycles * S, N_OUT) at the start of steps spread evenly through each period;
     cycle_thrust, cycle_power: (cycles,) period means; shapes: (S, n) theta over the last period.
@@ -51,7 +59,10 @@ def _integrate_one(p, table, n, y0, samples, cycle_thrust, cycle_power, shapes):
     nstate = y0.shape[0]
     qi = nstate - 2
     y = y0.copy()
-    k = np.empty((N_WORK_ROWS, nstate))
+    k = np.empty((max(N_WORK_ROWS, W_WORK_ROWS), nstate))
+    m0 = np.empty((n, n))
+    sm = np.empty((n, n))
+    tmp = np.empty((2, n))
     out = np.empty(N_OUT)
     scratch = np.empty(N_OUT)
     w = np.empty((N_WORK, n))
@@ -83,7 +94,7 @@ def _integrate_one(p, table, n, y0, samples, cycle_thrust, cycle_power, shapes):
             args = (seg, p, table, n, scratch, w, wm)
             for j in range(ns):
                 tloc = j * h
-                rhs(seg, tloc, y, p, table, n, k[K1], out, w, wm)
+                rhs(seg, tloc, y, p, table, n, k[K1 if method == METHOD_RK4 else F0], out, w, wm)
                 while next_sample < per_cycle and (next_sample * per_period) // per_cycle == step_index:
                     si = c * per_cycle + next_sample
                     for q in range(N_OUT - 1):
@@ -93,7 +104,10 @@ def _integrate_one(p, table, n, y0, samples, cycle_thrust, cycle_power, shapes):
                         for i in range(n):
                             shapes[next_sample, i] = y[i]
                     next_sample += 1
-                if not _step(tloc, h, y, k, args):
+                if method == METHOD_RK4:
+                    if not _step(tloc, h, y, k, args):
+                        return 1
+                elif not w_step(seg, tloc, h, y, p, table, n, k, scratch, w, wm, m0, sm, tmp):
                     return 1
                 for i in range(n):
                     if abs(y[n + i]) > DIVERGED_RATE:
@@ -106,15 +120,16 @@ def _integrate_one(p, table, n, y0, samples, cycle_thrust, cycle_power, shapes):
 
 
 @numba.njit(cache=True, parallel=True)
-def integrate_batch(params, tables, n, y0, samples, cycle_thrust, cycle_power, shapes, status):
+def integrate_batch(params, tables, n, y0, samples, cycle_thrust, cycle_power, shapes, status, method):
     """Integrate every design (leading axis) in parallel; see _integrate_one for the arrays.
 
     params: (designs, N_PARAMS) rows; tables: (designs, 2, TABLE_POINTS) drag tables;
-    y0: (designs, nstate) initial states; status: (designs,) int64, 1 where a design diverged.
+    y0: (designs, nstate) initial states; status: (designs,) int64, 1 where a design diverged;
+    method: METHOD_RK4 or METHOD_ROSW.
     """
     for d in numba.prange(params.shape[0]):
         status[d] = _integrate_one(params[d], tables[d], n, y0[d], samples[d], cycle_thrust[d],
-                                   cycle_power[d], shapes[d])
+                                   cycle_power[d], shapes[d], method)
 
 
 @numba.njit(cache=True)

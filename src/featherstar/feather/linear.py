@@ -89,3 +89,13 @@ def highest_frequency(feather: FeatherParams, medium: Medium, added_mass: bool =
     k = stiffness_matrix(feather)
     m = straight_mass_matrix(feather, medium, added_mass)
     return float(math.sqrt(scipy.linalg.eigh(k, m, eigvals_only=True)[-1]))
+
+
+def lowest_frequency(feather: FeatherParams, medium: Medium, added_mass: bool = True) -> float:
+    """Smallest natural angular frequency of the linear chain about the straight shape [rad/s]
+    (the first bending mode, which sets the implicit integrator's step)."""
+    import scipy.linalg
+
+    k = stiffness_matrix(feather)
+    m = straight_mass_matrix(feather, medium, added_mass)
+    return float(math.sqrt(scipy.linalg.eigh(k, m, eigvals_only=True, subset_by_index=(0, 0))[0]))

@@ -22,25 +22,30 @@ from __future__ import annotations
 import dataclasses
 import logging
 import math
-from typing import Sequence
+from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
-import xarray as xr
 
 from featherstar import constants
-from featherstar.errors import SimulationDiverged, require_int_at_least, require_positive
-from featherstar.feather import kernel, layout
+from featherstar.errors import SimulationDiverged, require_choice, require_int_at_least, require_positive
+from featherstar.feather import layout
 from featherstar.feather.linear import (
-    element_added_mass, element_mass, element_net_weight, highest_frequency, joint_stiffness,
+    element_added_mass, element_mass, element_net_weight, highest_frequency, joint_stiffness, lowest_frequency,
 )
 from featherstar.feather.params import FeatherParams
 from featherstar.feather.periodic import DRIFT_TOLERANCE, remaining_drift
 from featherstar.feather.statics import node_positions, static_equilibrium
-from featherstar.hydro.drag import DragModel, default_drag
-from featherstar.hydro.drag_kernel import KIND_TABLE, TABLE_POINTS
 from featherstar.integrate import rk4
 from featherstar.hydro.medium import WATER, Medium
 from featherstar.stroke import ServoModel, Stroke, stroke_angle
+
+if TYPE_CHECKING:
+    import xarray as xr
+
+    from featherstar.hydro.drag import DragModel
+
+# The compiled kernel (numba), the drag models and xarray are imported where they are used, so
+# that importing this module (every command-line parser does) stays light.
 
 log = logging.getLogger(__name__)
 
@@ -50,8 +55,18 @@ MODEL_VERSION = "feather-chain-5"  # 4: linear ramps' corner impulses; 5: added 
 #: Fraction of RK4's stability limits taken (``featherstar.integrate.rk4``); the margin covers
 #: large deflections, which change the mass matrix.
 STABILITY_FRACTION = 0.6
-#: Time steps per ramp (rise, fall) at least.
+#: RK4 time steps per ramp (rise, fall) at least.
 STEPS_PER_RAMP = 40
+
+#: Integrator names -> kernel codes (``featherstar.feather.kernel.METHOD_*``).
+INTEGRATORS = {"rk4": 0, "rosw": 1}
+DEFAULT_INTEGRATOR = "rk4"
+#: ROS34PW2 steps per ramp at least, and the largest phase [rad] of the first wet mode per step
+#: (h omega_1): set by accuracy against RK4 at an eighth of its step (benchmarks/bench_feather.py).
+ROSW_STEPS_PER_RAMP = 20
+ROSW_MODE_PHASE = 0.25
+#: Largest h * servo bandwidth with ROS34PW2 (the servo loop is in its explicit part).
+ROSW_SERVO_FRACTION = 0.5
 #: Estimated remaining drift of the cycle means (``featherstar.feather.periodic``) above which a
 #: run is flagged not yet periodic.
 PERIODIC_TOLERANCE = DRIFT_TOLERANCE
@@ -70,6 +85,9 @@ class SimulationOptions:
         samples_per_cycle: output samples per period, >= 4.
         dt_scale: factor (0, 1] on the automatic time step (for convergence studies).
         gravity: [m/s^2].
+        integrator: "rosw" (the linearly implicit Rosenbrock-W method ROS34PW2, step set by
+            accuracy; ``featherstar.feather.rosenbrock``) or "rk4" (classical RK4, step set by
+            the stability of the chain's highest mode), see INTEGRATORS.
     """
 
     medium: Medium = WATER
@@ -80,8 +98,10 @@ class SimulationOptions:
     samples_per_cycle: int = 100
     dt_scale: float = 1.0
     gravity: float = constants.GRAVITY
+    integrator: str = DEFAULT_INTEGRATOR
 
     def __post_init__(self) -> None:
+        require_choice("integrator", self.integrator, INTEGRATORS)
         require_int_at_least("cycles", self.cycles, 1)
         require_int_at_least("samples per cycle", self.samples_per_cycle, 4)
         require_positive("time-step scale", self.dt_scale)
@@ -90,13 +110,27 @@ class SimulationOptions:
 
 
 def time_step(feather: FeatherParams, stroke: Stroke, opts: SimulationOptions) -> float:
-    """The largest RK4 step [s] of one design, before whole steps per segment (module docstring)."""
+    """The largest step [s] of one design for opts.integrator, before whole steps per segment
+    (module docstring)."""
+    if opts.integrator == "rosw":
+        return _rosw_step(feather, stroke, opts) * opts.dt_scale
     omega = highest_frequency(feather, opts.medium, opts.added_mass)
     h = min(STABILITY_FRACTION * rk4.IMAGINARY_AXIS_LIMIT / omega, min(stroke.rise, stroke.fall) / STEPS_PER_RAMP)
     if feather.damping_time > 0:
         # Overdamped high modes have real eigenvalues near -damping_time * omega^2.
         h = min(h, STABILITY_FRACTION * rk4.REAL_AXIS_LIMIT / (feather.damping_time * omega**2))
     return h * opts.dt_scale
+
+
+def _rosw_step(feather: FeatherParams, stroke: Stroke, opts: SimulationOptions) -> float:
+    """ROS34PW2's step [s]: accuracy only (its L-stability damps the high modes, whatever N)."""
+    omega1 = lowest_frequency(feather, opts.medium, opts.added_mass)
+    h = min(min(stroke.rise, stroke.fall) / ROSW_STEPS_PER_RAMP, ROSW_MODE_PHASE / omega1)
+    if opts.servo is not None:
+        # The servo's position loop is treated explicitly: keep h * bandwidth well inside the
+        # explicit stages' stability.
+        h = min(h, ROSW_SERVO_FRACTION / opts.servo.bandwidth)
+    return h
 
 
 def _steps(feather: FeatherParams, stroke: Stroke, opts: SimulationOptions) -> tuple[int, int, int]:
@@ -112,6 +146,9 @@ def _steps(feather: FeatherParams, stroke: Stroke, opts: SimulationOptions) -> t
 def kernel_inputs(feather: FeatherParams, stroke: Stroke, opts: SimulationOptions) -> tuple[np.ndarray, np.ndarray]:
     """One design's kernel row (N_PARAMS,) (``featherstar.feather.layout``) and its drag table
     (2, TABLE_POINTS) (zeros unless the drag model is a table)."""
+    from featherstar.hydro.drag import default_drag
+    from featherstar.hydro.drag_kernel import KIND_TABLE, TABLE_POINTS
+
     medium = opts.medium
     drag = (opts.drag or default_drag()).kernel_form(feather.width, feather.length)
     n_rise, n_hold, n_fall = _steps(feather, stroke, opts)
@@ -163,6 +200,9 @@ def _broadcast(feathers, strokes) -> tuple[list[FeatherParams], list[Stroke], bo
 
 def run_kernel(feathers: Sequence[FeatherParams], strokes: Sequence[Stroke], opts: SimulationOptions) -> dict:
     """Run designs of equal element count through the kernel; return the raw arrays."""
+    from featherstar.feather import kernel
+    from featherstar.integrate.compile_notice import announce_compile
+
     n = feathers[0].elements
     rows, tables, y0, dts = [], [], [], []
     servo = opts.servo is not None
@@ -184,8 +224,9 @@ def run_kernel(feathers: Sequence[FeatherParams], strokes: Sequence[Stroke], opt
     cycle_power = np.zeros((count, opts.cycles))
     shapes = np.zeros((count, opts.samples_per_cycle, n))
     status = np.zeros(count, dtype=np.int64)
-    kernel.integrate_batch(params, tables, n, np.ascontiguousarray(y0), samples, cycle_thrust, cycle_power,
-                           shapes, status)
+    with announce_compile(kernel.integrate_batch, "the feather kernels"):
+        kernel.integrate_batch(params, tables, n, np.ascontiguousarray(y0), samples, cycle_thrust, cycle_power,
+                               shapes, status, INTEGRATORS[opts.integrator])
     return dict(params=params, dts=np.asarray(dts), samples=samples, cycle_thrust=cycle_thrust,
                 cycle_power=cycle_power, shapes=shapes, status=status)
 
@@ -217,6 +258,8 @@ def simulate(feathers: FeatherParams | Sequence[FeatherParams], strokes: Stroke 
     Raises:
         SimulationDiverged: a design's state blew up (names the design).
     """
+    from featherstar.feather.kernel import DIVERGED_RATE
+
     opts = dataclasses.replace(options or SimulationOptions(), **kwargs)
     fl, sl, single = _broadcast(feathers, strokes)
     groups: dict[int, list[int]] = {}
@@ -230,7 +273,7 @@ def simulate(feathers: FeatherParams | Sequence[FeatherParams], strokes: Stroke 
             i = idx[int(bad[0])]
             raise SimulationDiverged(
                 f"design {i} ({fl[i]}, {sl[i]}) diverged: the state became non-finite or exceeded "
-                f"{kernel.DIVERGED_RATE} rad/s; try a smaller dt_scale or check the parameters"
+                f"{DIVERGED_RATE} rad/s; try a smaller dt_scale or check the parameters"
             )
         for j, i in enumerate(idx):
             raw[i] = {key: val[j] for key, val in res.items()}
@@ -239,6 +282,10 @@ def simulate(feathers: FeatherParams | Sequence[FeatherParams], strokes: Stroke 
 
 
 def _to_dataset(fl: list[FeatherParams], sl: list[Stroke], opts: SimulationOptions, raw: list[dict]) -> xr.Dataset:
+    import xarray as xr
+
+    from featherstar.hydro.drag import default_drag
+
     count = len(fl)
     s_per = opts.samples_per_cycle
     total = opts.cycles * s_per

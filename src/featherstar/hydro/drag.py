@@ -26,7 +26,7 @@ import numpy as np
 
 from featherstar.constants import WATER_KINEMATIC_VISCOSITY
 from featherstar.errors import require_nonnegative, require_positive
-from featherstar.hydro.drag_kernel import KIND_POWER_LAW, KIND_TABLE, table_grid
+from featherstar.hydro.drag_codes import KIND_POWER_LAW, KIND_TABLE, table_grid
 
 # Hoerner, "Fluid-Dynamic Drag" (1965), ch. 3, fig. 22: normal-drag coefficient of rectangular
 # flat plates at high Re against aspect ratio (span / chord); 1.17-1.18 for a square plate,

@@ -19,22 +19,13 @@ import math
 import numba
 import numpy as np
 
-KIND_POWER_LAW = 0
-KIND_TABLE = 1
-
-#: Uniform log10(Re) grid on which tables are resampled for the kernel: 1001 points, 0.01 decade.
-TABLE_LOG10_RE_MIN = -3.0
-TABLE_LOG10_RE_MAX = 7.0
-TABLE_POINTS = 1001
-TABLE_LOG10_RE_STEP = (TABLE_LOG10_RE_MAX - TABLE_LOG10_RE_MIN) / (TABLE_POINTS - 1)
+from featherstar.hydro.drag_codes import (  # noqa: F401  (re-exported: kinds, table grid)
+    KIND_POWER_LAW, KIND_TABLE, TABLE_LOG10_RE_MAX, TABLE_LOG10_RE_MIN, TABLE_LOG10_RE_STEP, TABLE_POINTS,
+    table_grid,
+)
 
 #: Gauss points of the normal drag along an element, +-GAUSS x its length from its centre.
 GAUSS = 0.5 / math.sqrt(3.0)
-
-
-def table_grid() -> np.ndarray:
-    """(TABLE_POINTS,) the log10(Re) grid of kernel tables."""
-    return np.linspace(TABLE_LOG10_RE_MIN, TABLE_LOG10_RE_MAX, TABLE_POINTS)
 
 
 @numba.njit(cache=True, inline="always")

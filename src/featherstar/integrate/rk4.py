@@ -17,8 +17,6 @@ from __future__ import annotations
 import math
 from typing import Callable, Sequence
 
-import numba
-
 #: |h lambda| up to which RK4 is stable for an eigenvalue lambda on the imaginary axis (an
 #: undamped oscillation): 2 sqrt(2) = 2.828, taken as 2.83 (step rules keep a margin below it).
 IMAGINARY_AXIS_LIMIT = 2.83
@@ -39,6 +37,8 @@ def make_step(rhs: Callable) -> Callable:
     (the caller evaluates it, so that it can read the model's outputs at the step's start).
     Returns False if a component of the new y is not finite.
     """
+    import numba  # here, so that the step rules above import without the compiler
+
 
     @numba.njit(cache=True)
     def step(t, h, y, k, args):

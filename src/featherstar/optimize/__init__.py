@@ -7,8 +7,19 @@
 hardware constraints), ``cmaes`` (the search loop), ``cli`` (``featherstar optimize``).
 """
 
-from featherstar.optimize.cmaes import OptimizeResult, optimize
-from featherstar.optimize.objective import Constraints
-from featherstar.optimize.space import Bound, SearchSpace
+from typing import TYPE_CHECKING
+
+from featherstar.lazy import lazy_package
+
+if TYPE_CHECKING:
+    from featherstar.optimize.cmaes import OptimizeResult, optimize
+    from featherstar.optimize.objective import Constraints
+    from featherstar.optimize.space import Bound, SearchSpace
+
+lazy_package(__name__, {
+    "featherstar.optimize.cmaes": ("OptimizeResult", "optimize"),
+    "featherstar.optimize.objective": ("Constraints",),
+    "featherstar.optimize.space": ("Bound", "SearchSpace"),
+})
 
 __all__ = ["Bound", "Constraints", "OptimizeResult", "SearchSpace", "optimize"]

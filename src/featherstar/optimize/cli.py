@@ -18,10 +18,11 @@ from pathlib import Path
 from typing import Any
 
 from featherstar.model.arguments import add_model_file_argument, model_from_args
+from featherstar.cli_types import (finite_float, input_file, int_at_least, nonempty_str, output_file, positive_float,
+                                   positive_int, quantity)
 from featherstar.optimize.cmaes import DEFAULT_EVALUATIONS, DEFAULT_POPSIZE, DEFAULT_SIGMA0, check_settings, optimize
 from featherstar.optimize.objective import Constraints, feasible
 from featherstar.optimize.space import DEFAULT_BOUNDS, OPTIONAL_VARIABLES, SearchSpace
-from featherstar.sweep.analysis import best_design
 from featherstar.sweep.config import SweepSpec, parse_options
 from featherstar.sweep.grid import paper_grid
 from featherstar.sweep.options import SweepOptions, with_cli_overrides
@@ -75,6 +76,8 @@ def grid_best(options: SweepOptions, store: ResultStore, constraints: Constraint
                              f"{constraints.min_reach:g} of the amplitude, torque <= stall); try --min-reach lower "
                              f"or --compare none")
         ds = ds.assign(mean_thrust=ds.mean_thrust.where(ok))
+    from featherstar.sweep.analysis import best_design  # xarray: only when a grid is run
+
     best = best_design(ds)
     best["computed"] = run.computed
     return best
@@ -151,29 +154,29 @@ def _run(args: argparse.Namespace) -> int:
 def register(subparsers) -> None:
     p = subparsers.add_parser("optimize", help="CMA-ES search for the feather and stroke of most thrust",
                               description=__doc__.split("\n\n")[0].replace("``", ""))
-    p.add_argument("--config", metavar="FILE.toml",
+    p.add_argument("--config", type=input_file, metavar="FILE.toml",
                    help="[options] (as for sweep), [drag.*] and [bounds] NAME = [low, high]")
     p.add_argument("--vary", nargs="+", choices=OPTIONAL_VARIABLES, help="also optimise these parameters")
-    p.add_argument("--bound", action="append", metavar="NAME=LOW:HIGH",
+    p.add_argument("--bound", type=nonempty_str, action="append", metavar="NAME=LOW:HIGH",
                    help="replace a bound (edge units); defaults "
                         + ", ".join(f"{k}={v[0]:g}:{v[1]:g}" for k, v in DEFAULT_BOUNDS.items()))
-    p.add_argument("--evaluations", type=int, default=DEFAULT_EVALUATIONS,
+    p.add_argument("--evaluations", type=int_at_least(1, 1_000_000), default=DEFAULT_EVALUATIONS,
                    help=f"design budget (default {DEFAULT_EVALUATIONS})")
-    p.add_argument("--popsize", type=int, default=DEFAULT_POPSIZE,
+    p.add_argument("--popsize", type=int_at_least(2, 10_000), default=DEFAULT_POPSIZE,
                    help=f"designs per generation (default {DEFAULT_POPSIZE})")
-    p.add_argument("--seed", type=int, default=1, help="CMA-ES random seed (default 1)")
-    p.add_argument("--sigma0", type=float, default=DEFAULT_SIGMA0,
+    p.add_argument("--seed", type=int_at_least(0, 2**32 - 1), default=1, help="CMA-ES random seed (default 1)")
+    p.add_argument("--sigma0", type=positive_float, default=DEFAULT_SIGMA0,
                    help=f"initial step on the unit cube (default {DEFAULT_SIGMA0})")
     p.add_argument("--start", choices=["center", "grid"], default="center",
                    help="start at the centre of the bounds (default) or at the paper grid's best")
     p.add_argument("--compare", choices=["paper", "none"], default="paper",
                    help="compare with the paper grid's best at the same options (default; uses the store)")
-    p.add_argument("--cycles", type=int, help="stroke periods per design (default 10)")
-    p.add_argument("--elements", type=int, help="chain elements (default 10)")
+    p.add_argument("--cycles", type=quantity("cycles"), help="stroke periods per design (default 10)")
+    p.add_argument("--elements", type=quantity("elements"), help="chain elements (default 10)")
     p.add_argument("--servo", action="store_true", help="simulate the servo and enforce its constraints")
-    p.add_argument("--min-reach", type=float, default=0.95,
+    p.add_argument("--min-reach", type=finite_float, default=0.95,
                    help="with --servo: least fraction of the commanded amplitude the root must reach (default 0.95)")
-    p.add_argument("--store", default=DEFAULT_STORE, help=f"result store (default {DEFAULT_STORE}, the sweep's)")
+    p.add_argument("--store", type=output_file(), default=DEFAULT_STORE, help=f"result store (default {DEFAULT_STORE}, the sweep's)")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     add_model_file_argument(p)
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")

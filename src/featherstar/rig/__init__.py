@@ -7,7 +7,17 @@ Figure 5 (measured thrust per controller, mean and spread). The load-cell calibr
 example value is featherstar.device.hx711.DEFAULT_COUNTS_PER_NEWTON.
 """
 
-from featherstar.rig.measure import measure, summary
-from featherstar.rig.plots import plot_comparison, plot_measurement
+from typing import TYPE_CHECKING
+
+from featherstar.lazy import lazy_package
+
+if TYPE_CHECKING:
+    from featherstar.rig.measure import measure, summary
+    from featherstar.rig.plots import plot_comparison, plot_measurement
+
+lazy_package(__name__, {
+    "featherstar.rig.measure": ("measure", "summary"),
+    "featherstar.rig.plots": ("plot_comparison", "plot_measurement"),
+})
 
 __all__ = ["measure", "plot_comparison", "plot_measurement", "summary"]

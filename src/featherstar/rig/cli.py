@@ -7,14 +7,15 @@ from pathlib import Path
 
 from featherstar.device import Device, DeviceError
 from featherstar.device.cli import add_port_flags, add_stroke_flags, device_error, stroke_from_args
+from featherstar.cli_types import input_path, int_at_least, nonempty_str, output_dir, output_file, positive_float
 from featherstar.io import atomic_path, write_json_atomic
 from featherstar.device.hx711 import DEFAULT_COUNTS_PER_NEWTON
-from featherstar.rig.measure import measure, summary
-from featherstar.rig.plots import plot_comparison, plot_measurement
 
 
 def _measure(args) -> int:
     from featherstar.output import print_json
+    from featherstar.rig.measure import measure, summary  # xarray and matplotlib: only when measuring
+    from featherstar.rig.plots import plot_measurement
 
     stroke = stroke_from_args(args)
     out = Path(args.out)
@@ -50,6 +51,7 @@ def _plot(args) -> int:
     import xarray as xr
 
     from featherstar.output import print_json
+    from featherstar.rig.plots import plot_comparison
 
     datasets = []
     for d in args.measurements:
@@ -57,9 +59,18 @@ def _plot(args) -> int:
         path = path / "rig_measurement.nc" if path.is_dir() else path
         if not path.exists():
             raise FileNotFoundError(f"no rig measurement at {path} (expected a DIR from rig measure or its .nc)")
-        with xr.open_dataset(path, engine="h5netcdf") as ds:
-            datasets.append(ds.load())
+        try:
+            with xr.open_dataset(path, engine="h5netcdf") as ds:
+                datasets.append(ds.load())
+        except (OSError, ValueError, TypeError) as exc:
+            raise ValueError(f"{str(path)!r} is not a rig measurement (netCDF from `rig measure`): {exc}") from None
+        missing = [v for v in ("mean_thrust", "spread") if v not in datasets[-1]]
+        if missing:
+            raise ValueError(f"{str(path)!r} is not a rig measurement: it has no {', '.join(missing)}")
     labels = args.labels.split(",") if args.labels else None
+    if labels is not None and (len(labels) != len(datasets) or not all(s.strip() for s in labels)):
+        raise ValueError(f"--labels needs {len(datasets)} non-empty comma-separated labels (one per measurement), "
+                         f"got {args.labels!r}")
     out = plot_comparison(datasets, args.out, labels)
     if args.json:
         print_json({"figure": str(out), "mean_thrust_N": [float(d.mean_thrust) for d in datasets],
@@ -75,18 +86,18 @@ def register(subparsers) -> None:
     p = sub.add_parser("measure", help="measure mean thrust per cycle over repeats; save and plot")
     add_port_flags(p)
     add_stroke_flags(p)
-    p.add_argument("--cycles", type=int, default=10, help="stroke periods measured per repeat (default 10)")
-    p.add_argument("--repeats", type=int, default=5, help="repeats, each tared at rest (default 5)")
-    p.add_argument("--settle-cycles", type=int, default=1, help="cycles discarded at each start (default 1)")
-    p.add_argument("--tare-samples", type=int, default=16, help="samples averaged for the tare (default 16)")
-    p.add_argument("--counts-per-newton", type=float, default=DEFAULT_COUNTS_PER_NEWTON,
+    p.add_argument("--cycles", type=int_at_least(1, 10000), default=10, help="stroke periods measured per repeat (default 10)")
+    p.add_argument("--repeats", type=int_at_least(1, 1000), default=5, help="repeats, each tared at rest (default 5)")
+    p.add_argument("--settle-cycles", type=int_at_least(0, 1000), default=1, help="cycles discarded at each start (default 1)")
+    p.add_argument("--tare-samples", type=int_at_least(1, 10000), default=16, help="samples averaged for the tare (default 16)")
+    p.add_argument("--counts-per-newton", type=positive_float, default=DEFAULT_COUNTS_PER_NEWTON,
                    help=f"load-cell calibration [counts/N] (default {DEFAULT_COUNTS_PER_NEWTON:.0f}, an example)")
-    p.add_argument("--out", required=True, metavar="DIR", help="directory for dataset, summary and figure")
+    p.add_argument("--out", type=output_dir, required=True, metavar="DIR", help="directory for dataset, summary and figure")
     p.set_defaults(func=_measure)
 
     p = sub.add_parser("plot", help="compare saved measurements (bars of mean thrust with spread)")
-    p.add_argument("measurements", nargs="+", metavar="DIR", help="output directories of rig measure (or .nc files)")
-    p.add_argument("--labels", help="comma-separated labels, one per measurement")
-    p.add_argument("--out", required=True, metavar="FIG.png", help="figure file")
+    p.add_argument("measurements", nargs="+", type=input_path, metavar="DIR", help="output directories of rig measure (or .nc files)")
+    p.add_argument("--labels", type=nonempty_str, help="comma-separated labels, one per measurement")
+    p.add_argument("--out", type=output_file(".png", ".svg", ".pdf"), required=True, metavar="FIG.png", help="figure file")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.set_defaults(func=_plot)

@@ -6,7 +6,19 @@ down, so the rise is the power stroke. Ramps are ``"cosine"`` (half-cosine, the 
 angular velocity is continuous, as a real servo's must be) or ``"linear"``.
 """
 
-from featherstar.stroke.profile import SHAPES, Stroke, stroke_angle, stroke_angle_rate
-from featherstar.stroke.servo import ServoModel
+from typing import TYPE_CHECKING
+
+from featherstar.lazy import lazy_package
+
+if TYPE_CHECKING:
+    from featherstar.stroke.profile import Stroke, stroke_angle, stroke_angle_rate
+    from featherstar.stroke.servo import ServoModel
+    from featherstar.stroke.shapes import SHAPES
+
+lazy_package(__name__, {
+    "featherstar.stroke.profile": ("Stroke", "stroke_angle", "stroke_angle_rate"),
+    "featherstar.stroke.servo": ("ServoModel",),
+    "featherstar.stroke.shapes": ("SHAPES",),
+})
 
 __all__ = ["SHAPES", "Stroke", "ServoModel", "stroke_angle", "stroke_angle_rate"]

@@ -14,12 +14,26 @@ The report section is ``featherstar.report.sweep``; the optimiser (``featherstar
 on this package, never the reverse.
 """
 
-from featherstar.sweep.config import SweepSpec, load_config, paper_spec
-from featherstar.sweep.dataset import build_dataset, load_dataset, save_dataset
-from featherstar.sweep.grid import Axis, Grid, paper_grid
-from featherstar.sweep.options import SweepOptions
-from featherstar.sweep.runner import SweepRun, run_sweep
-from featherstar.sweep.store import ResultStore
+from typing import TYPE_CHECKING
+
+from featherstar.lazy import lazy_package
+
+if TYPE_CHECKING:
+    from featherstar.sweep.config import SweepSpec, load_config, paper_spec
+    from featherstar.sweep.dataset import build_dataset, load_dataset, save_dataset
+    from featherstar.sweep.grid import Axis, Grid, paper_grid
+    from featherstar.sweep.options import SweepOptions
+    from featherstar.sweep.runner import SweepRun, run_sweep
+    from featherstar.sweep.store import ResultStore
+
+lazy_package(__name__, {
+    "featherstar.sweep.config": ("SweepSpec", "load_config", "paper_spec"),
+    "featherstar.sweep.dataset": ("build_dataset", "load_dataset", "save_dataset"),
+    "featherstar.sweep.grid": ("Axis", "Grid", "paper_grid"),
+    "featherstar.sweep.options": ("SweepOptions",),
+    "featherstar.sweep.runner": ("SweepRun", "run_sweep"),
+    "featherstar.sweep.store": ("ResultStore",),
+})
 
 __all__ = [
     "Axis", "Grid", "ResultStore", "SweepOptions", "SweepRun", "SweepSpec", "build_dataset", "load_config",

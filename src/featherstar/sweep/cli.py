@@ -7,7 +7,7 @@ Writes DIR/store.sqlite (every finished design, by hash), DIR/sweep.nc (the Data
 DIR/figures/{heatmap,controllers,parameters}.{png,svg} and DIR/manifest.json. A second run of
 the same command computes only what the store lacks; a run that computed nothing and whose
 outputs are already those of this grid (manifest fingerprint, and every listed file with the
-size and modification time it was written with) rewrites nothing.
+size, modification time and SHA-256 of its content it was written with) rewrites nothing.
 """
 
 from __future__ import annotations
@@ -22,14 +22,16 @@ from pathlib import Path
 from typing import Any, Iterable
 
 from featherstar.feather import MODEL_VERSION
+from featherstar.cli_types import (add_max_steps, input_file, nonempty_str, output_dir, output_file, positive_float,
+                                   positive_int, quantity)
 from featherstar.io import write_json_atomic
 from featherstar.model.arguments import add_model_file_argument, model_from_args
-from featherstar.sweep.analysis import best_design, controller_stats
 from featherstar.sweep.config import SweepSpec, load_config, paper_spec
 from featherstar.sweep.options import with_cli_overrides
 from featherstar.sweep.runner import DEFAULT_CHUNK_SIZE, SweepRun, run_sweep
 from featherstar.sweep.store import ResultStore
 from featherstar.sweep.suggest import DEFAULT_CONTROLLERS, format_suggestion, suggest
+# xarray (the analysis) is imported by the command, so that `featherstar sweep --help` answers at once.
 
 log = logging.getLogger(__name__)
 
@@ -102,6 +104,7 @@ def write_outputs(spec: SweepSpec, store: ResultStore, out: Path, run: SweepRun,
             files = [out / entry["name"] for entry in manifest["files"]]
             fresh = (manifest.get("fingerprint") == fp and manifest.get("figures") == figures
                      and ds_path in files and all(_stat(out / e["name"]) == [e["size"], e["mtime_ns"]]
+                                                  and _digest(out / e["name"]) == e["sha256"]
                                                   for e in manifest["files"]))
         except (OSError, ValueError, KeyError, TypeError):  # unreadable or an older layout: rewrite
             fresh = False
@@ -116,9 +119,22 @@ def write_outputs(spec: SweepSpec, store: ResultStore, out: Path, run: SweepRun,
 
         files += all_figures(ds, out / "figures")
     entries = [dict(zip(("name", "size", "mtime_ns"), [f.relative_to(out).as_posix(), *(_stat(f) or ())]))
-               for f in files]
+               | {"sha256": _digest(f)} for f in files]
     write_json_atomic(manifest_path, {"fingerprint": fp, "figures": figures, "files": entries})
     return ds, files, False
+
+
+def _digest(path: Path) -> str | None:
+    """SHA-256 of a file's bytes (None when unreadable): a file damaged in place, even with its
+    size and modification time restored, no longer matches the manifest."""
+    h = hashlib.sha256()
+    try:
+        with open(path, "rb") as f:
+            for block in iter(lambda: f.read(1 << 20), b""):
+                h.update(block)
+    except OSError:
+        return None
+    return h.hexdigest()
 
 
 def _stat(path: Path) -> list[int] | None:
@@ -128,6 +144,22 @@ def _stat(path: Path) -> list[int] | None:
     except OSError:
         return None
     return [st.st_size, st.st_mtime_ns]
+
+
+def check_sweep_work(spec: SweepSpec, limit: int) -> None:
+    """Refuse a grid whose estimated steps exceed ``limit`` (--max-steps) before anything runs.
+
+    Counts every design of the grid, stored or not (conservative: a resumed run may do less); from
+    the first ``work.SAMPLE_DESIGNS`` designs scaled to the grid's size when it is larger.
+    """
+    from itertools import islice
+
+    from featherstar.sweep.runner import iter_tasks
+    from featherstar.work import SAMPLE_DESIGNS, batch_steps, check_work
+
+    sample = [(t.feather, t.stroke, o) for t, o in islice(iter_tasks(spec), SAMPLE_DESIGNS)]
+    check_work(batch_steps(sample, spec.grid.size), limit, f"this sweep of {spec.grid.size} designs",
+               f"--cycles {spec.options.cycles}")
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -142,17 +174,25 @@ def _run(args: argparse.Namespace) -> int:
     if out.exists() and not out.is_dir():
         raise ValueError(f"--out {str(out)!r} is a file, not a folder")
     store_path = Path(args.store) if args.store else out / STORE_NAME
+    check_sweep_work(spec, args.max_steps)
+    if args.scheduler:
+        from featherstar.sweep.distributed import check_scheduler
+
+        check_scheduler(args.scheduler, args.scheduler_timeout)  # before any work: fails fast, names it
     bar = _Bar(args.quiet)
     try:
         with ResultStore(store_path) as store:
             try:
-                run = run_sweep(spec, store, chunk_size=args.chunk_size, scheduler=args.scheduler, progress=bar)
+                run = run_sweep(spec, store, chunk_size=args.chunk_size, scheduler=args.scheduler, progress=bar,
+                                scheduler_timeout=args.scheduler_timeout)
             finally:
                 bar.close()
             ds, files, reused = write_outputs(spec, store, out, run, not args.no_figures)
     except TimeoutError as exc:  # the store stayed locked by another process
         print(f"featherstar: error: {exc}", file=sys.stderr)
         return 1
+    from featherstar.sweep.analysis import best_design, controller_stats
+
     best = best_design(ds)
     ranking = controller_stats(ds)
     result: dict[str, Any] = {
@@ -194,21 +234,25 @@ def register(subparsers) -> None:
                               description=__doc__.split("\n\n")[0].replace("``", ""))
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("--grid", choices=["paper"], help="a built-in grid: 'paper' (the source's 384 designs)")
-    src.add_argument("--config", metavar="FILE.toml", help="a grid and options in TOML (see docs/sweep.md)")
-    p.add_argument("--out", default="sweep", metavar="DIR", help="output folder (default: ./sweep)")
-    p.add_argument("--store", metavar="PATH", help="result store (default: DIR/store.sqlite)")
+    src.add_argument("--config", type=input_file, metavar="FILE.toml", help="a grid and options in TOML (see docs/sweep.md)")
+    p.add_argument("--out", type=output_dir, default="sweep", metavar="DIR", help="output folder (default: ./sweep)")
+    p.add_argument("--store", type=output_file(), metavar="PATH", help="result store (default: DIR/store.sqlite)")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     add_model_file_argument(p)
-    p.add_argument("--scheduler", metavar="ADDRESS", help="run chunks on a Dask cluster (tcp://host:8786)")
-    p.add_argument("--suggest", type=int, metavar="K",
+    p.add_argument("--scheduler", type=nonempty_str, metavar="ADDRESS",
+                   help="run chunks on a Dask cluster (tcp://host:8786)")
+    p.add_argument("--scheduler-timeout", type=positive_float, default=10.0, metavar="S",
+                   help="seconds to wait for the scheduler to answer (default 10)")
+    p.add_argument("--suggest", type=positive_int, metavar="K",
                    help="propose the top-K geometries x top controllers + a control")
-    p.add_argument("--controllers", type=int, default=DEFAULT_CONTROLLERS, metavar="N",
+    p.add_argument("--controllers", type=positive_int, default=DEFAULT_CONTROLLERS, metavar="N",
                    help=f"top controllers per suggested geometry (default {DEFAULT_CONTROLLERS}, as the source)")
-    p.add_argument("--chunk-size", type=int, default=DEFAULT_CHUNK_SIZE, metavar="N",
+    p.add_argument("--chunk-size", type=positive_int, default=DEFAULT_CHUNK_SIZE, metavar="N",
                    help=f"designs per simulate batch and per store transaction (default {DEFAULT_CHUNK_SIZE})")
-    p.add_argument("--cycles", type=int, help="override the stroke periods per design")
-    p.add_argument("--elements", type=int, help="override the chain elements per feather")
+    p.add_argument("--cycles", type=quantity("cycles"), help="override the stroke periods per design")
+    p.add_argument("--elements", type=quantity("elements"), help="override the chain elements per feather")
     p.add_argument("--servo", action="store_true", help="simulate the servo model between command and root")
     p.add_argument("--no-figures", action="store_true", help="do not draw the figures")
+    add_max_steps(p)
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_run)

@@ -9,13 +9,13 @@ control; every geometry x controller pair is listed with the sweep's predicted t
 
 from __future__ import annotations
 
-from typing import Any
-
-import xarray as xr
+from typing import TYPE_CHECKING, Any
 
 from featherstar.design.parameters import CONTROLLER
 from featherstar.errors import require_int_at_least
-from featherstar.sweep.analysis import controller_stats, geometry_ranking
+
+if TYPE_CHECKING:  # xarray and the analysis are imported by suggest(), so the CLI parser stays light
+    import xarray as xr
 
 #: The source's experiments: six best controllers per geometry (and one poor one).
 DEFAULT_CONTROLLERS = 6
@@ -29,6 +29,8 @@ def suggest(ds: xr.Dataset, k: int, controllers: int = DEFAULT_CONTROLLERS) -> d
     """
     require_int_at_least("--suggest K", k, 1)
     require_int_at_least("number of controllers", controllers, 1)
+    from featherstar.sweep.analysis import controller_stats, geometry_ranking
+
     geoms = geometry_ranking(ds)[:k]
     ranked = controller_stats(ds)
     top = ranked[: min(controllers, max(1, len(ranked) - 1))]

@@ -18,9 +18,12 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import xarray as xr
+
+if TYPE_CHECKING:  # only annotations here; the command-line parser imports this module
+    import xarray as xr
 
 #: Console session records that are bookkeeping, not events.
 NOT_EVENTS = ("session", "end", "status", "sample")

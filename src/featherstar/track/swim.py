@@ -10,9 +10,9 @@ import dataclasses
 import logging
 from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import xarray as xr
 
 from featherstar.errors import require_choice, require_nonnegative, require_positive
 from featherstar.track import link as linking
@@ -28,6 +28,9 @@ from featherstar.track.events import event_list
 from featherstar.track.scale import PlaneScale
 from featherstar.track.smooth import savgol_velocity, window_frames
 from featherstar.track.video import frames, probe
+
+if TYPE_CHECKING:  # xarray is imported where the Dataset is built, so the CLI parser stays light
+    import xarray as xr
 
 log = logging.getLogger(__name__)
 
@@ -158,6 +161,8 @@ def to_dataset(track: linking.Linked, idx, times, dt: float, scale: PlaneScale, 
     """The track as a Dataset over ``time`` [s]: x, y [m] on the plane, heading [deg] (unwrapped
     over tracked frames; NaN for a blob), vx, vy, speed [m/s] (Savitzky-Golay), u, v [px], the
     video's frame index and ``quality`` (0 ok, 1 lost, 2 jump, 3 edge)."""
+    import xarray as xr
+
     x, y = scale.to_world(track.u, track.v, height)
     ok = track.quality == linking.OK
     heading = np.full(len(x), np.nan)
