@@ -65,6 +65,7 @@ def int_at_least(minimum: int, maximum: int | None = None, reason: str = "") -> 
                                              f"got {text!r}")
         return v
     parse.__name__ = "integer"
+    parse.bounds = (minimum, math.inf if maximum is None else maximum, True, False)  # type: ignore[attr-defined]
     return parse
 
 
@@ -91,6 +92,7 @@ def quantity(name: str) -> Callable[[str], float | int]:
         except ValueError as exc:
             raise argparse.ArgumentTypeError(str(exc)) from None
     parse.__name__ = name
+    parse.bounds = (rng.low, rng.high, rng.integer, rng.low_open)  # type: ignore[attr-defined]
     return parse
 
 
@@ -102,3 +104,51 @@ def add_max_steps(p: argparse.ArgumentParser) -> None:
     p.add_argument("--max-steps", type=positive_int, default=DEFAULT_MAX_STEPS, metavar="N",
                    help=f"refuse a run estimated to take more integration steps (of a 10-element feather) than "
                         f"this (default {DEFAULT_MAX_STEPS:.0e}, a few minutes on one core); raise it for a longer run")
+
+
+def input_file(text: str) -> str:
+    """The name of an existing regular file (not a folder)."""
+    nonempty_str(text)
+    import os
+
+    if os.path.isdir(text):
+        raise argparse.ArgumentTypeError(f"{text!r} is a folder; expected a file")
+    if not os.path.isfile(text):
+        raise argparse.ArgumentTypeError(f"no such file {text!r}")
+    return text
+
+
+def input_path(text: str) -> str:
+    """The name of an existing file or folder."""
+    nonempty_str(text)
+    import os
+
+    if not os.path.exists(text):
+        raise argparse.ArgumentTypeError(f"no such file or folder {text!r}")
+    return text
+
+
+def output_file(*suffixes: str) -> Callable[[str], str]:
+    """A file name that can be written (``featherstar.paths.check_output_file``), ending in one of
+    ``suffixes`` when any are given."""
+    def parse(text: str) -> str:
+        from featherstar.paths import check_output_file
+
+        try:
+            check_output_file(text, "file", suffixes or None)
+        except ValueError as exc:
+            raise argparse.ArgumentTypeError(str(exc).removeprefix("file ")) from None
+        return text
+    parse.__name__ = "output file"
+    return parse
+
+
+def output_dir(text: str) -> str:
+    """A folder that exists and is writable, or can be created (``featherstar.paths.check_output_dir``)."""
+    from featherstar.paths import check_output_dir
+
+    try:
+        check_output_dir(text, "folder")
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc).removeprefix("folder ")) from None
+    return text

@@ -43,8 +43,10 @@ def batch_steps(designs: Iterable[tuple], count: int | None = None) -> float:
     return total if count is None else total * count / len(designs)
 
 
-def check_work(steps: float, limit: int, what: str) -> None:
-    """Raise ValueError before a run whose estimated ``steps`` exceed ``limit`` (``--max-steps``)."""
+def check_work(steps: float, limit: int, what: str, detail: str = "") -> None:
+    """Raise ValueError before a run whose estimated ``steps`` exceed ``limit`` (``--max-steps``);
+    ``detail`` names the options that set the work (e.g. "--duration 2 s at --dt 1e-09 s")."""
     if not math.isfinite(steps) or steps > limit:
-        raise ValueError(f"{what} would take about {steps:.3g} integration steps, more than --max-steps "
+        raise ValueError(f"{what}{' (' + detail + ')' if detail else ''} would take about {steps:.3g} "
+                         f"integration steps, more than --max-steps "
                          f"{limit:g}; shorten the run or raise --max-steps if you mean it")

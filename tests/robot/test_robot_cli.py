@@ -58,7 +58,7 @@ def test_show_terminal_and_png(run, tmp_path):
 @pytest.mark.parametrize("argv, named", [
     (["robot", "analyze", "--attached", "11111,011111"], "11111"),
     (["robot", "analyze", "--attached", "111111,01111b"], "'b'"),
-    (["robot", "analyze", "--attached", ""], "configuration ''"),
+    (["robot", "analyze", "--attached", ""], "--attached: expected a non-empty value, got ''"),
     (["robot", "analyze", "--attached", "111111,011111,"], "'111111,011111,'"),
     (["robot", "detach", "--attached", "111111,011111", "--objective", "thrust", "--weights", "1,-1,-1,0"],
      "'1,-1,-1,0'"),

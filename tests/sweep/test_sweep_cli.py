@@ -85,10 +85,13 @@ def test_bad_arguments_are_refused_before_any_simulation(tmp_path, capsys, monke
         raise AssertionError("a simulation started despite bad input")
 
     monkeypatch.setattr(runner_mod, "simulate_chunk", forbidden)
-    for args, fragment in ((["--controllers", "0"], "--controllers N must be >= 1, got 0"),
-                           (["--chunk-size", "0"], "--chunk-size must be >= 1, got 0"),
-                           (["--cycles", "0"], "options.cycles must be an integer >= 1, got 0"),
-                           (["--elements", "1"], "options.elements must be an integer >= 2, got 1")):
+    for args, fragment in ((["--controllers", "0"], "--controllers: expected an integer >= 1, got '0'"),
+                           (["--chunk-size", "0"], "--chunk-size: expected an integer >= 1, got '0'"),
+                           (["--cycles", "0"], "--cycles: cycles must be an integer in [1, 100000]"),
+                           (["--elements", "1"], "--elements: elements must be an integer in [2, 400]"),
+                           (["--cycles", "100000"], "would take about"),
+                           (["--scheduler", "bogus"], "--scheduler 'bogus' is not a Dask scheduler address"),
+                           (["--scheduler", "tcp://127.0.0.1:9"], "nothing answers at 127.0.0.1:9")):
         out = tmp_path / "o"
         assert main(["sweep", "--grid", "paper", "--out", str(out), "--json", *args]) == 2, args
         err = capsys.readouterr().err
@@ -97,7 +100,7 @@ def test_bad_arguments_are_refused_before_any_simulation(tmp_path, capsys, monke
     afile = tmp_path / "a_file"
     afile.write_text("x")
     assert main(["sweep", "--grid", "paper", "--out", str(afile), "--json"]) == 2
-    assert "is a file, not a folder" in capsys.readouterr().err
+    assert "exists and is not a folder" in capsys.readouterr().err
 
 
 def test_a_changed_output_file_is_rewritten(tmp_path, capsys, write_toml, small_toml):

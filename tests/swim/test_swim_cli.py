@@ -52,7 +52,7 @@ def test_swim_rod_resolved_layers(run):
     (["--detach", "1:2"], "'1:2'"),
     (["--detach", "1:1:7"], "unknown slot 7"),
     (["--detach", "1:1:1", "2:1:1"], "slot 1 of layer 1 is already detached at 2.0 s"),
-    (["--attached", ""], "configuration ''"),
+    (["--attached", ""], "--attached: expected a non-empty value, got ''"),
     (["--duration", "0.001"], "0.001 s is shorter"),
     (["--animate"], "--out"),
 ])
@@ -122,8 +122,18 @@ def test_swim_section_quick(tmp_path):
     # reports > 60 %, shown beside it in the report, not asserted here).
     assert f["opt_over_base_c1"] > 0.1
     ring = s.data["ring"]
-    assert abs(ring["111111"]["heading_change_deg"]) < 1e-6
+    assert abs(ring["111111"]["heading_change_deg"]) < 1e-6 and ring["111111"]["total_turn_deg"] < 1e-6
     assert abs(ring["110011"]["heading_change_deg"]) > 5
+    # Fig. 8 bars have a spread; Fig. 9 runs are eq. 8's picks with the source's weights
+    spread = s.data["rod"]["spread"]["servo on, seeded"]
+    assert len(spread["draws"]) == 2
+    assert all(v["std_m_s"] > 0 for k, v in spread.items() if k != "draws")
+    assert sum(k.startswith("(e) [0.0, 0.0, 1.0] from") for k in ring) == 2
+    # the findings table: every row says holds or not, and a reason where not
+    rows = s.data["findings"]
+    assert len(rows) >= 8 and all((r["reason"] is None) == r["holds"] for r in rows)
+    for name in ("swim_fig9_detach_3d.png", "swim_fig10_options_3d.png"):
+        assert (tmp_path / name).stat().st_size > 1000
 
 
 def test_animation_and_speed_plot(tmp_path):

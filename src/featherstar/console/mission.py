@@ -202,24 +202,29 @@ def predict(mission: Mission, robot: str = "paper", attached: str | None = None)
 
 
 def add_mission_flags(p) -> None:
-    p.add_argument("--events", required=True, metavar="FILE",
+    from featherstar.cli_types import input_file, nonempty_str, output_file, quantity
+
+    p.add_argument("--events", type=input_file, required=True, metavar="FILE",
                    help="TOML of [[event]] tables (time_s, detach = [LAYER, SLOT], layer_on / layer_off = LAYER), "
                         "as `featherstar swim --events` takes; listed in time order")
-    p.add_argument("--port", required=True, metavar="URL", help="serial port or pyserial URL (sim:// for the twin)")
-    p.add_argument("--duration", type=float, help="mission length [s] (default: last event + 2 s)")
+    p.add_argument("--port", type=nonempty_str, required=True, metavar="URL",
+                   help="serial port or pyserial URL (sim:// for the twin)")
+    p.add_argument("--duration", type=quantity("duration_s"), help="mission length [s] (default: last event + 2 s)")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.add_argument("--dry-run", action="store_true",
                    help="check the file and simulate it with `featherstar swim` (predicted path); nothing is sent")
     p.add_argument("--preset", type=int, choices=(1, 2, 3), help="stroke: the report's controller 1, 2 or 3 "
                                                                  "(default 1 unless --rise/--fall/--hold)")
-    p.add_argument("--rise", type=float, help="custom stroke: power-stroke time [s]")
-    p.add_argument("--fall", type=float, help="custom stroke: return-stroke time [s]")
-    p.add_argument("--hold", type=float, help="custom stroke: hold time [s]")
-    p.add_argument("--amplitude-deg", type=float, default=40.0, help="stroke amplitude [deg] (default 40)")
+    p.add_argument("--rise", type=quantity("rise_s"), help="custom stroke: power-stroke time [s]")
+    p.add_argument("--fall", type=quantity("fall_s"), help="custom stroke: return-stroke time [s]")
+    p.add_argument("--hold", type=quantity("hold_s"), help="custom stroke: hold time [s]")
+    p.add_argument("--amplitude-deg", type=quantity("amplitude_deg"), default=40.0,
+                   help="stroke amplitude [deg] (default 40)")
     p.add_argument("--shape", choices=("cosine", "linear"), default="cosine")
     p.add_argument("--layers-on", default="1,2", help="layers flapping from t = 0 (default 1,2; '' for none)")
-    p.add_argument("--record", metavar="FILE", help="session file (default mission-YYYYmmdd-HHMMSS.jsonl)")
-    p.add_argument("--timeout", type=float, default=1.0, help="seconds to wait for each reply (default 1)")
+    p.add_argument("--record", type=output_file(), metavar="FILE", help="session file (default mission-YYYYmmdd-HHMMSS.jsonl)")
+    p.add_argument("--timeout", type=quantity("reply_timeout_s"), default=1.0,
+                   help="seconds to wait for each reply (default 1)")
 
 
 def _stroke_from_args(args) -> C.StrokeRequest:

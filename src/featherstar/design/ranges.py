@@ -71,6 +71,13 @@ _RANGES = (
     Range("duration_s", 0.0, 86400.0, "a run lasts more than 0 s and at most a day; its cost is also checked "
           "by --max-steps", low_open=True),
     Range("dt_s", 0.0, 0.1, "a step longer than 0.1 s cannot follow a stroke (0.1 s ramps)", low_open=True),
+    Range("reply_timeout_s", 0.0, 60.0, "a board answers within milliseconds; a minute is a dead link",
+          low_open=True),
+    Range("offset_deg", -90.0, 90.0, "the servo turns at most 90 deg either way of its centre"),
+    Range("servo_pulse_us", 500, 2500, "hobby servos take pulses of 0.5-2.5 ms (the firmware's limits)",
+          integer=True),
+    Range("servo_trim_us", -300, 300, "the firmware trims a servo's centre by at most 300 us", integer=True),
+    Range("min_gain", 0.0, 1.0, "a fraction of the miss"),
     Range("horizon_s", 0.0, 1000.0, "longer than any swim of this robot (the source's ran 25-60 s); the "
           "Gramian of its integrators grows as T^3", low_open=True),
     Range("fps", 1, 240, "an animation plays at 1 to 240 frames per second", integer=True),

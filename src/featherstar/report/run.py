@@ -30,22 +30,73 @@ SECTIONS = [
 ]
 
 
-def run_report(out_dir: Path, quick: bool = False, only: list[str] | None = None) -> dict[str, Any]:
-    """Run every section into ``out_dir``; return the report's numbers (also in report.json)."""
+#: Each section's Markdown as last written (key -> text), so a partial run (``--only``) can be
+#: merged into the report it updates.
+SECTION_TEXTS = "sections.json"
+
+
+def section_keys() -> list[str]:
+    """The sections' names (``feather``, ``robot``, ...), in report order."""
+    return [name.rsplit(".", 1)[-1] for name in SECTIONS]
+
+
+def _previous(out_dir: Path, only: list[str] | None, force: bool) -> tuple[dict[str, Any], dict[str, str]]:
+    """The numbers and section texts a partial run keeps from the report already in ``out_dir``.
+
+    A full run, or ``force``, keeps nothing. A partial run over a report without section texts
+    (an older layout, or hand-edited) is refused: merging it would leave a README that
+    contradicts report.json or the folder.
+    """
+    import json
+
+    report, texts = out_dir / "report.json", out_dir / SECTION_TEXTS
+    if not only or force or not report.exists():
+        return {}, {}
+    try:
+        numbers = json.loads(report.read_text(encoding="utf-8"))
+        parts = json.loads(texts.read_text(encoding="utf-8"))
+        if not isinstance(numbers, dict) or not isinstance(parts, dict) or set(numbers) != set(parts):
+            raise ValueError("report.json and sections.json name different sections")
+    except (OSError, ValueError) as exc:
+        raise ValueError(f"--out {str(out_dir)!r} holds a report that --only {' '.join(only)} cannot be merged "
+                         f"into ({exc}); rerun the whole report, or give --force to replace it with only these "
+                         f"sections") from None
+    return numbers, parts
+
+
+def run_report(out_dir: Path, quick: bool = False, only: list[str] | None = None,
+               force: bool = False) -> dict[str, Any]:
+    """Run every section (or those in ``only``) into ``out_dir``; return the report's numbers
+    (also in report.json).
+
+    A partial run over an existing report merges into it: the sections not rerun keep their
+    numbers and text (from report.json and sections.json); ``force`` replaces the report with
+    only the sections run.
+    """
+    unknown = sorted(set(only or ()) - set(section_keys()))
+    if unknown:
+        raise ValueError(f"--only: unknown section(s) {', '.join(unknown)}; known: {', '.join(section_keys())}")
+    kept_numbers, kept_texts = _previous(out_dir, only, force)
     out_dir.mkdir(parents=True, exist_ok=True)
     parts = ["# featherstar reproduction report\n"]
     numbers: dict[str, Any] = {}
+    texts: dict[str, str] = {}
     for name in SECTIONS:
         key = name.rsplit(".", 1)[-1]
         if only and key not in only:
+            if key in kept_texts:
+                parts.append(kept_texts[key])
+                texts[key], numbers[key] = kept_texts[key], kept_numbers[key]
             continue
         t0 = time.perf_counter()
         log.info("section %s ...", key)
         section: Section = importlib.import_module(name).reproduce_section(out_dir, quick)
         elapsed = time.perf_counter() - t0
         log.info("section %s done in %.1f s", key, elapsed)
-        parts.append(f"## {section.title}\n\n{section.markdown.strip()}\n\n_Section run time: {elapsed:.1f} s._\n")
+        texts[key] = f"## {section.title}\n\n{section.markdown.strip()}\n\n_Section run time: {elapsed:.1f} s._\n"
+        parts.append(texts[key])
         numbers[key] = section.data | {"run_time_s": elapsed}
+    write_json_atomic(out_dir / SECTION_TEXTS, texts)
     write_text_atomic(out_dir / "README.md", "\n".join(parts))
     write_json_atomic(out_dir / "report.json", numbers)
     return numbers
@@ -53,14 +104,20 @@ def run_report(out_dir: Path, quick: bool = False, only: list[str] | None = None
 
 def _run(args: argparse.Namespace) -> int:
     out = Path(args.out)
-    run_report(out, quick=args.quick, only=args.only)
+    run_report(out, quick=args.quick, only=args.only, force=args.force)
     print(f"report written to {out / 'README.md'}", file=sys.stderr)
     return 0
 
 
 def register(subparsers) -> None:
     p = subparsers.add_parser("reproduce", help="run the main job: the reproduction report")
-    p.add_argument("--out", default="report", help="report folder (default: ./report)")
+    from featherstar.cli_types import output_dir
+
+    p.add_argument("--out", type=output_dir, default="report", help="report folder (default: ./report)")
     p.add_argument("--quick", action="store_true", help="coarser, faster run (for tests)")
-    p.add_argument("--only", nargs="+", metavar="SECTION", help="run only these sections (e.g. feather robot)")
+    p.add_argument("--only", nargs="+", choices=section_keys(), metavar="SECTION",
+                   help="run only these sections (" + ", ".join(section_keys()) + "); merged into an existing "
+                        "report in --out")
+    p.add_argument("--force", action="store_true",
+                   help="with --only: replace an existing report by only these sections instead of merging")
     p.set_defaults(func=_run)

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 
+from featherstar.cli_types import int_at_least, nonempty_str, nonnegative_int, output_file, quantity
 from featherstar.output import print_json
 
 
@@ -24,7 +26,7 @@ def _floats(text: str, flag: str, n: int) -> list[float]:
         vals = [float(v) for v in text.split(",")]
     except ValueError:
         vals = []
-    if len(vals) != n:
+    if len(vals) != n or not all(math.isfinite(v) for v in vals):
         raise ValueError(f"{flag} needs {n} comma-separated numbers, got {text!r}")
     return vals
 
@@ -90,15 +92,15 @@ def _show(args) -> int:
 
 
 def _common(p: argparse.ArgumentParser, model: bool = True) -> None:
-    p.add_argument("--attached", help="configuration, one 0/1 string per layer, comma-separated, slots in the "
+    p.add_argument("--attached", type=nonempty_str, help="configuration, one 0/1 string per layer, comma-separated, slots in the "
                                       "robot's order (e.g. 111111,011111); default: every slot")
-    p.add_argument("--robot", default="paper", help="robot TOML file or preset name (default: paper)")
-    p.add_argument("--thrust", help="per-feather thrust of each layer [N], comma-separated (default: the robot's)")
+    p.add_argument("--robot", type=nonempty_str, default="paper", help="robot TOML file or preset name (default: paper)")
+    p.add_argument("--thrust", type=nonempty_str, help="per-feather thrust of each layer [N], comma-separated (default: the robot's)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     if model:
         p.add_argument("--model", choices=("paper", "consistent"), default="paper",
                        help="rigid-body model linearised at hover (default: paper, eq. 6/7 as printed)")
-        p.add_argument("--horizon", type=float, default=1.0, help="Gramian horizon [s] (default 1)")
+        p.add_argument("--horizon", type=quantity("horizon_s"), default=1.0, help="Gramian horizon [s] (default 1)")
 
 
 def register(subparsers) -> None:
@@ -113,18 +115,18 @@ def register(subparsers) -> None:
     d = sub.add_parser("detach", help="choose feathers to shed (eq. 8 thrust or eq. 9 controllability)")
     _common(d)
     d.add_argument("--objective", choices=("thrust", "controllability"), required=True)
-    d.add_argument("--weights", help="eq. 8 weights KT,KROLL,KPITCH (e.g. 1,-1,-1)")
+    d.add_argument("--weights", type=nonempty_str, help="eq. 8 weights KT,KROLL,KPITCH (e.g. 1,-1,-1)")
     d.add_argument("--signed", action="store_true",
                    help="eq. 8 with signed torques (default: magnitudes |tau|, so negative weights penalise turning)")
-    d.add_argument("--max-shed", type=int, default=None, help="shed at most K feathers")
+    d.add_argument("--max-shed", type=nonnegative_int, default=None, help="shed at most K feathers")
     d.add_argument("--tie-break", choices=("logdet", "min_eig", "trace"), default="logdet",
                    help="eq. 9 measure that separates equal ranks (default logdet)")
     d.add_argument("--method", choices=("auto", "exhaustive", "beam"), default="auto",
                    help="search (default auto: exhaustive up to 2^16 candidates, else beam)")
-    d.add_argument("--beam-width", type=int, default=32, help="beam width (default 32)")
+    d.add_argument("--beam-width", type=int_at_least(1, 100000, "a wider beam is an exhaustive search"), default=32, help="beam width (default 32)")
     d.set_defaults(func=_detach)
 
     s = sub.add_parser("show", help="draw a configuration (terminal; PNG with --out)")
     _common(s, model=False)
-    s.add_argument("--out", help="write a PNG top view here")
+    s.add_argument("--out", type=output_file(".png", ".svg", ".pdf"), help="write a PNG top view here")
     s.set_defaults(func=_show)

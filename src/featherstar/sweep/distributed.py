@@ -36,15 +36,58 @@ def simulate_on_worker(tasks: list[Task], options: SimulationOptions) -> list[di
     return simulate_chunk(tasks, options)
 
 
+#: Address schemes a Dask scheduler listens on (``distributed.comm``) that a host:port follows.
+SCHEMES = ("tcp", "tls", "ws", "wss", "ucx")
+
+
+def parse_scheduler(address: str) -> tuple[str, str, int]:
+    """``tcp://host:8786`` (or ``host:8786``) -> (scheme, host, port); ValueError naming the address."""
+    text = address.strip()
+    scheme, sep, rest = text.partition("://")
+    if not sep:
+        scheme, rest = "tcp", text
+    host, colon, port_text = rest.rstrip("/").rpartition(":")
+    host = host.strip("[]")
+    try:
+        port = int(port_text)
+    except ValueError:
+        port = -1
+    if scheme not in SCHEMES or not colon or not host or not 0 < port < 65536:
+        raise ValueError(f"--scheduler {address!r} is not a Dask scheduler address; expected "
+                         f"SCHEME://HOST:PORT with SCHEME one of {', '.join(SCHEMES)} (e.g. tcp://10.0.0.5:8786)")
+    return scheme, host, port
+
+
+def check_scheduler(address: str, timeout: float = 10.0) -> None:
+    """Refuse a malformed address, and one where nothing accepts a connection within ``timeout`` [s],
+    before any work starts (ValueError naming the address)."""
+    import socket
+
+    _, host, port = parse_scheduler(address)
+    import distributed  # noqa: F401  (a missing [cluster] extra is named before the connection is tried)
+
+    try:
+        with socket.create_connection((host, port), timeout=timeout):
+            pass
+    except OSError as exc:
+        raise ValueError(f"--scheduler {address!r}: nothing answers at {host}:{port} within {timeout:g} s "
+                         f"({exc}); is the scheduler running?") from None
+
+
 def run_distributed(chunks: Iterable[tuple[list[Task], SimulationOptions]], scheduler: str,
-                    finish: Callable[[list[dict]], None], timeout: float = 30.0) -> None:
-    """Submit ``chunks`` to the cluster at ``scheduler``; call ``finish(rows)`` for each result."""
+                    finish: Callable[[list[dict]], None], timeout: float = 10.0) -> None:
+    """Submit ``chunks`` to the cluster at ``scheduler``; call ``finish(rows)`` for each result.
+
+    ``timeout`` [s]: how long to wait for the scheduler to answer (a malformed address or one
+    where nothing listens is refused at once by ``check_scheduler``).
+    """
+    check_scheduler(scheduler, timeout)
     from distributed import Client, as_completed
 
     try:
         client = Client(scheduler, timeout=timeout, set_as_default=False)
-    except (OSError, TimeoutError) as exc:
-        raise ValueError(f"cannot reach the Dask scheduler at {scheduler!r}: {exc}") from None
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise ValueError(f"cannot reach the Dask scheduler at {scheduler!r} within {timeout:g} s: {exc}") from None
     submitted = []
     try:
         workers = max(1, len(client.scheduler_info().get("workers", {})))

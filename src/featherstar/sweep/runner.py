@@ -169,7 +169,8 @@ def iter_chunks(spec: SweepSpec, missing: dict[str, int], chunk_size: int,
 
 
 def run_sweep(spec: SweepSpec, store: ResultStore, chunk_size: int = DEFAULT_CHUNK_SIZE,
-              scheduler: str | None = None, progress: ProgressCallback | None = None) -> SweepRun:
+              scheduler: str | None = None, progress: ProgressCallback | None = None,
+              scheduler_timeout: float = 10.0) -> SweepRun:
     """Simulate every design of ``spec`` missing from ``store`` and store it.
 
     Args:
@@ -178,6 +179,7 @@ def run_sweep(spec: SweepSpec, store: ResultStore, chunk_size: int = DEFAULT_CHU
         chunk_size: designs per ``simulate`` batch (>= 1).
         scheduler: a Dask scheduler address (``tcp://host:8786``), or None to run locally.
         progress: called as progress(computed, to_compute) after each stored chunk.
+        scheduler_timeout: seconds to wait for the scheduler to answer [s].
 
     Returns:
         SweepRun with the counts. Interrupting (Ctrl-C) loses only the chunks in flight.
@@ -206,7 +208,7 @@ def run_sweep(spec: SweepSpec, store: ResultStore, chunk_size: int = DEFAULT_CHU
         if scheduler:
             from featherstar.sweep.distributed import run_distributed
 
-            run_distributed(chunks, scheduler, finish)
+            run_distributed(chunks, scheduler, finish, timeout=scheduler_timeout)
         else:
             for tasks, opts in chunks:
                 finish(simulate_chunk(tasks, opts))

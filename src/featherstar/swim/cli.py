@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 
+from featherstar.cli_types import (add_max_steps, finite_float, input_file, int_at_least, nonempty_str,
+                                   nonnegative_int, output_dir, quantity)
 from featherstar.output import print_json
 
 
@@ -13,7 +16,7 @@ def _numbers(text: str, flag: str, n: int) -> tuple[float, ...]:
         vals = tuple(float(v) for v in text.split(","))
     except ValueError:
         vals = ()
-    if len(vals) != n:
+    if len(vals) != n or not all(math.isfinite(v) for v in vals):
         raise ValueError(f"{flag} needs {n} comma-separated numbers, got {text!r}")
     return vals
 
@@ -21,9 +24,12 @@ def _numbers(text: str, flag: str, n: int) -> tuple[float, ...]:
 def _layers(text: str) -> tuple[int, ...]:
     """``"1,2"`` -> layer numbers (1-based); the robot checks that they exist."""
     try:
-        return tuple(int(v) for v in text.split(",") if v.strip())
+        layers = tuple(int(v) for v in text.split(","))
     except ValueError:
         raise ValueError(f"--layers-on needs comma-separated layer numbers, got {text!r}") from None
+    if len(set(layers)) != len(layers):
+        raise ValueError(f"--layers-on names a layer twice, got {text!r}")
+    return layers
 
 
 def _setup(args):
@@ -45,7 +51,19 @@ def _setup(args):
     events += [parse_layer_switch(t, True) for t in (getattr(args, "layer_on", None) or [])]
     if getattr(args, "events", None):
         events += load_events(args.events)
+    _check_work(args, config, opts)
     return config, opts, events
+
+
+def _check_work(args, config, opts) -> None:
+    """Refuse before it starts a swim (or a plan's swims) estimated above --max-steps."""
+    from featherstar.work import check_work
+
+    ramp = min(min(layer.stroke.rise, layer.stroke.fall) for layer in config.robot.layers)
+    dt = opts.dt or (0.01 if opts.thrust == "mean" else min(0.01, ramp / 25))  # swim.simulate's own rule
+    runs = 1 + getattr(args, "max_detach", 0) * getattr(args, "times", 0) * config.n_attached
+    check_work(runs * opts.duration / dt, args.max_steps, "this plan's swims" if runs > 1 else "this swim",
+               f"--duration {opts.duration:g} s at --dt {dt:g} s" + (f", {runs} swims" if runs > 1 else ""))
 
 
 def _write(ds, out: Path, animate: bool, goal=None) -> list[str]:
@@ -121,10 +139,10 @@ def _plan(args) -> int:
 
 
 def _common(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--attached", help="configuration, one 0/1 string per layer (default: every slot)")
-    p.add_argument("--robot", default="paper", help="robot TOML file or preset (default: paper)")
-    p.add_argument("--layers-on", help="layers that flap, e.g. 1,2 (default: all)")
-    p.add_argument("--duration", type=float, default=25.0, help="run length [s] (default 25)")
+    p.add_argument("--attached", type=nonempty_str, help="configuration, one 0/1 string per layer (default: every slot)")
+    p.add_argument("--robot", type=nonempty_str, default="paper", help="robot TOML file or preset (default: paper)")
+    p.add_argument("--layers-on", type=nonempty_str, help="layers that flap, e.g. 1,2 (default: all)")
+    p.add_argument("--duration", type=quantity("duration_s"), default=25.0, help="run length [s] (default 25)")
     p.add_argument("--thrust", choices=("mean", "resolved"), default="mean",
                    help="stroke-mean thrust (fast) or time-resolved root force (default mean)")
     p.add_argument("--thrust-source", choices=("feather", "robot"), default="feather",
@@ -132,34 +150,36 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--mode", choices=("free", "rod"), default="free", help="free swimming or along a rod")
     p.add_argument("--servo", action="store_true", help="feathers driven through the servo model")
     p.add_argument("--start", choices=("horizontal", "down", "up"), help="initial attitude of the thrust axis")
-    p.add_argument("--tank", help="tank size X,Y,Z [m]; stop at a wall (rod mode: at the floor)")
-    p.add_argument("--buoyancy-centre", help="override the centre of buoyancy X,Y,Z [m] (e.g. 0,0,0)")
+    p.add_argument("--tank", type=nonempty_str, help="tank size X,Y,Z [m]; stop at a wall (rod mode: at the floor)")
+    p.add_argument("--buoyancy-centre", type=nonempty_str, help="override the centre of buoyancy X,Y,Z [m] (e.g. 0,0,0)")
     p.add_argument("--radial-force", action="store_true", help="also apply the feathers' radial root force")
     p.add_argument("--feather-drag", choices=("quasi-steady", "flapping"), default="quasi-steady",
                    help="feather drag in a stream: quasi-steady (default) or with the flapping cross term")
-    p.add_argument("--dt", type=float, help="time step [s]")
-    p.add_argument("--out", help="folder for trajectory.nc and figures")
+    p.add_argument("--dt", type=quantity("dt_s"), help="time step [s]")
+    p.add_argument("--out", type=output_dir, help="folder for trajectory.nc and figures")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    add_max_steps(p)
 
 
 def register(subparsers) -> None:
     """Add ``featherstar swim`` and ``featherstar plan``."""
     s = subparsers.add_parser("swim", help="simulate the robot swimming (6-DOF or on a rod)")
     _common(s)
-    s.add_argument("--detach", nargs="+", metavar="T:LAYER:SLOT", help="shed slot SLOT of LAYER at T s")
-    s.add_argument("--layer-off", nargs="+", metavar="T:LAYER", help="stop a layer at T s")
-    s.add_argument("--layer-on", nargs="+", metavar="T:LAYER", help="start a layer at T s")
-    s.add_argument("--events", help="TOML file of [[event]] tables (time_s, detach/layer_on/layer_off)")
+    s.add_argument("--detach", nargs="+", type=nonempty_str, metavar="T:LAYER:SLOT", help="shed slot SLOT of LAYER at T s")
+    s.add_argument("--layer-off", nargs="+", type=nonempty_str, metavar="T:LAYER", help="stop a layer at T s")
+    s.add_argument("--layer-on", nargs="+", type=nonempty_str, metavar="T:LAYER", help="start a layer at T s")
+    s.add_argument("--events", type=input_file, help="TOML file of [[event]] tables (time_s, detach/layer_on/layer_off)")
     s.add_argument("--animate", action="store_true", help="with --out: also write animation.gif")
     s.set_defaults(func=_swim)
 
     p = subparsers.add_parser("plan", help="plan which feathers to shed, and when, to reach a goal")
     _common(p)
-    p.add_argument("--goal", help="goal point X,Y,Z [m]")
-    p.add_argument("--heading", type=float, help="goal heading [deg] in the horizontal plane (from +x)")
-    p.add_argument("--max-detach", type=int, default=2, help="at most K detachments (default 2)")
-    p.add_argument("--times", type=int, default=4, help="candidate detachment times (default 4)")
-    p.add_argument("--min-gain", type=float, default=0.05,
+    p.add_argument("--goal", type=nonempty_str, help="goal point X,Y,Z [m]")
+    p.add_argument("--heading", type=finite_float, help="goal heading [deg] in the horizontal plane (from +x)")
+    p.add_argument("--max-detach", type=nonnegative_int, default=2, help="at most K detachments (default 2)")
+    p.add_argument("--times", type=int_at_least(1, 1000, "candidate times beyond a thousand resolve nothing a "
+                                                         "0.01 s step can"), default=4, help="candidate detachment times (default 4)")
+    p.add_argument("--min-gain", type=quantity("min_gain"), default=0.05,
                    help="shed only when a detachment cuts the miss by at least this fraction of it "
                         "(default 0.05: shedding is irreversible)")
     p.set_defaults(func=_plan)

@@ -1,0 +1,235 @@
+"""Every option of every subcommand, given a bad value, is refused: exit 2, the option named on
+stderr, no traceback, nothing written (issue 15).
+
+The cases are generated from the argparse parsers (``featherstar.cli.build_parser``): every
+option and positional of every subcommand is found by walking the subparsers, so a new option is
+covered without editing this file. What is bad for an option follows from its type
+(``featherstar.cli_types``): numbers get negative, zero, NaN, inf, 1e308, 1e12 and a word; names
+an empty string; input files a missing path and a folder; outputs a folder, a path under a file
+and an empty string; choices an unknown one. A value class an option legitimately accepts is
+left out by the documented rules in ``_legit`` (e.g. a hold of 0 s lies inside its range), not by
+skipping failures. An option without a checked type fails ``test_every_option_has_a_checked_type``
+unless it is in UNCHECKED with a reason.
+
+Runs in-process (``featherstar.cli.main`` with one parser built once) with a per-case alarm.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import io
+import math
+import os
+import signal
+from pathlib import Path
+
+import pytest
+
+from featherstar import cli, cli_types
+
+#: A valid command line of each subcommand (positionals first); {D} is the case's data folder.
+BASELINES: dict[tuple[str, ...], list[str]] = {
+    ("feather", "thrust"): ["--width-mm", "40", "--length-mm", "120", "--rise", "0.1", "--fall", "0.5", "--hold", "0"],
+    ("feather", "modes"): ["--width-mm", "40", "--length-mm", "120"],
+    ("feather", "sag"): ["--width-mm", "40", "--length-mm", "120"],
+    ("feather", "animate"): ["--width-mm", "40", "--length-mm", "120", "--rise", "0.1", "--fall", "0.5", "--hold", "0",
+                             "--out", "a.gif"],
+    ("robot", "analyze"): [],
+    ("robot", "detach"): ["--objective", "controllability"],
+    ("robot", "show"): [],
+    ("swim",): [],
+    ("warmup",): [],
+    ("plan",): ["--goal", "0.5,0.5,0"],
+    ("sweep",): ["--grid", "paper"],
+    ("optimize",): [],
+    ("device", "info"): ["--port", "sim://"],
+    ("device", "run"): ["--port", "sim://", "--rise", "0.1", "--fall", "0.5", "--hold", "0"],
+    ("device", "detach"): ["1:3", "--port", "sim://"],
+    ("device", "refit"): ["1:3", "--port", "sim://"],
+    ("device", "mission"): ["--port", "sim://", "--events", "{D}/events.toml"],
+    ("console",): ["--port", "sim://"],
+    ("rig", "measure"): ["--port", "sim://?rig=1", "--rise", "0.1", "--fall", "0.5", "--hold", "0", "--out", "rig"],
+    ("rig", "plot"): ["{D}/rig.nc", "--out", "c.png"],
+    ("track", "swim"): ["{D}/video.mp4", "--out", "t", "--scale", "1000"],
+    ("track", "feather"): ["{D}/video.mp4", "--root", "1,1", "--out", "t", "--scale", "1000"],
+    ("compare", "swim"): ["--track", "{D}/a.nc", "--sim", "{D}/a.nc"],
+    ("compare", "feather"): ["--track", "{D}/a.nc", "--sim", "{D}/a.nc"],
+    ("reproduce",): [],
+}
+
+#: Options whose plain-string value is not checked by a type, with the reason.
+UNCHECKED = {
+    ("device", "mission", "--layers-on"): "'' is documented: no layer flaps from t = 0",
+}
+
+#: Bad values by class (integers get the integer spelling of 1e12).
+NUMBER_CLASSES = {"negative": "-1", "zero": "0", "nan": "nan", "inf": "inf", "1e308": "1e308", "1e12": "1e12",
+                  "word": "abc", "empty": ""}
+FLAG_ACTIONS = (argparse._StoreTrueAction, argparse._StoreFalseAction, argparse._CountAction,
+                argparse._HelpAction, argparse._VersionAction, argparse._StoreConstAction)
+#: Seconds a case may take before it counts as started work (the value was accepted).
+CASE_ALARM_S = 10
+
+
+def _commands(parser: argparse.ArgumentParser, path: tuple[str, ...] = ()):
+    subs = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+    if not subs:
+        yield path, parser
+        return
+    for name, sub in subs[0].choices.items():
+        yield from _commands(sub, path + (name,))
+
+
+def _options(parser: argparse.ArgumentParser):
+    for a in parser._actions:
+        if isinstance(a, FLAG_ACTIONS) or isinstance(a, argparse._SubParsersAction):
+            continue
+        yield a
+
+
+def _name(action: argparse.Action) -> str:
+    return action.option_strings[-1] if action.option_strings else action.dest
+
+
+PARSER = cli.build_parser()
+COMMANDS = dict(_commands(PARSER))
+
+
+def _legit(action: argparse.Action, cls: str) -> bool:
+    """Whether value class ``cls`` is one the option accepts by its documented meaning."""
+    t = action.type
+    value = NUMBER_CLASSES[cls]
+    if cls in ("nan", "inf", "word", "empty"):
+        return False
+    v = float(value)
+    if hasattr(t, "bounds"):  # a range (design.ranges) or int_at_least: inside it is legitimate
+        low, high, integer, low_open = t.bounds
+        return (low < v if low_open else low <= v) and v <= high
+    if t is cli_types.finite_float:  # any finite number means something (an angle, an offset, a host time)
+        return True
+    if t is cli_types.positive_float:  # > 0 without a physical ceiling (a scale in px/m, a tolerance)
+        return v > 0
+    if t is cli_types.nonnegative_float:
+        return v >= 0
+    raise AssertionError(f"{_name(action)}: no rule for type {t!r}")
+
+
+def _cases():
+    for path, parser in COMMANDS.items():
+        for action in _options(parser):
+            name = _name(action)
+            t = action.type
+            if action.choices is not None:
+                yield pytest.param(path, action, "bogus-choice", id=f"{' '.join(path)} {name} bogus")
+                continue
+            if hasattr(t, "bounds") or t in (cli_types.finite_float, cli_types.positive_float,
+                                             cli_types.nonnegative_float):
+                for cls in NUMBER_CLASSES:
+                    if not _legit(action, cls):
+                        yield pytest.param(path, action, cls, id=f"{' '.join(path)} {name} {cls}")
+            elif t is cli_types.nonempty_str:
+                yield pytest.param(path, action, "empty", id=f"{' '.join(path)} {name} empty")
+            elif t in (cli_types.input_file, cli_types.input_path):
+                for cls in ("missing", "empty") + (("folder",) if t is cli_types.input_file else ()):
+                    yield pytest.param(path, action, cls, id=f"{' '.join(path)} {name} {cls}")
+            elif t is cli_types.output_dir:
+                for cls in ("a-file", "under-a-file", "empty"):
+                    yield pytest.param(path, action, cls, id=f"{' '.join(path)} {name} {cls}")
+            elif getattr(t, "__name__", "") == "output file":
+                for cls in ("folder", "under-a-file", "empty"):
+                    yield pytest.param(path, action, cls, id=f"{' '.join(path)} {name} {cls}")
+
+
+def _value(action: argparse.Action, cls: str, data: Path) -> str:
+    if cls == "bogus-choice":
+        return "bogus"
+    if cls in NUMBER_CLASSES:
+        v = NUMBER_CLASSES[cls]
+        integer = getattr(action.type, "bounds", (0, 0, False, False))[2]
+        return "1000000000000" if (cls == "1e12" and integer) else v
+    return {"missing": str(data / "no-such-file"), "folder": str(data), "a-file": str(data / "a.nc"),
+            "under-a-file": str(data / "a.nc" / "x"), "empty": ""}[cls]
+
+
+def _argv(path, action, value, data: Path) -> list[str]:
+    base = [a.replace("{D}", str(data)) for a in BASELINES[path]]
+    parser = COMMANDS[path]
+    if not action.option_strings:  # a positional: replace its baseline value
+        positionals = [a for a in parser._actions if not a.option_strings and not isinstance(a, FLAG_ACTIONS)
+                       and not isinstance(a, argparse._SubParsersAction)]
+        return list(path) + [value if p is action else base[i] for i, p in enumerate(positionals)] + \
+            base[len(positionals):]
+    out, i = [], 0
+    while i < len(base):  # drop the baseline's own value of the option under test
+        if base[i] in action.option_strings:
+            i += 2
+            continue
+        out.append(base[i])
+        i += 1
+    return list(path) + out + [f"{action.option_strings[-1]}={value}"]
+
+
+@pytest.fixture(scope="module")
+def data(tmp_path_factory) -> Path:
+    d = tmp_path_factory.mktemp("fuzz-data")
+    (d / "events.toml").write_text("[[event]]\ntime_s = 1.0\ndetach = [1, 3]\n")
+    for name in ("rig.nc", "a.nc", "video.mp4"):
+        (d / name).write_bytes(b"not really\n")
+    return d
+
+
+def test_every_command_has_a_baseline():
+    assert set(COMMANDS) <= set(BASELINES), f"add a valid command line to BASELINES for {set(COMMANDS) - set(BASELINES)}"
+
+
+def test_every_option_has_a_checked_type():
+    unchecked = []
+    for path, parser in COMMANDS.items():
+        for action in _options(parser):
+            if action.choices is not None or (path + (_name(action),)) in UNCHECKED:
+                continue
+            t = action.type
+            if t is None or t in (float, int, str):
+                unchecked.append(f"{' '.join(path)} {_name(action)}")
+    assert not unchecked, "give these options a featherstar.cli_types type: " + ", ".join(unchecked)
+
+
+class _Alarm(Exception):
+    pass
+
+
+@pytest.mark.parametrize(("path", "action", "cls"), list(_cases()))
+def test_bad_value_is_refused(path, action, cls, data, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(cli, "build_parser", lambda: PARSER)
+    value = _value(action, cls, data)
+    argv = _argv(path, action, value, data)
+    before = sorted(p for p in tmp_path.rglob("*"))
+    data_before = sorted((p, p.stat().st_size) for p in data.rglob("*"))
+    err = io.StringIO()
+
+    def ring(signum, frame):
+        raise _Alarm
+
+    old = signal.signal(signal.SIGALRM, ring)
+    signal.alarm(CASE_ALARM_S)
+    try:
+        with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+            try:
+                code = cli.main(argv)
+            except SystemExit as exc:
+                code = exc.code
+    except _Alarm:
+        code = "still running after the alarm (value accepted?)"
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, old)
+    text = err.getvalue()
+    assert code == 2, f"{argv}: exit {code!r}; stderr: {text[-500:]}"
+    assert "Traceback" not in text
+    name = _name(action)
+    assert name in text or action.dest in text or (action.metavar and str(action.metavar) in text), \
+        f"{argv}: the option is not named: {text[-300:]}"
+    assert sorted(p for p in tmp_path.rglob("*")) == before, f"{argv}: wrote files"
+    assert sorted((p, p.stat().st_size) for p in data.rglob("*")) == data_before
