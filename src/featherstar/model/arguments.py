@@ -11,7 +11,9 @@ if TYPE_CHECKING:
 
 def add_model_file_argument(parser: argparse.ArgumentParser) -> None:
     """Add ``--model-file FILE`` (a TOML model file, featherstar.model) to ``parser``."""
-    parser.add_argument("--model-file", metavar="FILE", default=None,
+    from featherstar.cli_types import input_file
+
+    parser.add_argument("--model-file", type=input_file, metavar="FILE", default=None,
                         help="TOML model file overriding physical parameters (modulus, drag, added mass, "
                              "damping, body); see docs/calibrate.md")
 
