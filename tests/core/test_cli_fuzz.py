@@ -56,6 +56,9 @@ BASELINES: dict[tuple[str, ...], list[str]] = {
     ("compare", "swim"): ["--track", "{D}/a.nc", "--sim", "{D}/a.nc"],
     ("compare", "feather"): ["--track", "{D}/a.nc", "--sim", "{D}/a.nc"],
     ("reproduce",): [],
+    ("calibrate", "feather"): ["--data", "{D}/a.nc", "--out", "cal", "--fit", "modulus_gpa"],
+    ("calibrate", "findings"): [],
+    ("compare", "thrust"): ["--data", "{D}/a.nc", "--out", "cmp"],
 }
 
 #: Options whose plain-string value is not checked by a type, with the reason.

@@ -15,6 +15,7 @@ import argparse
 import logging
 from pathlib import Path
 
+from featherstar.cli_types import input_file, nonempty_str, output_dir, quantity
 from featherstar.model.arguments import add_model_file_argument, model_from_args
 
 log = logging.getLogger(__name__)
@@ -128,11 +129,11 @@ def _calibrate_findings(args) -> int:
 
 
 def _data_flags(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--data", nargs="+", required=True, metavar="FILE",
+    p.add_argument("--data", nargs="+", type=input_file, required=True, metavar="FILE",
                    help="rig netCDF (featherstar rig measure) or CSV of mean thrust per design "
                         "(width_mm,length_mm,rise_s,fall_s,hold_s,thrust_N,thrust_std_N,repeats)")
-    p.add_argument("--out", required=True, metavar="DIR", help="output folder")
-    p.add_argument("--cycles", type=int, default=10,
+    p.add_argument("--out", type=output_dir, required=True, metavar="DIR", help="output folder")
+    p.add_argument("--cycles", type=quantity("cycles"), default=10,
                    help="stroke periods per simulation (default 10, as the source and the rig twin)")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.add_argument("--no-figures", action="store_true", help="write no figures")
@@ -145,14 +146,15 @@ def register(subparsers) -> None:
     sub = cal.add_subparsers(dest="calibrate_command", metavar="SUBCOMMAND", required=True)
     p = sub.add_parser("feather", help="fit modulus, drag scale, added mass, damping to thrust measurements")
     _data_flags(p)
-    p.add_argument("--fit", required=True, metavar="NAMES",
+    p.add_argument("--fit", type=nonempty_str, required=True, metavar="NAMES",
                    help="comma-separated: modulus_gpa, drag_scale, added_mass_coefficient, damping_time_s")
-    p.add_argument("--start", metavar="V1,V2,...", help="start values instead of the coarse scan (edge units)")
+    p.add_argument("--start", type=nonempty_str, metavar="V1,V2,...", help="start values instead of the coarse scan (edge units)")
     p.add_argument("--no-scan", action="store_true", help="start from the defaults without the coarse scan")
     p.set_defaults(func=_calibrate_feather)
     p = sub.add_parser("findings", help="where in plausible parameter ranges do the source's findings hold?")
-    p.add_argument("--out", default="findings", metavar="DIR", help="output folder (default ./findings)")
-    p.add_argument("--cycles", type=int, default=10, help="stroke periods per simulation (default 10)")
+    p.add_argument("--out", type=output_dir, default="findings", metavar="DIR",
+                   help="output folder (default ./findings)")
+    p.add_argument("--cycles", type=quantity("cycles"), default=10, help="stroke periods per simulation (default 10)")
     p.add_argument("--quick", action="store_true", help="a coarse search (for the report's quick mode)")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.set_defaults(func=_calibrate_findings)
