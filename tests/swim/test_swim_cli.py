@@ -128,7 +128,7 @@ def test_swim_section_quick(tmp_path):
     spread = s.data["rod"]["spread"]["servo on, seeded"]
     assert len(spread["draws"]) == 2
     assert all(v["std_m_s"] > 0 for k, v in spread.items() if k != "draws")
-    assert sum(k.startswith("(e) [0.0, 0.0, 1.0] from") for k in ring) == 2
+    assert sum(k.startswith("(e) [0.0, 0.0, 1.0] from") for k in ring) == 4     # 2 starts x 2 readings
     # the findings table: every row says holds or not, and a reason where not
     rows = s.data["findings"]
     assert len(rows) >= 8 and all((r["reason"] is None) == r["holds"] for r in rows)

@@ -24,6 +24,10 @@ from featherstar.robot.configuration import Configuration
 from featherstar.robot.layout import Robot
 from featherstar.robot.wrench import layer_matrix_from_vectors
 
+#: The source's Figure 9 (e)-(h) weight sets [k_T, k_roll, k_pitch] (its caption; the labels are
+#: garbled there, the order of k is its option-2 sentence's). Its starting configurations are not given.
+SOURCE_FIG9_WEIGHTS = {"(e)": (0.0, 0.0, 1.0), "(f)": (0.0, 0.1, -1.0), "(g)": (0.0, -0.1, 1.0), "(h)": (0.0, 1.0, 0.0)}
+
 
 def parse_weights(text) -> tuple[float, float, float]:
     """``"1,-1,-1"`` (or a sequence) -> (k_T, k_roll, k_pitch); refuses anything but three numbers."""

@@ -7,34 +7,48 @@ from pathlib import Path
 import numpy as np
 
 from featherstar.report.section import Section
-from featherstar.swim.experiments import (CONTROLLERS, FEATHERS, ROD_TANK, controller3, options_experiment,
-                                          ring_experiment, rod_experiment)
-from featherstar.swim.plots import plot_bars, plot_paths, plot_speed
+from featherstar.swim.experiments import (CONTROLLERS, FEATHERS, FIG9_STARTS, ROD_TANK, SPREAD_RUNS, UNCERTAIN,
+                                          controller3, options_experiment, ring_experiment, rod_experiment,
+                                          rod_spread)
+from featherstar.swim.plots import plot_3d, plot_bars, plot_paths, plot_speed
 from featherstar.swim.simulate import summary
 
 
 SERIES = {"exact root": (False, "quasi-steady"), "servo on": (True, "quasi-steady"),
           "flapping drag": (False, "flapping")}
+#: Seeded series (servo on, what the model is unsure of varied): name -> feather drag model.
+SPREAD_SERIES = {"servo on, seeded": "quasi-steady", "flapping drag, servo on, seeded": "flapping"}
 
 
 def _rod(out_dir: Path, quick: bool) -> tuple[str, dict]:
     duration = 30.0 if quick else 60.0
     res = {name: rod_experiment(servo, duration, drag) for name, (servo, drag) in SERIES.items()}
+    runs = 2 if quick else SPREAD_RUNS        # quick (tests): two seeded runs show the machinery
+    spread = {name: rod_spread(duration, drag, runs=runs) for name, drag in SPREAD_SERIES.items()}
     ctrls = list(CONTROLLERS) + ["controller 3"]
     labels = [f"{f.split()[0]}\n{c}" for f in FEATHERS for c in ctrls]
-    bars = {name: [1e3 * r[(f, c)]["speed_m_s"] for f in FEATHERS for c in ctrls] for name, r in res.items()}
-    plot_bars(labels, bars, out_dir / "swim_rod_speeds.png", "rod: mean downward speed")
-    lines = ["| feather | controller [rise, fall, hold] s | thrust/feather [mN], exact / servo | "
-             + " | ".join(f"speed, {n} [mm/s]" for n in SERIES) + " |", "|---|---|---|" + "---|" * len(SERIES)]
+    bars = {name: [1e3 * r[(f, c)]["mean_m_s"] for f in FEATHERS for c in ctrls] for name, r in spread.items()}
+    errs = {name: [1e3 * r[(f, c)]["std_m_s"] for f in FEATHERS for c in ctrls] for name, r in spread.items()}
+    plot_bars(labels, bars, out_dir / "swim_rod_speeds.png",
+              f"single ring on the rod: mean downward speed, mean and std of {runs} seeded runs", errs)
+    lines = ["| feather | controller [rise, fall, hold] s | thrust/feather [mN] (remaining drift), exact / servo | "
+             + " | ".join(f"speed, {n} [mm/s]" for n in SERIES) + " | "
+             + " | ".join(f"{n} [mm/s]" for n in SPREAD_SERIES) + " |",
+             "|---|---|---|" + "---|" * (len(SERIES) + len(SPREAD_SERIES))]
     for f in FEATHERS:
         for c in ctrls:
             a, b = res["exact root"][(f, c)], res["servo on"][(f, c)]
-            lines.append(f"| {f} | {c} {a['controller']} | {1e3 * a['feather_thrust_N']:.2f} / "
-                         f"{1e3 * b['feather_thrust_N']:.2f} | "
-                         + " | ".join(f"{1e3 * res[n][(f, c)]['speed_m_s']:.1f}" for n in SERIES) + " |")
+            lines.append(f"| {f} | {c} {a['controller']} | {1e3 * a['feather_thrust_N']:.2f} "
+                         f"({100 * a['remaining_drift']:.2f} %) / {1e3 * b['feather_thrust_N']:.2f} "
+                         f"({100 * b['remaining_drift']:.2f} %) | "
+                         + " | ".join(f"{1e3 * res[n][(f, c)]['speed_m_s']:.1f}" for n in SERIES) + " | "
+                         + " | ".join(f"{1e3 * spread[n][(f, c)]['mean_m_s']:.1f} +- "
+                                      f"{1e3 * spread[n][(f, c)]['std_m_s']:.1f}" for n in SPREAD_SERIES) + " |")
     o, bkey = list(FEATHERS)
     findings = {}
-    for name, r in res.items():
+    means = {n: {k: {"speed_m_s": v["mean_m_s"], "feather_thrust_N": res["servo on"][k]["feather_thrust_N"]}
+                 for k, v in r.items() if k != "draws"} for n, r in spread.items()}
+    for name, r in list(res.items()) + list(means.items()):
         findings[name] = {
             "opt_over_base_c1": r[(o, "controller 1")]["speed_m_s"] / r[(bkey, "controller 1")]["speed_m_s"] - 1,
             "opt_over_base_c2": r[(o, "controller 2")]["speed_m_s"] / r[(bkey, "controller 2")]["speed_m_s"] - 1,
@@ -43,16 +57,20 @@ def _rod(out_dir: Path, quick: bool) -> tuple[str, dict]:
             "c3_thrust_vs_c1": r[(o, "controller 3")]["feather_thrust_N"] / r[(o, "controller 1")]["feather_thrust_N"],
             "c2_thrust_vs_c1": r[(o, "controller 2")]["feather_thrust_N"] / r[(o, "controller 1")]["feather_thrust_N"],
         }
-    rows = ["| finding (source) | " + " | ".join(SERIES) + " |", "|---|" + "---|" * len(SERIES)]
+    cols = list(SERIES) + list(SPREAD_SERIES)
+    rows = ["| finding (source) | " + " | ".join(cols) + " |", "|---|" + "---|" * len(cols)]
     for key, text in (("opt_over_base_c1", "optimised vs baseline, controller 1 (> +60 %)"),
                       ("opt_over_base_c2", "optimised vs baseline, controller 2 (> +60 %)"),
                       ("c2_vs_c1", "controller 2 vs 1, optimised (about -10 %)"),
                       ("c3_vs_c1", "controller 3 vs 1, optimised (almost no thrust)")):
-        rows.append(f"| {text} | " + " | ".join(f"{100 * findings[n][key]:+.0f} %" for n in SERIES) + " |")
+        rows.append(f"| {text} | " + " | ".join(f"{100 * findings[n][key]:+.0f} %" for n in cols) + " |")
     text = "\n".join(lines) + "\n\n" + "\n".join(rows)
     data = {"speeds_m_s": {f"{n} | {f} | {c}": v["speed_m_s"] for n in res for (f, c), v in res[n].items()},
+            "spread": {n: {("draws" if k == "draws" else f"{k[0]} | {k[1]}"): v for k, v in r.items()}
+                       for n, r in spread.items()},
             "findings": findings, "controller3": list(controller3(False)), "tank_m": list(ROD_TANK),
-            "duration_s": duration}
+            "duration_s": duration, "spread_runs": runs, "remaining_drift": {f"{n} | {f} | {c}": v["remaining_drift"]
+                                                        for n in res for (f, c), v in res[n].items()}}
     return text, data
 
 
@@ -64,33 +82,61 @@ def axis_turn_deg(ds, since_s: float = 0.0) -> float:
     return float(np.degrees(np.arccos(np.clip(a[-1] @ a[k], -1.0, 1.0))))
 
 
-def _ring(out_dir: Path, quick: bool) -> tuple[str, dict]:
-    fixed, detach = ring_experiment(15.0 if quick else 25.0)
-    plot_paths(fixed, out_dir / "swim_fig9_fixed.png", "single ring, fixed configurations")
-    plot_paths(detach, out_dir / "swim_fig9_detach.png", "single ring, detachment runs (x: event)")
-    plot_speed(detach, out_dir / "swim_fig9_speed.png", "single ring, detachment runs")
-    lines = ["| run | heading change [deg] | thrust-axis turn [deg] (after the event) | lateral offset y [m] "
-             "| vertical offset z [m] | mean speed [mm/s] |", "|---|---|---|---|---|---|"]
-    data = {}
-    for name, ds in list(fixed.items()) + list(detach.items()):
+def _fmt(v, unit: str = "") -> str:
+    return "undefined" if v is None else f"{v:.1f}{unit}"
+
+
+def _ring_rows(runs: dict, lines: list[str], data: dict) -> None:
+    for name, ds in runs.items():
         s = summary(ds)
         p = s["final_position_m"]
         t_ev = float(ds["event_time"].values[0]) if ds.sizes["event"] else 0.0
         turn = axis_turn_deg(ds)
         after = axis_turn_deg(ds, t_ev) if ds.sizes["event"] else None
-        lines.append(f"| {name} | {s['heading_change_deg']:.1f} | {turn:.1f}"
+        k = int(np.searchsorted(ds["time"].values, t_ev))
+        before = summary(ds.isel(time=slice(0, max(k, 2)))) if ds.sizes["event"] else None
+        lines.append(f"| {name} | {_fmt(s['heading_change_deg'])} | {_fmt(s['vertical_turn_deg'])} | "
+                     f"{s['total_turn_deg']:.1f} | {s['yaw_turn_deg']:.1f} | {turn:.1f}"
                      + (f" ({after:.1f})" if after is not None else "") + f" | {p[1]:.2f} | {p[2]:.2f} | "
                      f"{1e3 * s['mean_speed_m_s']:.1f} |")
-        data[name] = {k: s[k] for k in ("heading_change_deg", "final_position_m", "mean_speed_m_s")}
+        data[name] = {k: s[k] for k in ("heading_change_deg", "heading_undefined_reason", "vertical_turn_deg",
+                                        "total_turn_deg", "yaw_turn_deg", "final_position_m", "mean_speed_m_s")}
         data[name]["axis_turn_deg"] = turn
         if after is not None:
             data[name]["axis_turn_after_event_deg"] = after
-    return "\n".join(lines), data
+            data[name]["total_turn_before_event_deg"] = before["total_turn_deg"]
+            data[name]["total_turn_after_event_deg"] = s["total_turn_deg"] - before["total_turn_deg"]
+
+
+RING_HEADER = ["| run | heading change [deg] | vertical turn [deg] | total 3-D turn [deg] | yaw [deg] "
+               "| thrust-axis turn [deg] (after the event) | lateral offset y [m] | vertical offset z [m] "
+               "| mean speed [mm/s] |", "|---|---|---|---|---|---|---|---|---|"]
+
+
+def _ring(out_dir: Path, quick: bool) -> tuple[str, dict]:
+    duration = 15.0 if quick else 25.0
+    fixed, detach = ring_experiment(duration)
+    _, detach_signed = ring_experiment(duration, signed=True)
+    detach_signed = {k + " (signed)": v for k, v in detach_signed.items()}
+    plot_paths(fixed, out_dir / "swim_fig9_fixed.png", "single ring, fixed configurations")
+    plot_paths(detach, out_dir / "swim_fig9_detach.png", "single ring, eq. 8 detachments mid-run (x: event)")
+    plot_paths(detach_signed, out_dir / "swim_fig9_detach_signed.png",
+               "single ring, eq. 8 (signed reading) detachments mid-run")
+    plot_speed(detach, out_dir / "swim_fig9_speed.png", "single ring, detachment runs")
+    plot_3d(fixed, out_dir / "swim_fig9_fixed_3d.png", "single ring, fixed configurations")
+    plot_3d(detach, out_dir / "swim_fig9_detach_3d.png", "single ring, eq. 8 detachments")
+    lines, data = list(RING_HEADER), {}
+    _ring_rows(fixed, lines, data)
+    _ring_rows(detach, lines, data)
+    lines_s = list(RING_HEADER)
+    _ring_rows(detach_signed, lines_s, data)
+    return "\n".join(lines) + "\n\nThe same with eq. 8's signed reading:\n\n" + "\n".join(lines_s), data
 
 
 def _options(out_dir: Path, quick: bool) -> tuple[str, dict]:
     res = options_experiment(duration=15.0 if quick else 25.0)
     plot_paths(res["runs"], out_dir / "swim_fig10_options.png", "two layers from a horizontal start")
+    plot_3d(res["runs"], out_dir / "swim_fig10_options_3d.png", "two layers from a horizontal start")
     plot_speed(res["runs"], out_dir / "swim_fig10_speed.png", "two layers: speed")
     preset = options_experiment(duration=15.0 if quick else 25.0, trim=None)
     lines = ["| run | T_tot [mN] | speed at 2 s [mm/s] | mean speed [mm/s] | displacement [m] | heading change [deg] "
@@ -101,12 +147,80 @@ def _options(out_dir: Path, quick: bool) -> tuple[str, dict]:
         s["axis_turn_deg"] = axis_turn_deg(res["runs"][name])
         lines.append(f"| {name} | {tt:.0f} | {1e3 * s['speed_at_2s_m_s']:.1f} | {1e3 * s['mean_speed_m_s']:.1f} | "
                      f"{s['displacement_m']:.2f} | "
-                     f"{s['heading_change_deg']:.1f} | {s['axis_turn_deg']:.1f} |")
+                     f"{_fmt(s['heading_change_deg'])} | {s['axis_turn_deg']:.1f} |")
     data = {"option1": res["option1"], "option2": res["option2"], "speed_gain": res["speed_gain"],
             "early_speed_gain": res["early_speed_gain"],
             "displacement_gain": res["displacement_gain"], "speed_gain_preset_trim": preset["speed_gain"],
             "summary": res["summary"]}
     return "\n".join(lines), data
+
+
+def _servo_reach_deg() -> float:
+    """Largest root angle [deg] of the 120 x 40 mm feather with controller 1 through the servo model."""
+    from featherstar.feather import FeatherParams, simulate
+    from featherstar.stroke import ServoModel, Stroke
+
+    ds = simulate(FeatherParams(width=0.040, length=0.120), Stroke.from_deg(*CONTROLLERS["controller 1"]),
+                  cycles=3, servo=ServoModel())
+    return float(np.degrees(ds["root_angle"].values.max()))
+
+
+def _findings(d_rod: dict, d_ring: dict, d_opt: dict, reach_deg: float) -> tuple[str, list[dict]]:
+    """The source's findings, one row each: (markdown table, rows). Criteria are stated in the row."""
+    f = d_rod["findings"]["servo on, seeded"]
+    speeds = [1e3 * v["mean_m_s"] for k, v in d_rod["spread"]["servo on, seeded"].items() if k != "draws"]
+    fixed_turn = {c: d_ring[c]["total_turn_deg"] for c in ("111111", "011011", "110011", "010101")}
+    eq8 = {k: v for k, v in d_ring.items() if k.startswith("(") and "(signed)" not in k}
+    turned = [k for k, v in eq8.items() if v.get("total_turn_after_event_deg", 0.0) > 2 * max(
+        v.get("total_turn_before_event_deg", 0.0), 1.0)]
+    q = "quadratic drag makes speed grow as the square root of thrust, which compresses thrust differences"
+    rows = [
+        ("optimised 120 x 40 beats the 192 x 25 baseline by > 60 % in speed, controllers 1 and 2", "Fig. 8, rod",
+         f"{100 * f['opt_over_base_c1']:+.0f} % (c1), {100 * f['opt_over_base_c2']:+.0f} % (c2), seeded means, "
+         "servo on",
+         f["opt_over_base_c1"] > 0.6 and f["opt_over_base_c2"] > 0.6,
+         "the feather simulator's thrust ratio is smaller than the source's, and " + q),
+        ("controller 2 about 10 % slower than controller 1", "Fig. 8, rod",
+         f"{100 * f['c2_vs_c1']:+.0f} % (holds if -20 % to 0 %)", -0.2 <= f["c2_vs_c1"] <= 0.0,
+         f"controller 2's thrust per feather is {100 * f['c2_thrust_vs_c1']:.0f} % of controller 1's in the "
+         "feather simulator (the long hold and slow return give less impulse per period)"),
+        ("controller 3 gives almost no thrust", "Fig. 8, rod",
+         f"thrust {100 * f['c3_thrust_vs_c1']:.0f} % of controller 1's (holds if < 25 %)", f["c3_thrust_vs_c1"] < 0.25,
+         "controller 3 is our choice (the grid's weakest); the source does not give it"),
+        ("with controller 1 the servo does not reach the commanded 40 deg", "Fig. 8 / part C",
+         f"largest root angle {reach_deg:.1f} deg through the servo model", reach_deg < 39.5,
+         "the servo model's no-load speed (0.17 s / 60 deg) covers 40 deg in the 0.1 s rise"),
+        ("speeds 5-20 mm/s", "Fig. 8-10", f"{min(speeds):.1f}-{max(speeds):.1f} mm/s on the rod (seeded means)",
+         min(speeds) >= 5.0 and max(speeds) <= 20.0,
+         "body and feather drag are estimates; the flapping cross term (column 'flapping drag') brings speeds "
+         "into the range but changes the ranking of controllers"),
+        ("symmetric rings, or thrust through the centre, swim straight", "Fig. 9",
+         f"total 3-D turn 111111 {fixed_turn['111111']:.1f} deg, 011011 {fixed_turn['011011']:.1f} deg "
+         "(holds if each < 10 deg)", fixed_turn["111111"] < 10 and fixed_turn["011011"] < 10,
+         "011011 is 0.4 g heavy after shedding two lighter-than-water feathers and pitches slowly as it sinks"),
+        ("asymmetric rings swim in arcs", "Fig. 9",
+         f"total 3-D turn 110011 {fixed_turn['110011']:.0f} deg, 010101 {fixed_turn['010101']:.0f} deg "
+         "(holds if each > 30 deg)",
+         fixed_turn["110011"] > 30 and fixed_turn["010101"] > 30,
+         "much of the turning is vertical: the side that lost a feather is heavy and rolls down"),
+        ("detaching mid-run (eq. 8's pick) changes the heading with the same controller", "Fig. 9 (e)-(h)",
+         f"{len(turned)} of {len(eq8)} eq. 8 runs (magnitude reading) turn after the event more than twice as "
+         "much as before (holds if all)",
+         len(turned) == len(eq8),
+         "a pick that sheds nothing (already optimal) or keeps the ring balanced does not turn"),
+        ("option 2 (eq. 8 [1, -1, -1]) over 60 % faster than option 1 (eq. 9)", "Fig. 10",
+         f"{100 * d_opt['speed_gain']:+.0f} % mean speed", d_opt["speed_gain"] > 0.6,
+         "each feather brings its own face-on drag with its thrust, so steady speed hardly depends on how many push"),
+        ("option 1 accelerates less", "Fig. 10", f"option 2 {100 * d_opt['early_speed_gain']:+.0f} % at 2 s",
+         d_opt["early_speed_gain"] > 0.0, "option 1 keeps more feathers' added mass for its thrust"),
+    ]
+    out, lines = [], ["| finding (source) | section | our result (corrected set-up) | holds | physical reason if not |",
+                      "|---|---|---|---|---|"]
+    for text, sec, ours, holds, why in rows:
+        holds = bool(holds)
+        out.append({"finding": text, "section": sec, "result": ours, "holds": holds, "reason": None if holds else why})
+        lines.append(f"| {text} | {sec} | {ours} | {'holds' if holds else 'does not hold'} | {'' if holds else why} |")
+    return "\n".join(lines), out
 
 
 def reproduce_section(out_dir: Path, quick: bool) -> Section:
@@ -118,18 +232,41 @@ def reproduce_section(out_dir: Path, quick: bool) -> Section:
     lo_speed, hi_speed = 1e3 * min(exact_speeds), 1e3 * max(exact_speeds)
     t_ring, d_ring = _ring(out_dir, quick)
     t_opt, d_opt = _options(out_dir, quick)
+    t_find, d_find = _findings(d_rod, d_ring, d_opt, _servo_reach_deg())
+    draws = d_rod["spread"]["servo on, seeded"]["draws"]
     md = f"""
 6-DOF model (`docs/swim.md`): Fossen-form body with the preset's estimated hydrodynamics, each
 feather's stroke-mean thrust from the feather simulator along its direction, and quasi-steady
 face-on drag and added mass of every attached feather. All numbers are ours; the source's are
 in brackets.
 
-### Rod: optimised vs baseline feathers, controllers 1-3
+### Findings, one by one (corrected set-ups)
 
-Two layers, all twelve feathers, sliding down a rod in a {ROD_TANK[2]:g} m deep tank (our
-choice) until the floor or {d_rod['duration_s']:g} s. Controller 3 is the weakest of the design
-study's twelve controllers for the 120 x 40 mm feather: {d_rod['controller3']} s (the source does
-not give it). ![rod](swim_rod_speeds.png)
+{t_find}
+
+Criteria for "holds" are in the result column where the source's wording is loose. The
+calibration issue's findings search (parameter sets under which a finding holds) is not in the
+tree yet, so none is cited; no default was tuned to match.
+
+### Rod (Figure 8): optimised vs baseline feathers, controllers 1-3
+
+A **single ring**, as the source ran it: a one-layer robot (the paper robot's layer 1) with the
+preset's body values, i.e. trimmed neutrally buoyant with its own six feathers, as the source's
+robot was; not the two-layer robot with layer 2's feathers absent, which would be 1.1 g heavy
+(a quarter of controller 1's thrust on the rod) and pitch when horizontal, an artefact of the
+set-up (`featherstar.swim.experiments`). Sliding down a rod in a
+{ROD_TANK[2]:g} m deep tank (our choice) until the floor or {d_rod['duration_s']:g} s.
+Controller 3 is the weakest of the design study's twelve controllers for the 120 x 40 mm
+feather: {d_rod['controller3']} s (the source does not give it). The bars are the mean and
+standard deviation of {d_rod['spread_runs']} seeded runs with the servo model on, each drawing what the
+model is unsure of (ours; the source's repetitions varied in what the robot could not control):
+servo speed x U{UNCERTAIN['servo_speed_scale']}, feather drag x U{UNCERTAIN['feather_drag_scale']}, body
+drag x U{UNCERTAIN['body_drag_scale']}, start tilt N(0, {UNCERTAIN['start_tilt_deg']:g} deg); draws:
+{", ".join(f"({d['servo_speed_scale']:.2f}, {d['feather_drag_scale']:.2f}, {d['body_drag_scale']:.2f}, "
+           f"{d['start_tilt_deg']:+.1f} deg)" for d in draws)}. The first three speed columns are single
+nominal runs. Thrust per feather is given with its estimated remaining drift after the source's
+10 cycles (`featherstar.feather.periodic`; above 0.5 % the run is flagged not periodic).
+![rod](swim_rod_speeds.png)
 
 {t_rod}
 
@@ -148,9 +285,19 @@ feather being {100 * exact['c2_thrust_vs_c1']:.0f} % of controller 1's in the fe
 model narrows the gap between controllers, as the source's remark on controller 1 (the servo lags
 the commanded 40 deg) suggests.
 
-### Single ring (Figure 9): fixed configurations and detachments
+### Single ring (Figure 9): fixed configurations and eq. 8's detachments
 
-Horizontal start, attitude-neutral trim. ![fixed](swim_fig9_fixed.png) ![detach](swim_fig9_detach.png)
+Horizontal start, attitude-neutral trim, the single ring as on the rod. The detachment runs use
+the source's four weight sets [k_T, k_roll, k_pitch] = [0, 0, 1], [0, 0.1, -1], [0, -0.1, 1],
+[0, 1, 0] (panels (e)-(h)); eq. 8 picks the feathers to shed (its default magnitude reading,
+and below its signed reading) from the full ring and from one asymmetric ring, slot 1 lost
+({", ".join(FIG9_STARTS)}; the source's starts are not given), and the run sheds exactly those
+at 0.4 x the duration. Headings are of the horizontal direction of travel ("undefined" when the
+run never moves horizontally), the vertical turn is the change of the climb angle and the total
+turn the angle swept by the 3-D direction of travel (`docs/swim.md`); yaw is the body's rotation
+about the vertical. ![fixed](swim_fig9_fixed.png) ![detach](swim_fig9_detach.png)
+![detach-signed](swim_fig9_detach_signed.png) ![fixed-3d](swim_fig9_fixed_3d.png)
+![detach-3d](swim_fig9_detach_3d.png)
 
 {t_ring}
 
@@ -159,18 +306,18 @@ in arcs; detaching mid-run changes heading with the same controller.] Reproduced
 111111 goes straight and 011011 (opposite pair removed, thrust through the centre) nearly so
 (its thrust axis turns {d_ring['011011']['axis_turn_deg']:.0f} deg as it sinks: shedding
 polypropylene, lighter than water, leaves it 0.4 g heavy); the asymmetric 110011 and 010101 swim
-loops (110011 turns {d_ring['110011']['heading_change_deg']:.0f} deg about the vertical, 010101
-loops in a vertical plane); shedding mid-run turns a straight robot with the same controller, and
+loops (110011's direction of travel sweeps {d_ring['110011']['total_turn_deg']:.0f} deg in 3-D, 010101's
+{d_ring['010101']['total_turn_deg']:.0f} deg); shedding mid-run turns a straight robot with the same controller, and
 shedding an opposite pair keeps it nearly straight (thrust-axis turns after the event in
 brackets). Not as in the source's top views: much of the turning is in the vertical plane
-(compare the heading, i.e. yaw, and thrust-axis columns): with the neutral trim the side that
+(compare the heading and the vertical-turn columns): with the neutral trim the side that
 lost a feather is heavy (its lift (rho_w - rho_s) V g went with it) and rolls towards the bottom,
 so the gap's thrust torque pitches the robot. The real robot's trim, and so the plane of its
 arcs, is not known.
 
 ### Two layers from a horizontal start: option 1 (eq. 9) vs option 2 (eq. 8, [1, -1, -1])
 
-![options](swim_fig10_options.png)
+![options](swim_fig10_options.png) ![options-3d](swim_fig10_options_3d.png)
 
 {t_opt}
 
@@ -186,4 +333,4 @@ a symmetric robot made 0.36 g heavy by its two shed feathers. The source's gain 
 the real robot the body's drag dominated, or that option 1 lost speed to its turning.
 """
     return Section(title="Swimming: rod, single ring and two-layer experiments", markdown=md,
-                   data={"rod": d_rod, "ring": d_ring, "options": d_opt})
+                   data={"rod": d_rod, "ring": d_ring, "options": d_opt, "findings": d_find})

@@ -1,9 +1,20 @@
 """The source's swimming experiments, as functions returning their runs and numbers.
 
 - :func:`rod_experiment`: optimised 120 x 40 mm feathers against the 192 x 25 mm baseline with
-  controllers 1, 2 and 3, on the two-layer robot sliding down a rod (SPEC part C).
-- :func:`ring_experiment`: single ring, four fixed configurations and four detachment runs
+  controllers 1, 2 and 3, on a single ring sliding down a rod (SPEC parts B, C: the source's
+  Figure 8), one nominal run; :func:`rod_spread` the same over seeded runs that vary what the
+  model is unsure of (``UNCERTAIN``), mean and standard deviation as the source's bars.
+- :func:`ring_experiment`: single ring, four fixed configurations, and the detachments eq. 8
+  picks with the source's four weight sets from a full and from an asymmetric ring, shed mid-run
   (the source's Figure 9).
+
+**The single ring** is ``single_ring(paper_robot(), 1)``: a robot of one layer (the paper
+robot's layer 1) whose body values are the preset's, i.e. trimmed neutrally buoyant with its own
+six feathers, as the source's robot was (SPEC part B). The alternative, the two-layer robot with
+layer 2's feathers absent (``111111,000000``, ``--layers-on 1``), would carry the body trimmed for
+twelve feathers without six of them: 1.1 g heavy for 120 x 40 mm feathers, which on the rod adds
+about a quarter of controller 1's thrust to the downward force, and with its centre of buoyancy
+moved along the axis, so it pitches when horizontal: a set-up artefact, not the source's robot.
 - :func:`options_experiment`: two layers from a horizontal start, option 1 (eq. 9) against
   option 2 (eq. 8 with [1, -1, -1]) (the source's Figure 10).
 
@@ -23,6 +34,7 @@ import numpy as np
 import xarray as xr
 
 from featherstar.detachment import detach_for_controllability, detach_for_thrust
+from featherstar.detachment.eq8 import SOURCE_FIG9_WEIGHTS
 from featherstar.robot.configuration import Configuration
 from featherstar.robot.description import paper_robot, single_ring
 from featherstar.robot.layout import Robot
@@ -36,6 +48,16 @@ CONTROLLERS = {"controller 1": (0.1, 0.5, 0.0), "controller 2": (0.1, 1.0, 1.0)}
 FEATHERS = {"optimised 120x40": (0.040, 0.120), "baseline 192x25": (0.025, 0.192)}
 ROD_TANK = (1.0, 1.0, 1.0)
 NEUTRAL_TRIM = (0.0, 0.0, 0.0)
+#: What the model is unsure of, drawn per seeded rod run (ours; the source does not say what
+#: varied between its five repetitions): uniform factor ranges, and a normal start tilt.
+UNCERTAIN = {
+    "servo_speed_scale": (0.8, 1.2),    # hobby-servo speed tolerance, slowed by the load in water: +-20 %
+    "feather_drag_scale": (0.8, 1.2),   # Hoerner's flat-plate C_n against the source's unpublished CFD: +-20 %
+    "body_drag_scale": (0.7, 1.3),      # the body's C_d = 1 estimate (docs/robot.md): +-30 %
+    "start_tilt_deg": 3.0,              # standard deviation: the body threaded on the rod, a few degrees
+}
+#: Seeded runs per bar (the source: five repetitions).
+SPREAD_RUNS = 5
 #: The design study's controller grid (SPEC part A).
 GRID = list(itertools.product((0.1, 0.5), (0.5, 1.0), (0.0, 0.5, 1.0)))
 
@@ -56,35 +78,91 @@ def controller3(servo: bool = False) -> tuple[float, float, float]:
     return GRID[int(np.argmin(thrusts))]
 
 
-def rod_experiment(servo: bool, duration: float = 60.0, feather_drag: str = "quasi-steady") -> dict:
-    """Mean downward speed [m/s] per feather design and controller on the rod."""
+def ring_configuration(robot: Robot, pattern: str = "111111") -> Configuration:
+    """The single ring (layer 1 of ``robot``, see the module docstring) with slots ``pattern``."""
+    return Configuration.parse(single_ring(robot, 1), pattern)
+
+
+def rod_controllers() -> dict[str, tuple[float, float, float]]:
+    """Controllers 1, 2 and 3 [rise, fall, hold] s."""
     ctrl = dict(CONTROLLERS)
     ctrl["controller 3"] = controller3(False)
-    out = {}
-    for fname, (w, l) in FEATHERS.items():
-        for cname, c in ctrl.items():
-            robot = with_feathers(paper_robot(), w, l, Stroke.from_deg(*c))
-            ds = swim(Configuration.full(robot), SwimOptions(duration=duration, mode="rod", servo=servo,
-                                                             tank=ROD_TANK, feather_drag=feather_drag))
-            s = summary(ds)
-            out[(fname, cname)] = {"speed_m_s": s["mean_downward_speed_m_s"], "feather_thrust_N": s["layer_mean_thrust_N"][0],
-                                   "time_s": s["duration_s"], "stop": s["stop_reason"], "controller": list(c)}
+    return ctrl
+
+
+def _rod_run(w: float, l: float, c, duration: float, **opts) -> dict:
+    robot = with_feathers(paper_robot(), w, l, Stroke.from_deg(*c))
+    ds = swim(ring_configuration(robot), SwimOptions(duration=duration, mode="rod", tank=ROD_TANK, **opts))
+    s = summary(ds)
+    return {"speed_m_s": s["mean_downward_speed_m_s"], "feather_thrust_N": s["layer_mean_thrust_N"][0],
+            "remaining_drift": s["layer_remaining_drift"][0], "time_s": s["duration_s"], "stop": s["stop_reason"],
+            "controller": list(c)}
+
+
+def rod_experiment(servo: bool, duration: float = 60.0, feather_drag: str = "quasi-steady") -> dict:
+    """Mean downward speed [m/s] per feather design and controller, single ring on the rod."""
+    return {(fname, cname): _rod_run(w, l, c, duration, servo=servo, feather_drag=feather_drag)
+            for fname, (w, l) in FEATHERS.items() for cname, c in rod_controllers().items()}
+
+
+def draw_uncertain(rng: np.random.Generator) -> dict:
+    """One draw of ``UNCERTAIN`` (SwimOptions fields)."""
+    out = {k: float(rng.uniform(*v)) for k, v in UNCERTAIN.items() if isinstance(v, tuple)}
+    out["start_tilt_deg"] = float(rng.normal(0.0, UNCERTAIN["start_tilt_deg"]))
     return out
 
 
-def ring_experiment(duration: float = 25.0) -> tuple[dict[str, xr.Dataset], dict[str, xr.Dataset]]:
-    """Single-ring runs: (fixed configurations, detachment runs), each name -> trajectory."""
+def rod_spread(duration: float = 60.0, feather_drag: str = "quasi-steady", runs: int = SPREAD_RUNS,
+               seed: int = 8) -> dict:
+    """Seeded rod runs with the servo model on, each drawing ``UNCERTAIN`` once (the same draw for
+    every feather and controller, as one session of the source's repetitions would share them).
+
+    Returns {(feather, controller): {speeds_m_s, mean_m_s, std_m_s (sample, ddof 1)}, "draws": [...]}.
+    """
+    rng = np.random.default_rng(seed)
+    draws = [draw_uncertain(rng) for _ in range(runs)]
+    out: dict = {"draws": draws}
+    for fname, (w, l) in FEATHERS.items():
+        for cname, c in rod_controllers().items():
+            v = np.array([_rod_run(w, l, c, duration, servo=True, feather_drag=feather_drag, **d)["speed_m_s"]
+                          for d in draws])
+            out[(fname, cname)] = {"speeds_m_s": v.tolist(), "mean_m_s": float(v.mean()),
+                                   "std_m_s": float(v.std(ddof=1)) if runs > 1 else 0.0}
+    return out
+
+
+#: Starts for Figure 9's eq. 8 picks (the source's are not given): the full ring, and one
+#: asymmetric ring (slot 1 lost).
+FIG9_STARTS = ("111111", "011111")
+
+
+def fig9_picks(signed: bool = False) -> list[dict]:
+    """Eq. 8 with the source's four weight sets from each of ``FIG9_STARTS`` on the single ring:
+    [{panel, weights, start, shed (slot numbers), after}]."""
     ring = single_ring(paper_robot(), 1)
+    out = []
+    for start in FIG9_STARTS:
+        for panel, wts in SOURCE_FIG9_WEIGHTS.items():
+            res = detach_for_thrust(Configuration.parse(ring, start), wts, signed=signed)
+            out.append({"panel": panel, "weights": list(wts), "start": start, "shed": [s for _, s in res.shed],
+                        "after": str(res.after), "objective": res.value_after["objective"]})
+    return out
+
+
+def ring_experiment(duration: float = 25.0, signed: bool = False) -> tuple[dict[str, xr.Dataset], dict[str, xr.Dataset]]:
+    """Single-ring runs: (fixed configurations, eq. 8 detachment runs), each name -> trajectory.
+
+    Detachment runs start in the pick's start configuration and shed exactly eq. 8's feathers at
+    0.4 x duration (10 ms apart, in slot order)."""
+    robot = paper_robot()
     opts = SwimOptions(duration=duration, buoyancy_centre=NEUTRAL_TRIM)
-    fixed = {s: swim(Configuration.parse(ring, s), opts) for s in ("111111", "011011", "110011", "010101")}
+    fixed = {s: swim(ring_configuration(robot, s), opts) for s in ("111111", "011011", "110011", "010101")}
     t = duration * 0.4
-    runs = {
-        f"111111, shed 1 at {t:g} s": ("111111", [Event(t, "detach", 1, 1)]),
-        f"111111, shed 1 and 4 at {t:g} s": ("111111", [Event(t, "detach", 1, 1), Event(t + 0.01, "detach", 1, 4)]),
-        f"011111, shed 4 at {t:g} s": ("011111", [Event(t, "detach", 1, 4)]),
-        f"111111, shed 3 and 4 at {t:g} s": ("111111", [Event(t, "detach", 1, 3), Event(t + 0.01, "detach", 1, 4)]),
-    }
-    detach = {k: swim(Configuration.parse(ring, s), opts, ev) for k, (s, ev) in runs.items()}
+    detach = {}
+    for pick in fig9_picks(signed):
+        ev = [Event(t + 0.01 * k, "detach", 1, slot) for k, slot in enumerate(pick["shed"])]
+        name = f"{pick['panel']} {pick['weights']} from {pick['start']}: shed {pick['shed'] or '-'} at {t:g} s"
+        detach[name] = swim(ring_configuration(robot, pick["start"]), opts, ev)
     return fixed, detach
 
 

@@ -82,14 +82,18 @@ def plot_speed(runs: dict[str, xr.Dataset], path: str | Path, title: str = "") -
     return Path(path)
 
 
-def plot_bars(labels: list[str], values_mm_s: dict[str, list[float]], path: str | Path, title: str = "") -> Path:
-    """Grouped bar chart: one group per label, one bar per series (e.g. servo off / on)."""
+def plot_bars(labels: list[str], values_mm_s: dict[str, list[float]], path: str | Path, title: str = "",
+              errors_mm_s: dict[str, list[float]] | None = None) -> Path:
+    """Grouped bar chart: one group per label, one bar per series (e.g. servo off / on); a series
+    in ``errors_mm_s`` gets error bars (e.g. one standard deviation over seeded runs)."""
     plt = _plt()
     fig, ax = plt.subplots(figsize=(7, 3.6))
     n = len(values_mm_s)
     x = np.arange(len(labels))
+    errors_mm_s = errors_mm_s or {}
     for k, (series, vals) in enumerate(values_mm_s.items()):
-        ax.bar(x + (k - (n - 1) / 2) * 0.8 / n, vals, 0.8 / n, label=series)
+        ax.bar(x + (k - (n - 1) / 2) * 0.8 / n, vals, 0.8 / n, label=series, yerr=errors_mm_s.get(series),
+               capsize=2 if series in errors_mm_s else 0)
     ax.set_xticks(x, labels, fontsize=7, rotation=20)
     ax.set_ylabel("mean downward speed [mm/s]")
     ax.legend(fontsize=7)
@@ -102,13 +106,61 @@ def plot_bars(labels: list[str], values_mm_s: dict[str, list[float]], path: str 
     return Path(path)
 
 
-def animate(ds: xr.Dataset, path: str | Path, frames: int = 60, fps: int = 15) -> Path:
-    """GIF of the top view: the path so far and the body axis, ``frames`` frames."""
+def _body_frames(ds: xr.Dataset) -> np.ndarray:
+    """(n, 3, 3) body -> world rotation matrices of the run's quaternions."""
+    w, x, y, z = ds["quaternion"].values.T
+    return np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], axis=-1),
+        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], axis=-1),
+        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=-1)], axis=1)
+
+
+def plot_3d(runs: dict[str, xr.Dataset], path: str | Path, title: str = "", every_s: float = 1.0,
+            arrow_m: float | None = None) -> Path:
+    """3-D paths of several runs with the thrust axis drawn every ``every_s`` seconds (arrows of
+    ``arrow_m`` m, default a tenth of the largest extent), events marked with x."""
+    plt = _plt()
+    fig = plt.figure(figsize=(6.4, 5.4))
+    ax = fig.add_subplot(projection="3d")
+    allp = np.vstack([ds["position"].values for ds in runs.values()])
+    span = float(max(np.ptp(allp, axis=0).max(), 0.05))
+    arrow = arrow_m or 0.1 * span
+    for name, ds in runs.items():
+        t, p, a = ds["time"].values, ds["position"].values, ds["thrust_axis"].values
+        line, = ax.plot(p[:, 0], p[:, 1], p[:, 2], lw=1.1, label=name)
+        k = np.searchsorted(t, np.arange(t[0], t[-1] + 1e-9, every_s))
+        k = k[k < len(t)]
+        ax.quiver(p[k, 0], p[k, 1], p[k, 2], a[k, 0], a[k, 1], a[k, 2], length=arrow, color=line.get_color(),
+                  lw=0.8, arrow_length_ratio=0.3)
+        for te in ds.event_time.values:
+            i = min(int(np.searchsorted(t, te)), len(t) - 1)
+            ax.scatter(p[i, 0], p[i, 1], p[i, 2], marker="x", color="k", s=25)
+    c = 0.5 * (allp.max(axis=0) + allp.min(axis=0))
+    for setter, ci in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), c):
+        setter(ci - 0.55 * span, ci + 0.55 * span)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_zlabel("z [m] (up)")
+    ax.legend(fontsize=6, loc="upper left")
+    ax.set_title(title + f"\narrows: thrust axis every {every_s:g} s", fontsize=8)
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png", dpi=110)
+    plt.close(fig)
+    return Path(path)
+
+
+def animate(ds: xr.Dataset, path: str | Path, frames: int = 60, fps: int = 15, robot=None) -> Path:
+    """GIF of the top view, ``frames`` frames: the path so far and the robot drawn at its attitude
+    (the body disc and every attached feather, projected on the x-y plane; ``robot`` is the run's
+    ``featherstar.robot.layout.Robot``, default the preset named in the run's attrs), or only the
+    body axis when the robot cannot be found."""
     plt = _plt()
     from matplotlib.animation import FuncAnimation, PillowWriter
 
     p = ds["position"].values
     ax_w = ds["thrust_axis"].values
+    shape = _robot_shape(ds, robot)
     idx = np.linspace(0, len(p) - 1, frames).astype(int)
     fig, ax = plt.subplots(figsize=(4, 4))
     span = max(np.ptp(p[:, 0]), np.ptp(p[:, 1]), 0.05)
@@ -120,18 +172,70 @@ def animate(ds: xr.Dataset, path: str | Path, frames: int = 60, fps: int = 15) -
     ax.set_ylabel("y [m]")
     trail, = ax.plot([], [], lw=1)
     body, = ax.plot([], [], "k-", lw=3)
+    disc, = ax.plot([], [], "-", color="0.3", lw=1.2)
+    feathers = [ax.plot([], [], "-", color="tab:orange", lw=2.2)[0] for _ in range(len(shape[1]) if shape else 0)]
     txt = ax.text(0.02, 0.95, "", transform=ax.transAxes, fontsize=7)
+    frames_R = _body_frames(ds) if shape else None
+    t_all = ds["time"].values
 
     def update(k):
         i = idx[k]
         trail.set_data(p[: i + 1, 0], p[: i + 1, 1])
-        a = ax_w[i] * 0.1 * span
-        body.set_data([p[i, 0] - a[0], p[i, 0] + a[0]], [p[i, 1] - a[1], p[i, 1] + a[1]])
-        txt.set_text(f"t = {ds['time'].values[i]:.1f} s, {int(ds['n_attached'].values[i])} feathers")
-        return trail, body, txt
+        if shape:
+            ring, lines, shed_at = shape
+            R = frames_R[i]
+            d = p[i] + ring @ R.T
+            disc.set_data(d[:, 0], d[:, 1])
+            for ln, (seg, t_off) in zip(feathers, zip(lines, shed_at)):
+                if t_all[i] >= t_off:
+                    ln.set_data([], [])
+                    continue
+                s = p[i] + seg @ R.T
+                ln.set_data(s[:, 0], s[:, 1])
+            a = ax_w[i] * 0.06
+        else:
+            a = ax_w[i] * 0.1 * span
+        body.set_data([p[i, 0], p[i, 0] + a[0]], [p[i, 1], p[i, 1] + a[1]])
+        txt.set_text(f"t = {t_all[i]:.1f} s, {int(ds['n_attached'].values[i])} feathers")
+        return [trail, body, disc, txt, *feathers]
 
     anim = FuncAnimation(fig, update, frames=frames, blit=False)
     with atomic_path(path) as tmp:
         anim.save(str(tmp), writer=PillowWriter(fps=fps))
     plt.close(fig)
     return Path(path)
+
+
+def _robot_shape(ds: xr.Dataset, robot=None):
+    """Body-frame outline of the robot of ``ds``: (disc (k, 3) [m], feather segments [(2, 3)] [m],
+    the time each feather leaves [s] (inf if never)), or None when the robot is unknown."""
+    from featherstar.robot.configuration import Configuration
+
+    if robot is None:
+        from featherstar.robot.description import load_robot
+
+        name = str(ds.attrs.get("robot", ""))
+        try:
+            robot = load_robot(name)
+        except ValueError:
+            return None
+    try:
+        start = Configuration.parse(robot, str(ds.attrs["attached_start"]))
+    except (KeyError, ValueError):
+        return None
+    th = np.linspace(0, 2 * np.pi, 41)
+    radius = max(s.radius for layer in robot.layers for s in layer.slots)
+    disc = np.stack([radius * np.cos(th), radius * np.sin(th), np.zeros_like(th)], axis=1)
+    shed = {(int(l), int(s)): float(t) for t, k, l, s in zip(ds.event_time.values, ds.event_kind.values,
+                                                             ds.event_layer.values, ds.event_slot.values)
+            if k == "detach"}
+    lines, times = [], []
+    for ((j, layer, slot), on), (ln, sn) in zip(zip(robot.flat_slots, start.attached), robot.slot_numbers):
+        if not on:
+            continue
+        root = np.asarray(slot.position, dtype=float)
+        e = root - np.dot(root, slot.direction) * np.asarray(slot.direction)
+        e = e / (np.linalg.norm(e) or 1.0)
+        lines.append(np.stack([root, root + layer.feather_length * e]))
+        times.append(shed.get((ln, sn), np.inf))
+    return disc, lines, times

@@ -59,6 +59,10 @@ class SwimOptions:
             :mod:`featherstar.swim.thrust`).
         buoyancy_centre: (3,) [m] to replace the robot file's centre of buoyancy (e.g. (0, 0, 0)
             for an attitude-neutral trim that keeps a horizontal start horizontal), or None.
+        servo_speed_scale: factor > 0 on the servo model's no-load speed (with ``servo``; < 1 lags more).
+        feather_drag_scale, body_drag_scale: factors > 0 on the feathers' drag coefficients and on the
+            body's damping (for runs that vary the drag estimates within their uncertainty).
+        start_tilt_deg: the start attitude turned by this angle [deg] about the world y axis.
     """
 
     duration: float = 25.0
@@ -74,8 +78,17 @@ class SwimOptions:
     buoyancy_centre: tuple[float, float, float] | None = None
     radial_force: bool = False
     feather_drag: str = "quasi-steady"
+    servo_speed_scale: float = 1.0
+    feather_drag_scale: float = 1.0
+    body_drag_scale: float = 1.0
+    start_tilt_deg: float = 0.0
 
     def __post_init__(self) -> None:
+        require_positive("servo speed scale", self.servo_speed_scale)
+        require_positive("feather drag scale", self.feather_drag_scale)
+        require_positive("body drag scale", self.body_drag_scale)
+        if not math.isfinite(self.start_tilt_deg):
+            raise ValueError(f"start tilt must be a finite angle in deg, got {self.start_tilt_deg!r}")
         require_positive("swim duration", self.duration, "s")
         require_choice("swim mode", self.mode, MODES)
         require_choice("thrust mode", self.thrust, THRUST_MODES)
@@ -101,19 +114,21 @@ def robot_radius(config: Configuration) -> float:
     return max(s.radius + layer.feather_length for layer in config.robot.layers for s in layer.slots)
 
 
-def _setup(config: Configuration, on: np.ndarray, tables: dict, flapping: bool = False) -> layout.SwimInputs:
+def _setup(config: Configuration, on: np.ndarray, tables: dict, flapping: bool = False,
+           feather_drag_scale: float = 1.0, body_drag_scale: float = 1.0) -> layout.SwimInputs:
     """The kernel's inputs for ``config`` with layers ``on`` (L,) bool and thrust ``tables`` (_tables)."""
     f = feather_arrays(config)
-    cdrag = np.column_stack([f.drag, f.drag_linear if flapping else np.zeros_like(f.drag)])
+    cdrag = feather_drag_scale * np.column_stack([f.drag, f.drag_linear if flapping else np.zeros_like(f.drag)])
     mp = mass_properties(config, f)
     body = config.robot.body
-    b = layout.pack_body(mp.mass, mp.displaced_water_mass, GRAVITY, mp.buoyancy_centre, body.linear_damping,
-                         body.quadratic_damping)
+    b = layout.pack_body(mp.mass, mp.displaced_water_mass, GRAVITY, mp.buoyancy_centre,
+                         body_drag_scale * np.asarray(body.linear_damping),
+                         body_drag_scale * np.asarray(body.quadratic_damping))
     return layout.pack(b, mp.M, f.root, f.centre, f.normal, f.radial, cdrag, f.layer, on, **tables)
 
 
 def _tables(config: Configuration, opts: SwimOptions) -> tuple[dict, list]:
-    th = [layer_thrust(layer, opts.thrust, opts.thrust_source, opts.servo, opts.radial_force)
+    th = [layer_thrust(layer, opts.thrust, opts.thrust_source, opts.servo, opts.radial_force, opts.servo_speed_scale)
           for layer in config.robot.layers]
     smax = max(len(t.axial) for t in th)
     fz = np.zeros((len(th), smax))
@@ -166,7 +181,7 @@ def swim(config: Configuration, options: SwimOptions | None = None, events: list
         p0 = np.array([0.0, 0.0, -radius - 1e-3 if mode == layout.MODE_ROD else -lz / 2])
     y = np.zeros(layout.N_STATE)
     y[0:3] = p0
-    y[3:7] = STARTS[start]
+    y[3:7] = _tilted(STARTS[start], opts.start_tilt_deg)
     t = 0.0
     cur = config
     samples, attached_count, stop = [], [], kernel.STOP_NONE
@@ -175,7 +190,7 @@ def swim(config: Configuration, options: SwimOptions | None = None, events: list
     for t_end in bounds:
         steps = int(round((t_end - t) / dt))
         if steps > 0:
-            a = _setup(cur, on, tables, opts.feather_drag == "flapping")
+            a = _setup(cur, on, tables, opts.feather_drag == "flapping", opts.feather_drag_scale, opts.body_drag_scale)
             out, y, t, stop = kernel.integrate(y, t, steps, dt, stride, mode, a, lo, hi, radius)
             samples.append(out if not samples else out[1:])
             attached_count.append(np.full(len(samples[-1]), cur.n_attached))
@@ -193,6 +208,14 @@ def swim(config: Configuration, options: SwimOptions | None = None, events: list
     data = np.vstack(samples)
     # events after an early stop (wall, floor) never happened: only the applied ones are reported
     return _dataset(data, np.concatenate(attached_count), config, cur, events[:ei], opts, th, stop, dt)
+
+
+def _tilted(q, tilt_deg: float) -> tuple[float, ...]:
+    """Quaternion ``q`` [w, x, y, z] (body -> world) turned by ``tilt_deg`` about the world y axis."""
+    h = math.radians(tilt_deg) / 2
+    a0, a2 = math.cos(h), math.sin(h)                    # rotation about world y: [cos, 0, sin, 0]
+    w, x, y, z = q
+    return (a0 * w - a2 * y, a0 * x + a2 * z, a0 * y + a2 * w, a0 * z - a2 * x)
 
 
 def _axis_world(q: np.ndarray) -> np.ndarray:

@@ -56,15 +56,21 @@ class LayerThrust:
     remaining_drift: float = 0.0
 
 
-@functools.lru_cache(maxsize=256)
-def _feather_run(width: float, length: float, stroke, servo: bool):
-    from featherstar.feather import FeatherParams, simulate
+def _servo(speed_scale: float):
     from featherstar.stroke import ServoModel
+
+    base = ServoModel()
+    return dataclasses.replace(base, no_load_speed=base.no_load_speed * speed_scale)
+
+
+@functools.lru_cache(maxsize=256)
+def _feather_run(width: float, length: float, stroke, servo: bool, servo_speed_scale: float = 1.0):
+    from featherstar.feather import FeatherParams, simulate
 
     # at least SAMPLES_PER_RAMP samples in the shorter ramp, so the table resolves the pulse
     spc = max(100, math.ceil(SAMPLES_PER_RAMP * stroke.period / min(stroke.rise, stroke.fall)))
     ds = simulate(FeatherParams(width=width, length=length), stroke, cycles=FEATHER_CYCLES,
-                  servo=ServoModel() if servo else None, samples_per_cycle=spc)
+                  servo=_servo(servo_speed_scale) if servo else None, samples_per_cycle=spc)
     last = slice(ds.sizes["sample"] - spc, ds.sizes["sample"])
     axial = np.asarray(ds["thrust"].values[last], dtype=float)
     radial = np.asarray(ds["root_force"].values[last, 0], dtype=float)
@@ -74,7 +80,7 @@ def _feather_run(width: float, length: float, stroke, servo: bool):
 
 
 def layer_thrust(layer: Layer, mode: str = "mean", source: str = "feather", servo: bool = False,
-                 radial: bool = False) -> LayerThrust:
+                 radial: bool = False, servo_speed_scale: float = 1.0) -> LayerThrust:
     """Thrust table of one feather of ``layer`` (see module docstring)."""
     require_choice("thrust mode", mode, THRUST_MODES)
     require_choice("thrust source", source, THRUST_SOURCES)
@@ -82,7 +88,8 @@ def layer_thrust(layer: Layer, mode: str = "mean", source: str = "feather", serv
     if source == "robot":
         return LayerThrust(np.array([layer.thrust]), np.zeros(1), period, layer.thrust)
     radial_on = radial
-    axial, radial, mean, periodic, drift = _feather_run(layer.feather_width, layer.feather_length, layer.stroke, servo)
+    axial, radial, mean, periodic, drift = _feather_run(layer.feather_width, layer.feather_length, layer.stroke, servo,
+                                                        servo_speed_scale)
     rad = radial if radial_on else np.zeros_like(radial)
     if mode == "mean":
         return LayerThrust(np.array([mean]), np.array([float(rad.mean())]), period, mean, periodic, drift)
