@@ -146,3 +146,24 @@ def test_same_designs_under_other_names_rewrite_the_outputs(tmp_path, capsys, wr
     assert (first["computed"], second["computed"]) == (2, 0)
     assert second["outputs_reused"] is False and second["best"]["drag"] == "board"
     assert list(load_dataset(out / "sweep.nc").drag.values) == ["board"]
+
+
+def test_a_damaged_dataset_with_size_and_mtime_restored_is_rewritten(tmp_path, capsys, write_toml, small_toml):
+    """Issue 15: flipped bytes with the size and modification time put back are not 'up to date'
+    (the manifest's SHA-256 of the content no longer matches)."""
+    import os
+
+    out = tmp_path / "o"
+    config = str(write_toml(small_toml))
+    _sweep(capsys, "--config", config, "--out", str(out), "--no-figures")
+    path = out / "sweep.nc"
+    good = path.read_bytes()
+    st = path.stat()
+    damaged = bytearray(good)
+    damaged[len(damaged) // 2] ^= 0xFF
+    path.write_bytes(bytes(damaged))
+    os.utime(path, ns=(st.st_atime_ns, st.st_mtime_ns))
+    assert path.stat().st_size == st.st_size and path.stat().st_mtime_ns == st.st_mtime_ns
+    again = _sweep(capsys, "--config", config, "--out", str(out), "--no-figures")
+    assert again["computed"] == 0 and again["outputs_reused"] is False
+    assert path.read_bytes() == good  # rebuilt from the store: the same bytes as the first run

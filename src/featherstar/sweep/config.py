@@ -32,6 +32,7 @@ import math
 from pathlib import Path
 from typing import Any
 
+from featherstar.design.ranges import RANGES
 from featherstar.design.parameters import PARAMETERS, canonical_name
 from featherstar.hydro import ConstantDrag, MEDIA, TableDrag
 from featherstar.hydro.drag import DragModel
@@ -140,9 +141,10 @@ def parse_options(table: dict, drag_tables: dict, base: Path) -> SweepOptions:
         drags[name] = _drag_model(f"drag.{name}", spec, base)
     kwargs: dict[str, Any] = {}
     if "cycles" in table:
-        kwargs["cycles"] = _int("options.cycles", table["cycles"], 1)
+        kwargs["cycles"] = RANGES["cycles"].check(_int("options.cycles", table["cycles"], 1), "options.cycles")
     if "elements" in table:
-        kwargs["elements"] = _int("options.elements", table["elements"], 2)
+        kwargs["elements"] = RANGES["elements"].check(_int("options.elements", table["elements"], 2),
+                                                      "options.elements")
     if "samples_per_cycle" in table:
         kwargs["samples_per_cycle"] = _int("options.samples_per_cycle", table["samples_per_cycle"], 4)
     if "medium" in table:
