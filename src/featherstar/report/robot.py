@@ -11,14 +11,14 @@ import numpy as np
 
 from featherstar.controllability.analysis import BatchAnalyzer, analyze
 from featherstar.detachment import beam, detach_for_controllability, detach_for_thrust, exhaustive
-from featherstar.detachment.eq8 import thrust_objective
+from featherstar.detachment.eq8 import SOURCE_FIG9_WEIGHTS, thrust_objective
 from featherstar.report.section import Section
 from featherstar.robot.configuration import Configuration
 from featherstar.robot.description import paper_robot, regular_robot, single_ring
 from featherstar.robot.drawing import save_grid
 
-#: Figure 9 weight sets [k_T, k_roll, k_pitch]. The source's values are not in SPEC; these four
-#: span its cases: most thrust, straight (penalise turning), a roll turn and a pitch turn.
+#: Our own extra weight sets [k_T, k_roll, k_pitch] (an extra table beside the source's four,
+#: ``SOURCE_FIG9_WEIGHTS``): most thrust, straight (penalise turning), a roll turn, a pitch turn.
 FIG9_WEIGHTS = {"thrust": (1.0, 0.0, 0.0), "straight": (1.0, -1.0, -1.0),
                 "roll turn": (0.0, 1.0, -1.0), "pitch turn": (0.0, -1.0, 1.0)}
 #: Two-layer start for the option 1 / option 2 case (our choice: layer 2 has lost slot 1).
@@ -41,18 +41,20 @@ def _motion(w: dict) -> str:
 def _fig9(out_dir: Path) -> tuple[str, dict]:
     ring = single_ring(paper_robot(), 1)
     rows, configs, titles = [], [], []
+    sets = {f"source {k}": w for k, w in SOURCE_FIG9_WEIGHTS.items()} | {f"ours: {k}": w for k, w in FIG9_WEIGHTS.items()}
     for start in ("111111", "011111"):
-        for name, wts in FIG9_WEIGHTS.items():
+        for name, wts in sets.items():
             res = detach_for_thrust(Configuration.parse(ring, start), wts)
             r = _row(res.after) | {"weights": list(wts), "start": start, "set": name,
                                    "shed": res.as_dict()["shed"], "objective": res.value_after["objective"]}
             rows.append(r)
             configs.append(res.after)
             titles.append(f"{name} {list(wts)} from {start}")
-    save_grid(configs, titles, out_dir / "robot_fig9_single_ring.png")
+    src = [i for i, r in enumerate(rows) if r["set"].startswith("source")]
+    save_grid([configs[i] for i in src], [titles[i] for i in src], out_dir / "robot_fig9_single_ring.png")
     lines = ["| start | weights [k_T, k_roll, k_pitch] | picked | shed slots | T_tot [N] | tau_pitch | tau_roll [N m] "
              "| rank paper / consistent | expected motion |", "|---|---|---|---|---|---|---|---|---|"]
-    for r in rows:
+    for r in sorted(rows, key=lambda r: not r["set"].startswith("source")):
         lines.append(f"| {r['start']} | {r['set']} {r['weights']} | {r['attached']} | "
                      f"{[s[1] for s in r['shed']] or '-'} | {r['T_tot']:.3g} | {r['tau_pitch']:.3g} | {r['tau_roll']:.3g} | "
                      f"{r['rank_paper']} / {r['rank_consistent']} | {_motion(r)} |")
@@ -137,9 +139,13 @@ thrusts 1 N per feather (the wrench scales with them; ranks do not). Ranks are o
 finite-horizon (1 s) controllability Gramian at hover, cross-checked against the Kalman rank;
 "paper" is eq. 6/7 as printed, "consistent" the Fossen-form model of a neutrally buoyant body.
 
-### Figure 9: single ring, eq. 8 with four weight sets
+### Figure 9: single ring, eq. 8 with the source's four weight sets
 
-The source's four weight sets are not given in SPEC; ours span its cases. ![fig9](robot_fig9_single_ring.png)
+The source's weight sets [k_T, k_roll, k_pitch] for panels (e)-(h), [0, 0, 1], [0, 0.1, -1],
+[0, -0.1, 1], [0, 1, 0] (its caption), from the full ring and from one asymmetric ring (slot 1
+lost; the source's starts are not given), default magnitude reading; our own four sets follow
+as extra rows. The swimming section simulates exactly these picks, shed mid-run.
+![fig9](robot_fig9_single_ring.png)
 
 {t9}
 
