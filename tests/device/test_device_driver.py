@@ -109,5 +109,5 @@ def test_twin_speed_runs_the_board_clock_faster():
         t0 = d.heartbeat()
         time.sleep(0.25)
         assert d.heartbeat() - t0 >= 4 * 250 * 0.9    # board ms per 250 wall ms, 10 % for scheduling
-    with pytest.raises(DeviceError, match="speed must be > 0"):
+    with pytest.raises(DeviceError, match=r"speed must be a finite number in \(0, 100\]"):
         Device("sim://?speed=0").open()

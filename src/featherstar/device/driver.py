@@ -21,7 +21,8 @@ from featherstar.device import codec
 from featherstar.device import limits as L
 from featherstar.device import protocol as P
 from featherstar.device.config import SafetyConfig, ServoConfig
-from featherstar.device.errors import DeviceError, DeviceTimeout, NoSession, ProtocolError, rejection
+from featherstar.device.errors import (BadState, DeviceError, DeviceTimeout, NoSession, PortOptionError, ProtocolError,
+                                      rejection)
 from featherstar.errors import require_in_range, require_positive
 from featherstar.stroke import Stroke
 
@@ -102,7 +103,8 @@ class Device:
             self._port = serial.serial_for_url(self.url, baudrate=self.baudrate, timeout=0.02,
                                                write_timeout=self.timeout)
         except (serial.SerialException, OSError, ValueError) as exc:
-            raise DeviceError(f"cannot open device {self.url}: {exc}") from exc
+            cls = PortOptionError if isinstance(exc, ValueError) else DeviceError
+            raise cls(f"cannot open device {self.url}: {exc}") from exc
         self._decoder = codec.FrameDecoder()
 
     def _handshake(self, within: float) -> P.HelloInfo:
@@ -292,14 +294,25 @@ class Device:
         self._transact(P.Cmd.STOP)
 
     def arm(self, layer: int, slot: int) -> tuple[int, int]:
-        """First step of a detach: returns (token, window [ms])."""
-        token, window = struct.unpack(P.REPLY[P.Cmd.ARM], self._transact(P.Cmd.ARM, (_layer(layer), _slot(slot))))
+        """First step of a detach: returns (token, window [ms]).
+
+        Raises:
+            BadState: the slot is already detached (the board's STATE reply; PROTOCOL.md).
+        """
+        try:
+            body = self._transact(P.Cmd.ARM, (_layer(layer), _slot(slot)))
+        except BadState as exc:
+            raise _already_detached("ARM", layer, slot, exc) from exc
+        token, window = struct.unpack(P.REPLY[P.Cmd.ARM], body)
         return token, window
 
     def fire(self, layer: int, slot: int, token: int, pulse_ms: int | None = None) -> int:
         """Second step: energise the armed slot's solenoid; returns the pulse [ms] used."""
         pulse = 0 if pulse_ms is None else int(require_in_range("detach pulse", pulse_ms, 1, L.PULSE_HARD_MAX_MS, "ms"))
-        body = self._transact(P.Cmd.FIRE, (_layer(layer), _slot(slot), token, pulse), retries=self.retries)
+        try:
+            body = self._transact(P.Cmd.FIRE, (_layer(layer), _slot(slot), token, pulse), retries=self.retries)
+        except BadState as exc:
+            raise _already_detached("FIRE", layer, slot, exc) from exc
         return struct.unpack(P.REPLY[P.Cmd.FIRE], body)[0]
 
     def detach(self, layer: int, slot: int, pulse_ms: int | None = None) -> int:
@@ -349,6 +362,13 @@ class Device:
             wait = min(interval, end - time.monotonic())
             if wait > 0:
                 self._poll(wait)
+
+
+def _already_detached(command: str, layer: int, slot: int, exc: BadState) -> BadState:
+    """ARM or FIRE answered STATE: the only reason the board gives is a detached slot."""
+    return BadState(f"board rejected {command}: slot {layer}:{slot} is already detached (the board keeps "
+                    f"detachments across resets; `featherstar device refit {layer}:{slot}` after putting a feather "
+                    "back)", command, exc.field, exc.detail)
 
 
 class _Resend(Exception):

@@ -11,6 +11,11 @@ class DeviceError(FeatherstarError, OSError):
     """Something went wrong talking to the board."""
 
 
+class PortOptionError(DeviceError, ValueError):
+    """The port's URL cannot be opened as given (a bad ``sim://`` option or EEPROM file): bad
+    input rather than a failing board, so also a ValueError."""
+
+
 class DeviceTimeout(DeviceError, TimeoutError):
     """The board did not answer in time."""
 

@@ -17,6 +17,7 @@ import numpy as np
 import xarray as xr
 
 from featherstar.device import Device, DeviceError
+from featherstar.device.protocol import Event
 from featherstar.errors import require_int_at_least, require_positive
 from featherstar.device.hx711 import DEFAULT_COUNTS_PER_NEWTON
 from featherstar.stroke import Stroke
@@ -82,6 +83,7 @@ def measure(device: Device, stroke: Stroke, cycles: int, repeats: int = 5, *,
         tare = tares[r] = device.tare(tare_samples)
         device.take_samples()
         device.telemetry(True)
+        events_before = len(device.events)
         device.start([layer])
         # Run until the board reports the last wanted cycle finished (its clock, not ours).
         deadline = time.monotonic() + total * period * 3 + 5.0
@@ -91,6 +93,10 @@ def measure(device: Device, stroke: Stroke, cycles: int, repeats: int = 5, *,
             samples += device.take_samples()
             if samples and samples[-1].running and samples[-1].cycle >= total:
                 break
+            if any(code == Event.WATCHDOG for _, code, _ in device.events[events_before:]):
+                raise DeviceError(f"the board's watchdog stopped the stroke in repeat {r + 1} (board event WATCHDOG: "
+                                  f"no valid frame from the host within its watchdog time, 1 s by default) after "
+                                  f"{len(samples)} samples; the host or the link to {device.url} stalled")
             if time.monotonic() > deadline:
                 raise DeviceError(f"rig at {device.url} sent no samples past cycle {total} "
                                   f"({len(samples)} samples in all)")
@@ -150,6 +156,7 @@ def measure(device: Device, stroke: Stroke, cycles: int, repeats: int = 5, *,
             "rise_s": stroke.rise, "fall_s": stroke.fall, "hold_s": stroke.hold,
             "amplitude_deg": math.degrees(stroke.amplitude), "shape": stroke.shape,
             "counts_per_newton": float(counts_per_newton), "settle_cycles": settle_cycles,
+            "tare_samples": int(tare_samples),
             "device": device.url,
             **({"width_mm": float(geometry_mm[0]), "length_mm": float(geometry_mm[1])} if geometry_mm else {}),
         },

@@ -10,12 +10,15 @@ the same tests run against both.
 One module per job: ``board`` (the state machine and its clock-driven work), ``commands`` (one
 handler per request), ``wire`` (framing, replies, the repeat cache), ``clock`` (the periodic
 jobs), ``settings`` (stroke and servo in the board's integer units), ``loadcell`` (HX711 and
-tare), ``thrust`` (the feather simulator's thrust), ``pinlog`` and ``eeprom``.
+tare), ``thrust`` (the feather simulator's thrust), ``pinlog``, ``eeprom`` and ``options`` (the URL's).
 
-URL: ``sim://[?rig=1][&seed=0][&speed=1][&log=PATH][&hx711=model|pattern][&width_mm=40]
-[&length_mm=120][&noise_n=0.002][&counts_per_newton=...][&eeprom=FILE]``; ``eeprom`` keeps the
-detached set in a JSON file across opens, like the board's EEPROM. ``speed`` runs the board clock
-faster than the wall clock (then heartbeats must come more often than the watchdog time / speed).
+URL: ``sim://[?rig=0|1][&seed=0][&speed=1][&log=PATH][&hx711=model|pattern][&width_mm=40]
+[&length_mm=120][&noise_n=0.002][&counts_per_newton=...][&eeprom=FILE|off]``, each option checked
+when the port opens (``options``). ``eeprom`` keeps the detached set in a JSON file across opens,
+like the board's EEPROM; by default a file in the user's state folder (``eeprom``), ``off`` for
+none. ``speed`` (0-100) runs the board clock faster than the wall clock (then heartbeats must
+come more often than the watchdog time / speed). The rig's feather is simulated when SET_STROKE
+arrives, off the board's clock, so no stroke waits for it.
 """
 
 from featherstar.device.twin.board import TwinBoard

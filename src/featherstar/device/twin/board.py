@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import struct
+import time
 from typing import Callable, TextIO
 
 import numpy as np
@@ -32,7 +33,11 @@ class TwinBoard:
 
     ``receive(bytes)`` takes host bytes at the current time and returns the board's reply
     bytes; ``advance(t)`` runs the clock to ``t`` and returns what the board sent meanwhile
-    (samples, events). ``thrust(stroke, t_in_stroke)`` [N] feeds the rig's load cell.
+    (samples, events). ``thrust(stroke, t_in_stroke)`` [N] feeds the rig's load cell; a thrust
+    with a ``prepare(stroke)`` method gets it when SET_STROKE arrives, and the wall time that
+    takes adds to ``off_clock_s`` [s], which a wall-clock driver leaves out of the board's time.
+    ``eeprom``: the file of the detached set (None: nothing stored); EepromFileError if it is
+    not the twin's.
     """
 
     def __init__(self, *, rig: bool = False, seed: int = 0, hx711: str = "model",
@@ -57,6 +62,7 @@ class TwinBoard:
         self.frames = 0  # frames begun
         self.watchdog_tripped = False
         self.watchdog_trips = 0
+        self.off_clock_s = 0.0
         self.eeprom = eeprom
         self.detached = load_detached(eeprom)
         self.armed_index = -1
@@ -134,6 +140,17 @@ class TwinBoard:
                 self.wire.reply(seq, cmd, P.Status.OK, reply)
         except commands.Reject as rej:
             self.wire.reply(seq, cmd, rej.status, bytes([rej.detail & 0xFF]))
+
+    def prepare_thrust(self, stroke: BoardStroke) -> None:
+        """Compute the load cell's thrust for ``stroke`` now, off the board's clock: a board
+        needs no time for it, so a slow host (cold numba cache, loaded machine) must not make
+        the twin's clock run on and its watchdog trip while the table is computed."""
+        prepare = getattr(self.thrust, "prepare", None)
+        if prepare is None:
+            return
+        t0 = time.monotonic()
+        prepare(stroke)
+        self.off_clock_s += time.monotonic() - t0
 
     # ---- servos ----------------------------------------------------------------------
     @property

@@ -76,6 +76,8 @@ def set_stroke(b: TwinBoard, seq, layer, rise, fall, hold, amp, shape, offset, d
     if b.running_mask & (1 << (layer - 1)):
         raise Reject(P.Status.BUSY)
     b.strokes[layer - 1] = s
+    if b.rig and layer == 1:  # the load cell feels layer 1's feather
+        b.prepare_thrust(s)
     return b""
 
 

@@ -26,11 +26,15 @@ class FeatherThrust:
         self.width, self.length, self.cycles, self.model = width, length, cycles, model
         self._cache: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
 
-    def __call__(self, s: BoardStroke, t: float) -> float:
+    def prepare(self, s: BoardStroke) -> None:
+        """Simulate the feather for stroke ``s`` now (if not done yet), so that ``__call__`` is cheap."""
         key = (s.rise_ms, s.fall_ms, s.hold_ms, s.amplitude_cdeg, s.shape)
         if key not in self._cache:
             self._cache[key] = self._last_cycle(s)
-        frac, thrust = self._cache[key]
+
+    def __call__(self, s: BoardStroke, t: float) -> float:
+        self.prepare(s)
+        frac, thrust = self._cache[(s.rise_ms, s.fall_ms, s.hold_ms, s.amplitude_cdeg, s.shape)]
         period = s.period_ms / 1000
         x = (t / period) % 1.0
         return float(np.interp(x, frac, thrust, period=1.0))

@@ -7,68 +7,73 @@ p* (featherstar.design.presets.P_STAR) unless width_mm / length_mm say otherwise
 
 from __future__ import annotations
 
+import threading
 import time
-import urllib.parse
 
 from serial.serialutil import PortNotOpenError, SerialBase, SerialException, to_bytes
 
-from featherstar.design.presets import P_STAR
 from featherstar.device.twin import FeatherThrust, TwinBoard
+from featherstar.device.twin.eeprom import OFF, EepromFileError, default_path
+from featherstar.device.twin.options import SimOptionError, parse_url
+
+
+class SimPortError(SerialException, ValueError):
+    """A ``sim://`` URL the twin cannot open: a bad option or EEPROM file (also a ValueError)."""
 
 
 class Serial(SerialBase):
-    """A port onto a TwinBoard whose clock follows the wall clock (times ``speed``)."""
+    """A port onto a TwinBoard whose clock follows the wall clock (times ``speed``).
+
+    Thread-safe as a serial port is: a reader and a writer thread may share it (one lock between
+    the board and its receive buffer; a blocking ``read`` lets go of it while it waits). The
+    board's own preparation (the feather simulation behind the rig's load cell) is kept off its
+    clock, so a slow host (a cold numba cache, a loaded machine) cannot make it miss a heartbeat.
+    """
 
     def open(self) -> None:
         if self.is_open:
             raise SerialException("port is already open")
         if self._port is None:
             raise SerialException("port must be configured before it can be used")
-        opts = self._parse(self.port)
-        self._log = open(opts["log"], "a", encoding="ascii") if opts.get("log") else None
-        thrust = FeatherThrust(width=float(opts["width_mm"]) / 1000 if "width_mm" in opts else P_STAR.width,
-                               length=float(opts["length_mm"]) / 1000 if "length_mm" in opts else P_STAR.length)
-        kwargs = {}
-        if "counts_per_newton" in opts:
-            kwargs["counts_per_newton"] = float(opts["counts_per_newton"])
-        self.board = TwinBoard(rig=opts.get("rig", "0") in ("1", "true", "yes"), seed=int(opts.get("seed", 0)),
-                               hx711=opts.get("hx711", "model"), thrust=thrust,
-                               noise_n=float(opts.get("noise_n", 0.002)), log_file=self._log,
-                               eeprom=opts.get("eeprom") or None, **kwargs)
-        self._speed = float(opts.get("speed", 1.0))
-        if not self._speed > 0:
-            raise SerialException(f"sim:// speed must be > 0, got {self._speed}")
+        try:
+            opts = parse_url(self.port)
+            eeprom = default_path(opts.rig) if opts.eeprom is None else (None if opts.eeprom == OFF else opts.eeprom)
+            board_kw = dict(rig=opts.rig, seed=opts.seed, hx711=opts.hx711,
+                            thrust=FeatherThrust(width=opts.width, length=opts.length),
+                            noise_n=opts.noise_n, counts_per_newton=opts.counts_per_newton, eeprom=eeprom)
+        except SimOptionError as exc:
+            raise SimPortError(str(exc)) from exc
+        try:
+            self._log = open(opts.log, "a", encoding="ascii") if opts.log else None
+        except OSError as exc:
+            raise SimPortError(f"sim:// option log: cannot open {opts.log!r} for writing: {exc}") from exc
+        try:
+            self.board = TwinBoard(log_file=self._log, **board_kw)
+        except EepromFileError as exc:
+            if self._log:
+                self._log.close()
+            raise SimPortError(str(exc)) from exc
+        self._speed = opts.speed
+        self._lock = threading.RLock()
         self._t0 = time.monotonic()
         self._buf = bytearray()
         self.is_open = True
         self.reset_input_buffer()
 
-    @staticmethod
-    def _parse(url: str) -> dict[str, str]:
-        parts = urllib.parse.urlsplit(url)
-        if parts.scheme != "sim":
-            raise SerialException(f"expected a sim:// URL, got {url!r}")
-        known = {"rig", "seed", "speed", "log", "hx711", "width_mm", "length_mm", "noise_n", "counts_per_newton",
-                 "eeprom"}
-        opts = {}
-        for key, values in urllib.parse.parse_qs(parts.query, keep_blank_values=True).items():
-            if key not in known:
-                raise SerialException(f"unknown sim:// option {key!r}; known: {sorted(known)}")
-            opts[key] = values[-1]
-        if opts.get("hx711", "model") not in ("model", "pattern"):
-            raise SerialException(f"sim:// hx711 must be 'model' or 'pattern', got {opts['hx711']!r}")
-        return opts
-
     def _board_time(self) -> float:
-        return (time.monotonic() - self._t0) * self._speed
+        """Board time [s]: wall time since the open less the board's own off-clock work, times speed."""
+        return (time.monotonic() - self._t0 - self.board.off_clock_s) * self._speed
 
     def _pump(self) -> None:
-        self._buf += self.board.advance(self._board_time())
+        with self._lock:
+            self._buf += self.board.advance(self._board_time())
 
     def close(self) -> None:
-        if self.is_open and self._log:
-            self._log.close()
-        self.is_open = False
+        if self.is_open:
+            with self._lock:
+                if self._log:
+                    self._log.close()
+                self.is_open = False
 
     def _reconfigure_port(self) -> None:
         pass
@@ -77,27 +82,34 @@ class Serial(SerialBase):
     def in_waiting(self) -> int:
         if not self.is_open:
             raise PortNotOpenError()
-        self._pump()
-        return len(self._buf)
+        with self._lock:
+            self._pump()
+            return len(self._buf)
 
     def read(self, size: int = 1) -> bytes:
         if not self.is_open:
             raise PortNotOpenError()
         deadline = None if self._timeout is None else time.monotonic() + self._timeout
         while True:
-            self._pump()
-            if len(self._buf) >= size or (deadline is not None and time.monotonic() >= deadline):
-                out = bytes(self._buf[:size])
-                del self._buf[:size]
-                return out
+            with self._lock:
+                if not self.is_open:
+                    raise PortNotOpenError()
+                self._pump()
+                if len(self._buf) >= size or (deadline is not None and time.monotonic() >= deadline):
+                    out = bytes(self._buf[:size])
+                    del self._buf[:size]
+                    return out
             time.sleep(0.001)
 
     def write(self, data) -> int:
         if not self.is_open:
             raise PortNotOpenError()
         data = to_bytes(data)
-        self._pump()
-        self._buf += self.board.receive(data)
+        with self._lock:
+            if not self.is_open:
+                raise PortNotOpenError()
+            self._pump()
+            self._buf += self.board.receive(data)
         return len(data)
 
     def flush(self) -> None:
@@ -106,8 +118,9 @@ class Serial(SerialBase):
     def reset_input_buffer(self) -> None:
         if not self.is_open:
             raise PortNotOpenError()
-        self._pump()
-        self._buf.clear()
+        with self._lock:
+            self._pump()
+            self._buf.clear()
 
     def reset_output_buffer(self) -> None:
         pass

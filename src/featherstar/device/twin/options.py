@@ -1,0 +1,103 @@
+"""The ``sim://`` URL's options, each checked when the port opens (a bad one names itself).
+
+``sim://[?rig=0|1][&seed=N][&speed=X][&log=PATH][&hx711=model|pattern][&width_mm=W][&length_mm=L]
+[&noise_n=N][&counts_per_newton=C][&eeprom=FILE|off]``; see featherstar.device.twin.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import urllib.parse
+
+from featherstar.design.presets import P_STAR
+from featherstar.device.hx711 import DEFAULT_COUNTS_PER_NEWTON
+
+#: Fastest board clock against the wall clock: the twin runs each 20 ms servo frame and each
+#: 12.5 ms HX711 conversion in Python (about 10 us each), so at 100x it spends about 13 % of a
+#: core keeping up; much beyond that it falls behind and every timing it shows is wrong.
+MAX_SPEED = 100.0
+#: Feather size the twin's load cell simulates [mm]: p*'s order of magnitude either way, the
+#: sizes a rig of this robot holds (the simulator itself takes wider ranges).
+WIDTH_MM = (1.0, 500.0)
+LENGTH_MM = (5.0, 1000.0)
+#: Load-cell noise [N] (1 s.d.): above 10 N the rig's 1 kg cell would be reading noise only.
+MAX_NOISE_N = 10.0
+TRUE, FALSE = ("1", "true", "yes", "on"), ("0", "false", "no", "off")
+
+
+class SimOptionError(ValueError):
+    """A ``sim://`` option with a value the twin cannot take (the message names it)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class TwinOptions:
+    """The twin's settings from its URL: feather size [m], noise [N], calibration [counts/N]."""
+
+    rig: bool = False
+    seed: int = 0
+    speed: float = 1.0
+    log: str | None = None
+    hx711: str = "model"
+    width: float = P_STAR.width
+    length: float = P_STAR.length
+    noise_n: float = 0.002
+    counts_per_newton: float = DEFAULT_COUNTS_PER_NEWTON
+    eeprom: str | None = None  # None: the default file (twin.eeprom.default_path); "off": none
+
+
+def _number(key: str, text: str, low: float, high: float, unit: str, *, low_open: bool = False) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        v = math.nan
+    if not math.isfinite(v) or v > high or v < low or (low_open and v == low):
+        span = f"{'(' if low_open else '['}{low:g}, {high:g}]"
+        raise SimOptionError(f"sim:// option {key} must be a finite number in {span}{' ' + unit if unit else ''}, "
+                             f"got {text!r}")
+    return v
+
+
+def parse_url(url: str) -> TwinOptions:
+    """The options of a ``sim://`` URL; SimOptionError for an unknown, repeated or bad one."""
+    parts = urllib.parse.urlsplit(url)
+    if parts.scheme != "sim":
+        raise SimOptionError(f"expected a sim:// URL, got {url!r}")
+    fields = {f.name for f in dataclasses.fields(TwinOptions)} - {"width", "length"} | {"width_mm", "length_mm"}
+    raw: dict[str, str] = {}
+    for key, values in urllib.parse.parse_qs(parts.query, keep_blank_values=True).items():
+        if key not in fields:
+            raise SimOptionError(f"unknown sim:// option {key!r}; known: {sorted(fields)}")
+        if len(values) > 1:
+            raise SimOptionError(f"sim:// option {key} given {len(values)} times ({', '.join(map(repr, values))})")
+        raw[key] = values[0]
+    opts: dict = {}
+    for key, text in raw.items():
+        if key == "rig":
+            if text.lower() not in TRUE + FALSE:
+                raise SimOptionError(f"sim:// option rig must be 0 (robot build) or 1 (rig build), got {text!r}")
+            opts["rig"] = text.lower() in TRUE
+        elif key == "seed":
+            if not text.isdigit() or int(text) >= 2**32:
+                raise SimOptionError(f"sim:// option seed must be an integer in [0, 2^32), got {text!r}")
+            opts["seed"] = int(text)
+        elif key == "speed":
+            opts["speed"] = _number(key, text, 0.0, MAX_SPEED, "x real time", low_open=True)
+        elif key in ("log", "eeprom"):
+            if not text.strip():
+                raise SimOptionError(f"sim:// option {key} must be a file path{' or off' if key == 'eeprom' else ''}, "
+                                     "got ''")
+            opts[key] = text
+        elif key == "hx711":
+            if text not in ("model", "pattern"):
+                raise SimOptionError(f"sim:// option hx711 must be 'model' or 'pattern', got {text!r}")
+            opts["hx711"] = text
+        elif key == "width_mm":
+            opts["width"] = _number(key, text, *WIDTH_MM, "mm") / 1000
+        elif key == "length_mm":
+            opts["length"] = _number(key, text, *LENGTH_MM, "mm") / 1000
+        elif key == "noise_n":
+            opts["noise_n"] = _number(key, text, 0.0, MAX_NOISE_N, "N")
+        else:  # counts_per_newton
+            opts["counts_per_newton"] = _number(key, text, 0.0, math.inf, "counts/N", low_open=True)
+    return TwinOptions(**opts)

@@ -1,0 +1,6 @@
+"""Suite-wide settings: the sim:// twin keeps no EEPROM file between tests (each open is a board
+with every slot attached), unless a test names a file with ?eeprom= or sets the variable itself."""
+
+import os
+
+os.environ["FEATHERSTAR_TWIN_EEPROM"] = "off"
