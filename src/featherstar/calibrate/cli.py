@@ -1,8 +1,7 @@
-"""``featherstar calibrate feather | findings`` and ``featherstar compare thrust``.
+"""``featherstar calibrate feather`` and ``featherstar compare thrust``.
 
     featherstar calibrate feather --data FILE [FILE...] --fit modulus[,drag_scale,...] --out DIR [--json]
     featherstar compare thrust --data FILE [FILE...] [--model-file F] --out DIR [--json]
-    featherstar calibrate findings [--out DIR] [--json]
 
 Everything is checked (data files, --fit names, the model file, the output folder) before any
 simulation; outputs are written atomically at the end. Exit codes: 0, 2 bad input, 3 a simulation
@@ -111,23 +110,6 @@ def _compare_thrust(args) -> int:
     return 0
 
 
-def _calibrate_findings(args) -> int:
-    from featherstar.calibrate.findings import run_findings
-    from featherstar.output import print_json
-
-    out = _out_dir(args.out)
-    summary = run_findings(out, quick=args.quick, cycles=args.cycles)
-    if args.json:
-        print_json(summary)
-        return 0
-    for f in summary["findings"]:
-        print(f"{f['id']}: {f['text']} ({f['source']}): defaults {f['holds_default']}, "
-              f"best set {f['holds_best']}, holds at {f['fraction_holding']:.0%} of the points")
-    print("best set: " + ", ".join(f"{k}={v:g}" for k, v in summary["best"]["parameters"].items())
-          + f" satisfies {summary['best']['satisfied']} of {len(summary['findings'])}")
-    return 0
-
-
 def _data_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--data", nargs="+", type=input_file, required=True, metavar="FILE",
                    help="rig netCDF (featherstar rig measure) or CSV of mean thrust per design "
@@ -151,13 +133,6 @@ def register(subparsers) -> None:
     p.add_argument("--start", type=nonempty_str, metavar="V1,V2,...", help="start values instead of the coarse scan (edge units)")
     p.add_argument("--no-scan", action="store_true", help="start from the defaults without the coarse scan")
     p.set_defaults(func=_calibrate_feather)
-    p = sub.add_parser("findings", help="where in plausible parameter ranges do the source's findings hold?")
-    p.add_argument("--out", type=output_dir, default="findings", metavar="DIR",
-                   help="output folder (default ./findings)")
-    p.add_argument("--cycles", type=quantity("cycles"), default=10, help="stroke periods per simulation (default 10)")
-    p.add_argument("--quick", action="store_true", help="a coarse search (for the report's quick mode)")
-    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
-    p.set_defaults(func=_calibrate_findings)
 
     compare = subparsers.choices.get("compare")
     if compare is None:

@@ -7,7 +7,10 @@ Two sources:
   prediction is the simulated last cycle's thrust at the phases of the used samples, averaged as the
   rig averages them, so that the rig's sampling (80 per second) biases nothing; the measured value
   is the mean of those samples and its standard error the spread of the repeat means / sqrt(repeats)
-  (or, for one repeat, the samples' spread / sqrt(samples)).
+  with MIN_REPEATS_FOR_SPREAD repeats or more; with fewer, that spread is too uncertain to weigh by
+  (two repeats give it within a factor of ~3), and the standard error comes from the load cell's
+  noise instead: the robust scatter of samples that are neighbours in phase, sigma_s, gives
+  sigma_s sqrt(1/samples + 1/(tare_samples x repeats)) (the samples' average and each repeat's tare).
 - CSV of mean thrust per design, columns ``width_mm, length_mm, rise_s, fall_s, hold_s, thrust_N,
   thrust_std_N, repeats`` (published tables, other labs): the prediction is the last cycle's mean,
   the standard error thrust_std_N / sqrt(repeats) (thrust_std_N is the spread of the repeats).
@@ -37,6 +40,8 @@ MAX_THRUST_N = 10.0
 #: the strip theory of the added mass, ramps under 20 ms outside the servo's reach).
 VALIDITY = {"width_mm": (5.0, 100.0), "length_mm": (20.0, 300.0), "rise_s": (0.02, 10.0),
             "fall_s": (0.02, 10.0), "hold_s": (0.0, 10.0)}
+#: Repeats from which their spread is the standard error (see the module docstring).
+MIN_REPEATS_FOR_SPREAD = 5
 CSV_COLUMNS = ("width_mm", "length_mm", "rise_s", "fall_s", "hold_s", "thrust_N", "thrust_std_N", "repeats")
 
 
@@ -153,8 +158,15 @@ def read_rig(path: Path) -> list[Measurement]:
     mean = float(force.mean())
     _check_thrust(mean, where)
     reps = np.asarray(ds.repeat_thrust.values, float)
-    sigma = float(np.std(reps, ddof=1) / math.sqrt(reps.size)) if reps.size > 1 else \
-        float(np.std(force, ddof=1) / math.sqrt(force.size))
+    if reps.size >= MIN_REPEATS_FOR_SPREAD:
+        sigma = float(np.std(reps, ddof=1) / math.sqrt(reps.size))
+    else:  # too few repeats to trust their spread: the load cell's noise, in the samples and in each tare
+        # neighbours in phase (over all cycles and repeats) differ by noise alone where the profile
+        # is smooth; the median absolute deviation ignores the few pairs astride its sharp peaks
+        diff = np.diff(force[np.argsort(phase, kind="stable")])
+        noise = 1.4826 * float(np.median(np.abs(diff - np.median(diff)))) / math.sqrt(2.0)
+        tare_n = int(ds.attrs.get("tare_samples", 16))
+        sigma = noise * math.sqrt(1.0 / force.size + 1.0 / (tare_n * reps.size))
     if not sigma > 0:
         raise ValueError(f"{where}: the repeats' spread is 0; cannot weigh this measurement")
     stroke = Stroke(values["rise_s"], values["fall_s"], values["hold_s"], math.radians(float(ds.attrs["amplitude_deg"])),

@@ -9,8 +9,11 @@ for rig files the mean over the measured samples' phases, ``predict``). Steps:
    local fits (thrust is not monotone in E, so a fit from the default alone may end in the wrong basin).
 2. ``scipy.optimize.least_squares`` (trust-region reflective, within the bounds), its Jacobian by
    forward differences with every perturbation in one batch (``predict``).
-3. Covariance (J^T J)^-1, scaled by the reduced chi-square when there are more measurements than
-   parameters (as lmfit does), correlations from it. Unidentifiable: the Jacobian's rank (singular
+3. Covariance (J^T J)^-1 of the weighted residuals, with the data's standard errors taken as
+   absolute (scipy's curve_fit ``absolute_sigma=True``; lmfit instead scales by the reduced
+   chi-square, which with few designs widens or narrows intervals at random: with 6 designs and 2
+   parameters the scaled 95 % interval covers ~88 %); the reduced chi-square is reported to check
+   the standard errors. Correlations from the covariance. Unidentifiable: the Jacobian's rank (singular
    values above RANK_TOLERANCE of the largest, on parameters scaled to their typical size) is below
    the parameter count, or a correlation exceeds CORRELATION_LIMIT in magnitude; those parameters are
    reported without values.
@@ -67,6 +70,7 @@ class FitResult:
         cost: 1/2 sum r^2; converged: least_squares reported success; message: its message.
         simulations: designs simulated (the cache's not counted); scan: (S, P+1) points and costs.
         singular_values: of the scaled Jacobian.
+        reduced_chi_square: sum r^2 / (measurements - parameters); about 1 when the standard errors are right.
     """
 
     names: tuple[str, ...]
@@ -84,6 +88,7 @@ class FitResult:
     simulations: int
     scan: np.ndarray
     singular_values: np.ndarray
+    reduced_chi_square: float
 
     def fitted(self) -> dict[str, float | None]:
         return {n: (float(v) if ok else None) for n, v, ok in zip(self.names, self.best, self.identifiable)}
@@ -211,13 +216,10 @@ def fit(measurements: Sequence[Measurement], names: Sequence[str], *, model=None
     js = J * scale[None, :]
     sv = np.linalg.svd(js, compute_uv=False) if js.size else np.zeros(0)
     rank = int(np.sum(sv > RANK_TOLERANCE * (sv[0] if sv.size else 1.0)))
-    dof = len(measured) - len(names)
     reason = ""
     identifiable = np.ones(len(names), bool)
     with np.errstate(invalid="ignore", divide="ignore"):
-        cov = np.linalg.pinv(J.T @ J)
-        if dof > 0:
-            cov *= max(float(np.sum(r**2)) / dof, 0.0)
+        cov = np.linalg.pinv(J.T @ J)  # absolute sigma: the data's standard errors are the weights
         d = np.sqrt(np.clip(np.diag(cov), 0, None))
         corr = cov / np.outer(d, d)
     if rank < len(names):
@@ -237,4 +239,5 @@ def fit(measurements: Sequence[Measurement], names: Sequence[str], *, model=None
     std = np.where(identifiable, d, np.nan)
     pred = ev(best.x[None])[0]
     return FitResult(names, best.x, std, corr, identifiable, reason, r, pred, measured, float(best.cost),
-                     bool(best.success), str(best.message), ev.simulations, scan_table, sv)
+                     bool(best.success), str(best.message), ev.simulations, scan_table, sv,
+                     float(np.sum(r**2)) / max(1, len(measured) - len(names)))

@@ -33,6 +33,7 @@ def fit_summary(res: FitResult, measurements: Sequence[Measurement], model_file:
                      "sigma_N": float(m.sigma_N), "fitted_N": float(p), "ratio": _num(p / m.thrust_N)
                      if m.thrust_N else None} for m, p in zip(measurements, res.predicted)],
         "cost": res.cost,
+        "reduced_chi_square": res.reduced_chi_square,
         "converged": res.converged,
         "message": res.message,
         "simulations": res.simulations,

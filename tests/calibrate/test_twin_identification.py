@@ -1,0 +1,76 @@
+"""Identification with a known truth: the rig twin measures a feather whose model (E = 1.9 GPa,
+drag scale 1.3) the fit does not see, with its load-cell noise; the fit, started from the
+defaults (with its coarse scan), recovers both within 3 % from 5 geometries x 3 controllers."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from calibrate_helpers import CONTROLLERS, CYCLES, GEOMETRIES, TRUTH, truth_model
+from featherstar.calibrate.data import load_data
+from featherstar.calibrate.fit import fit
+from featherstar.device import Device
+from featherstar.device.twin import FeatherThrust
+from featherstar.feather import SimulationOptions
+from featherstar.rig import measure
+from featherstar.stroke import Stroke
+
+#: issue 9's bound on each recovered parameter.
+RECOVERY_TOL = 0.03
+#: CI's bound with 4 designs (their standard errors, ~0.2 mN of 3-10 mN, give ~4 % per parameter).
+CI_TOL = 0.15
+#: Board clock x wall clock. The measurement keeps the link alive every 0.25 s of wall time and
+#: the board's watchdog fires after 1 s of its own time, so the twin can run at most 4x faster.
+SPEED = 3
+#: CI's share: 2 geometries x 2 short controllers (rise, fall, hold [s]); the issue's 5 x 3 is `slow`.
+CI_GEOMETRIES = [GEOMETRIES[0], GEOMETRIES[4]]
+CI_CONTROLLERS = [CONTROLLERS[0], Stroke(0.2, 0.3, 0.1)]
+
+
+def _measure_all(folder, geometries, controllers, seed=0, cycles=2):
+    paths = []
+    for g, (w, l) in enumerate(geometries):
+        with Device(f"sim://?rig=1&seed={seed + g}&speed={SPEED}&width_mm={w}&length_mm={l}") as dev:
+            # the hidden truth, set on the twin's load cell (the fit sees only the files)
+            dev._port.board.thrust = FeatherThrust(w * 1e-3, l * 1e-3, cycles=CYCLES, model=truth_model())
+            for c, stroke in enumerate(controllers):
+                ds = measure(dev, stroke, cycles=cycles, repeats=3, tare_samples=64, geometry_mm=(w, l))
+                path = folder / f"g{g}c{c}.nc"
+                ds.to_netcdf(path, engine="h5netcdf")
+                paths.append(path)
+    return paths
+
+
+@pytest.fixture(scope="module")
+def twin_files(tmp_path_factory):
+    return _measure_all(tmp_path_factory.mktemp("twin"), CI_GEOMETRIES, CI_CONTROLLERS)
+
+
+def test_rig_file_keeps_raw_samples(twin_files):
+    with xr.open_dataset(twin_files[0], engine="h5netcdf") as ds:
+        used = ds.raw_used.values.astype(bool)
+        assert ds.attrs["width_mm"] == GEOMETRIES[0][0]
+        assert set(np.unique(ds.raw_repeat.values)) == {1, 2, 3}
+        # the used raw samples average to the stored mean (the same samples)
+        assert float(ds.raw_force.values[used].mean()) == pytest.approx(float(ds.mean_thrust), rel=1e-9)
+        assert np.all((ds.raw_phase.values >= 0) & (ds.raw_phase.values < 1))
+
+
+def _check_recovery(files, tol):
+    data = load_data(files)
+    res = fit(data, ("modulus_gpa", "drag_scale"), options=SimulationOptions(cycles=CYCLES))
+    assert res.identifiable.all(), res.unidentifiable_reason
+    for name, v in zip(res.names, res.best):
+        assert abs(v - TRUTH[name]) <= tol * TRUTH[name], (name, v)
+
+
+def test_fit_recovers_the_twin_truth(twin_files):
+    # 4 designs: each parameter to ~4 % (one sigma); the interval check is the sharp one here.
+    _check_recovery(twin_files, CI_TOL)
+
+
+@pytest.mark.slow
+def test_fit_recovers_the_twin_truth_5_geometries_3_controllers(tmp_path):
+    _check_recovery(_measure_all(tmp_path, GEOMETRIES, CONTROLLERS, seed=10, cycles=3), RECOVERY_TOL)
