@@ -8,7 +8,9 @@ never crashes either parser; both parsers agree byte for byte. Hypothesis runs d
 
 from __future__ import annotations
 
+import binascii
 import ctypes
+import random
 import subprocess
 
 import pytest
@@ -151,6 +153,16 @@ def c_codec(firmware_build):
             return frames, errors.value
 
     return C
+
+
+def test_c_crc_equals_the_standard_librarys_on_random_frames(c_codec):
+    # The host's CRC is binascii.crc_hqx(data, 0xFFFF); the firmware keeps its own C loop. Both
+    # over 2,000 random frame contents ([len][data], 3..49 bytes) and 200 longer random strings.
+    rng = random.Random(15)
+    for i in range(2200):
+        n = rng.randint(codec.MIN_DATA, codec.MAX_DATA) if i < 2000 else rng.randint(0, 4096)
+        content = (bytes([n]) if i < 2000 else b"") + bytes(rng.getrandbits(8) for _ in range(n))
+        assert c_codec.crc16(content) == binascii.crc_hqx(content, 0xFFFF) == codec.crc16(content), content.hex()
 
 
 def test_c_crc_and_encode_match_python(c_codec):

@@ -9,6 +9,8 @@ firmware (firmware/featherstar/fs_codec.cpp); the tests run both over the same c
 
 from __future__ import annotations
 
+import binascii
+
 from featherstar.device.limits import END, ESC, ESC_XOR, MAX_DATA, MIN_DATA, START
 
 SPECIAL = (START, END, ESC)
@@ -20,12 +22,11 @@ ERR_CRC = -2
 
 
 def crc16(data: bytes, crc: int = 0xFFFF) -> int:
-    """CRC-16/CCITT-FALSE (poly 0x1021, init 0xFFFF, no reflection); crc16(b"123456789") = 0x29B1."""
-    for byte in data:
-        crc ^= byte << 8
-        for _ in range(8):
-            crc = ((crc << 1) ^ 0x1021) & 0xFFFF if crc & 0x8000 else (crc << 1) & 0xFFFF
-    return crc
+    """CRC-16/CCITT-FALSE (poly 0x1021, init 0xFFFF, no reflection, no final XOR) of ``data``,
+    continuing from ``crc``; crc16(b"123456789") = 0x29B1. The standard library's CRC-CCITT
+    (``binascii.crc_hqx``) is this CRC given the initial value; the firmware has its own C loop
+    (fs_crc16), and the tests check the two agree."""
+    return binascii.crc_hqx(data, crc)
 
 
 def encode(data: bytes) -> bytes:
