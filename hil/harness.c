@@ -2,8 +2,14 @@
  *
  *   featherstar-hil FIRMWARE.elf --log EDGES.txt [--hx711] [--speed X]
  *
- * - UART0 is attached to a pseudo-terminal (simavr's uart_pty); its path is printed on stdout
- *   as "PTY /dev/pts/N" (the fixed /tmp/simavr-uart0 link collides between parallel runs).
+ * - UART0 is attached to a pseudo-terminal; its path is printed on stdout as "PTY /dev/pts/N".
+ *   The harness pumps the pty itself, in the simulation's own thread, every simulated 0.1 ms:
+ *   host bytes go into a 64 KiB buffer (when it is full the harness stops reading, so the
+ *   kernel's pty buffer holds the writer back) and from there into the UART while it signals
+ *   XON; the board's bytes go out through a 64 KiB buffer (dropped, and counted in the log, only
+ *   if no host reads for that long). simavr's uart_pty part is not used: its thread raised UART
+ *   interrupts while the simulation ran and wedged for good after one host write of about 520
+ *   bytes (its 512-byte FIFO full), which no write size can do here.
  * - Every level change of the port B, C and D pins (except PD0/PD1, the UART) is written to the
  *   log as "E <cycle> <port><bit> <level>", with the simulated CPU cycle (16 MHz) it happened.
  * - Every byte the host sends is logged as "U <cycle> <byte>" when it reaches UART0.
@@ -11,10 +17,12 @@
  *   the value HX_BASE + HX_STEP * ((n % 16) - 8) and is logged as "H <cycle> <n> <value>".
  * - --speed X keeps the simulation at most X times real time (default 1; 0 = unthrottled); when the
  *   machine is too busy it runs slower and never races to catch up.
- * - SIGTERM/SIGINT flush the log and _exit (uart_pty_stop can hang).
+ * - SIGTERM/SIGINT flush the log and _exit.
  */
 #define _GNU_SOURCE
 #include <errno.h>
+#include <fcntl.h>
+#include <pty.h>
 #include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -27,7 +35,6 @@
 #include "avr_uart.h"
 #include "sim_avr.h"
 #include "sim_elf.h"
-#include "uart_pty.h"
 
 #define F_CPU 16000000UL
 #define HX_PERIOD_CYCLES (F_CPU / 80)
@@ -35,7 +42,6 @@
 #define HX_STEP 20000
 
 static avr_t *avr;
-static uart_pty_t uart_pty;
 static FILE *logf;
 static volatile sig_atomic_t stop_requested;
 static uint8_t pin_state[3][8];
@@ -94,6 +100,97 @@ static avr_cycle_count_t hx_convert(struct avr_t *a, avr_cycle_count_t when, voi
     avr_raise_irq(hx_dout, 0);
   }
   return when + HX_PERIOD_CYCLES;
+}
+
+/* The pty pump: host -> rx_buf -> UART (while XON); UART -> tx_buf -> host. All of it runs in
+ * the simulation thread (a cycle timer), so nothing races the simulated UART. */
+#define PUMP_BUF (1 << 16)
+#define PUMP_PERIOD_CYCLES (F_CPU / 10000) /* 0.1 ms: about one character at 115200 baud */
+static int pty_master = -1, pty_slave = -1;
+static char pty_name[128];
+static avr_irq_t *uart_in;
+static int uart_xon; /* the UART signals XON once its receiver is on */
+static uint8_t rx_buf[PUMP_BUF], tx_buf[PUMP_BUF];
+static size_t rx_head, rx_len, tx_head, tx_len;
+static unsigned long long tx_dropped;
+
+static void uart_xon_hook(struct avr_irq_t *irq, uint32_t value, void *param) {
+  (void)irq;
+  (void)value;
+  (void)param;
+  uart_xon = 1;
+}
+
+static void uart_xoff_hook(struct avr_irq_t *irq, uint32_t value, void *param) {
+  (void)irq;
+  (void)value;
+  (void)param;
+  uart_xon = 0;
+}
+
+static void uart_tx_hook(struct avr_irq_t *irq, uint32_t value, void *param) {
+  (void)irq;
+  (void)param;
+  if (tx_len == PUMP_BUF) {
+    tx_dropped++;
+    return;
+  }
+  tx_buf[(tx_head + tx_len) % PUMP_BUF] = (uint8_t)value;
+  tx_len++;
+}
+
+static void pump_pty(void) {
+  /* host -> buffer: read what fits (non-blocking); a full buffer leaves the rest in the kernel */
+  while (rx_len < PUMP_BUF) {
+    size_t tail = (rx_head + rx_len) % PUMP_BUF;
+    size_t room = tail >= rx_head ? PUMP_BUF - tail : rx_head - tail;
+    if (room > PUMP_BUF - rx_len) room = PUMP_BUF - rx_len;
+    ssize_t r = read(pty_master, rx_buf + tail, room);
+    if (r <= 0) break; /* EAGAIN: nothing more now (EIO cannot happen: the slave is held open) */
+    rx_len += (size_t)r;
+  }
+  /* buffer -> UART while it has room; XOFF comes synchronously from inside avr_raise_irq */
+  while (rx_len && uart_xon) {
+    avr_raise_irq(uart_in, rx_buf[rx_head]);
+    rx_head = (rx_head + 1) % PUMP_BUF;
+    rx_len--;
+  }
+  /* board -> host */
+  while (tx_len) {
+    size_t chunk = tx_head + tx_len <= PUMP_BUF ? tx_len : PUMP_BUF - tx_head;
+    ssize_t w = write(pty_master, tx_buf + tx_head, chunk);
+    if (w <= 0) break; /* the host is not reading: keep the bytes for the next pass */
+    tx_head = (tx_head + (size_t)w) % PUMP_BUF;
+    tx_len -= (size_t)w;
+  }
+}
+
+static avr_cycle_count_t pump_timer(struct avr_t *a, avr_cycle_count_t when, void *param) {
+  (void)a;
+  (void)param;
+  pump_pty();
+  return when + PUMP_PERIOD_CYCLES;
+}
+
+/* Open the pty (raw, non-blocking master) and wire it to UART0. The harness keeps the slave
+ * open too, so the master never sees a hang-up between two host sessions. */
+static int uart_attach(void) {
+  if (openpty(&pty_master, &pty_slave, pty_name, NULL, NULL) < 0) return -1;
+  struct termios tio;
+  tcgetattr(pty_master, &tio);
+  cfmakeraw(&tio);
+  tcsetattr(pty_master, TCSANOW, &tio);
+  fcntl(pty_master, F_SETFL, fcntl(pty_master, F_GETFL) | O_NONBLOCK);
+  uint32_t flags = 0;
+  avr_ioctl(avr, AVR_IOCTL_UART_GET_FLAGS('0'), &flags);
+  flags &= ~AVR_UART_FLAG_STDIO; /* binary frames, not text for stdout */
+  avr_ioctl(avr, AVR_IOCTL_UART_SET_FLAGS('0'), &flags);
+  uart_in = avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_INPUT);
+  avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUTPUT), uart_tx_hook, NULL);
+  avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUT_XON), uart_xon_hook, NULL);
+  avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUT_XOFF), uart_xoff_hook, NULL);
+  avr_cycle_timer_register(avr, PUMP_PERIOD_CYCLES, pump_timer, NULL);
+  return 0;
 }
 
 static double wall_seconds(void) {
@@ -193,9 +290,11 @@ int main(int argc, char **argv) {
   }
 
   avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_INPUT), uart_rx_hook, NULL);
-  uart_pty_init(avr, &uart_pty);
-  uart_pty_connect(&uart_pty, '0');
-  printf("PTY %s\n", uart_pty.port[0].slavename);
+  if (uart_attach() != 0) {
+    fprintf(stderr, "featherstar-hil: cannot open a pseudo-terminal: %s\n", strerror(errno));
+    return 1;
+  }
+  printf("PTY %s\n", pty_name);
   fflush(stdout);
 
   signal(SIGTERM, on_signal);
@@ -208,7 +307,7 @@ int main(int argc, char **argv) {
     state = avr_run(avr);
     if (state == cpu_Done || state == cpu_Crashed) break;
   }
-  fprintf(logf, "# end cycle %llu state %d\n", (unsigned long long)avr->cycle, state);
+  fprintf(logf, "# end cycle %llu state %d tx_dropped %llu\n", (unsigned long long)avr->cycle, state, tx_dropped);
   fflush(logf);
   fclose(logf);
   fflush(stdout);
