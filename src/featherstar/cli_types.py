@@ -114,7 +114,7 @@ def input_file(text: str) -> str:
     if os.path.isdir(text):
         raise argparse.ArgumentTypeError(f"{text!r} is a folder; expected a file")
     if not os.path.isfile(text):
-        raise argparse.ArgumentTypeError(f"no such file {text!r}")
+        raise argparse.ArgumentTypeError(f"file {text!r} does not exist")
     return text
 
 
@@ -124,7 +124,7 @@ def input_path(text: str) -> str:
     import os
 
     if not os.path.exists(text):
-        raise argparse.ArgumentTypeError(f"no such file or folder {text!r}")
+        raise argparse.ArgumentTypeError(f"{text!r} does not exist (expected a file or folder)")
     return text
 
 

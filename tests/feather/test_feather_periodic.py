@@ -86,7 +86,5 @@ def test_cli_cycles_auto(capsys):
     assert main(argv) == 0
     d = json.loads(capsys.readouterr().out)
     assert d["cycles"] > 10 and d["remaining_drift"] <= 0.005 and d["periodic"]
-    with pytest.raises(SystemExit) as exc:                 # argparse refuses it, exit 2
-        main(argv[:-3] + ["--cycles", "often"])
-    assert exc.value.code == 2
+    assert main(argv[:-3] + ["--cycles", "often"]) == 2    # argparse refuses it, exit 2
     assert "often" in capsys.readouterr().err

@@ -147,8 +147,8 @@ def test_cli_refuses_bad_settings_before_simulating(tmp_path, capsys, monkeypatc
     monkeypatch.setattr(runner_mod, "simulate_chunk", forbidden)
     monkeypatch.setattr(objective_mod, "simulate_chunk", forbidden)
     store = tmp_path / "s.sqlite"
-    for args, fragment in ((["--evaluations", "4"], "got 4"), (["--popsize", "1"], "got 1"),
-                           (["--seed", "0"], "seed must be an integer >= 1, got 0"),
+    for args, fragment in ((["--evaluations", "4"], "got 4"), (["--popsize", "1"], "got '1'"),
+                           (["--seed", "0"], "--seed: expected an integer in [1, 4294967295], got '0'"),
                            (["--sigma0", "0.9"], "got 0.9"), (["--min-reach", "1.5"], "got 1.5"),
                            (["--start", "grid", "--compare", "none"], "--start grid needs --compare paper"),
                            (["--bound", "hold_s=-1:1"], "-1")):

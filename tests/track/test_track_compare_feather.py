@@ -73,4 +73,4 @@ def test_bad_input_refused(feather_case, tmp_path, capsys):
     assert main(["compare", "feather", "--track", track, "--sim", str(run), "--offset-s", "0.1", "--fit-offset"]) == 2
     assert "not both" in capsys.readouterr().err
     assert main(["compare", "feather", "--track", track, "--sim", str(run), "--offset-s", "nan"]) == 2
-    assert "--offset-s must be a finite number" in capsys.readouterr().err
+    assert "--offset-s: expected a finite number" in capsys.readouterr().err

@@ -159,7 +159,7 @@ def test_bad_input_missing_file(tmp_path, capsys):
 @pytest.mark.parametrize("value", ["0", "nan", "-5", "inf"])
 def test_bad_scale(small_video, tmp_path, capsys, value):
     _bad(tmp_path, capsys, [str(small_video[0]), "--scale", value],
-         f"--scale must be a finite number > 0 px/m, got {float(value)!r}")
+         f"argument --scale: expected a finite number{' > 0' if value in ('0', '-5') else ''}, got {value!r}")
 
 
 @pytest.mark.parametrize("ruler, match", [("10,10,10,10,0.5", "zero length"), ("1,2,3,4,0", "ruler length"),

@@ -164,7 +164,7 @@ def register(subparsers) -> None:
                    help=f"design budget (default {DEFAULT_EVALUATIONS})")
     p.add_argument("--popsize", type=int_at_least(2, 10_000), default=DEFAULT_POPSIZE,
                    help=f"designs per generation (default {DEFAULT_POPSIZE})")
-    p.add_argument("--seed", type=int_at_least(0, 2**32 - 1), default=1, help="CMA-ES random seed (default 1)")
+    p.add_argument("--seed", type=int_at_least(1, 2**32 - 1), default=1, help="CMA-ES random seed (default 1)")
     p.add_argument("--sigma0", type=positive_float, default=DEFAULT_SIGMA0,
                    help=f"initial step on the unit cube (default {DEFAULT_SIGMA0})")
     p.add_argument("--start", choices=["center", "grid"], default="center",
