@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import sys
 import warnings
 from pathlib import Path
 
@@ -19,7 +20,8 @@ def plot_measurement(ds: xr.Dataset, path: str | os.PathLike) -> Path:
     range) with the commanded angle. Written atomically to ``path`` (PNG, PDF, ...)."""
     import matplotlib
 
-    matplotlib.use("Agg")
+    if "matplotlib.pyplot" not in sys.modules:  # headless default; never switch a session's backend
+        matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 4))
@@ -69,7 +71,8 @@ def plot_comparison(measurements: list[xr.Dataset], path: str | os.PathLike,
     means as dots. Labels default to "rise/fall/hold" in seconds."""
     import matplotlib
 
-    matplotlib.use("Agg")
+    if "matplotlib.pyplot" not in sys.modules:  # headless default; never switch a session's backend
+        matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     if not measurements:

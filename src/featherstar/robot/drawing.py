@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -26,7 +27,8 @@ def draw_top_view(config: Configuration, ax=None, title: str | None = None, show
     """
     import matplotlib
 
-    matplotlib.use("Agg")
+    if "matplotlib.pyplot" not in sys.modules:  # headless default; never switch a session's backend
+        matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     if ax is None:
@@ -74,7 +76,8 @@ def save_top_view(config: Configuration, path: str | Path, title: str | None = N
     """Write the top view of ``config`` as a PNG at ``path`` (atomically)."""
     import matplotlib
 
-    matplotlib.use("Agg")
+    if "matplotlib.pyplot" not in sys.modules:  # headless default; never switch a session's backend
+        matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(4.2, 4.2))
@@ -90,7 +93,8 @@ def save_grid(configs: list[Configuration], titles: list[str], path: str | Path,
     """Several top views in one PNG (the report's Figure 9 / 10 panels)."""
     import matplotlib
 
-    matplotlib.use("Agg")
+    if "matplotlib.pyplot" not in sys.modules:  # headless default; never switch a session's backend
+        matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     rows = max(1, math.ceil(len(configs) / cols))

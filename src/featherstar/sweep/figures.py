@@ -9,6 +9,7 @@
 from __future__ import annotations
 
 import logging
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -27,7 +28,8 @@ MN = 1e3  # N -> mN for labels
 def _pyplot():
     import matplotlib
 
-    matplotlib.use("Agg", force=False)
+    if "matplotlib.pyplot" not in sys.modules:  # headless default; never switch a session's backend
+        matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     return plt

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -13,7 +14,8 @@ from featherstar.io import atomic_path
 def _plt():
     import matplotlib
 
-    matplotlib.use("Agg")
+    if "matplotlib.pyplot" not in sys.modules:  # headless default; never switch a session's backend
+        matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     return plt
