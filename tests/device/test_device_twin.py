@@ -24,7 +24,7 @@ from featherstar.output import EXIT_BAD_INPUT
 
 # ---- URL options ----------------------------------------------------------------------------
 @pytest.mark.parametrize("query, named", [
-    ("width_mm=-40", "width_mm must be a finite number in [1, 500] mm, got '-40'"),
+    ("width_mm=-40", "width_mm must be a finite number in [1, 500]"), ("width_mm=abc", "width_mm must be a number"),
     ("width_mm=nan", "width_mm"), ("length_mm=1e308", "length_mm"), ("length_mm=", "length_mm"),
     ("rig=2", "rig must be 0 (robot build) or 1 (rig build), got '2'"),
     ("speed=inf", "speed must be a finite number in (0, 100] x real time, got 'inf'"),

@@ -11,16 +11,13 @@ import math
 import urllib.parse
 
 from featherstar.design.presets import P_STAR
+from featherstar.design.ranges import RANGES
 from featherstar.device.hx711 import DEFAULT_COUNTS_PER_NEWTON
 
 #: Fastest board clock against the wall clock: the twin runs each 20 ms servo frame and each
 #: 12.5 ms HX711 conversion in Python (about 10 us each), so at 100x it spends about 13 % of a
 #: core keeping up; much beyond that it falls behind and every timing it shows is wrong.
 MAX_SPEED = 100.0
-#: Feather size the twin's load cell simulates [mm]: p*'s order of magnitude either way, the
-#: sizes a rig of this robot holds (the simulator itself takes wider ranges).
-WIDTH_MM = (1.0, 500.0)
-LENGTH_MM = (5.0, 1000.0)
 #: Load-cell noise [N] (1 s.d.): above 10 N the rig's 1 kg cell would be reading noise only.
 MAX_NOISE_N = 10.0
 TRUE, FALSE = ("1", "true", "yes", "on"), ("0", "false", "no", "off")
@@ -92,10 +89,13 @@ def parse_url(url: str) -> TwinOptions:
             if text not in ("model", "pattern"):
                 raise SimOptionError(f"sim:// option hx711 must be 'model' or 'pattern', got {text!r}")
             opts["hx711"] = text
-        elif key == "width_mm":
-            opts["width"] = _number(key, text, *WIDTH_MM, "mm") / 1000
-        elif key == "length_mm":
-            opts["length"] = _number(key, text, *LENGTH_MM, "mm") / 1000
+        elif key in ("width_mm", "length_mm"):  # the feather's own ranges (featherstar.design.ranges)
+            try:
+                mm = RANGES[key].check(float(text), "sim:// option")
+            except ValueError as exc:
+                msg = str(exc) if "must be" in str(exc) else f"sim:// option {key} must be a number [mm], got {text!r}"
+                raise SimOptionError(msg) from None
+            opts[key[:-3]] = mm / 1000
         elif key == "noise_n":
             opts["noise_n"] = _number(key, text, 0.0, MAX_NOISE_N, "N")
         else:  # counts_per_newton
