@@ -199,10 +199,17 @@ def test_linear_ramp_corners_conserve_momentum_in_vacuum():
     f0 = FeatherParams(0.04, 0.12, elements=4)
     omega1 = 2 * math.pi * natural_frequencies(f0, VACUUM)[0]
     f = FeatherParams(0.04, 0.12, elements=4, damping_time=1.0 / omega1)
-    ds = simulate(f, Stroke.from_deg(0.1, 0.5, 0.0, shape="linear"), medium=VACUUM, gravity=0.0, cycles=4)
+    stroke = Stroke.from_deg(0.1, 0.5, 0.0, shape="linear")
+    ds = simulate(f, stroke, medium=VACUUM, gravity=0.0, cycles=4, integrator="rk4")
     peak = float(np.abs(ds.thrust).max())
     assert peak > 0.05  # the stroke really loads the root
     assert abs(float(ds.mean_thrust)) < 1e-6 * peak
+    # The default ("auto") takes ROS34PW2 here (the damping holds RK4 to a 0.03 ms step): its
+    # quadrature of the thrust integral leaves 1.6e-5 of the peak at its 0.45 ms step, falling as
+    # h^2 (4.2e-6 at half the step), still 50 times below the missing impulse's 8e-4.
+    ds = simulate(f, stroke, medium=VACUUM, gravity=0.0, cycles=4)
+    assert str(ds.integrator.values) == "rosw"
+    assert abs(float(ds.mean_thrust)) < 5e-5 * peak
 
 
 def test_linear_ramp_thrust_converges_in_elements():

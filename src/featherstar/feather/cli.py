@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING
 
 from featherstar import constants
 from featherstar.feather.params import FeatherParams
-from featherstar.feather.simulate import DEFAULT_INTEGRATOR, INTEGRATORS
+from featherstar.feather.simulate import DEFAULT_INTEGRATOR, INTEGRATOR_CHOICES
 from featherstar.model.arguments import add_model_file_argument, model_from_args
 from featherstar.hydro.medium import MEDIA, medium_by_name
 from featherstar.stroke.servo import ServoModel
@@ -153,6 +153,7 @@ def thrust_summary(ds) -> dict:
         "max_root_angle_deg": float(np.degrees(ds.root_angle.max())),
         "period_s": float(ds.period),
         "time_step_s": float(ds.time_step),
+        "integrator": str(ds.integrator.values) if "integrator" in ds else "rk4",
     }
 
 
@@ -234,9 +235,10 @@ def _add_stroke_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--ct", type=quantity("drag_coefficient"), help="constant longitudinal drag coefficient")
     p.add_argument("--drag-table", type=input_file, metavar="CSV", help="drag table: columns re|velocity_m_s, cn[, ct]")
     p.add_argument("--damping-time", type=quantity("damping_time_s"), default=0.0, help="structural damping time [s] (default 0)")
-    p.add_argument("--integrator", choices=tuple(INTEGRATORS), default=DEFAULT_INTEGRATOR,
-                   help=f"time stepping: rosw (linearly implicit Rosenbrock-W, step set by accuracy) or rk4 "
-                        f"(step set by the chain's stiffest mode) (default {DEFAULT_INTEGRATOR})")
+    p.add_argument("--integrator", choices=INTEGRATOR_CHOICES, default=DEFAULT_INTEGRATOR,
+                   help=f"time stepping: rosw (linearly implicit Rosenbrock-W, step set by accuracy), rk4 "
+                        f"(step set by the chain's stiffest mode) or auto, the cheaper per design "
+                        f"(default {DEFAULT_INTEGRATOR})")
     p.add_argument("--servo", action="store_true", help="put the servo model between command and root")
     p.add_argument("--servo-s-per-60deg", type=quantity("servo_s_per_60deg"), default=0.17, help="servo no-load speed [s per 60 deg]")
     p.add_argument("--servo-stall-torque", type=quantity("servo_stall_torque_N_m"), default=ServoModel().stall_torque,

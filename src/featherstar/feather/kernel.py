@@ -3,7 +3,7 @@
 Each design's period has four segments (rise, hold, fall, hold) with a whole number of equal
 steps each, so that every jump of the stroke's acceleration falls on a step boundary. The step is
 RK4 (``featherstar.integrate.rk4``, METHOD_RK4) or the linearly implicit Rosenbrock-W method
-ROS34PW2 (``featherstar.feather.rosenbrock``, METHOD_ROSW), chosen per batch. The right-hand side is ``featherstar.feather.chain.rhs``; a linear
+ROS34PW2 (``featherstar.feather.rosenbrock``, METHOD_ROSW), chosen per design. The right-hand side is ``featherstar.feather.chain.rhs``; a linear
 ramp's corners pass their impulse to the chain (``featherstar.feather.impulse``) at segment
 starts. Rows, states and outputs are laid out in ``featherstar.feather.layout``.
 """
@@ -120,16 +120,16 @@ def _integrate_one(p, table, n, y0, samples, cycle_thrust, cycle_power, shapes, 
 
 
 @numba.njit(cache=True, parallel=True)
-def integrate_batch(params, tables, n, y0, samples, cycle_thrust, cycle_power, shapes, status, method):
+def integrate_batch(params, tables, n, y0, samples, cycle_thrust, cycle_power, shapes, status, methods):
     """Integrate every design (leading axis) in parallel; see _integrate_one for the arrays.
 
     params: (designs, N_PARAMS) rows; tables: (designs, 2, TABLE_POINTS) drag tables;
     y0: (designs, nstate) initial states; status: (designs,) int64, 1 where a design diverged;
-    method: METHOD_RK4 or METHOD_ROSW.
+    methods: (designs,) int64, METHOD_RK4 or METHOD_ROSW per design.
     """
     for d in numba.prange(params.shape[0]):
         status[d] = _integrate_one(params[d], tables[d], n, y0[d], samples[d], cycle_thrust[d],
-                                   cycle_power[d], shapes[d], method)
+                                   cycle_power[d], shapes[d], methods[d])
 
 
 @numba.njit(cache=True)

@@ -91,11 +91,13 @@ def highest_frequency(feather: FeatherParams, medium: Medium, added_mass: bool =
     return float(math.sqrt(scipy.linalg.eigh(k, m, eigvals_only=True)[-1]))
 
 
-def lowest_frequency(feather: FeatherParams, medium: Medium, added_mass: bool = True) -> float:
-    """Smallest natural angular frequency of the linear chain about the straight shape [rad/s]
-    (the first bending mode, which sets the implicit integrator's step)."""
+def mode_frequency(feather: FeatherParams, medium: Medium, mode: int, added_mass: bool = True) -> float:
+    """Natural angular frequency [rad/s] of bending mode ``mode`` (1-based, 1 the lowest) of the
+    linear chain about the straight shape (the implicit integrator's step resolves the first few)."""
     import scipy.linalg
 
+    if not 1 <= mode <= feather.elements:
+        raise ValueError(f"mode must be in 1..{feather.elements} (the chain's elements), got {mode!r}")
     k = stiffness_matrix(feather)
     m = straight_mass_matrix(feather, medium, added_mass)
-    return float(math.sqrt(scipy.linalg.eigh(k, m, eigvals_only=True, subset_by_index=(0, 0))[0]))
+    return float(math.sqrt(scipy.linalg.eigh(k, m, eigvals_only=True, subset_by_index=(mode - 1, mode - 1))[0]))

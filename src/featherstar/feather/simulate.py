@@ -30,7 +30,7 @@ from featherstar import constants
 from featherstar.errors import SimulationDiverged, require_choice, require_int_at_least, require_positive
 from featherstar.feather import layout
 from featherstar.feather.linear import (
-    element_added_mass, element_mass, element_net_weight, highest_frequency, joint_stiffness, lowest_frequency,
+    element_added_mass, element_mass, element_net_weight, highest_frequency, joint_stiffness, mode_frequency,
 )
 from featherstar.feather.params import FeatherParams
 from featherstar.feather.periodic import DRIFT_TOLERANCE, remaining_drift
@@ -58,13 +58,22 @@ STABILITY_FRACTION = 0.6
 #: RK4 time steps per ramp (rise, fall) at least.
 STEPS_PER_RAMP = 40
 
-#: Integrator names -> kernel codes (``featherstar.feather.kernel.METHOD_*``).
+#: Integrator names -> kernel codes (``featherstar.feather.kernel.METHOD_*``); "auto" picks one
+#: per design (``design_integrator``).
 INTEGRATORS = {"rk4": 0, "rosw": 1}
-DEFAULT_INTEGRATOR = "rk4"
-#: ROS34PW2 steps per ramp at least, and the largest phase [rad] of the first wet mode per step
-#: (h omega_1): set by accuracy against RK4 at an eighth of its step (benchmarks/bench_feather.py).
-ROSW_STEPS_PER_RAMP = 20
-ROSW_MODE_PHASE = 0.25
+INTEGRATOR_CHOICES = ("auto", *INTEGRATORS)
+_NAMES = {code: name for name, code in INTEGRATORS.items()}
+DEFAULT_INTEGRATOR = "auto"
+#: ROS34PW2 steps per ramp at least, and the largest phase [rad] per step (h omega) of wet mode
+#: ROSW_RESOLVED_MODE (the modes above it are barely excited; its L-stability damps them): set
+#: by accuracy against RK4 at an eighth of its step over the paper grid, every design forced to
+#: ROS34PW2 (benchmarks/bench_feather.py): 40 / 0.1 gave 0.202 % at worst, 50 / 0.1 0.137 %.
+ROSW_STEPS_PER_RAMP = 50
+ROSW_RESOLVED_MODE = 2
+ROSW_MODE_PHASE = 0.1
+#: Cost of a ROS34PW2 step over an RK4 step (4 right-hand sides each, plus one mass matrix and
+#: Cholesky factor; measured 1.4-1.6 at N = 10-40 by benchmarks/bench_feather.py).
+ROSW_COST_RATIO = 1.6
 #: Largest h * servo bandwidth with ROS34PW2 (the servo loop is in its explicit part).
 ROSW_SERVO_FRACTION = 0.5
 #: Estimated remaining drift of the cycle means (``featherstar.feather.periodic``) above which a
@@ -86,8 +95,9 @@ class SimulationOptions:
         dt_scale: factor (0, 1] on the automatic time step (for convergence studies).
         gravity: [m/s^2].
         integrator: "rosw" (the linearly implicit Rosenbrock-W method ROS34PW2, step set by
-            accuracy; ``featherstar.feather.rosenbrock``) or "rk4" (classical RK4, step set by
-            the stability of the chain's highest mode), see INTEGRATORS.
+            accuracy; ``featherstar.feather.rosenbrock``), "rk4" (classical RK4, step set by
+            the stability of the chain's highest mode), or "auto" (default: per design, the
+            cheaper of the two at its own step, ``design_integrator``).
     """
 
     medium: Medium = WATER
@@ -101,7 +111,7 @@ class SimulationOptions:
     integrator: str = DEFAULT_INTEGRATOR
 
     def __post_init__(self) -> None:
-        require_choice("integrator", self.integrator, INTEGRATORS)
+        require_choice("integrator", self.integrator, INTEGRATOR_CHOICES)
         require_int_at_least("cycles", self.cycles, 1)
         require_int_at_least("samples per cycle", self.samples_per_cycle, 4)
         require_positive("time-step scale", self.dt_scale)
@@ -110,24 +120,42 @@ class SimulationOptions:
 
 
 def time_step(feather: FeatherParams, stroke: Stroke, opts: SimulationOptions) -> float:
-    """The largest step [s] of one design for opts.integrator, before whole steps per segment
-    (module docstring)."""
-    if opts.integrator == "rosw":
-        return _rosw_step(feather, stroke, opts) * opts.dt_scale
+    """The largest step [s] of one design with its integrator (``design_integrator``), before
+    whole steps per segment (module docstring)."""
+    if design_integrator(feather, stroke, opts) == "rosw":
+        return rosw_step(feather, stroke, opts) * opts.dt_scale
+    return rk4_step(feather, stroke, opts) * opts.dt_scale
+
+
+def design_integrator(feather: FeatherParams, stroke: Stroke, opts: SimulationOptions) -> str:
+    """"rk4" or "rosw" for one design: opts.integrator, or with "auto" the cheaper of the two at
+    its own step (ROS34PW2 where RK4's stability would force a step ROSW_COST_RATIO times smaller
+    than ROS34PW2's accuracy step)."""
+    if opts.integrator != "auto":
+        return opts.integrator
+    cheaper = rk4_step(feather, stroke, opts) * ROSW_COST_RATIO < rosw_step(feather, stroke, opts)
+    return "rosw" if cheaper else "rk4"
+
+
+def rk4_step(feather: FeatherParams, stroke: Stroke, opts: SimulationOptions) -> float:
+    """RK4's step [s]: its stability on the chain's highest mode, and the ramps' resolution."""
     omega = highest_frequency(feather, opts.medium, opts.added_mass)
     h = min(STABILITY_FRACTION * rk4.IMAGINARY_AXIS_LIMIT / omega, min(stroke.rise, stroke.fall) / STEPS_PER_RAMP)
     if feather.damping_time > 0:
         # Overdamped high modes have real eigenvalues near -damping_time * omega^2.
         h = min(h, STABILITY_FRACTION * rk4.REAL_AXIS_LIMIT / (feather.damping_time * omega**2))
-    return h * opts.dt_scale
+    return h
 
 
-def _rosw_step(feather: FeatherParams, stroke: Stroke, opts: SimulationOptions) -> float:
-    """ROS34PW2's step [s]: accuracy only (its L-stability damps the high modes, whatever N)."""
-    omega1 = lowest_frequency(feather, opts.medium, opts.added_mass)
-    h = min(min(stroke.rise, stroke.fall) / ROSW_STEPS_PER_RAMP, ROSW_MODE_PHASE / omega1)
+def rosw_step(feather: FeatherParams, stroke: Stroke, opts: SimulationOptions) -> float:
+    """ROS34PW2's step [s]: accuracy only (its L-stability damps the unresolved high modes, so
+    nothing here grows with N): each ramp in ROSW_STEPS_PER_RAMP steps at least, and at most
+    ROSW_MODE_PHASE [rad] per step of wet mode ROSW_RESOLVED_MODE."""
+    mode = min(ROSW_RESOLVED_MODE, feather.elements)
+    h = min(ROSW_MODE_PHASE / mode_frequency(feather, opts.medium, mode, opts.added_mass),
+            min(stroke.rise, stroke.fall) / ROSW_STEPS_PER_RAMP)
     if opts.servo is not None:
-        # The servo's position loop is treated explicitly: keep h * bandwidth well inside the
+        # The servo's position loop is in the explicit part: keep h * bandwidth well inside the
         # explicit stages' stability.
         h = min(h, ROSW_SERVO_FRACTION / opts.servo.bandwidth)
     return h
@@ -204,10 +232,11 @@ def run_kernel(feathers: Sequence[FeatherParams], strokes: Sequence[Stroke], opt
     from featherstar.integrate.compile_notice import announce_compile
 
     n = feathers[0].elements
-    rows, tables, y0, dts = [], [], [], []
+    rows, tables, y0, dts, methods = [], [], [], [], []
     servo = opts.servo is not None
     for f, s in zip(feathers, strokes):
         p, table = kernel_inputs(f, s, opts)
+        methods.append(INTEGRATORS[design_integrator(f, s, opts)])
         rows.append(p)
         tables.append(table)
         dts.append(max(s.rise / p[layout.P_NRISE], s.fall / p[layout.P_NFALL]))
@@ -226,9 +255,9 @@ def run_kernel(feathers: Sequence[FeatherParams], strokes: Sequence[Stroke], opt
     status = np.zeros(count, dtype=np.int64)
     with announce_compile(kernel.integrate_batch, "the feather kernels"):
         kernel.integrate_batch(params, tables, n, np.ascontiguousarray(y0), samples, cycle_thrust, cycle_power,
-                               shapes, status, INTEGRATORS[opts.integrator])
+                               shapes, status, np.asarray(methods, dtype=np.int64))
     return dict(params=params, dts=np.asarray(dts), samples=samples, cycle_thrust=cycle_thrust,
-                cycle_power=cycle_power, shapes=shapes, status=status)
+                cycle_power=cycle_power, shapes=shapes, status=status, methods=np.asarray(methods))
 
 
 def simulate(feathers: FeatherParams | Sequence[FeatherParams], strokes: Stroke | Sequence[Stroke],
@@ -253,7 +282,10 @@ def simulate(feathers: FeatherParams | Sequence[FeatherParams], strokes: Stroke 
         peak_force [N] (largest |dynamic root force| in the last cycle); peak_thrust [N];
         mean_servo_power [W] (mean torque x rate over the last cycle); shape (frame, node, axis) [m]
         node positions over the last cycle. Coordinates: time (sample) [s], phase (sample)
-        [cycles], frame_time (frame) [s].
+        [cycles], frame_time (frame) [s], cycle_phase (sample) [cycles] the nominal phase
+        sample / samples_per_cycle, common to all designs. One design's ``time`` is indexed
+        (``ds.sel(time=t, method="nearest")``); a batch's ``cycle_phase`` is
+        (``ds.sel(cycle_phase=2.5, method="nearest")``: the same point of the stroke in every design).
 
     Raises:
         SimulationDiverged: a design's state blew up (names the design).
@@ -278,7 +310,9 @@ def simulate(feathers: FeatherParams | Sequence[FeatherParams], strokes: Stroke 
         for j, i in enumerate(idx):
             raw[i] = {key: val[j] for key, val in res.items()}
     ds = _to_dataset(fl, sl, opts, raw)
-    return ds.isel(design=0) if single else ds
+    # A 1-D index for selecting by time: one design's time itself; a batch's nominal cycle_phase
+    # (each design has its own time axis). Indexes are not stored in netCDF (docs/feather.md).
+    return ds.isel(design=0).set_xindex("time") if single else ds.set_xindex("cycle_phase")
 
 
 def _to_dataset(fl: list[FeatherParams], sl: list[Stroke], opts: SimulationOptions, raw: list[dict]) -> xr.Dataset:
@@ -317,38 +351,51 @@ def _to_dataset(fl: list[FeatherParams], sl: list[Stroke], opts: SimulationOptio
                     {"units": "N", "long_name": "upward root force less the static net weight"}),
             root_torque=(("design", "sample"), samples[:, :, layout.OUT_TORQUE],
                          {"units": "N m", "long_name": "actuator torque on the feather"}),
-            root_angle=(("design", "sample"), samples[:, :, layout.OUT_ANGLE], {"units": "rad"}),
-            commanded_angle=(("design", "sample"), commanded, {"units": "rad"}),
-            cycle_mean_thrust=(("design", "cycle"), cycle_thrust, {"units": "N"}),
-            cycle_mean_servo_power=(("design", "cycle"), cycle_power, {"units": "W"}),
+            root_angle=(("design", "sample"), samples[:, :, layout.OUT_ANGLE],
+                        {"units": "rad", "long_name": "root angle of the feather"}),
+            commanded_angle=(("design", "sample"), commanded,
+                             {"units": "rad", "long_name": "root angle commanded by the stroke"}),
+            cycle_mean_thrust=(("design", "cycle"), cycle_thrust, {"units": "N", "long_name": "mean thrust of each cycle"}),
+            cycle_mean_servo_power=(("design", "cycle"), cycle_power,
+                                    {"units": "W", "long_name": "mean servo power of each cycle"}),
             mean_thrust=(("design",), mean_thrust, {"units": "N", "long_name": "mean thrust of the last cycle"}),
-            remaining_drift=(("design",), drift, {"long_name": "estimated remaining drift of the cycle-mean thrust "
+            remaining_drift=(("design",), drift, {"units": "1", "long_name": "estimated remaining drift of the cycle-mean thrust "
                                                    "(relative)"}),
-            periodic=(("design",), periodic, {"long_name": f"remaining drift <= {PERIODIC_TOLERANCE:g}"}),
-            peak_force=(("design",), np.sqrt(dyn.max(axis=1)), {"units": "N"}),
-            peak_thrust=(("design",), samples[:, last, layout.OUT_THRUST].max(axis=1), {"units": "N"}),
-            mean_servo_power=(("design",), cycle_power[:, -1], {"units": "W"}),
+            periodic=(("design",), periodic, {"units": "1", "long_name": f"remaining drift <= {PERIODIC_TOLERANCE:g}"}),
+            peak_force=(("design",), np.sqrt(dyn.max(axis=1)),
+                        {"units": "N", "long_name": "largest dynamic root force, last cycle"}),
+            peak_thrust=(("design",), samples[:, last, layout.OUT_THRUST].max(axis=1),
+                         {"units": "N", "long_name": "largest thrust, last cycle"}),
+            mean_servo_power=(("design",), cycle_power[:, -1], {"units": "W", "long_name": "mean servo power, last cycle"}),
             shape=(("design", "frame", "node", "axis"), shape, {"units": "m", "long_name": "node positions, last cycle"}),
-            time_step=(("design",), np.array([r["dts"] for r in raw]), {"units": "s", "long_name": "largest RK4 step"}),
+            time_step=(("design",), np.array([r["dts"] for r in raw]), {"units": "s", "long_name": "largest time step"}),
+            integrator=(("design",), np.array([_NAMES[int(r["methods"])] for r in raw]),
+                        {"units": "1", "long_name": "time stepping: rk4 or rosw (ROS34PW2)"}),
         ),
         coords=dict(
-            design=design,
-            sample=np.arange(total),
-            phase=(("design", "sample"), phase, {"units": "cycles"}),
-            time=(("design", "sample"), time, {"units": "s"}),
-            frame_time=(("design", "frame"), time[:, last], {"units": "s"}),
-            cycle=np.arange(1, opts.cycles + 1),
-            axis=["x", "z"],
-            width=(("design",), [f.width for f in fl], {"units": "m"}),
-            length=(("design",), [f.length for f in fl], {"units": "m"}),
-            thickness=(("design",), [f.thickness for f in fl], {"units": "m"}),
-            youngs_modulus=(("design",), [f.youngs_modulus for f in fl], {"units": "Pa"}),
-            elements=(("design",), [f.elements for f in fl]),
-            rise=(("design",), [s.rise for s in sl], {"units": "s"}),
-            fall=(("design",), [s.fall for s in sl], {"units": "s"}),
-            hold=(("design",), [s.hold for s in sl], {"units": "s"}),
-            amplitude=(("design",), [s.amplitude for s in sl], {"units": "rad"}),
-            period=(("design",), periods, {"units": "s"}),
+            design=("design", design, {"units": "1", "long_name": "design index, 0-based, in the order given"}),
+            sample=("sample", np.arange(total), {"units": "1", "long_name": "output sample index"}),
+            cycle_phase=("sample", np.arange(total) / s_per,
+                         {"units": "1", "long_name": "nominal stroke phase of the sample (sample / samples per "
+                                                     "cycle), common to every design; each design's own phase "
+                                                     "differs from it by less than one time step"}),
+            phase=(("design", "sample"), phase,
+                   {"units": "1", "long_name": "stroke phase: time / period (cycles since the start)"}),
+            time=(("design", "sample"), time, {"units": "s", "long_name": "time since the stroke started"}),
+            frame_time=(("design", "frame"), time[:, last], {"units": "s", "long_name": "time of each shape frame"}),
+            cycle=("cycle", np.arange(1, opts.cycles + 1), {"units": "1", "long_name": "stroke cycle, 1-based"}),
+            axis=("axis", ["x", "z"], {"units": "1", "long_name": "axis: x along the feather at rest, z up"}),
+            width=(("design",), [f.width for f in fl], {"units": "m", "long_name": "feather width"}),
+            length=(("design",), [f.length for f in fl], {"units": "m", "long_name": "feather length"}),
+            thickness=(("design",), [f.thickness for f in fl], {"units": "m", "long_name": "sheet thickness"}),
+            youngs_modulus=(("design",), [f.youngs_modulus for f in fl],
+                            {"units": "Pa", "long_name": "Young's modulus of the sheet"}),
+            elements=(("design",), [f.elements for f in fl], {"units": "1", "long_name": "rigid elements of the chain"}),
+            rise=(("design",), [s.rise for s in sl], {"units": "s", "long_name": "stroke rise time"}),
+            fall=(("design",), [s.fall for s in sl], {"units": "s", "long_name": "stroke fall time"}),
+            hold=(("design",), [s.hold for s in sl], {"units": "s", "long_name": "stroke hold time"}),
+            amplitude=(("design",), [s.amplitude for s in sl], {"units": "rad", "long_name": "stroke amplitude"}),
+            period=(("design",), periods, {"units": "s", "long_name": "stroke period"}),
         ),
         attrs=dict(
             model_version=MODEL_VERSION,

@@ -1,0 +1,170 @@
+"""The linearly implicit integrator (ROS34PW2, featherstar.feather.rosenbrock) against independent
+truths: its order with a Jacobian that is not the true one (the W-method property it relies on),
+its order on the chain, its agreement with RK4 at a fine step on a seeded sample of the paper
+grid, its energy error, and a step that does not shrink with N."""
+
+import importlib.util
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from featherstar.feather import FeatherParams, SimulationOptions, simulate
+from featherstar.feather import kernel, rosenbrock
+from featherstar.feather.chain import N_WORK, body_constants, rhs
+from featherstar.feather.layout import N_OUT
+from featherstar.feather.simulate import INTEGRATORS, design_integrator, kernel_inputs, rosw_step, time_step
+from featherstar.hydro import VACUUM, WATER, ConstantDrag
+from featherstar.stroke import Stroke
+
+pytestmark = pytest.mark.validation
+
+
+def _energy_function():
+    """The independent energy of tests/feather/test_energy.py (bodies' velocities and heights)."""
+    spec = importlib.util.spec_from_file_location("feather_energy_truth", Path(__file__).with_name("test_energy.py"))
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.energy
+
+
+energy = _energy_function()
+
+
+def _order(errors):
+    return [math.log2(errors[i] / errors[i + 1]) for i in range(len(errors) - 1)]
+
+
+def test_tableau_is_third_order_with_a_wrong_jacobian():
+    # A plain NumPy transcription of the transformed Rosenbrock form (Hairer & Wanner IV.7) with
+    # the module's coefficients, on a forced nonlinear oscillator, with J deliberately not the
+    # Jacobian (and J = 0): a W-method keeps order 3 for any J. A Rosenbrock method that needs
+    # the exact Jacobian drops to order 1-2 here.
+    def f(t, y):
+        return np.array([y[1], -4.0 * y[0] - 0.3 * y[1] ** 3 + math.sin(3.0 * t) - 0.5 * math.sin(y[0])])
+
+    def run(h, jac):
+        y, t = np.array([1.0, 0.0]), 0.0
+        w = np.eye(2) / (h * rosenbrock.GAMMA) - jac
+        for _ in range(int(round(2.0 / h))):
+            u = []
+            for i in range(rosenbrock.STAGES):
+                yi = y + sum(rosenbrock.A_T[i, j] * u[j] for j in range(i))
+                r = f(t + rosenbrock.C_STAGE[i] * h, yi) + sum(rosenbrock.C_T[i, j] / h * u[j] for j in range(i))
+                u.append(np.linalg.solve(w, r))
+            y = y + sum(rosenbrock.M_T[j] * u[j] for j in range(rosenbrock.STAGES))
+            t += h
+        return y
+
+    for jac in (np.array([[0.0, 1.0], [-3.0, -0.1]]), np.zeros((2, 2))):
+        ref = run(1 / 1280, jac)
+        errors = [np.abs(run(h, jac) - ref).max() for h in (0.1, 0.05, 0.025)]
+        # Order 3 within 0.3 (measured 3.01-3.12).
+        assert min(_order(errors)) > 2.7, errors
+
+
+def test_chain_thrust_converges_third_order():
+    # p* at N = 6 over 2 cycles (the start-up transient, the hardest part): the cycle means at
+    # 1/2, 1/4, 1/8 of the step against 1/64 (at the full step the fall is pre-asymptotic).
+    f, s = FeatherParams(0.04, 0.12, elements=6), Stroke.from_deg(0.1, 0.5, 0.0)
+
+    def means(scale):
+        return simulate(f, s, cycles=2, samples_per_cycle=4, integrator="rosw", dt_scale=scale).cycle_mean_thrust.values
+
+    ref = means(1 / 64)
+    errors = [np.abs(means(d) - ref).max() for d in (0.5, 0.25, 0.125)]
+    assert min(_order(errors)) > 2.6, errors
+
+
+def _paper_grid_sample(count, seed):
+    rng = np.random.default_rng(seed)
+    feathers, strokes = [], []
+    for _ in range(count):
+        w = int(rng.choice(np.arange(15, 51, 5)))
+        length = int(rng.choice((80, 100, 120, 140)))
+        rise, fall, hold = rng.choice((0.1, 0.5)), rng.choice((0.5, 1.0)), rng.choice((0.0, 0.5, 1.0))
+        feathers.append(FeatherParams.from_mm(w, length))
+        strokes.append(Stroke.from_deg(float(rise), float(fall), float(hold)))
+    return feathers, strokes
+
+
+def test_agrees_with_fine_rk4_on_a_seeded_sample_of_the_paper_grid():
+    # The issue's bar: within 0.2 % of RK4 at an eighth of its step on every design above 5 % of
+    # the best thrust (benchmarks/bench_feather.py checks all 384; this is 8 of them).
+    feathers, strokes = _paper_grid_sample(8, seed=14)
+    new = simulate(feathers, strokes, samples_per_cycle=4, integrator="rosw").mean_thrust.values
+    ref = simulate(feathers, strokes, samples_per_cycle=4, integrator="rk4", dt_scale=1 / 8).mean_thrust.values
+    big = np.abs(ref) > 0.05 * 0.0246  # 5 % of the grid's best thrust, 24.6 mN (docs/feather.md)
+    assert big.sum() >= 4
+    np.testing.assert_array_less(np.abs(new[big] / ref[big] - 1), 0.002)
+
+
+def _free_vibration(f, medium, duration, h, gravity=9.80665):
+    """Energies (total, kinetic) [J] of a feather released straight with the root fixed, stepped
+    by the kernel's ROS34PW2 step (drag off); see tests/feather/test_energy.py."""
+    opts = SimulationOptions(medium=medium, drag=ConstantDrag(0.0, 0.0), gravity=gravity)
+    p, table = kernel_inputs(f, Stroke(0.5, 0.5, 0.0, amplitude=0.0), opts)
+    n = f.elements
+    y = np.zeros(2 * n + 2)
+    kw = np.zeros((rosenbrock.N_WORK_ROWS, y.size))
+    out = np.zeros(N_OUT)
+    w = np.zeros((N_WORK, n))
+    body_constants(p, n, w)
+    wm, m0, sm, tmp = np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, n)), np.zeros((2, n))
+    totals, kinetics = [], []
+    for _ in range(int(round(duration / h))):
+        rhs(1, 0.0, y, p, table, n, kw[rosenbrock.F0], out, w, wm)
+        assert rosenbrock.w_step(1, 0.0, h, y, p, table, n, kw, out, w, wm, m0, sm, tmp)
+        e, k = energy(y, f, medium, True, gravity)
+        totals.append(e)
+        kinetics.append(k)
+    return np.array(totals), np.array(kinetics)
+
+
+@pytest.mark.parametrize("medium", [VACUUM, WATER], ids=["vacuum", "water"])
+def test_energy_error_at_the_default_step_is_small_and_dissipative(medium):
+    # Drag and damping off: the exact energy is constant (0, released at rest straight). ROS34PW2
+    # is L-stable, so its error is a loss (the unresolved high modes are damped), never a gain.
+    # Measured at the hold step of this design: vacuum 0.3 s, loss 1.4e-3 of the largest kinetic
+    # energy at h = 2.5 ms (it falls 4x per halving); water 1 s, 2e-5 at 2.5 ms.
+    f = FeatherParams(0.03, 0.14, elements=6)
+    stroke = Stroke.from_deg(0.1, 0.5, 0.0)
+    h = rosw_step(f, stroke, SimulationOptions(medium=medium, integrator="rosw"))
+    totals, kinetics = _free_vibration(f, medium, 0.3 if medium is VACUUM else 1.0, h)
+    assert kinetics.max() > 1e-9  # it really moved
+    # Never more than round-off above the start (a gain would mean an instability).
+    assert totals.max() < 1e-9 * kinetics.max()
+    # The loss: within 1 % of the largest kinetic energy (a wrong force or inertia shows at 1e-2
+    # of the energy per period, and diverges; the RK4 test holds 1e-5 at its 5x smaller step).
+    assert -totals.min() < 0.01 * kinetics.max(), (h, -totals.min() / kinetics.max())
+
+
+def test_step_does_not_shrink_with_elements():
+    # RK4's step falls 4x per doubling of N (the highest mode grows as N^2); ROS34PW2's step
+    # follows the second wet mode, which converges with N (within 2 % from N = 10 to 40).
+    s = Stroke.from_deg(0.1, 0.5, 0.5)
+    opts = SimulationOptions(integrator="rosw")
+    steps = [time_step(FeatherParams(0.04, 0.12, elements=n), s, opts) for n in (10, 20, 40)]
+    rk4 = [time_step(FeatherParams(0.04, 0.12, elements=n), s, SimulationOptions(integrator="rk4"))
+           for n in (10, 20, 40)]
+    assert max(steps) / min(steps) < 1.1
+    assert rk4[0] / rk4[2] > 10
+
+
+def test_auto_takes_rosw_where_rk4_is_held_by_stability():
+    # p* at N = 10: RK4's stability step (1.86 ms) is close to the ramp's 2 ms: RK4. At N = 40
+    # RK4 would need 0.12 ms: ROS34PW2 at its accuracy step.
+    s = Stroke.from_deg(0.1, 0.5, 0.0)
+    opts = SimulationOptions()
+    assert opts.integrator == "auto"
+    assert design_integrator(FeatherParams(0.04, 0.12), s, opts) == "rk4"
+    assert design_integrator(FeatherParams(0.04, 0.12, elements=40), s, opts) == "rosw"
+    ds = simulate([FeatherParams(0.04, 0.12), FeatherParams(0.04, 0.12, elements=40)], s, cycles=1)
+    assert list(ds.integrator.values) == ["rk4", "rosw"]
+
+
+def test_integrator_codes_match_the_kernel():
+    assert INTEGRATORS == {"rk4": kernel.METHOD_RK4, "rosw": kernel.METHOD_ROSW}
+    with pytest.raises(ValueError, match="integrator must be one of"):
+        SimulationOptions(integrator="euler")
