@@ -13,45 +13,58 @@ from featherstar.robot.configuration import Configuration
 from featherstar.robot.wrench import wrench
 
 
+#: Marker of each layer (by position), largest first, so rings at one radius show every layer.
+LAYER_MARKERS = (("o", 12), ("s", 8), ("^", 7), ("D", 5))
+
+
 def _ring_radius(config: Configuration, j: int) -> float:
-    """Drawn radius of layer j: rings are spread outwards so that they do not overlap."""
-    r = max((s.radius for s in config.robot.layers[j].slots), default=0.0) or config.robot.reference_arm
-    return r * (1.0 + 0.45 * j)
+    """Radius [m] of layer j's ring: its slots' largest radius (the body's reference arm if none)."""
+    return max((s.radius for s in config.robot.layers[j].slots), default=0.0) or config.robot.reference_arm
 
 
 def draw_top_view(config: Configuration, ax=None, title: str | None = None, show_wrench: bool = True):
     """Draw the top view (looking down the thrust axis) on ``ax``; returns the axes.
 
-    Filled markers: attached feathers; hollow with a cross: detached or empty slots. Each slot is
-    labelled with its number in its layer; rings are drawn spread outwards by layer.
+    Every layer is drawn at its own radius [m], each with its colour and marker (layers at one
+    radius overlap: the larger marker is the lower layer). Filled markers: attached feathers;
+    hollow with a cross: detached or empty slots. Each slot is labelled with its number in its
+    layer, layer j's labels a little further out. The legend has one entry per layer (colour,
+    marker, radius) and one for "detached / empty", whatever the configuration.
     """
     import matplotlib
 
     if "matplotlib.pyplot" not in sys.modules:  # headless default; never switch a session's backend
         matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.lines import Line2D
 
     if ax is None:
         _, ax = plt.subplots(figsize=(4, 4))
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    handles = []
     k = 0
     for j, layer in enumerate(config.robot.layers):
         rr = _ring_radius(config, j)
         c = colours[j % len(colours)]
+        marker, ms = LAYER_MARKERS[min(j, len(LAYER_MARKERS) - 1)]
         t = np.linspace(0, 2 * np.pi, 200)
         ax.plot(rr * np.cos(t), rr * np.sin(t), color=c, lw=0.8, alpha=0.5)
         for i, slot in enumerate(layer.slots):
-            x, y = rr * math.cos(slot.angle), rr * math.sin(slot.angle)
+            x, y = slot.radius * math.cos(slot.angle), slot.radius * math.sin(slot.angle)
             on = config.attached[k]
             k += 1
             if on:
                 ax.plot([0.35 * x, x], [0.35 * y, y], color=c, lw=1.0, alpha=0.6)
-                ax.plot(x, y, "o", color=c, ms=11, label=layer.name if i == 0 else None)
+                ax.plot(x, y, marker, color=c, ms=ms)
             else:
-                ax.plot(x, y, "o", mfc="white", mec=c, ms=11, label=layer.name if i == 0 else None)
-                ax.plot(x, y, "x", color=c, ms=7)
-            ax.annotate(str(i + 1), (x, y), xytext=(1.25 * x, 1.25 * y), ha="center", va="center",
+                ax.plot(x, y, marker, mfc="white", mec=c, ms=ms)
+                ax.plot(x, y, "x", color=c, ms=0.6 * ms)
+            f = 1.22 + 0.16 * j
+            ax.annotate(str(i + 1), (x, y), xytext=(f * x, f * y), ha="center", va="center",
                         fontsize=7, color=c, textcoords="data")
+        handles.append(Line2D([], [], ls="none", marker=marker, color=c, ms=0.7 * ms,
+                              label=f"{layer.name} (r = {rr * 1000:.0f} mm)"))
+    handles.append(Line2D([], [], ls="none", marker="x", color="0.3", mfc="white", ms=6, label="detached / empty"))
     if show_wrench:
         w = wrench(config)
         arm = config.robot.reference_arm
@@ -61,14 +74,14 @@ def draw_top_view(config: Configuration, ax=None, title: str | None = None, show
                     xytext=(0, 0), arrowprops=dict(arrowstyle="->", color="k"))
         ax.text(0, -0.25 * arm, f"T={w.T_tot:.3g} N\npitch={w.tau_pitch:.3g}\nroll={w.tau_roll:.3g} N m",
                 ha="center", va="top", fontsize=6)
-    lim = _ring_radius(config, config.robot.n_layers - 1) * 1.45
+    lim = max(_ring_radius(config, j) for j in range(config.robot.n_layers)) * (1.45 + 0.16 * config.robot.n_layers)
     ax.set_xlim(-lim, lim)
     ax.set_ylim(-lim, lim)
     ax.set_aspect("equal")
     ax.set_xlabel("body x [m]")
     ax.set_ylabel("body y [m]")
     ax.set_title(title if title is not None else str(config), fontsize=9)
-    ax.legend(fontsize=6, loc="upper right")
+    ax.legend(handles=handles, fontsize=6, loc="upper right")
     return ax
 
 

@@ -77,7 +77,8 @@ def heatmap(ds: xr.Dataset, stem: Path) -> list[Path]:
 
 
 def controllers(ds: xr.Dataset, stem: Path) -> list[Path]:
-    """Mean (bar), std (error bar) and min-max (line) of thrust per controller, best first."""
+    """Mean (bar), std (error bar, clipped to the min-max range) and min-max (line) of thrust per
+    controller, best first."""
     plt = _pyplot()
     stats = controller_stats(ds)
     n = len(stats)
@@ -88,7 +89,11 @@ def controllers(ds: xr.Dataset, stem: Path) -> list[Path]:
     lo = np.array([s["min_N"] for s in stats]) * MN
     hi = np.array([s["max_N"] for s in stats]) * MN
     colors = ["tab:green" if i == 0 else "tab:red" if i == n - 1 and n > 1 else "tab:blue" for i in range(n)]
-    ax.bar(x, mean, yerr=std, color=colors, alpha=0.8, capsize=3, label="mean +- std across geometries")
+    # the std whisker stops at the data's min and max: a mean +- std below the smallest thrust
+    # (e.g. below 0 for a controller whose thrust is never negative) is not a value that occurs
+    err = np.stack([np.minimum(std, mean - lo), np.minimum(std, hi - mean)]).clip(min=0.0)
+    ax.bar(x, mean, yerr=err, color=colors, alpha=0.8, capsize=3,
+           label="mean +- std across geometries (within min - max)")
     ax.vlines(x, lo, hi, color="black", linewidth=0.8, label="min - max")
     ax.set_xticks(x, [s["label"] for s in stats], rotation=60, ha="right", fontsize=8)
     ax.set_xlabel("controller [rise, fall, hold] s")

@@ -22,15 +22,34 @@ def _plt():
 
 
 def _events(ax, ds: xr.Dataset, i: int, j: int) -> None:
+    """Mark the run's events with x on ``ax`` (axes i, j of the position) and label them. A label
+    already on these axes at about the same place (another run shedding the same slot at the same
+    time) is not repeated; other labels near earlier ones are stacked below them with a leader
+    line, so that labels never print over each other."""
+    from matplotlib.text import OffsetFrom
+
     t = ds["time"].values
     pos = ds["position"].values
+    placed = ax.__dict__.setdefault("_featherstar_event_labels", [])  # (x, y, text, annotation)
+    near = 0.04 * max(float(np.ptp(pos[:, i])), float(np.ptp(pos[:, j])), 1e-3)  # [m]
     for te, kind, layer, slot in zip(ds.event_time.values, ds.event_kind.values, ds.event_layer.values,
                                      ds.event_slot.values):
         k = int(np.searchsorted(t, te))
         k = min(k, len(t) - 1)
+        x, y = float(pos[k, i]), float(pos[k, j])
         label = f"L{layer}S{slot}" if kind == "detach" else f"{kind} L{layer}"
-        ax.plot(pos[k, i], pos[k, j], "kx", ms=7)
-        ax.annotate(f"{label} @{te:g}s", (pos[k, i], pos[k, j]), fontsize=6, xytext=(3, 3), textcoords="offset points")
+        text = f"{label} @{te:g}s"
+        ax.plot(x, y, "kx", ms=7)
+        close = [p for p in placed if abs(p[0] - x) <= near and abs(p[1] - y) <= near]
+        if any(p[2] == text for p in close):
+            continue
+        if close:  # stacked under the first label of the cluster, whatever this point's own offset
+            ann = ax.annotate(text, (x, y), fontsize=6, xytext=(0, -9 * len(close)),
+                              textcoords=OffsetFrom(close[0][3], (0, 0), unit="points"),
+                              arrowprops=dict(arrowstyle="-", lw=0.4, color="0.4"))
+        else:
+            ann = ax.annotate(text, (x, y), fontsize=6, xytext=(4, 3), textcoords="offset points")
+        placed.append((x, y, text, ann))
 
 
 def plot_paths(runs: dict[str, xr.Dataset], path: str | Path, title: str = "", goal=None) -> Path:
