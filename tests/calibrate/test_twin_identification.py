@@ -19,8 +19,9 @@ from featherstar.stroke import Stroke
 
 #: issue 9's bound on each recovered parameter.
 RECOVERY_TOL = 0.03
-#: CI's bound with 4 designs (their standard errors, ~0.2 mN of 3-10 mN, give ~4 % per parameter).
-CI_TOL = 0.15
+#: CI's bound on E from 4 designs with the drag scale known (their standard errors, ~0.25 mN of
+#: 4-11 mN, give E to ~1-2 %; seen 1.8 % off in the worst of our runs).
+CI_TOL = 0.05
 #: Board clock x wall clock. The measurement keeps the link alive every 0.25 s of wall time and
 #: the board's watchdog fires after 1 s of its own time, so the twin can run at most 4x faster.
 SPEED = 3
@@ -66,9 +67,15 @@ def _check_recovery(files, tol):
         assert abs(v - TRUTH[name]) <= tol * TRUTH[name], (name, v)
 
 
-def test_fit_recovers_the_twin_truth(twin_files):
-    # 4 designs: each parameter to ~4 % (one sigma); the interval check is the sharp one here.
-    _check_recovery(twin_files, CI_TOL)
+def test_fit_recovers_the_twin_modulus(twin_files):
+    # CI: 4 designs separate E and the drag scale only loosely (and the twin's sampling phase
+    # follows the wall clock, so runs differ), so CI fits E with the drag scale known, from the
+    # files alone; the two-parameter recovery of the issue is the slow 5 x 3 test below.
+    from featherstar.model.modelfile import model_from_dict
+
+    known = model_from_dict({"feather": {"drag_scale": TRUTH["drag_scale"]}}, None)
+    res = fit(load_data(twin_files), ("modulus_gpa",), model=known, options=SimulationOptions(cycles=CYCLES))
+    assert abs(res.best[0] - TRUTH["modulus_gpa"]) <= CI_TOL * TRUTH["modulus_gpa"], res.best
 
 
 @pytest.mark.slow
