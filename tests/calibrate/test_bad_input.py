@@ -12,7 +12,8 @@ GOOD = "40,120,0.1,0.5,0,0.0107,0.0005,5"
 
 
 @pytest.mark.parametrize("text, needle", [
-    ("width_mm,length_mm,rise_s,fall_s,hold_s,thrust_N,repeats\n40,120,0.1,0.5,0,0.01,5", "missing columns thrust_std_N"),
+    ("width_mm,length_mm,rise_s,fall_s,hold_s,thrust_N,repeats\n40,120,0.1,0.5,0,0.01,5",
+     "missing columns thrust_std_N"),
     (f"{HEADER}\n40,120,0.1,0.5,0,nan,0.0005,5", "thrust_N must be finite"),
     (f"{HEADER}\n40,120,0.1,0.5,0,0.01,0.0005,-3", "repeats must be a whole number >= 1, got '-3'"),
     (f"{HEADER}\n40,120,0.1,0.5,0,10.7,0.0005,5", "above 10 N"),

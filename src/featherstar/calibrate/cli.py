@@ -140,6 +140,7 @@ def register(subparsers) -> None:
         csub = compare.add_subparsers(dest="compare_command", metavar="SUBCOMMAND", required=True)
     else:
         csub = next(a for a in compare._actions if isinstance(a, argparse._SubParsersAction))
-    p = csub.add_parser("thrust", help="measured vs simulated thrust per design (the source's Fig. 5), rank agreement")
+    p = csub.add_parser("thrust",
+                        help="measured vs simulated thrust per design (the source's Fig. 5), rank agreement")
     _data_flags(p)
     p.set_defaults(func=_compare_thrust)

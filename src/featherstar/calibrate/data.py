@@ -169,8 +169,8 @@ def read_rig(path: Path) -> list[Measurement]:
         sigma = noise * math.sqrt(1.0 / force.size + 1.0 / (tare_n * reps.size))
     if not sigma > 0:
         raise ValueError(f"{where}: the repeats' spread is 0; cannot weigh this measurement")
-    stroke = Stroke(values["rise_s"], values["fall_s"], values["hold_s"], math.radians(float(ds.attrs["amplitude_deg"])),
-                    str(ds.attrs.get("shape", "cosine")))
+    stroke = Stroke(values["rise_s"], values["fall_s"], values["hold_s"],
+                    math.radians(float(ds.attrs["amplitude_deg"])), str(ds.attrs.get("shape", "cosine")))
     prof = np.asarray(ds.profile.values, float)
     return [Measurement(values["width_mm"], values["length_mm"], stroke, mean, sigma, phase % 1.0,
                         np.asarray(ds.phase.values, float), np.nanmean(prof, axis=0), source=str(path))]
