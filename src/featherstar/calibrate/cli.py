@@ -130,7 +130,8 @@ def register(subparsers) -> None:
     _data_flags(p)
     p.add_argument("--fit", type=nonempty_str, required=True, metavar="NAMES",
                    help="comma-separated: modulus_gpa, drag_scale, added_mass_coefficient, damping_time_s")
-    p.add_argument("--start", type=nonempty_str, metavar="V1,V2,...", help="start values instead of the coarse scan (edge units)")
+    p.add_argument("--start", type=nonempty_str, metavar="V1,V2,...",
+                   help="start values instead of the coarse scan (edge units)")
     p.add_argument("--no-scan", action="store_true", help="start from the defaults without the coarse scan")
     p.set_defaults(func=_calibrate_feather)
 
