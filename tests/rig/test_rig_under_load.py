@@ -5,6 +5,8 @@ does trip, the error names it."""
 
 from __future__ import annotations
 
+import json
+import os
 import subprocess
 import sys
 import time
@@ -72,3 +74,18 @@ def test_a_tripped_watchdog_is_named(monkeypatch):
     with Device("sim://?rig=1&noise_n=0") as d:
         with pytest.raises(DeviceError, match="watchdog stopped the stroke in repeat 1 .board event WATCHDOG"):
             measure(d, STROKE, cycles=3, repeats=1)
+
+
+@pytest.mark.slow
+def test_cli_rig_measure_on_a_cold_numba_cache_under_load(tmp_path, loaded_cores):
+    # The reported failure end to end: `featherstar rig measure --port sim://?rig=1` as the first
+    # run after install (an empty numba cache: the feather kernels compile inside the twin, 10-30 s
+    # here) with both cores busy. Before the fix it failed every time (board event WATCHDOG).
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba-cache"))
+    r = subprocess.run([sys.executable, "-m", "featherstar", "rig", "measure", "--port", "sim://?rig=1",
+                        "--rise", "0.1", "--fall", "0.2", "--hold", "0", "--cycles", "2", "--repeats", "1",
+                        "--out", str(tmp_path / "rig"), "--json"], capture_output=True, text=True, env=env,
+                       timeout=600)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert "WATCHDOG" not in r.stderr
+    assert json.loads(r.stdout)["samples"] == [48]             # 80/s x 0.6 s
