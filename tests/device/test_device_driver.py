@@ -111,3 +111,13 @@ def test_twin_speed_runs_the_board_clock_faster():
         assert d.heartbeat() - t0 >= 4 * 250 * 0.9    # board ms per 250 wall ms, 10 % for scheduling
     with pytest.raises(DeviceError, match=r"speed must be a finite number in \(0, 100\]"):
         Device("sim://?speed=0").open()
+
+
+def test_cli_run_names_a_tripped_watchdog(monkeypatch, capsys):
+    # the host falls silent for 1.3 s (longer than the 1 s watchdog) while the stroke runs
+    monkeypatch.setattr(Device, "keepalive", lambda self, duration, *a, **k: time.sleep(1.3))
+    rc = main(["device", "run", "--port", "sim://", "--rise", "0.1", "--fall", "0.2", "--hold", "0",
+               "--duration", "1", "--json"])
+    out = capsys.readouterr()
+    assert rc == EXIT_DEVICE_ERROR and json.loads(out.out)["watchdog_tripped"] is True
+    assert "watchdog stopped the stroke (board event WATCHDOG" in out.err

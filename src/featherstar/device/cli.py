@@ -123,6 +123,10 @@ def _run(args) -> int:
            "watchdog_tripped": st.watchdog_tripped, "status_before_stop": st.as_dict()}
     _output(args, obj, f"ran layer(s) {layers} for {elapsed:.2f} s ({st.time_ms} ms board time, "
                        f"{st.layers[layers[0] - 1].cycle} full cycles), then stopped at neutral")
+    if st.watchdog_tripped:
+        return device_error(DeviceError("the board's watchdog stopped the stroke (board event WATCHDOG: no valid "
+                                        "frame from the host within its watchdog time); the host or the link "
+                                        f"to {args.port} stalled"))
     return 0
 
 
