@@ -61,6 +61,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     # Our own progress messages (INFO) show by default; other libraries' only with -v.
     logging.getLogger("featherstar").setLevel(
         logging.WARNING if args.quiet else logging.DEBUG if args.verbose > 1 else logging.INFO)
+    # The command line as typed, for the `history` of the files it writes (featherstar.netcdf).
+    import shlex
+
+    args.command_line = shlex.join(["featherstar", *(sys.argv[1:] if argv is None else argv)])
     if not getattr(args, "func", None):
         parser.print_help(sys.stderr)
         return EXIT_BAD_INPUT

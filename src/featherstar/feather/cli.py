@@ -161,10 +161,10 @@ def _thrust(args) -> int:
     ds = _run(args)
     summary = thrust_summary(ds)
     if args.out:
-        from featherstar.io import atomic_path
+        from featherstar.feather.simulate import MODEL_VERSION
+        from featherstar.netcdf import write_netcdf
 
-        with atomic_path(args.out) as tmp:
-            ds.to_netcdf(tmp, engine="h5netcdf")
+        write_netcdf(ds, args.out, history=args.command_line, model_version=MODEL_VERSION)
     if args.json:
         from featherstar.output import print_json
 
@@ -213,7 +213,10 @@ def _animate(args) -> int:
 
     check_animation_path(args.out)
     ds = _run(args)
-    path = animate_stroke(ds, args.out, fps=args.fps)
+    from featherstar.progress import ProgressBar
+
+    with ProgressBar("animate", "frame", args.quiet) as bar:
+        path = animate_stroke(ds, args.out, fps=args.fps, progress=bar)
     print(f"animation written to {path}", file=sys.stderr)
     return 0
 

@@ -6,6 +6,7 @@ All take the Dataset of ``featherstar.feather.simulate`` for one design and writ
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
@@ -90,9 +91,11 @@ def check_animation_path(path: str | Path) -> str:
     return suffix
 
 
-def animate_stroke(ds, path: str | Path, fps: int = 25) -> Path:
+def animate_stroke(ds, path: str | Path, fps: int = 25,
+                   progress: Callable[[int, int], None] | None = None) -> Path:
     """Animate the last cycle's shape as a GIF (Pillow) or MP4 (needs ffmpeg on PATH); a ``.png``
-    path gets the strip of frames instead."""
+    path gets the strip of frames instead. ``progress(done, total)`` is called after each frame
+    is drawn into the file."""
     path = Path(path)
     suffix = check_animation_path(path)
     if suffix == ".png":
@@ -122,6 +125,7 @@ def animate_stroke(ds, path: str | Path, fps: int = 25) -> Path:
 
     anim = FuncAnimation(fig, draw, frames=shape.shape[0], blit=False)
     with atomic_path(path) as tmp:
-        anim.save(tmp, writer=PillowWriter(fps=fps) if suffix == ".gif" else FFMpegWriter(fps=fps))
+        anim.save(tmp, writer=PillowWriter(fps=fps) if suffix == ".gif" else FFMpegWriter(fps=fps),
+                  progress_callback=(lambda i, n: progress(i + 1, n)) if progress else None)
     plt.close(fig)
     return path

@@ -9,11 +9,12 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import inspect
 import logging
 import sys
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 from featherstar.io import write_json_atomic, write_text_atomic
 from featherstar.report.section import Section
@@ -65,13 +66,15 @@ def _previous(out_dir: Path, only: list[str] | None, force: bool) -> tuple[dict[
 
 
 def run_report(out_dir: Path, quick: bool = False, only: list[str] | None = None,
-               force: bool = False) -> dict[str, Any]:
+               force: bool = False, progress: Callable[[int, int, str], None] | None = None,
+               history: str = "featherstar.report.run_report (Python API)") -> dict[str, Any]:
     """Run every section (or those in ``only``) into ``out_dir``; return the report's numbers
     (also in report.json).
 
     A partial run over an existing report merges into it: the sections not rerun keep their
     numbers and text (from report.json and sections.json); ``force`` replaces the report with
-    only the sections run.
+    only the sections run. ``progress(done, total, section)`` is called before and after each
+    section run; ``history`` (the command line) goes into the netCDF files the sections write.
     """
     unknown = sorted(set(only or ()) - set(section_keys()))
     if unknown:
@@ -81,6 +84,7 @@ def run_report(out_dir: Path, quick: bool = False, only: list[str] | None = None
     parts = ["# featherstar reproduction report\n"]
     numbers: dict[str, Any] = {}
     texts: dict[str, str] = {}
+    todo = [n for n in SECTIONS if not only or n.rsplit(".", 1)[-1] in only]
     for name in SECTIONS:
         key = name.rsplit(".", 1)[-1]
         if only and key not in only:
@@ -90,8 +94,15 @@ def run_report(out_dir: Path, quick: bool = False, only: list[str] | None = None
             continue
         t0 = time.perf_counter()
         log.info("section %s ...", key)
-        section: Section = importlib.import_module(name).reproduce_section(out_dir, quick)
+        if progress:
+            progress(todo.index(name), len(todo), key)
+        reproduce = importlib.import_module(name).reproduce_section
+        # A section that writes netCDF takes the command line for its history.
+        extra = {"history": history} if "history" in inspect.signature(reproduce).parameters else {}
+        section: Section = reproduce(out_dir, quick, **extra)
         elapsed = time.perf_counter() - t0
+        if progress:
+            progress(todo.index(name) + 1, len(todo), key)
         log.info("section %s done in %.1f s", key, elapsed)
         texts[key] = f"## {section.title}\n\n{section.markdown.strip()}\n\n_Section run time: {elapsed:.1f} s._\n"
         parts.append(texts[key])
@@ -103,8 +114,11 @@ def run_report(out_dir: Path, quick: bool = False, only: list[str] | None = None
 
 
 def _run(args: argparse.Namespace) -> int:
+    from featherstar.progress import ProgressBar
+
     out = Path(args.out)
-    run_report(out, quick=args.quick, only=args.only, force=args.force)
+    with ProgressBar("reproduce", "section", args.quiet) as bar:
+        run_report(out, quick=args.quick, only=args.only, force=args.force, progress=bar, history=args.command_line)
     print(f"report written to {out / 'README.md'}", file=sys.stderr)
     return 0
 

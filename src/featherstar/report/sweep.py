@@ -59,7 +59,8 @@ def _servo_check(options: SweepOptions) -> dict:
             "mean_thrust_servo_N": float(ds.mean_thrust)}
 
 
-def reproduce_section(out_dir: Path, quick: bool) -> Section:
+def reproduce_section(out_dir: Path, quick: bool,
+                      history: str = "featherstar.report.sweep (Python API)") -> Section:
     out_dir = Path(out_dir)
     folder = out_dir / "sweep"
     spec = quick_spec() if quick else paper_spec()
@@ -68,7 +69,7 @@ def reproduce_section(out_dir: Path, quick: bool) -> Section:
         ds = build_dataset(spec, store, run.keys)
         search = optimize(SearchSpace.default(), spec.options, store, evaluations=16 if quick else 192,
                           popsize=8 if quick else 16, seed=1)
-    save_dataset(ds, folder / "sweep.nc")
+    save_dataset(ds, folder / "sweep.nc", history=history)
     figs = heatmap(ds, folder / "heatmap") + controllers(ds, folder / "controllers") + parameters(
         ds, folder / "parameters")
     best = best_design(ds)

@@ -2,14 +2,14 @@
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 from featherstar.device import Device, DeviceError
 from featherstar.device.cli import add_port_flags, add_stroke_flags, device_error, stroke_from_args
 from featherstar.cli_types import input_path, int_at_least, nonempty_str, output_dir, output_file, positive_float
-from featherstar.io import atomic_path, write_json_atomic
+from featherstar.io import write_json_atomic
 from featherstar.device.hx711 import DEFAULT_COUNTS_PER_NEWTON
+from featherstar.model.arguments import add_model_file_argument, model_from_args, model_record, sim_port_with_model
 
 
 def _measure(args) -> int:
@@ -19,20 +19,25 @@ def _measure(args) -> int:
 
     stroke = stroke_from_args(args)
     out = Path(args.out)
+    port = sim_port_with_model(args.port, args.model_file)  # --model-file: the twin's feather model
 
-    def progress(done: int, total: int) -> None:
-        print(f"repeat {done}/{total} done", file=sys.stderr)
+    from featherstar.progress import ProgressBar
 
     try:
-        with Device(args.port, timeout=args.timeout) as d:
+        with Device(port, timeout=args.timeout) as d, ProgressBar("rig measure", "repeat", args.quiet) as bar:
             ds = measure(d, stroke, args.cycles, args.repeats, counts_per_newton=args.counts_per_newton,
-                         settle_cycles=args.settle_cycles, tare_samples=args.tare_samples, progress=progress)
+                         settle_cycles=args.settle_cycles, tare_samples=args.tare_samples, progress=bar)
     except DeviceError as exc:
         return device_error(exc)
     out.mkdir(parents=True, exist_ok=True)
-    with atomic_path(out / "rig_measurement.nc") as tmp:
-        ds.to_netcdf(tmp, engine="h5netcdf")
+    from featherstar.feather.simulate import MODEL_VERSION  # the twin's thrust model
+    from featherstar.netcdf import write_netcdf
+
+    firmware = ".".join(str(v) for v in d.info.firmware) if d.info is not None else None
+    write_netcdf(ds, out / "rig_measurement.nc", history=args.command_line, model_version=MODEL_VERSION,
+                 firmware_version=firmware)
     result = summary(ds)
+    result["model_file"] = model_record(model_from_args(args))
     result["files"] = {
         "dataset": str(out / "rig_measurement.nc"),
         "summary": str(write_json_atomic(out / "rig_summary.json", result | {"files": None})),
@@ -93,6 +98,7 @@ def register(subparsers) -> None:
     p.add_argument("--counts-per-newton", type=positive_float, default=DEFAULT_COUNTS_PER_NEWTON,
                    help=f"load-cell calibration [counts/N] (default {DEFAULT_COUNTS_PER_NEWTON:.0f}, an example)")
     p.add_argument("--out", type=output_dir, required=True, metavar="DIR", help="directory for dataset, summary and figure")
+    add_model_file_argument(p)
     p.set_defaults(func=_measure)
 
     p = sub.add_parser("plot", help="compare saved measurements (bars of mean thrust with spread)")

@@ -90,7 +90,8 @@ class _Bar:
             self.bar.close()
 
 
-def write_outputs(spec: SweepSpec, store: ResultStore, out: Path, run: SweepRun, figures: bool):
+def write_outputs(spec: SweepSpec, store: ResultStore, out: Path, run: SweepRun, figures: bool,
+                  history: str = "featherstar.sweep.cli.write_outputs (Python API)"):
     """(dataset, written files, whether reused); skip rewriting when ``run`` computed nothing and
     the outputs are unchanged."""
     from featherstar.sweep.dataset import build_dataset, save_dataset
@@ -113,7 +114,7 @@ def write_outputs(spec: SweepSpec, store: ResultStore, out: Path, run: SweepRun,
             # Rebuilt from the store rather than read back: no netCDF library to import (faster).
             return build_dataset(spec, store, run.keys), files, True
     ds = build_dataset(spec, store, run.keys)
-    files = [save_dataset(ds, ds_path)]
+    files = [save_dataset(ds, ds_path, history=history)]
     if figures:
         from featherstar.sweep.figures import all_figures
 
@@ -187,7 +188,7 @@ def _run(args: argparse.Namespace) -> int:
                                 scheduler_timeout=args.scheduler_timeout)
             finally:
                 bar.close()
-            ds, files, reused = write_outputs(spec, store, out, run, not args.no_figures)
+            ds, files, reused = write_outputs(spec, store, out, run, not args.no_figures, history=args.command_line)
     except TimeoutError as exc:  # the store stayed locked by another process
         print(f"featherstar: error: {exc}", file=sys.stderr)
         return 1

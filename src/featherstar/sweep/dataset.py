@@ -19,7 +19,6 @@ import xarray as xr
 
 from featherstar.design.parameters import PARAMETERS
 from featherstar.feather import MODEL_VERSION
-from featherstar.io import atomic_path
 from featherstar.sweep.config import SweepSpec
 from featherstar.sweep.runner import grid_keys
 from featherstar.sweep.schema import PER_CYCLE, RESULTS
@@ -64,11 +63,12 @@ def build_dataset(spec: SweepSpec, store: ResultStore, keys: Iterable[str] | Non
     if batch:
         fill(batch, start)
     dims = grid.names
-    data_vars = {PER_CYCLE.name: (dims + ("cycle",), per_cycle.reshape(shape + (cycles,)), PER_CYCLE.attrs)}
-    data_vars |= {c.name: (dims, results[c.name].reshape(shape), c.attrs) for c in RESULTS}
-    data_vars["diverged"] = (dims, diverged.reshape(shape), {"long_name": "the simulation diverged (results NaN)"})
+    data_vars = {PER_CYCLE.name: (dims + ("cycle",), per_cycle.reshape(shape + (cycles,)), _cf(PER_CYCLE.attrs))}
+    data_vars |= {c.name: (dims, results[c.name].reshape(shape), _cf(c.attrs)) for c in RESULTS}
+    data_vars["diverged"] = (dims, diverged.reshape(shape),
+                             {"units": "1", "long_name": "the simulation diverged (results NaN)"})
     coords: dict[str, tuple] = {a.name: (a.name, np.asarray(a.values), _coord_attrs(a.name)) for a in grid.axes}
-    coords["cycle"] = ("cycle", np.arange(1, cycles + 1))
+    coords["cycle"] = ("cycle", np.arange(1, cycles + 1), {"units": "1", "long_name": "stroke cycle, 1-based"})
     for name, value in grid.base_values(opts).items():
         if name not in dims:
             coords[name] = ((), value, _coord_attrs(name))
@@ -88,15 +88,22 @@ def build_dataset(spec: SweepSpec, store: ResultStore, keys: Iterable[str] | Non
 
 def _coord_attrs(name: str) -> dict:
     p = PARAMETERS[name]
-    return {"units": p.unit, "long_name": p.description} if p.unit else {"long_name": p.description}
+    return _cf({"units": p.unit, "long_name": p.description} if p.unit else {"long_name": p.description})
 
 
-def save_dataset(ds: xr.Dataset, path: str | Path) -> Path:
-    """Write ``ds`` to ``path`` atomically as netCDF-4 (h5netcdf engine): temp file, fsync, rename."""
-    path = Path(path)
-    with atomic_path(path) as tmp:
-        ds.to_netcdf(tmp, engine="h5netcdf")
-    return path
+def _cf(attrs: dict) -> dict:
+    """``attrs`` with CF's "1" as the units of a flag, count or name (the schema leaves them out)."""
+    return {"units": "1", **attrs} if not attrs.get("units") else attrs
+
+
+def save_dataset(ds: xr.Dataset, path: str | Path, *,
+                 history: str = "featherstar.sweep.save_dataset (Python API)") -> Path:
+    """Write ``ds`` to ``path`` atomically as netCDF-4 (h5netcdf engine): temp file, fsync, rename.
+
+    ``history``: the command line that made it (``featherstar.netcdf.write_netcdf``)."""
+    from featherstar.netcdf import write_netcdf
+
+    return write_netcdf(ds, path, history=history, model_version=str(ds.attrs.get("model_version", MODEL_VERSION)))
 
 
 def load_dataset(path: str | Path) -> xr.Dataset:

@@ -67,7 +67,9 @@ def _guard(func):
 
 
 def cmd_track_swim(args) -> int:
-    from featherstar.io import atomic_path, write_json_atomic
+    from featherstar.feather.simulate import MODEL_VERSION
+    from featherstar.io import write_json_atomic
+    from featherstar.netcdf import write_netcdf
     from featherstar.track.plots import annotate, plot_path_on_frame, plot_speed
     from featherstar.track.swim import SwimTrackOptions, summary, track_swim
     from featherstar.track.video import probe
@@ -88,8 +90,7 @@ def cmd_track_swim(args) -> int:
     if args.events_log is not None:
         ds = add_events(ds, args.events_log, args.video_start_host_time)
     out.mkdir(parents=True, exist_ok=True)
-    with atomic_path(out / "track.nc") as tmp:
-        ds.to_netcdf(tmp, engine="h5netcdf")
+    write_netcdf(ds, out / "track.nc", history=args.command_line, model_version=MODEL_VERSION)
     s = summary(ds)
     files = [str(out / "track.nc"),
              str(plot_path_on_frame(ds, first, out / "track_path.png")),
@@ -117,7 +118,9 @@ def _root(text: str) -> tuple[float, float]:
 
 
 def cmd_track_feather(args) -> int:
-    from featherstar.io import atomic_path, write_json_atomic
+    from featherstar.feather.simulate import MODEL_VERSION
+    from featherstar.io import write_json_atomic
+    from featherstar.netcdf import write_netcdf
     from featherstar.track.feather import (
         FeatherTrackOptions,
         plot_feather,
@@ -134,8 +137,7 @@ def cmd_track_feather(args) -> int:
     probe(args.video)
     ds = track_feather(args.video, scale, root, opts)
     out.mkdir(parents=True, exist_ok=True)
-    with atomic_path(out / "shape.nc") as tmp:
-        ds.to_netcdf(tmp, engine="h5netcdf")
+    write_netcdf(ds, out / "shape.nc", history=args.command_line, model_version=MODEL_VERSION)
     s = summary(ds)
     s["files"] = [str(out / "shape.nc"), str(plot_feather(ds, out / "feather_tip.png"))]
     write_json_atomic(out / "feather_summary.json", s)

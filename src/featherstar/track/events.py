@@ -112,10 +112,14 @@ def add_events(ds: xr.Dataset, path: str | Path, video_start_host_time: float | 
         event_time=("event", t,
                     {"units": "s", "long_name": "event on the track's time axis (video time less start_at)"}),
         event_host_time=("event", host, {"units": "s", "long_name": "host wall-clock time (Unix) of the event"}),
-        event_kind=("event", np.array([e["kind"] for e in events], dtype=str)),
-        event_name=("event", np.array([e["name"] for e in events], dtype=str)),
-        event_text=("event", np.array([e["text"] for e in events], dtype=str)),
-        event_in_video=("event", (t >= times[0]) & (t <= times[-1])),
+        event_kind=("event", np.array([e["kind"] for e in events], dtype=str),
+                    {"units": "1", "long_name": "kind of the logged event"}),
+        event_name=("event", np.array([e["name"] for e in events], dtype=str),
+                    {"units": "1", "long_name": "name of the logged event"}),
+        event_text=("event", np.array([e["text"] for e in events], dtype=str),
+                    {"units": "1", "long_name": "text of the logged event"}),
+        event_in_video=("event", (t >= times[0]) & (t <= times[-1]),
+                        {"units": "1", "long_name": "the event falls inside the video"}),
     )
     out.attrs.update(events_log=str(path), video_start_host_time_s=start, events=len(events))
     return out
