@@ -66,15 +66,14 @@ def _check_work(args, config, opts) -> None:
                f"--duration {opts.duration:g} s at --dt {dt:g} s" + (f", {runs} swims" if runs > 1 else ""))
 
 
-def _write(ds, out: Path, animate: bool, goal=None) -> list[str]:
-    from featherstar.io import atomic_path
+def _write(ds, out: Path, animate: bool, goal=None, *, history: str) -> list[str]:
+    from featherstar.feather.simulate import MODEL_VERSION
+    from featherstar.netcdf import write_netcdf
     from featherstar.swim.plots import animate as make_gif, plot_paths, plot_speed
 
     out.mkdir(parents=True, exist_ok=True)
     files = []
-    with atomic_path(out / "trajectory.nc") as tmp:
-        ds.to_netcdf(tmp, engine="h5netcdf")
-    files.append(str(out / "trajectory.nc"))
+    files.append(str(write_netcdf(ds, out / "trajectory.nc", history=history, model_version=MODEL_VERSION)))
     files.append(str(plot_paths({ds.attrs["attached_start"]: ds}, out / "paths.png", goal=goal)))
     files.append(str(plot_speed({ds.attrs["attached_start"]: ds}, out / "speed.png")))
     if animate:
@@ -91,7 +90,7 @@ def _swim(args) -> int:
     ds = swim(config, opts, events)
     res = summary(ds)
     if args.out:
-        res["files"] = _write(ds, Path(args.out), args.animate)
+        res["files"] = _write(ds, Path(args.out), args.animate, history=args.command_line)
     if args.json:
         print_json(res)
     else:
@@ -129,7 +128,7 @@ def _plan(args) -> int:
     }
     if args.out:
         out["files"] = _write(res.trajectory, Path(args.out), False,
-                              goal=_numbers(args.goal, "--goal", 3) if args.goal else None)
+                              goal=_numbers(args.goal, "--goal", 3) if args.goal else None, history=args.command_line)
     if args.json:
         print_json(out)
     else:

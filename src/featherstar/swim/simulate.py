@@ -256,6 +256,33 @@ def yaw_turn(t: np.ndarray, q: np.ndarray, omega_body: np.ndarray) -> np.ndarray
     return out
 
 
+#: units and long_name of the trajectory's variables (travel_heading and climb_angle: in _dataset).
+_ATTRS = {
+    "time": ("s", "time since the start of the swim"),
+    "xyz": ("1", "world axis (z up)"),
+    "wxyz": ("1", "quaternion component"),
+    "dof": ("1", "body degree of freedom: u, v, w surge/sway/heave, p, q, r roll/pitch/yaw rate"),
+    "layer": ("1", "layer of feathers, 1-based"),
+    "position": ("m", "position of the body origin in the world frame"),
+    "quaternion": ("1", "body-to-world rotation quaternion (w, x, y, z)"),
+    "thrust_axis": ("1", "unit thrust axis of the body in the world frame"),
+    # Mixed units along dof (a 6-vector, as the model integrates it): u, v, w in m/s; p, q, r in rad/s.
+    "velocity_body": ("m s-1 (u, v, w); rad s-1 (p, q, r)", "body-frame velocity: linear (u, v, w), angular (p, q, r)"),
+    "velocity_world": ("m s-1", "velocity of the body origin in the world frame"),
+    "speed": ("m s-1", "speed of the body origin"),
+    "heading": ("rad", "azimuth of the thrust axis (or body x axis near vertical), unwrapped"),
+    "yaw_turn": ("rad", "rotation about the world vertical since the start"),
+    "n_attached": ("1", "feathers attached"),
+    "event_time": ("s", "time of the event"),
+    "event_kind": ("1", "kind of the event (detach, layer_off, layer_on)"),
+    "event_layer": ("1", "layer of the event, 1-based"),
+    "event_slot": ("1", "slot of the event, 1-based (0: a whole layer)"),
+    "layer_mean_thrust": ("N", "mean thrust of one feather of the layer"),
+    "layer_periodic": ("1", "the layer's feather thrust reached its periodic state"),
+    "layer_remaining_drift": ("1", "estimated remaining relative drift of the layer's cycle-mean thrust"),
+}
+
+
 def _dataset(data, n_att, config, final, events, opts, th, stop, dt) -> xr.Dataset:
     t = data[:, 0]
     pos = data[:, 1:4]
@@ -291,11 +318,8 @@ def _dataset(data, n_att, config, final, events, opts, th, stop, dt) -> xr.Datas
                    thrust=opts.thrust, thrust_source=opts.thrust_source, servo=int(opts.servo),
                    duration_s=opts.duration, stop_reason=STOP_REASONS[stop], time_step_s=dt),
     )
-    ds["time"].attrs["units"] = "s"
-    ds["position"].attrs["units"] = "m"
-    ds["speed"].attrs["units"] = "m/s"
-    ds["heading"].attrs["units"] = "rad"
-    ds["yaw_turn"].attrs["units"] = "rad"
+    for name, (units, long_name) in _ATTRS.items():
+        ds[name].attrs.update(units=units, long_name=long_name)
     ds["travel_heading"].attrs.update(units="rad", long_name="azimuth of the horizontal direction of travel, "
                                       "unwrapped; NaN where the horizontal speed is not meaningful")
     ds["climb_angle"].attrs.update(units="rad", long_name="elevation of the direction of travel")
