@@ -39,7 +39,7 @@ from featherstar.model.toml_text import dumps
 _VALUE_KEYS = {"value", "source", "std", "data", "fitted_at", "note"}
 
 
-@dataclasses.dataclass(frozen=True)
+@dataclasses.dataclass(frozen=True, eq=False)
 class Model:
     """A checked model file.
 
@@ -62,6 +62,19 @@ class Model:
     posterior: np.ndarray | None = None
     fit: dict = dataclasses.field(default_factory=dict)
     path: str | None = None
+
+    def _identity(self) -> str:
+        import json
+
+        return json.dumps(self.to_dict(), sort_keys=True, default=str)
+
+    def __eq__(self, other: object) -> bool:
+        """Equal when the content (what ``save_model`` writes) is; the path does not count."""
+        return isinstance(other, Model) and self._identity() == other._identity()
+
+    def __hash__(self) -> int:
+        """By content, so a Model can key a cache (the swim's feather-thrust cache)."""
+        return hash(self._identity())
 
     def value(self, key: str, default: float | None = None) -> float | None:
         """The value of feather key ``key`` in its unit, or ``default`` when the file does not set it."""

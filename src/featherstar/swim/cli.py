@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 from pathlib import Path
 
 from featherstar.cli_types import (add_max_steps, finite_float, input_file, int_at_least, nonempty_str,
                                    nonnegative_int, output_dir, quantity)
+from featherstar.model.arguments import add_model_file_argument, model_from_args, model_record
 from featherstar.output import print_json
 
 
@@ -39,13 +41,17 @@ def _setup(args):
     from featherstar.swim.simulate import SwimOptions
 
     robot = load_robot(args.robot)
+    model = model_from_args(args)  # --model-file: the thrust's feather model, the feathers' drag, the body
+    if model is not None:
+        robot = dataclasses.replace(robot, body=model.apply_body(robot.body))
     config = Configuration.parse(robot, args.attached) if args.attached is not None else Configuration.full(robot)
     opts = SwimOptions(
         duration=args.duration, mode=args.mode, thrust=args.thrust, thrust_source=args.thrust_source,
         servo=args.servo, layers_on=_layers(args.layers_on) if args.layers_on else None,
         start=args.start, tank=_numbers(args.tank, "--tank", 3) if args.tank else None, dt=args.dt,
         buoyancy_centre=_numbers(args.buoyancy_centre, "--buoyancy-centre", 3) if args.buoyancy_centre else None,
-        radial_force=args.radial_force, feather_drag=args.feather_drag)
+        radial_force=args.radial_force, feather_drag=args.feather_drag, model=model,
+        feather_drag_scale=model.value("drag_scale", 1.0) if model is not None else 1.0)
     events = [parse_detach(t) for t in (getattr(args, "detach", None) or [])]
     events += [parse_layer_switch(t, False) for t in (getattr(args, "layer_off", None) or [])]
     events += [parse_layer_switch(t, True) for t in (getattr(args, "layer_on", None) or [])]
@@ -89,6 +95,7 @@ def _swim(args) -> int:
     config, opts, events = _setup(args)
     ds = swim(config, opts, events)
     res = summary(ds)
+    res["model_file"] = model_record(opts.model)
     if args.out:
         res["files"] = _write(ds, Path(args.out), args.animate, history=args.command_line)
     if args.json:
@@ -125,6 +132,7 @@ def _plan(args) -> int:
                      if res.declined else None),
         "path_m": res.trajectory["position"].values[:: max(1, len(res.trajectory.time) // 50)].tolist(),
         **{k: s[k] for k in ("final_position_m", "mean_speed_m_s", "heading_change_deg", "attached_end")},
+        "model_file": model_record(opts.model),
     }
     if args.out:
         out["files"] = _write(res.trajectory, Path(args.out), False,
@@ -157,6 +165,7 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--dt", type=quantity("dt_s"), help="time step [s]")
     p.add_argument("--out", type=output_dir, help="folder for trajectory.nc and figures")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    add_model_file_argument(p)
     add_max_steps(p)
 
 

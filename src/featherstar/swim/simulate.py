@@ -63,6 +63,9 @@ class SwimOptions:
         feather_drag_scale, body_drag_scale: factors > 0 on the feathers' drag coefficients and on the
             body's damping (for runs that vary the drag estimates within their uncertainty).
         start_tilt_deg: the start attitude turned by this angle [deg] about the world y axis.
+        model: a model file (``featherstar.model.Model``) whose feather values and drag law the
+            feather simulator uses for the thrust tables, or None (``swim --model-file`` also sets
+            ``feather_drag_scale`` from its drag scale and the robot's body from its ``[body]``).
     """
 
     duration: float = 25.0
@@ -82,6 +85,7 @@ class SwimOptions:
     feather_drag_scale: float = 1.0
     body_drag_scale: float = 1.0
     start_tilt_deg: float = 0.0
+    model: object = None
 
     def __post_init__(self) -> None:
         require_positive("servo speed scale", self.servo_speed_scale)
@@ -128,8 +132,8 @@ def _setup(config: Configuration, on: np.ndarray, tables: dict, flapping: bool =
 
 
 def _tables(config: Configuration, opts: SwimOptions) -> tuple[dict, list]:
-    th = [layer_thrust(layer, opts.thrust, opts.thrust_source, opts.servo, opts.radial_force, opts.servo_speed_scale)
-          for layer in config.robot.layers]
+    th = [layer_thrust(layer, opts.thrust, opts.thrust_source, opts.servo, opts.radial_force, opts.servo_speed_scale,
+                      opts.model) for layer in config.robot.layers]
     smax = max(len(t.axial) for t in th)
     fz = np.zeros((len(th), smax))
     fx = np.zeros((len(th), smax))

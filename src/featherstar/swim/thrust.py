@@ -64,13 +64,17 @@ def _servo(speed_scale: float):
 
 
 @functools.lru_cache(maxsize=256)
-def _feather_run(width: float, length: float, stroke, servo: bool, servo_speed_scale: float = 1.0):
-    from featherstar.feather import FeatherParams, simulate
+def _feather_run(width: float, length: float, stroke, servo: bool, servo_speed_scale: float = 1.0, model=None):
+    from featherstar.feather import FeatherParams, SimulationOptions, simulate
 
     # at least SAMPLES_PER_RAMP samples in the shorter ramp, so the table resolves the pulse
     spc = max(100, math.ceil(SAMPLES_PER_RAMP * stroke.period / min(stroke.rise, stroke.fall)))
-    ds = simulate(FeatherParams(width=width, length=length), stroke, cycles=FEATHER_CYCLES,
-                  servo=_servo(servo_speed_scale) if servo else None, samples_per_cycle=spc)
+    feather = FeatherParams(width=width, length=length)
+    opts = SimulationOptions(cycles=FEATHER_CYCLES, servo=_servo(servo_speed_scale) if servo else None,
+                             samples_per_cycle=spc)
+    if model is not None:  # a model file (featherstar.model.Model): its feather values and drag law
+        feather, opts = model.apply_feather(feather), model.apply_options(opts)
+    ds = simulate(feather, stroke, opts)
     last = slice(ds.sizes["sample"] - spc, ds.sizes["sample"])
     axial = np.asarray(ds["thrust"].values[last], dtype=float)
     radial = np.asarray(ds["root_force"].values[last, 0], dtype=float)
@@ -80,8 +84,9 @@ def _feather_run(width: float, length: float, stroke, servo: bool, servo_speed_s
 
 
 def layer_thrust(layer: Layer, mode: str = "mean", source: str = "feather", servo: bool = False,
-                 radial: bool = False, servo_speed_scale: float = 1.0) -> LayerThrust:
-    """Thrust table of one feather of ``layer`` (see module docstring)."""
+                 radial: bool = False, servo_speed_scale: float = 1.0, model=None) -> LayerThrust:
+    """Thrust table of one feather of ``layer`` (see module docstring); ``model``: a model file
+    (featherstar.model.Model) whose feather values and drag law the feather simulator uses, or None."""
     require_choice("thrust mode", mode, THRUST_MODES)
     require_choice("thrust source", source, THRUST_SOURCES)
     period = layer.stroke.period
@@ -89,7 +94,7 @@ def layer_thrust(layer: Layer, mode: str = "mean", source: str = "feather", serv
         return LayerThrust(np.array([layer.thrust]), np.zeros(1), period, layer.thrust)
     radial_on = radial
     axial, radial, mean, periodic, drift = _feather_run(layer.feather_width, layer.feather_length, layer.stroke, servo,
-                                                        servo_speed_scale)
+                                                        servo_speed_scale, model)
     rad = radial if radial_on else np.zeros_like(radial)
     if mode == "mean":
         return LayerThrust(np.array([mean]), np.array([float(rad.mean())]), period, mean, periodic, drift)

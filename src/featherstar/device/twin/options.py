@@ -1,7 +1,9 @@
 """The ``sim://`` URL's options, each checked when the port opens (a bad one names itself).
 
 ``sim://[?rig=0|1][&seed=N][&speed=X][&log=PATH][&hx711=model|pattern][&width_mm=W][&length_mm=L]
-[&noise_n=N][&counts_per_newton=C][&eeprom=FILE|off]``; see featherstar.device.twin.
+[&noise_n=N][&counts_per_newton=C][&eeprom=FILE|off][&model=FILE]``; see featherstar.device.twin.
+``model``: a model file (featherstar.model, loaded and checked when the port opens) for the
+feather behind the rig's load cell.
 """
 
 from __future__ import annotations
@@ -41,6 +43,7 @@ class TwinOptions:
     noise_n: float = 0.002
     counts_per_newton: float = DEFAULT_COUNTS_PER_NEWTON
     eeprom: str | None = None  # None: the default file (twin.eeprom.default_path); "off": none
+    model: str | None = None  # a model file (featherstar.model) for the rig's feather, or None: the defaults
 
 
 def _number(key: str, text: str, low: float, high: float, unit: str, *, low_open: bool = False) -> float:
@@ -80,7 +83,7 @@ def parse_url(url: str) -> TwinOptions:
             opts["seed"] = int(text)
         elif key == "speed":
             opts["speed"] = _number(key, text, 0.0, MAX_SPEED, "x real time", low_open=True)
-        elif key in ("log", "eeprom"):
+        elif key in ("log", "eeprom", "model"):
             if not text.strip():
                 raise SimOptionError(f"sim:// option {key} must be a file path{' or off' if key == 'eeprom' else ''}, "
                                      "got ''")

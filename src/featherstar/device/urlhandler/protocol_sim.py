@@ -21,6 +21,18 @@ class SimPortError(SerialException, ValueError):
     """A ``sim://`` URL the twin cannot open: a bad option or EEPROM file (also a ValueError)."""
 
 
+def _load_model(path: str | None):
+    """The checked model file of the ``model`` option, or None (SimOptionError naming the file)."""
+    if path is None:
+        return None
+    from featherstar.model.modelfile import load_model
+
+    try:
+        return load_model(path)
+    except (OSError, ValueError) as exc:
+        raise SimOptionError(f"sim:// option model: {exc}") from None
+
+
 class Serial(SerialBase):
     """A port onto a TwinBoard whose clock follows the wall clock (times ``speed``).
 
@@ -37,9 +49,10 @@ class Serial(SerialBase):
             raise SerialException("port must be configured before it can be used")
         try:
             opts = parse_url(self.port)
+            model = _load_model(opts.model)
             eeprom = default_path(opts.rig) if opts.eeprom is None else (None if opts.eeprom == OFF else opts.eeprom)
             board_kw = dict(rig=opts.rig, seed=opts.seed, hx711=opts.hx711,
-                            thrust=FeatherThrust(width=opts.width, length=opts.length),
+                            thrust=FeatherThrust(width=opts.width, length=opts.length, model=model),
                             noise_n=opts.noise_n, counts_per_newton=opts.counts_per_newton, eeprom=eeprom)
         except SimOptionError as exc:
             raise SimPortError(str(exc)) from exc
