@@ -20,6 +20,7 @@ from featherstar.device import protocol as P
 from featherstar.device.errors import PortOptionError
 from featherstar.device.twin.eeprom import FORMAT, VERSION
 from featherstar.output import EXIT_BAD_INPUT
+from featherstar.stroke import Stroke
 
 
 # ---- URL options ----------------------------------------------------------------------------
@@ -121,6 +122,31 @@ def test_an_eeprom_in_a_read_only_folder_is_refused(tmp_path):
             Device(f"sim://?eeprom={ro}/ee.json").open()
     finally:
         ro.chmod(0o700)
+
+
+# ---- clock ----------------------------------------------------------------------------------
+def test_the_twins_own_slow_work_is_off_the_boards_clock(monkeypatch):
+    # The first stroke evaluation at START imports and compiles (0.4 s here, over 1 s on a loaded
+    # machine): that must not count as host silence. Made 1.3 s slow here, longer than the watchdog.
+    from featherstar.device.twin.settings import BoardStroke
+
+    real, calls = BoardStroke.angle_deg, []
+
+    def slow_first(self, t_ms):
+        if not calls:
+            time.sleep(1.3)
+        calls.append(t_ms)
+        return real(self, t_ms)
+
+    monkeypatch.setattr(BoardStroke, "angle_deg", slow_first)
+    with Device("sim://") as d:
+        d.set_stroke(1, Stroke.from_deg(0.1, 0.2, 0.0))
+        d.start([1])
+        d.keepalive(0.5)
+        st = d.status()
+        off_clock = d.port.board.off_clock_s
+    assert st.running and not st.watchdog_tripped and st.watchdog_trips == 0
+    assert off_clock >= 1.3 - 0.01      # the sleep less the 5 ms budget (plus a real first compile, if any)
 
 
 # ---- threads --------------------------------------------------------------------------------

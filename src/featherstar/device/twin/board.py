@@ -26,6 +26,13 @@ FRAME_S = L.SERVO_FRAME_US * 1e-6
 SAMPLE_PERIOD_S = 1.0 / 80.0
 
 ThrustFn = Callable[[BoardStroke, float], float]
+#: Wall time [s] one receive/advance call may take on the board's clock. A board handles a
+#: request in well under a millisecond and the twin's normal work per call (a request, or the
+#: frames and samples since the last call) takes below that; beyond it the twin is computing
+#: something a board never does (the rig's feather simulation: 1-2 s on a cold numba cache, the
+#: first stroke evaluation's import and compile), which must not run the board's clock on and
+#: trip its watchdog.
+TWIN_BUDGET_S = 0.005
 
 
 class TwinBoard:
@@ -34,8 +41,10 @@ class TwinBoard:
     ``receive(bytes)`` takes host bytes at the current time and returns the board's reply
     bytes; ``advance(t)`` runs the clock to ``t`` and returns what the board sent meanwhile
     (samples, events). ``thrust(stroke, t_in_stroke)`` [N] feeds the rig's load cell; a thrust
-    with a ``prepare(stroke)`` method gets it when SET_STROKE arrives, and the wall time that
-    takes adds to ``off_clock_s`` [s], which a wall-clock driver leaves out of the board's time.
+    with a ``prepare(stroke)`` method gets it when SET_STROKE arrives. ``off_clock_s`` [s]: wall
+    time the twin itself spent computing in ``receive`` or ``advance`` beyond TWIN_BUDGET_S per
+    call (a feather simulation, a first compile or import); a wall-clock driver leaves it out of
+    the board's time, which a board would never have spent.
     ``eeprom``: the file of the detached set (None: nothing stored); EepromFileError if it is
     not the twin's.
     """
@@ -87,6 +96,17 @@ class TwinBoard:
     # ---- time ------------------------------------------------------------------------
     def advance(self, t: float) -> bytes:
         """Run the board to time ``t`` [s]; returns the bytes it sent meanwhile."""
+        t0 = time.monotonic()
+        try:
+            return self._advance(t)
+        finally:
+            self._off_clock(time.monotonic() - t0)
+
+    def _off_clock(self, spent: float) -> None:
+        if spent > TWIN_BUDGET_S:
+            self.off_clock_s += spent - TWIN_BUDGET_S
+
+    def _advance(self, t: float) -> bytes:
         while True:
             wd_time = self.last_valid + self.watchdog_ms / 1000 if self.wd_armed else math.inf
             sol_time = self.sol_end if self.sol_index >= 0 else math.inf
@@ -113,10 +133,14 @@ class TwinBoard:
 
     def receive(self, data: bytes) -> bytes:
         """Host bytes arriving at the current time; returns the board's answer bytes."""
-        self.pins.uart(self.now, data)
-        for d in self.wire.requests(data):
-            self._dispatch(d)
-        return self.wire.take()
+        t0 = time.monotonic()
+        try:
+            self.pins.uart(self.now, data)
+            for d in self.wire.requests(data):
+                self._dispatch(d)
+            return self.wire.take()
+        finally:
+            self._off_clock(time.monotonic() - t0)
 
     def _dispatch(self, d: bytes) -> None:
         seq, cmd, body = d[0], d[1], d[2:]
@@ -142,15 +166,11 @@ class TwinBoard:
             self.wire.reply(seq, cmd, rej.status, bytes([rej.detail & 0xFF]))
 
     def prepare_thrust(self, stroke: BoardStroke) -> None:
-        """Compute the load cell's thrust for ``stroke`` now, off the board's clock: a board
-        needs no time for it, so a slow host (cold numba cache, loaded machine) must not make
-        the twin's clock run on and its watchdog trip while the table is computed."""
+        """Compute the load cell's thrust for ``stroke`` now (SET_STROKE), before any START, so
+        no stroke waits for it; the time it takes is off the board's clock (``receive``)."""
         prepare = getattr(self.thrust, "prepare", None)
-        if prepare is None:
-            return
-        t0 = time.monotonic()
-        prepare(stroke)
-        self.off_clock_s += time.monotonic() - t0
+        if prepare is not None:
+            prepare(stroke)
 
     # ---- servos ----------------------------------------------------------------------
     @property
