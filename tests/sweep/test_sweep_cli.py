@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import xarray as xr
 
 from featherstar.cli import main
 from featherstar.sweep import load_dataset
@@ -166,4 +167,9 @@ def test_a_damaged_dataset_with_size_and_mtime_restored_is_rewritten(tmp_path, c
     assert path.stat().st_size == st.st_size and path.stat().st_mtime_ns == st.st_mtime_ns
     again = _sweep(capsys, "--config", config, "--out", str(out), "--no-figures")
     assert again["computed"] == 0 and again["outputs_reused"] is False
-    assert path.read_bytes() == good  # rebuilt from the store: the same bytes as the first run
+    # Rebuilt from the store: the same content as the first run; only the history's time stamp is new.
+    (tmp_path / "good.nc").write_bytes(good)
+    first, rebuilt = load_dataset(tmp_path / "good.nc"), load_dataset(path)
+    for ds in (first, rebuilt):
+        ds.attrs["history"] = ds.attrs["history"].split(": ", 1)[1]
+    xr.testing.assert_identical(first, rebuilt)
