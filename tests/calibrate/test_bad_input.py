@@ -43,10 +43,10 @@ def test_bad_model_file_refused(tmp_path, capsys, doc, needle):
         model_from_dict(doc, "m.toml")
     assert needle in str(exc.value)
     # and through the CLI, before any simulation, exit 2
-    from featherstar.model.toml_text import dumps
+    import tomli_w
 
     mf = tmp_path / "m.toml"
-    mf.write_text(dumps(doc))
+    mf.write_text(tomli_w.dumps(doc))
     data = tmp_path / "d.csv"
     data.write_text(f"{HEADER}\n{GOOD}\n")
     out = tmp_path / "out"

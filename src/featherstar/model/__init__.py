@@ -3,8 +3,8 @@ physical parameters (modulus, density, thickness, drag law and its scale, added-
 structural damping, the body's damping and added mass), with where each value came from.
 
 Layout: ``schema`` (the keys, their units and physical ranges), ``provenance`` (sources, data
-files with SHA-256), ``modelfile`` (``Model``: load, validate, apply, save), ``toml_text`` (the
-writer). ``--model-file FILE`` on every simulating command goes through ``load_model``.
+files with SHA-256), ``modelfile`` (``Model``: load, validate, apply, save; written with
+``tomli_w``). ``--model-file FILE`` on every simulating command goes through ``load_model``.
 """
 
 from __future__ import annotations

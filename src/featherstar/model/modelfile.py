@@ -34,7 +34,6 @@ import numpy as np
 from featherstar.io import read_toml, write_text_atomic
 from featherstar.model import schema
 from featherstar.model.provenance import SOURCES, DataRef, Provenance
-from featherstar.model.toml_text import dumps
 
 _VALUE_KEYS = {"value", "source", "std", "data", "fitted_at", "note"}
 
@@ -243,6 +242,19 @@ def model_from_dict(doc: dict, path: str | None = None) -> Model:
     return Model(feather, drag, drag_spec, body, names, samples, fit, path)
 
 
+def _plain(v: Any) -> Any:
+    """``v`` with numpy scalars as Python numbers; a non-finite number refused (TOML would keep a nan)."""
+    if isinstance(v, dict):
+        return {k: _plain(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_plain(x) for x in v]
+    if hasattr(v, "item") and not isinstance(v, (str, bytes)):
+        v = v.item()
+    if isinstance(v, float) and not math.isfinite(v):
+        raise ValueError(f"a model file cannot hold the non-finite number {v!r}")
+    return v
+
+
 def load_model(path: str | Path) -> Model:
     """Read and check a model file (ValueError naming the file, the key and the value)."""
     return model_from_dict(read_toml(path, "model file"), str(path))
@@ -250,8 +262,11 @@ def load_model(path: str | Path) -> Model:
 
 def save_model(model: Model, path: str | Path) -> Path:
     """Write ``model`` as TOML atomically; the text is checked by reading it back first."""
-    text = dumps(model.to_dict())
     import tomllib
+
+    import tomli_w
+
+    text = tomli_w.dumps(_plain(model.to_dict()))
 
     model_from_dict(tomllib.loads(text), str(path))
     return write_text_atomic(path, text)
