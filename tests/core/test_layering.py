@@ -1,7 +1,7 @@
 """The package's floors: no module imports one on a higher floor (issue 12).
 
 A concept package may import the concepts below it, never one above: physics never reaches for a
-command line, a report or a design study. Command-line modules (``*/cli.py``, ``cli_*``) and the report
+command line, a report or a design study. Command-line modules (``*/cli.py``) and the report
 sit on the top floor. A new package must be given a floor here before it can land.
 """
 
@@ -19,6 +19,7 @@ FLOORS = {
     "stroke": 1, "hydro": 1,
     "feather": 2,
     "design": 3, "robot": 3, "model": 3,
+    "cli_types": 3,  # argparse types at the edge, over design's ranges; any command module may use them
     "controllability": 4, "detachment": 4,
     "swim": 5, "sweep": 5, "device": 5,
     "optimize": 6, "rig": 6, "track": 6,
@@ -32,7 +33,7 @@ def _floor(module: str) -> int:
     parts = module.split(".")[1:]
     if not parts:
         return 0
-    if parts[-1] == "cli" or parts[0].startswith("cli") or parts[0] in ("report", "__main__", "warmup"):
+    if parts[-1] == "cli" or parts[0] in ("report", "__main__", "warmup"):
         return TOP
     if parts[0] not in FLOORS:
         raise AssertionError(f"module {module}: give the package {parts[0]!r} a floor in FLOORS")
