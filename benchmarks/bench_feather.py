@@ -1,10 +1,11 @@
 """Speed of the feather simulator against the hand-written baseline, in one process.
 
-Prints, for p* = [40 mm, 120 mm, 0.1 s, 0.5 s, 0 s] at N = 10 and 10 cycles: wall time per
-design and simulated seconds per wall second for featherstar's compiled kernel (one core) and
-for scipy.integrate.solve_ivp (LSODA) on a NumPy right-hand side of the same equations, and
-their ratio; then the whole 384-design paper grid as one batch on all cores, and its accuracy
-against a tight run (time step / 4).
+Prints, for p* = [40 mm, 120 mm, 0.1 s, 0.5 s, 0 s] and 10 cycles, on one core: wall time per
+design with RK4 and with ROS34PW2 (the linearly implicit Rosenbrock-W method) at N = 10, 20, 40
+and their ratio, and at N = 10 against scipy.integrate.solve_ivp (LSODA) on a NumPy right-hand
+side of the same equations; then the whole 384-design paper grid as one batch on all cores with
+RK4, ROS34PW2 and auto (the default), each against a tight RK4 run (time step / 8), and their
+ratio. Compilation is timed apart (first calls).
 
     .venv/bin/python benchmarks/bench_feather.py [--quick]
 """
@@ -46,64 +47,90 @@ def best_of(fn, repeats):
     return min(times), result
 
 
+def per_design(feather, stroke, cycles, integrator, repeats=5):
+    """(best wall time [s], Dataset) of one design on one core."""
+    return best_of(lambda: simulate(feather, stroke, cycles=cycles, integrator=integrator), repeats)
+
+
+def grid_accuracy(label, grid, ref, strokes, feathers, seconds):
+    a, b = grid.mean_thrust.values, ref
+    big = np.abs(b) > 0.05 * np.abs(b).max()
+    rel_all = np.abs(a - b) / np.abs(b)
+    rel = rel_all[big]
+    worst = int(np.argmax(rel_all * big))
+    print(f"  {label:28s} wall {seconds:6.2f} s, max {rel.max() * 100:.3f} % over the {big.sum()} designs above 5 % "
+          f"of the best, median {np.median(rel) * 100:.4f} %; worst {strokes[worst].rise:.1f}/{strokes[worst].fall:.1f}/"
+          f"{strokes[worst].hold:.1f} s on {feathers[worst].width * 1e3:.0f} x {feathers[worst].length * 1e3:.0f} mm")
+    return rel.max()
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="3 cycles for the baseline instead of 10")
+    parser.add_argument("--quick", action="store_true",
+                        help="3 cycles for the LSODA baseline and a dt/4 grid reference instead of dt/8")
     args = parser.parse_args()
     cycles = 10
     feather = FeatherParams(0.040, 0.120)
     stroke = Stroke.from_deg(0.1, 0.5, 0.0)
     simulated = cycles * stroke.period
-    print(f"machine: {os.cpu_count()} cores, numba {numba.__version__}, threads {numba.get_num_threads()}")
+    print(f"machine: {os.cpu_count()} cores, numba {numba.__version__}, threads {numba.get_num_threads()}, "
+          f"load average {os.getloadavg()[0]:.2f}")
 
-    simulate(feather, stroke, cycles=cycles)  # compile / load the cache
+    t0 = time.perf_counter()
+    for name in ("rk4", "rosw"):
+        simulate(FeatherParams(0.04, 0.12, elements=4), stroke, cycles=1, integrator=name)
+    print(f"compile or load from the cache: {time.perf_counter() - t0:.1f} s (excluded below)")
     numba.set_num_threads(1)
-    t_kernel, ds = best_of(lambda: simulate(feather, stroke, cycles=cycles), 5)
+    t_kernel, ds = per_design(feather, stroke, cycles, "rk4")
+    t_rosw, ds_rosw = per_design(feather, stroke, cycles, "rosw")
+    t_auto, ds_auto = per_design(feather, stroke, cycles, "auto")
+    print("\np* = [40 mm, 120 mm, 0.1 s, 0.5 s, 0 s], 10 cycles (6 s simulated), one core")
+    print(f"  {'N':>3s} {'RK4 ms':>8s} {'dt ms':>6s} {'ROS34PW2 ms':>12s} {'dt ms':>6s} {'ratio':>6s} "
+          f"{'auto':>5s} {'RK4 mN':>9s} {'ROSW mN':>9s} {'diff %':>7s}")
+    for n in (10, 20, 40):
+        f = FeatherParams(0.040, 0.120, elements=n)
+        ta, a = per_design(f, stroke, cycles, "rk4", repeats=1 if n == 40 else 3)
+        tb, b = per_design(f, stroke, cycles, "rosw", repeats=3)
+        print(f"  {n:3d} {ta * 1e3:8.1f} {float(a.time_step) * 1e3:6.3f} {tb * 1e3:12.1f} {float(b.time_step) * 1e3:6.3f} "
+              f"{ta / tb:6.2f} {str(simulate(f, stroke, cycles=1).integrator.values):>5s} "
+              f"{float(a.mean_thrust) * 1e3:9.4f} {float(b.mean_thrust) * 1e3:9.4f} "
+              f"{(float(b.mean_thrust) / float(a.mean_thrust) - 1) * 100:7.3f}")
     numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
     base_cycles = 3 if args.quick else cycles
     t0 = time.perf_counter()
     base_means, nfev = solve_baseline(feather, stroke, cycles=base_cycles)
     t_base = (time.perf_counter() - t0) * cycles / base_cycles
-    print("\np* = [40 mm, 120 mm, 0.1 s, 0.5 s, 0 s], N = 10, 10 cycles (6 s simulated), one core")
-    print(f"  featherstar kernel (RK4, dt {float(ds.time_step) * 1e3:.2f} ms): {t_kernel * 1e3:8.2f} ms/design, "
-          f"{simulated / t_kernel:9.0f} simulated s per wall s, mean thrust {float(ds.mean_thrust) * 1e3:.4f} mN")
+    print(f"\n  N = 10: RK4 kernel (dt {float(ds.time_step) * 1e3:.2f} ms) {t_kernel * 1e3:.2f} ms/design, "
+          f"{simulated / t_kernel:.0f} simulated s per wall s, {float(ds.mean_thrust) * 1e3:.4f} mN; ROS34PW2 "
+          f"(dt {float(ds_rosw.time_step) * 1e3:.2f} ms) {t_rosw * 1e3:.2f} ms ({t_kernel / t_rosw:.2f}x RK4), "
+          f"{float(ds_rosw.mean_thrust) * 1e3:.4f} mN; auto ({str(ds_auto.integrator.values)}) {t_auto * 1e3:.2f} ms")
     print(f"  baseline solve_ivp LSODA + NumPy RHS ({nfev} RHS calls{' for 3 cycles' if args.quick else ''}): "
           f"{t_base * 1e3:8.0f} ms/design, {simulated / t_base:9.2f} simulated s per wall s, "
-          f"cycle {base_cycles} mean thrust {base_means[-1] * 1e3:.4f} mN")
-    print(f"  speed-up: {t_base / t_kernel:.0f}x (target >= 100x)")
+          f"cycle {base_cycles} mean thrust {base_means[-1] * 1e3:.4f} mN; speed-up of the RK4 kernel "
+          f"{t_base / t_kernel:.0f}x (target >= 100x)")
 
     feathers, strokes = paper_grid()
     total_sim = cycles * sum(s.period for s in strokes)
+    scale = 0.25 if args.quick else 0.125
     t0 = time.perf_counter()
-    grid = simulate(feathers, strokes, cycles=cycles)
-    t_grid = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    tight = simulate(feathers, strokes, cycles=cycles, dt_scale=0.25)
+    tight = simulate(feathers, strokes, cycles=cycles, dt_scale=scale, integrator="rk4", samples_per_cycle=4)
     t_tight = time.perf_counter() - t0
-    a, b = grid.mean_thrust.values, tight.mean_thrust.values
-    big = np.abs(b) > 0.05 * np.abs(b).max()
-    rel_all = np.abs(a - b) / np.abs(b)
-    rel = rel_all[big]
-    periodic = grid.periodic.values & tight.periodic.values
     print(f"\npaper grid: 384 designs x 10 cycles ({total_sim:.0f} simulated s), one batch on "
-          f"{numba.get_num_threads()} threads")
-    print(f"  wall {t_grid:.2f} s (target < 60 s), {t_grid / 384 * 1e3:.1f} ms/design, "
-          f"{total_sim / t_grid:.0f} simulated s per wall s")
-    print(f"  accuracy vs dt/4 ({t_tight:.1f} s): max relative difference {rel.max() * 100:.3f} % over the "
-          f"{big.sum()} designs above 5 % of the best thrust; max absolute {np.abs(a - b).max() * 1e3:.4f} mN "
-          f"(target < 1 %)")
-    print(f"  within 1 %: {int((rel_all[big] < 0.01).sum())} of {big.sum()}; median {np.median(rel) * 100:.3f} %, "
-          f"95th percentile {np.percentile(rel, 95) * 100:.3f} %; over the periodic ones "
-          f"({int((big & periodic).sum())}) max {rel_all[big & periodic].max() * 100:.3f} %")
-    worst = np.argsort(rel_all * big)[-3:][::-1]
-    for i in worst:
-        print(f"    worst: {strokes[i].rise:.1f}/{strokes[i].fall:.1f}/{strokes[i].hold:.1f} s on "
-              f"{feathers[i].width * 1e3:.0f} x {feathers[i].length * 1e3:.0f} mm: {rel_all[i] * 100:.2f} % "
-              f"(periodic: {bool(periodic[i])})")
-    print(f"  not yet periodic after 10 cycles: {int((~grid.periodic).sum())} designs")
+          f"{numba.get_num_threads()} threads; reference RK4 at dt x {scale} ({t_tight:.0f} s)")
+    times = {}
+    for name in ("rk4", "rosw", "auto"):
+        t0 = time.perf_counter()
+        grid = simulate(feathers, strokes, cycles=cycles, integrator=name)
+        times[name] = time.perf_counter() - t0
+        grid_accuracy(name, grid, tight.mean_thrust.values, strokes, feathers, times[name])
+        if name == "auto":
+            print(f"  auto took ROS34PW2 for {int((grid.integrator.values == 'rosw').sum())} of 384 designs; "
+                  f"not yet periodic after 10 cycles: {int((~grid.periodic).sum())}")
+    print(f"  ratio RK4 / ROS34PW2 {times['rk4'] / times['rosw']:.2f}x, RK4 / auto {times['rk4'] / times['auto']:.2f}x "
+          f"(target: grid <= 5 s); {total_sim / times['auto']:.0f} simulated s per wall s with auto")
     print(f"  best: {float(grid.mean_thrust.max()) * 1e3:.3f} mN at "
-          f"{grid.isel(design=int(np.argmax(a))).width.item() * 1e3:.0f} x "
-          f"{grid.isel(design=int(np.argmax(a))).length.item() * 1e3:.0f} mm")
+          f"{grid.isel(design=int(np.argmax(grid.mean_thrust.values))).width.item() * 1e3:.0f} x "
+          f"{grid.isel(design=int(np.argmax(grid.mean_thrust.values))).length.item() * 1e3:.0f} mm")
 
 
 if __name__ == "__main__":

@@ -140,23 +140,22 @@ def test_energy_error_at_the_default_step_is_small_and_dissipative(medium):
     assert -totals.min() < 0.01 * kinetics.max(), (h, -totals.min() / kinetics.max())
 
 
-def test_step_does_not_shrink_with_elements_as_rk4s_does():
-    # RK4's step falls 4x per doubling of N (the highest mode grows as N^2). ROS34PW2's follows
-    # the ramps and the second wet mode, which converges with N, until h omega_max reaches
-    # ROSW_MAX_STIFFNESS (p*: beyond N ~ 30); it stays >= 8 times RK4's.
+def test_step_does_not_shrink_with_elements():
+    # RK4's step falls 4x per doubling of N (the highest mode grows as N^2); ROS34PW2's follows
+    # the ramps and the second wet mode, which converges with N (within 2 % from N = 10 to 40).
     s = Stroke.from_deg(0.1, 0.5, 0.5)
     steps = [time_step(FeatherParams(0.04, 0.12, elements=n), s, SimulationOptions(integrator="rosw"))
              for n in (10, 20, 40)]
     rk4 = [time_step(FeatherParams(0.04, 0.12, elements=n), s, SimulationOptions(integrator="rk4"))
            for n in (10, 20, 40)]
-    assert steps[0] == pytest.approx(steps[1], rel=0.02)
+    assert max(steps) / min(steps) < 1.02
     assert rk4[0] / rk4[2] > 10
-    assert steps[2] > 8 * rk4[2]
 
 
 def test_p_star_at_40_elements_agrees_with_rk4():
-    # The converged p* (N = 40), where auto takes ROS34PW2: within the issue's 0.2 % of RK4 at
-    # its own (stability-held, 0.12 ms) step; measured -0.06 %.
+    # The converged p* (N = 40), where auto takes ROS34PW2 at a 2 ms step: within the issue's
+    # 0.2 % of RK4 at its own (stability-held, 0.12 ms) step; measured -0.045 % (without the f_t
+    # term -0.37 %: order reduction on the root-forced stiff modes).
     f, s = FeatherParams(0.04, 0.12, elements=40), Stroke.from_deg(0.1, 0.5, 0.0)
     new = simulate(f, s, samples_per_cycle=4)
     assert str(new.integrator.values) == "rosw"

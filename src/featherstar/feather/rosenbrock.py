@@ -19,7 +19,12 @@ factored once per step:
 
     S u_w = s M0 r_w - K r_th,    u_th = (r_th + u_w) / s,    u = r / s for the other states.
 
-Per step: 4 right-hand sides (as RK4) plus one mass matrix and one Cholesky factor. The method
+The explicit time derivative f_t enters each stage (h gamma_i f_t, the non-autonomous form), by
+a forward difference at the step's start: the root's prescribed motion forces the stiff modes,
+and without f_t the method loses order there (stage order 1: p* at N = 40 was 30 % off in its
+first cycle and 0.37 % after ten at a 2 ms step; with f_t 0.06 % and 0.045 %).
+
+Per step: 5 right-hand sides (RK4: 4) plus one mass matrix and one Cholesky factor. The method
 is written in the transformed form of Hairer & Wanner, Solving ODEs II, sec. IV.7 (eq. 7.25),
 whose coefficients are computed here from the published (alpha, gamma, b).
 """
@@ -59,12 +64,16 @@ A_T = _ALPHA @ _GINV
 C_T = np.diag(1.0 / np.diag(_GAMMA_IJ)) - _GINV
 M_T = _B @ _GINV
 C_STAGE = _ALPHA.sum(axis=1)
+#: gamma_i = sum_j gamma_ij: the weight of the explicit time derivative h f_t in stage i.
+G_STAGE = _GAMMA_IJ.sum(axis=1)
+#: Relative time offset of the forward difference that gives f_t (the root's prescribed motion).
+FT_DELTA = 1e-4
 
 #: Rows of the work array (N_WORK_ROWS, nstate): F0 = f(t, y) on entry (the caller evaluates it
 #: to read the outputs at the step's start), the four stage increments, the stage state, a stage
 #: derivative.
-F0, U1, U2, U3, U4, STAGE, FS = range(7)
-N_WORK_ROWS = 7
+F0, U1, U2, U3, U4, STAGE, FS, FT = range(8)
+N_WORK_ROWS = 8
 _U = (U1, U2, U3, U4)
 
 
@@ -103,12 +112,18 @@ def w_step(seg, tloc, h, y, p, table, n, kw, out, w, wm, m0, sm, tmp):
             sm[i, i - 1] -= ks
             sm[i - 1, i] -= ks
     cholesky(n, sm)
+    # f_t at the step's start, by a forward difference in time at fixed state: the root's motion
+    # forces the stiff modes, and leaving f_t out costs order there (order reduction).
+    dt_ft = FT_DELTA * h
+    rhs(seg, tloc + dt_ft, y, p, table, n, kw[FT], out, w, wm)
+    for q in range(nstate):
+        kw[FT, q] = (kw[FT, q] - kw[F0, q]) / dt_ft
 
     for st in range(STAGES):
         r = kw[_U[st]]
         if st == 0:
             for q in range(nstate):
-                r[q] = kw[F0, q]
+                r[q] = kw[F0, q] + h * G_STAGE[0] * kw[FT, q]
         else:
             stage = kw[STAGE]
             for q in range(nstate):
@@ -121,7 +136,7 @@ def w_step(seg, tloc, h, y, p, table, n, kw, out, w, wm, m0, sm, tmp):
                 v = kw[FS, q]
                 for j in range(st):
                     v += C_T[st, j] / h * kw[_U[j], q]
-                r[q] = v
+                r[q] = v + h * G_STAGE[st] * kw[FT, q]
         # Solve W u = r in place: S u_w = s M0 r_w - K r_th, u_th = (r_th + u_w) / s.
         rhs_w = tmp[0]
         _spring_times(n, k, r[:n], tmp[1])

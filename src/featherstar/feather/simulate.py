@@ -67,17 +67,12 @@ DEFAULT_INTEGRATOR = "auto"
 #: ROS34PW2 steps per ramp at least, and the largest phase [rad] per step (h omega) of wet mode
 #: ROSW_RESOLVED_MODE (the modes above it are barely excited; its L-stability damps them): set
 #: by accuracy against RK4 at an eighth of its step over the paper grid, every design forced to
-#: ROS34PW2 (benchmarks/bench_feather.py): 40 / 0.1 gave 0.202 % at worst, 50 / 0.1 0.137 %.
+#: ROS34PW2 (benchmarks/bench_feather.py): 50 / 0.2 gave 0.121 % at worst (40 / 0.15: 0.206 %).
 ROSW_STEPS_PER_RAMP = 50
 ROSW_RESOLVED_MODE = 2
-ROSW_MODE_PHASE = 0.1
-#: Largest h omega_max with ROS34PW2. The root's motion forces the chain's stiff modes, and
-#: there the method loses order (stage order 1): its error grows with h omega_max. p* after 10
-#: cycles, against RK4: N = 20, h omega_max 7.3: 0.015 %; N = 40: 0.37 % at 29, 0.06 % at 14.5.
-#: So beyond N ~ 30 (p*) its step does shrink as 1/N^2, but stays 9 times RK4's.
-ROSW_MAX_STIFFNESS = 15.0
-#: Cost of a ROS34PW2 step over an RK4 step (4 right-hand sides each, plus one mass matrix and
-#: Cholesky factor; measured 1.4-1.6 at N = 10-40 by benchmarks/bench_feather.py).
+ROSW_MODE_PHASE = 0.2
+#: Cost of a ROS34PW2 step over an RK4 step (5 right-hand sides, one for f_t, against 4, plus
+#: one mass matrix and Cholesky factor; benchmarks/bench_feather.py prints it).
 ROSW_COST_RATIO = 1.6
 #: Largest h * servo bandwidth with ROS34PW2 (the servo loop is in its explicit part).
 ROSW_SERVO_FRACTION = 0.5
@@ -153,13 +148,12 @@ def rk4_step(feather: FeatherParams, stroke: Stroke, opts: SimulationOptions) ->
 
 
 def rosw_step(feather: FeatherParams, stroke: Stroke, opts: SimulationOptions) -> float:
-    """ROS34PW2's step [s], set by accuracy (its L-stability damps the unresolved high modes):
-    each ramp in ROSW_STEPS_PER_RAMP steps at least, at most ROSW_MODE_PHASE [rad] per step of
-    wet mode ROSW_RESOLVED_MODE, and h omega_max <= ROSW_MAX_STIFFNESS (order reduction)."""
+    """ROS34PW2's step [s], set by accuracy alone (its L-stability damps the unresolved high
+    modes, so nothing here grows with N): each ramp in ROSW_STEPS_PER_RAMP steps at least, and
+    at most ROSW_MODE_PHASE [rad] per step of wet mode ROSW_RESOLVED_MODE."""
     mode = min(ROSW_RESOLVED_MODE, feather.elements)
     h = min(ROSW_MODE_PHASE / mode_frequency(feather, opts.medium, mode, opts.added_mass),
-            min(stroke.rise, stroke.fall) / ROSW_STEPS_PER_RAMP,
-            ROSW_MAX_STIFFNESS / highest_frequency(feather, opts.medium, opts.added_mass))
+            min(stroke.rise, stroke.fall) / ROSW_STEPS_PER_RAMP)
     if opts.servo is not None:
         # The servo's position loop is in the explicit part: keep h * bandwidth well inside the
         # explicit stages' stability.
