@@ -20,5 +20,7 @@ fi
 [ -x .venv/bin/python ] || python3 -m venv .venv
 .venv/bin/python -m pip install -q --upgrade pip
 .venv/bin/python -m pip install -q -e ".[test]"
+.venv/bin/ruff check src tests benchmarks firmware   # pyflakes and pycodestyle (settings in pyproject.toml)
+.venv/bin/mypy                                        # types on src/featherstar (the package ships py.typed)
 .venv/bin/featherstar warmup   # compile the kernels once, with a message (about 30 s)
 exec .venv/bin/python -m pytest "$@"
