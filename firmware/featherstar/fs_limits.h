@@ -63,4 +63,54 @@
 // ---- rig
 #define FS_TARE_MAX_SAMPLES 64  // TARE: most conversions averaged (at least 1)
 
+// ---- command
+#define FS_CMD_HELLO 0x01  // request HELLO: handshake: protocol version, board info
+#define FS_CMD_HEARTBEAT 0x02  // request HEARTBEAT: keep-alive (feeds the watchdog)
+#define FS_CMD_STATUS 0x03  // request STATUS: board state: layers, slots, flags
+#define FS_CMD_SET_STROKE 0x10  // request SET_STROKE: a layer's stroke profile
+#define FS_CMD_SET_SERVO 0x11  // request SET_SERVO: a layer's servo calibration
+#define FS_CMD_START 0x12  // request START: start layers' strokes at stroke time 0
+#define FS_CMD_STOP 0x13  // request STOP: stop every stroke, servos to neutral
+#define FS_CMD_ARM 0x20  // request ARM: arm one slot's solenoid (returns a token)
+#define FS_CMD_FIRE 0x21  // request FIRE: fire an armed slot with its token
+#define FS_CMD_SET_SAFETY 0x22  // request SET_SAFETY: pulse, cool-down, arm window and watchdog
+#define FS_CMD_REFIT 0x23  // request REFIT: mark slots attached again (with REFIT_MAGIC)
+#define FS_CMD_TELEMETRY 0x30  // request TELEMETRY: load-cell samples on/off (rig build)
+#define FS_CMD_TARE 0x31  // request TARE: zero the load cell (rig build)
+#define FS_REPLY_BIT 0x80  // a reply has type = request | REPLY_BIT
+
+// ---- message
+#define FS_MSG_SAMPLE 0x40  // unsolicited (seq 0): a load-cell sample
+#define FS_MSG_EVENT 0x41  // unsolicited (seq 0): a board event (EVENT_*)
+#define FS_MSG_ERROR 0xFF  // unsolicited (seq 0): a frame that could not be decoded
+
+// ---- status
+#define FS_OK 0  // status: done
+#define FS_ERR_CRC 1  // status: checksum mismatch
+#define FS_ERR_FRAMING 2  // status: bad framing or escape
+#define FS_ERR_UNKNOWN_COMMAND 3  // status: no such request type
+#define FS_ERR_LENGTH 4  // status: body length wrong for the request
+#define FS_ERR_RANGE 5  // status: a value outside its limit
+#define FS_ERR_NOT_ARMED 6  // status: FIRE without a matching ARM in the window
+#define FS_ERR_BUSY 7  // status: a pulse or cool-down is under way
+#define FS_ERR_STATE 8  // status: not possible in this state (e.g. slot already detached)
+#define FS_ERR_VERSION 9  // status: HELLO with another protocol major
+#define FS_ERR_NO_SESSION 10  // status: a request before HELLO
+#define FS_ERR_UNSUPPORTED 11  // status: not on this build (e.g. TARE without the rig)
+
+// ---- event
+#define FS_EVENT_WATCHDOG 1  // event: the host was silent past the watchdog: strokes stopped, solenoids off
+#define FS_EVENT_PULSE_DONE 2  // event: a detach pulse ended
+#define FS_EVENT_BOOT 3  // event: the board (re)started
+
+// ---- flag
+#define FS_FLAG_RUNNING 0x01  // STATUS flag: a stroke runs
+#define FS_FLAG_ARMED 0x02  // STATUS flag: a slot is armed
+#define FS_FLAG_TELEMETRY 0x04  // STATUS flag: samples are streaming
+#define FS_FLAG_SOLENOID_ON 0x08  // STATUS flag: a solenoid is energised
+#define FS_FLAG_WATCHDOG_TRIPPED 0x10  // STATUS flag: the watchdog has stopped the strokes
+#define FS_FLAG_TARE_BUSY 0x20  // STATUS flag: a tare is under way
+#define FS_FLAG_COOLING 0x40  // STATUS flag: the solenoid cool-down runs
+#define FS_FEATURE_RIG 0x01  // HELLO feature bit: the rig build (load cell)
+
 #endif

@@ -33,3 +33,17 @@ def test_python_limits_match_the_table():
     table = tomllib.loads((FIRMWARE_DIR / "protocol_limits.toml").read_text(encoding="utf-8"))
     values = {name: e["value"] for section in table.values() for name, e in section.items()}
     assert {name: getattr(limits, name) for name in values} == values
+
+
+def test_protocol_enums_name_every_code_of_the_table():
+    """Each message, status and event code in the table is one member of the host's enums, and back."""
+    from featherstar.device import limits
+    from featherstar.device.protocol import Cmd, Event, Msg, Status
+
+    def table(prefix):
+        return {n.removeprefix(prefix): getattr(limits, n) for n in dir(limits) if n.startswith(prefix)}
+
+    assert {m.name: int(m) for m in Cmd} == table("CMD_")
+    assert {m.name: int(m) for m in Msg} == table("MSG_")
+    assert {m.name: int(m) for m in Event} == table("EVENT_")
+    assert {m.name: int(m) for m in Status} == {"OK": limits.OK} | table("ERR_")

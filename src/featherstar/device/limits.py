@@ -109,3 +109,93 @@ TOKEN_ADD = 13849
 # ---- rig
 #: TARE: most conversions averaged (at least 1)
 TARE_MAX_SAMPLES = 64
+
+# ---- command
+#: request HELLO: handshake: protocol version, board info
+CMD_HELLO = 0x01
+#: request HEARTBEAT: keep-alive (feeds the watchdog)
+CMD_HEARTBEAT = 0x02
+#: request STATUS: board state: layers, slots, flags
+CMD_STATUS = 0x03
+#: request SET_STROKE: a layer's stroke profile
+CMD_SET_STROKE = 0x10
+#: request SET_SERVO: a layer's servo calibration
+CMD_SET_SERVO = 0x11
+#: request START: start layers' strokes at stroke time 0
+CMD_START = 0x12
+#: request STOP: stop every stroke, servos to neutral
+CMD_STOP = 0x13
+#: request ARM: arm one slot's solenoid (returns a token)
+CMD_ARM = 0x20
+#: request FIRE: fire an armed slot with its token
+CMD_FIRE = 0x21
+#: request SET_SAFETY: pulse, cool-down, arm window and watchdog
+CMD_SET_SAFETY = 0x22
+#: request REFIT: mark slots attached again (with REFIT_MAGIC)
+CMD_REFIT = 0x23
+#: request TELEMETRY: load-cell samples on/off (rig build)
+CMD_TELEMETRY = 0x30
+#: request TARE: zero the load cell (rig build)
+CMD_TARE = 0x31
+#: a reply has type = request | REPLY_BIT
+REPLY_BIT = 0x80
+
+# ---- message
+#: unsolicited (seq 0): a load-cell sample
+MSG_SAMPLE = 0x40
+#: unsolicited (seq 0): a board event (EVENT_*)
+MSG_EVENT = 0x41
+#: unsolicited (seq 0): a frame that could not be decoded
+MSG_ERROR = 0xFF
+
+# ---- status
+#: status: done
+OK = 0
+#: status: checksum mismatch
+ERR_CRC = 1
+#: status: bad framing or escape
+ERR_FRAMING = 2
+#: status: no such request type
+ERR_UNKNOWN_COMMAND = 3
+#: status: body length wrong for the request
+ERR_LENGTH = 4
+#: status: a value outside its limit
+ERR_RANGE = 5
+#: status: FIRE without a matching ARM in the window
+ERR_NOT_ARMED = 6
+#: status: a pulse or cool-down is under way
+ERR_BUSY = 7
+#: status: not possible in this state (e.g. slot already detached)
+ERR_STATE = 8
+#: status: HELLO with another protocol major
+ERR_VERSION = 9
+#: status: a request before HELLO
+ERR_NO_SESSION = 10
+#: status: not on this build (e.g. TARE without the rig)
+ERR_UNSUPPORTED = 11
+
+# ---- event
+#: event: the host was silent past the watchdog: strokes stopped, solenoids off
+EVENT_WATCHDOG = 1
+#: event: a detach pulse ended
+EVENT_PULSE_DONE = 2
+#: event: the board (re)started
+EVENT_BOOT = 3
+
+# ---- flag
+#: STATUS flag: a stroke runs
+FLAG_RUNNING = 0x01
+#: STATUS flag: a slot is armed
+FLAG_ARMED = 0x02
+#: STATUS flag: samples are streaming
+FLAG_TELEMETRY = 0x04
+#: STATUS flag: a solenoid is energised
+FLAG_SOLENOID_ON = 0x08
+#: STATUS flag: the watchdog has stopped the strokes
+FLAG_WATCHDOG_TRIPPED = 0x10
+#: STATUS flag: a tare is under way
+FLAG_TARE_BUSY = 0x20
+#: STATUS flag: the solenoid cool-down runs
+FLAG_COOLING = 0x40
+#: HELLO feature bit: the rig build (load cell)
+FEATURE_RIG = 0x01

@@ -1,9 +1,10 @@
 """Messages of the featherstar serial protocol (firmware/PROTOCOL.md): codes and layouts.
 
-Mirrors firmware/featherstar/fs_protocol.h; the numbers both sides share (versions, geometry,
-limits) are in featherstar.device.limits, generated from firmware/protocol_limits.toml. All
-integers little-endian. A request's data is
-``[seq][cmd][body]``; a reply's ``[seq][cmd | 0x80][status][body]``; unsolicited messages
+Every number both sides share (message, status, event and flag codes, versions, geometry,
+limits) comes from featherstar.device.limits, generated with the firmware's fs_limits.h from
+firmware/protocol_limits.toml; this module names them and gives the layouts. All integers
+little-endian. A request's data is ``[seq][cmd][body]``; a reply's
+``[seq][cmd | REPLY_BIT][status][body]``; unsolicited messages
 (samples, events, undecodable-frame errors) have seq 0.
 """
 
@@ -13,62 +14,63 @@ import dataclasses
 import enum
 import struct
 
+from featherstar.device import limits
 from featherstar.device.limits import N_LAYERS, N_SLOTS
 
-REPLY_BIT = 0x80
+REPLY_BIT = limits.REPLY_BIT
 
 
 class Cmd(enum.IntEnum):
-    HELLO = 0x01
-    HEARTBEAT = 0x02
-    STATUS = 0x03
-    SET_STROKE = 0x10
-    SET_SERVO = 0x11
-    START = 0x12
-    STOP = 0x13
-    ARM = 0x20
-    FIRE = 0x21
-    SET_SAFETY = 0x22
-    REFIT = 0x23
-    TELEMETRY = 0x30
-    TARE = 0x31
+    HELLO = limits.CMD_HELLO
+    HEARTBEAT = limits.CMD_HEARTBEAT
+    STATUS = limits.CMD_STATUS
+    SET_STROKE = limits.CMD_SET_STROKE
+    SET_SERVO = limits.CMD_SET_SERVO
+    START = limits.CMD_START
+    STOP = limits.CMD_STOP
+    ARM = limits.CMD_ARM
+    FIRE = limits.CMD_FIRE
+    SET_SAFETY = limits.CMD_SET_SAFETY
+    REFIT = limits.CMD_REFIT
+    TELEMETRY = limits.CMD_TELEMETRY
+    TARE = limits.CMD_TARE
 
 
 class Msg(enum.IntEnum):
-    SAMPLE = 0x40
-    EVENT = 0x41
-    ERROR = 0xFF
+    SAMPLE = limits.MSG_SAMPLE
+    EVENT = limits.MSG_EVENT
+    ERROR = limits.MSG_ERROR
 
 
 class Status(enum.IntEnum):
-    OK = 0
-    CRC = 1
-    FRAMING = 2
-    UNKNOWN_COMMAND = 3
-    LENGTH = 4
-    RANGE = 5
-    NOT_ARMED = 6
-    BUSY = 7
-    STATE = 8
-    VERSION = 9
-    NO_SESSION = 10
-    UNSUPPORTED = 11
+    OK = limits.OK
+    CRC = limits.ERR_CRC
+    FRAMING = limits.ERR_FRAMING
+    UNKNOWN_COMMAND = limits.ERR_UNKNOWN_COMMAND
+    LENGTH = limits.ERR_LENGTH
+    RANGE = limits.ERR_RANGE
+    NOT_ARMED = limits.ERR_NOT_ARMED
+    BUSY = limits.ERR_BUSY
+    STATE = limits.ERR_STATE
+    VERSION = limits.ERR_VERSION
+    NO_SESSION = limits.ERR_NO_SESSION
+    UNSUPPORTED = limits.ERR_UNSUPPORTED
 
 
 class Event(enum.IntEnum):
-    WATCHDOG = 1
-    PULSE_DONE = 2
-    BOOT = 3
+    WATCHDOG = limits.EVENT_WATCHDOG
+    PULSE_DONE = limits.EVENT_PULSE_DONE
+    BOOT = limits.EVENT_BOOT
 
 
-FLAG_RUNNING = 0x01
-FLAG_ARMED = 0x02
-FLAG_TELEMETRY = 0x04
-FLAG_SOLENOID_ON = 0x08
-FLAG_WATCHDOG_TRIPPED = 0x10
-FLAG_TARE_BUSY = 0x20
-FLAG_COOLING = 0x40
-FEATURE_RIG = 0x01
+FLAG_RUNNING = limits.FLAG_RUNNING
+FLAG_ARMED = limits.FLAG_ARMED
+FLAG_TELEMETRY = limits.FLAG_TELEMETRY
+FLAG_SOLENOID_ON = limits.FLAG_SOLENOID_ON
+FLAG_WATCHDOG_TRIPPED = limits.FLAG_WATCHDOG_TRIPPED
+FLAG_TARE_BUSY = limits.FLAG_TARE_BUSY
+FLAG_COOLING = limits.FLAG_COOLING
+FEATURE_RIG = limits.FEATURE_RIG
 
 #: struct formats of request bodies and OK-reply bodies, per command.
 REQUEST = {
