@@ -1,13 +1,15 @@
 """Simulate flapping feathers: one design or a batch, results as an xarray Dataset.
 
 ``simulate(feather, stroke)`` runs the chain model of ``featherstar.feather.kernel`` from the
-static equilibrium at the stroke's start for ``cycles`` periods with fixed-step RK4, and returns
+static equilibrium at the stroke's start for ``cycles`` periods with fixed steps of RK4 or of the
+linearly implicit ROS34PW2 (``SimulationOptions.integrator``, "auto" by default), and returns
 root force, thrust, torque and shape over time with per-cycle means. Lists of feathers and
 strokes (broadcast against each other) run as one parallel batch with a leading ``design`` axis;
 a batched result equals the one-at-a-time result.
 
-Time step (``time_step``): the largest of the chain's natural frequencies, omega_max, bounds
-RK4's stable step (|h omega| < rk4.IMAGINARY_AXIS_LIMIT = 2.83); we take
+Time step (``time_step``; ROS34PW2's, set by accuracy alone, is ``rosw_step``, see
+docs/feather.md): the largest of the chain's natural frequencies, omega_max, bounds RK4's stable
+step (|h omega| < rk4.IMAGINARY_AXIS_LIMIT = 2.83); we take
 h <= STABILITY_FRACTION * 2.83 / omega_max (a margin for large deflections, which change the mass
 matrix), h <= min(rise, fall) / STEPS_PER_RAMP so every ramp is resolved, and with structural
 damping also h <= STABILITY_FRACTION * 2.78 / (damping_time omega_max^2), the real-axis limit
