@@ -59,7 +59,8 @@ def grid_accuracy(label, grid, ref, strokes, feathers, seconds):
     rel = rel_all[big]
     worst = int(np.argmax(rel_all * big))
     print(f"  {label:28s} wall {seconds:6.2f} s, max {rel.max() * 100:.3f} % over the {big.sum()} designs above 5 % "
-          f"of the best, median {np.median(rel) * 100:.4f} %; worst {strokes[worst].rise:.1f}/{strokes[worst].fall:.1f}/"
+          f"of the best, median {np.median(rel) * 100:.4f} %; worst {strokes[worst].rise:.1f}/"
+          f"{strokes[worst].fall:.1f}/"
           f"{strokes[worst].hold:.1f} s on {feathers[worst].width * 1e3:.0f} x {feathers[worst].length * 1e3:.0f} mm")
     return rel.max()
 
@@ -91,7 +92,8 @@ def main() -> None:
         f = FeatherParams(0.040, 0.120, elements=n)
         ta, a = per_design(f, stroke, cycles, "rk4", repeats=1 if n == 40 else 3)
         tb, b = per_design(f, stroke, cycles, "rosw", repeats=3)
-        print(f"  {n:3d} {ta * 1e3:8.1f} {float(a.time_step) * 1e3:6.3f} {tb * 1e3:12.1f} {float(b.time_step) * 1e3:6.3f} "
+        print(f"  {n:3d} {ta * 1e3:8.1f} {float(a.time_step) * 1e3:6.3f} {tb * 1e3:12.1f} "
+              f"{float(b.time_step) * 1e3:6.3f} "
               f"{ta / tb:6.2f} {str(simulate(f, stroke, cycles=1).integrator.values):>5s} "
               f"{float(a.mean_thrust) * 1e3:9.4f} {float(b.mean_thrust) * 1e3:9.4f} "
               f"{(float(b.mean_thrust) / float(a.mean_thrust) - 1) * 100:7.3f}")

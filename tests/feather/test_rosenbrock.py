@@ -16,7 +16,7 @@ from featherstar.feather.chain import N_WORK, body_constants, rhs
 from featherstar.feather.layout import N_OUT
 from featherstar.feather.simulate import INTEGRATORS, design_integrator, kernel_inputs, rosw_step, time_step
 from featherstar.hydro import VACUUM, WATER, ConstantDrag
-from featherstar.stroke import Stroke
+from featherstar.stroke import ServoModel, Stroke
 
 pytestmark = pytest.mark.validation
 
@@ -173,6 +173,8 @@ def test_auto_takes_rosw_where_rk4_is_held_by_stability():
     assert design_integrator(FeatherParams(0.04, 0.12, elements=40), s, opts) == "rosw"
     ds = simulate([FeatherParams(0.04, 0.12), FeatherParams(0.04, 0.12, elements=40)], s, cycles=1)
     assert list(ds.integrator.values) == ["rk4", "rosw"]
+    # With a servo model (its rate limit is not smooth) auto keeps RK4.
+    assert design_integrator(FeatherParams(0.04, 0.12, elements=40), s, SimulationOptions(servo=ServoModel())) == "rk4"
 
 
 def test_integrator_codes_match_the_kernel():

@@ -3,9 +3,10 @@
 Each design's period has four segments (rise, hold, fall, hold) with a whole number of equal
 steps each, so that every jump of the stroke's acceleration falls on a step boundary. The step is
 RK4 (``featherstar.integrate.rk4``, METHOD_RK4) or the linearly implicit Rosenbrock-W method
-ROS34PW2 (``featherstar.feather.rosenbrock``, METHOD_ROSW), chosen per design. The right-hand side is ``featherstar.feather.chain.rhs``; a linear
-ramp's corners pass their impulse to the chain (``featherstar.feather.impulse``) at segment
-starts. Rows, states and outputs are laid out in ``featherstar.feather.layout``.
+ROS34PW2 (``featherstar.feather.rosenbrock``, METHOD_ROSW), chosen per design. The right-hand
+side is ``featherstar.feather.chain.rhs``; a linear ramp's corners pass their impulse to the
+chain (``featherstar.feather.impulse``) at segment starts. Rows, states and outputs are laid
+out in ``featherstar.feather.layout``.
 
 numba's cache of these kernels is keyed by this file alone: after changing a function they call
 (chain.py, impulse.py, rosenbrock.py, stroke/compiled.py) delete feather/__pycache__/kernel.*.nb*

@@ -132,9 +132,14 @@ def time_step(feather: FeatherParams, stroke: Stroke, opts: SimulationOptions) -
 def design_integrator(feather: FeatherParams, stroke: Stroke, opts: SimulationOptions) -> str:
     """"rk4" or "rosw" for one design: opts.integrator, or with "auto" the cheaper of the two at
     its own step (ROS34PW2 where RK4's stability would force a step ROSW_COST_RATIO times smaller
-    than ROS34PW2's accuracy step)."""
+    than ROS34PW2's accuracy step); RK4 with a servo model."""
     if opts.integrator != "auto":
         return opts.integrator
+    if opts.servo is not None:
+        # The servo's rate limit switches (non-smooth), which neither method resolves at its
+        # order: p* with the servo is 5.4 % off at ROS34PW2's step, 1.6 % at RK4's (both against
+        # RK4 at an eighth of its step). auto keeps RK4 there, as before.
+        return "rk4"
     cheaper = rk4_step(feather, stroke, opts) * ROSW_COST_RATIO < rosw_step(feather, stroke, opts)
     return "rosw" if cheaper else "rk4"
 
