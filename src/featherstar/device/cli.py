@@ -190,3 +190,7 @@ def register(subparsers) -> None:
     add_port_flags(p)
     p.add_argument("targets", nargs="+", type=nonempty_str, metavar="LAYER:SLOT")
     p.set_defaults(func=_refit)
+
+    from featherstar.device.board_cli import register_board_commands
+
+    register_board_commands(sub)
