@@ -1,6 +1,7 @@
 """``featherstar calibrate feather`` and ``featherstar compare thrust``.
 
     featherstar calibrate feather --data FILE [FILE...] --fit modulus[,drag_scale,...] --out DIR [--json]
+    featherstar calibrate findings [--json] [--out DIR] [--store FILE] [--quick] [--cycles N] [--model-file F]
     featherstar compare thrust --data FILE [FILE...] [--model-file F] --out DIR [--json]
 
 Everything is checked (data files, --fit names, the model file, the output folder) before any
@@ -14,10 +15,16 @@ import argparse
 import logging
 from pathlib import Path
 
-from featherstar.cli_types import input_file, nonempty_str, output_dir, quantity
+from featherstar.cli_types import input_file, nonempty_str, output_dir, output_file, quantity
 from featherstar.model.arguments import add_model_file_argument, model_from_args
 
 log = logging.getLogger(__name__)
+
+#: The findings search's store in --out.
+STORE_NAME = "findings_store.sqlite"
+#: --quick's stroke periods: on the quick grid 4 periods give 10's answers at the defaults and the
+#: same best point; p* best differs at 1 of 12 points (measured, docs/calibrate.md).
+QUICK_CYCLES = 4
 
 
 def _out_dir(text: str) -> Path:
@@ -110,6 +117,56 @@ def _compare_thrust(args) -> int:
     return 0
 
 
+def _calibrate_findings(args) -> int:
+    from featherstar.calibrate import findings_search
+    from featherstar.calibrate.findings import load_findings
+    from featherstar.calibrate.findings_report import summarize
+    from featherstar.output import print_json
+
+    out = _out_dir(args.out) if args.out else None
+    store = Path(args.store) if args.store else (out / STORE_NAME if out is not None else None)
+    model = model_from_args(args)
+    grid = findings_search.QUICK_GRID if args.quick else findings_search.GRID
+    if model is not None:
+        from featherstar.model.modelfile import check_against_grid
+
+        check_against_grid(model, list(grid))
+    cycles = args.cycles if args.cycles is not None else (QUICK_CYCLES if args.quick else 10)
+    findings = load_findings()
+    if store is None:
+        log.warning("calibrate findings: no --out or --store, so nothing is cached; a rerun simulates again")
+    result = findings_search.search(findings, grid, cycles=cycles, model=model, store=store,
+                                    progress=lambda done, total: log.info("findings: %d / %d designs", done, total))
+    summary = summarize(findings, result)
+    summary["store"] = str(store) if store is not None else None
+    from featherstar.model.arguments import model_record
+
+    summary["model_file"] = model_record(model)
+    if out is not None:
+        from featherstar.io import write_json_atomic
+
+        write_json_atomic(out / "findings.json", summary)
+    if args.json:
+        print_json(summary)
+        return 0
+    print(f"{summary['points']} parameter sets ({', '.join(summary['grid'])}), {cycles} cycles; "
+          f"{summary['simulated']} designs simulated, {summary['reused']} from the store")
+    for f in summary["findings"]:
+        if not f["evaluated"]:
+            print(f"  {f['id']}: not evaluated (needs {next(x.quantity for x in findings if x.id == f['id'])})")
+            continue
+        print(f"  {f['id']}: holds at {f['holds_at_points']} / {summary['points']}, with the defaults "
+              f"{'yes' if f['holds_with_defaults'] else 'no'} ({f['seen_at_defaults']})")
+    for t in summary["together"]:
+        print(f"  together at {t['points']} points: {', '.join(t['findings'])}")
+    b = summary["best"]
+    print(f"most at once: {b['count']} of {b['of']} at "
+          + ", ".join(f"{k} {v:g}" for k, v in b["params"].items()) + f" ({', '.join(b['holds']) or 'none'})")
+    for line in summary["verdict"]:
+        print(line)
+    return 0
+
+
 def _data_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--data", nargs="+", type=input_file, required=True, metavar="FILE",
                    help="rig netCDF (featherstar rig measure) or CSV of mean thrust per design "
@@ -134,6 +191,21 @@ def register(subparsers) -> None:
                    help="start values instead of the coarse scan (edge units)")
     p.add_argument("--no-scan", action="store_true", help="start from the defaults without the coarse scan")
     p.set_defaults(func=_calibrate_feather)
+
+    p = sub.add_parser("findings", help="where the source's findings hold over plausible E, drag scale, added "
+                                        "mass and damping; which hold together; the set satisfying most")
+    p.add_argument("--out", type=output_dir, metavar="DIR",
+                   help=f"write findings.json and keep the simulations in DIR/{STORE_NAME} (a rerun simulates "
+                        f"nothing)")
+    p.add_argument("--store", type=output_file(".sqlite"), metavar="FILE",
+                   help="the result store to read and fill instead (a sweep's store.sqlite serves: same keys)")
+    p.add_argument("--quick", action="store_true",
+                   help=f"E x drag scale only (12 points), {QUICK_CYCLES} cycles unless --cycles is given")
+    p.add_argument("--cycles", type=quantity("cycles"), default=None,
+                   help="stroke periods per simulation (default 10)")
+    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    add_model_file_argument(p)
+    p.set_defaults(func=_calibrate_findings)
 
     compare = subparsers.choices.get("compare")
     if compare is None:
