@@ -28,6 +28,7 @@ SECTIONS = [
     "featherstar.report.swim",
     "featherstar.report.sweep",
     "featherstar.report.track",
+    "featherstar.report.calibrate",
 ]
 
 

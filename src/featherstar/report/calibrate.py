@@ -1,0 +1,166 @@
+"""Report section: calibration (issue 9). Identification on the rig twin with a hidden truth, the
+source's findings with the defaults and with the parameters satisfying most, and the source's
+Fig. 5 layout of twin-measured beside simulated thrust.
+
+The twin (``sim://?rig=1&model=FILE``) measures feathers whose model (TRUTH) only the twin sees,
+with its load-cell noise, through ``featherstar.rig.measure``; the files are fitted by
+``featherstar.calibrate.fit`` from the files alone. Quick: 2 geometries x 2 strokes, E fitted with
+the drag scale known (4 designs separate the pair only loosely), the findings on E alone (4 points,
+4 cycles). Full: 3 geometries x 3 strokes, E and the drag scale; the findings over the whole
+plausible grid (``findings_search.GRID``, 10 cycles). The findings' simulations are kept in
+``calibrate_findings_store.sqlite`` in the report folder, so a rerun of the report costs only the
+twin.
+"""
+
+from __future__ import annotations
+
+import logging
+import tempfile
+from pathlib import Path
+from typing import Any
+
+from featherstar.report.section import Section
+
+log = logging.getLogger(__name__)
+
+#: The hidden truth the twin's load cell follows (issue 9's example).
+TRUTH = {"modulus_gpa": 1.9, "drag_scale": 1.3}
+#: Issue 9's bound on a recovered parameter (from 5 x 3 designs); the quick run's is looser (4 designs).
+RECOVERY_TOL = {"quick": 0.05, "full": 0.03}
+#: Board clock / wall clock: the link's keep-alive every 0.25 s of wall time must reach the
+#: board's 1 s watchdog, so the twin runs at most 4x faster than real time.
+SPEED = 3
+#: The twin's feather simulation (FeatherThrust's default) and so the fit's: 10 stroke periods.
+CYCLES = 10
+
+
+def _plan(quick: bool) -> dict[str, Any]:
+    from featherstar.calibrate import findings_search
+    from featherstar.stroke import Stroke
+
+    if quick:
+        return {"geometries": [(25.0, 120.0), (40.0, 140.0)],
+                "strokes": [Stroke(0.1, 0.5, 0.0), Stroke(0.2, 0.3, 0.1)], "fit": ("modulus_gpa",),
+                "grid": {"modulus_gpa": (0.8, 1.3, 1.9, 3.0), "drag_scale": (1.0,),
+                         "added_mass_coefficient": (1.0,), "damping_time_s": (0.0,)}, "findings_cycles": 4}
+    return {"geometries": [(25.0, 120.0), (32.5, 130.0), (40.0, 140.0)],
+            "strokes": [Stroke(0.1, 0.5, 0.0), Stroke(0.1, 1.0, 1.0), Stroke(0.5, 0.5, 0.5)],
+            "fit": ("modulus_gpa", "drag_scale"), "grid": findings_search.GRID, "findings_cycles": 10}
+
+
+def measure_twin(folder: Path, truth_file: Path, geometries, strokes, seed: int = 0) -> list[Path]:
+    """Rig-twin measurements (netCDF, as ``rig measure`` writes) of every geometry x stroke."""
+    from featherstar.device import Device
+    from featherstar.rig import measure
+
+    paths = []
+    for g, (w, l) in enumerate(geometries):
+        url = f"sim://?rig=1&seed={seed + g}&speed={SPEED}&width_mm={w:g}&length_mm={l:g}&model={truth_file}"
+        with Device(url) as dev:
+            for c, stroke in enumerate(strokes):
+                ds = measure(dev, stroke, cycles=2, repeats=3, tare_samples=64, geometry_mm=(w, l))
+                path = folder / f"twin_g{g + 1}_c{c + 1}.nc"
+                ds.to_netcdf(path, engine="h5netcdf")
+                paths.append(path)
+    return paths
+
+
+def identification(out_dir: Path, plan: dict[str, Any]) -> dict[str, Any]:
+    """Measure on the twin, fit from the files, compare; the numbers and the figure's path."""
+    from featherstar.calibrate.compare import compare_thrust
+    from featherstar.calibrate.data import load_data
+    from featherstar.calibrate.figures import grouped_bars
+    from featherstar.calibrate.fit import fit
+    from featherstar.feather import SimulationOptions
+    from featherstar.model import save_model
+    from featherstar.model.modelfile import model_from_dict
+
+    opts = SimulationOptions(cycles=CYCLES)
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        truth_file = save_model(model_from_dict({"feather": dict(TRUTH)}, None), folder / "truth.toml")
+        data = load_data(measure_twin(folder, truth_file, plan["geometries"], plan["strokes"]))
+    known = {k: v for k, v in TRUTH.items() if k not in plan["fit"]}
+    base = model_from_dict({"feather": known}, None) if known else None
+    res = fit(data, plan["fit"], model=base, options=opts)
+    fitted = model_from_dict({"feather": {**known, **dict(zip(res.names, map(float, res.best)))}}, None)
+    save_model(fitted, out_dir / "calibrate_twin_model.toml")
+    at_defaults = compare_thrust(data, None, opts)
+    at_fit = compare_thrust(data, fitted, opts)
+    fig = grouped_bars(data, [d["simulated_N"] for d in at_fit["designs"]], out_dir / "calibrate_twin_bars.png",
+                       "rig twin (hidden truth) vs simulation with the fitted parameters")
+    errors = {n: float(v / TRUTH[n] - 1) for n, v in zip(res.names, res.best)}
+    return {"truth": TRUTH, "fitted": res.fitted(), "std": dict(zip(res.names, map(float, res.std))),
+            "known": known, "relative_error": errors, "designs": len(data), "simulations": res.simulations,
+            "reduced_chi_square": res.reduced_chi_square, "converged": res.converged,
+            "ratio_median_defaults": at_defaults["ratio_median"], "ratio_median_fitted": at_fit["ratio_median"],
+            "spearman_fitted": at_fit["rank_agreement"]["spearman"],
+            "designs_table": [{"label": d["label"], "measured_N": d["measured_N"], "sigma_N": d["sigma_N"],
+                               "defaults_N": a["simulated_N"], "fitted_N": d["simulated_N"]}
+                              for d, a in zip(at_fit["designs"], at_defaults["designs"])],
+            "figure": fig.name}
+
+
+def findings(out_dir: Path, plan: dict[str, Any]) -> dict[str, Any]:
+    """The findings search over the plan's grid (stored in the report folder) and its summary."""
+    from featherstar.calibrate import findings_search
+    from featherstar.calibrate.findings import load_findings
+    from featherstar.calibrate.findings_report import summarize
+
+    fs = load_findings()
+    result = findings_search.search(fs, plan["grid"], cycles=plan["findings_cycles"],
+                                    store=out_dir / "calibrate_findings_store.sqlite")
+    return summarize(fs, result)
+
+
+def _yes(v) -> str:
+    return "not evaluated" if v is None else "yes" if v else "no"
+
+
+def reproduce_section(out_dir: Path, quick: bool) -> Section:
+    """The calibration section (see the module docstring)."""
+    plan = _plan(quick)
+    ident = identification(out_dir, plan)
+    found = findings(out_dir, plan)
+    tol = RECOVERY_TOL["quick" if quick else "full"]
+    ident["tolerance"] = tol
+    ident["within_tolerance"] = all(abs(e) <= tol for e in ident["relative_error"].values())
+    lines = [
+        "The rig twin (`sim://?rig=1&model=FILE`) measured "
+        f"{ident['designs']} designs ({len(plan['geometries'])} geometries x {len(plan['strokes'])} strokes, "
+        "3 repeats of 2 periods, load-cell noise) of a feather with a hidden truth "
+        + ", ".join(f"{k} = {v:g}" for k, v in TRUTH.items())
+        + "; the fit saw only the files" + (f" (held known: {', '.join(ident['known'])})" if ident["known"] else "")
+        + ".", "",
+        "| parameter | truth | fitted | std | error |", "|---|---|---|---|---|"]
+    for n, e in ident["relative_error"].items():
+        v = ident["fitted"][n]
+        lines.append(f"| {n} | {TRUTH[n]:g} | {'not identifiable' if v is None else f'{v:.4g}'} | "
+                     f"{ident['std'][n]:.2g} | {100 * e:+.2f} % |")
+    lines += ["", f"Within {100 * tol:g} % of the truth: {_yes(ident['within_tolerance'])}; "
+              f"{ident['simulations']} simulations; reduced chi-square {ident['reduced_chi_square']:.2f}. "
+              f"Median simulated / twin thrust: {ident['ratio_median_defaults']:.3f} with the defaults, "
+              f"{ident['ratio_median_fitted']:.3f} with the fitted values.", "",
+              f"![twin vs simulation]({ident['figure']})", "",
+              "### The source's findings", "",
+              f"Searched {found['points']} parameter sets ("
+              + "; ".join(f"{k} {', '.join(f'{x:g}' for x in v)}" for k, v in found["grid"].items())
+              + f"), {found['cycles']} periods. Best (most findings at once): "
+              + ", ".join(f"{k} {v:g}" for k, v in found["best"]["params"].items())
+              + f", {found['best']['count']} of {found['best']['of']}.", "",
+              "| finding | source | holds with defaults? | holds with the best parameters? | holds at |",
+              "|---|---|---|---|---|"]
+    for f in found["findings"]:
+        where = f"{f['holds_at_points']} / {found['points']}" if f["evaluated"] else "-"
+        lines.append(f"| {f['text']} | {f['source']} | {_yes(f['holds_with_defaults'])} | "
+                     f"{_yes(f['holds_with_best'])} | {where} |")
+    lines += [""] + [f"- {v}" for v in found["verdict"]]
+    if quick:
+        lines += ["", "_Quick run: E only on the findings grid; the full report searches the whole plausible "
+                  "grid (E, drag scale, added mass, damping)._"]
+    data = {"identification": ident,
+            "findings": {k: found[k] for k in ("grid", "points", "cycles", "best", "together", "all_hold_together",
+                                               "verdict")}
+            | {"table": [{k: f[k] for k in ("id", "source", "evaluated", "holds_with_defaults", "holds_with_best",
+                                            "holds_at_points", "seen_at_defaults")} for f in found["findings"]]}}
+    return Section("Calibration: the models from measurements", "\n".join(lines), data)

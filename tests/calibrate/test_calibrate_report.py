@@ -1,0 +1,48 @@
+"""The report's calibration section (quick mode): the rig twin's hidden E recovered from its
+files, the findings table over E, the Fig. 5-style bars; a rerun's findings come from the store."""
+
+from __future__ import annotations
+
+import json
+
+from featherstar.report.calibrate import RECOVERY_TOL, TRUTH, reproduce_section
+from featherstar.report.run import SECTIONS
+
+
+def test_calibrate_section_quick(tmp_path):
+    assert "featherstar.report.calibrate" in SECTIONS
+    section = reproduce_section(tmp_path, quick=True)
+    ident = section.data["identification"]
+    # the twin's truth, which the fit did not see, recovered from 4 noisy designs
+    err = ident["relative_error"]["modulus_gpa"]
+    assert abs(err) <= RECOVERY_TOL["quick"], ident["fitted"]
+    assert ident["within_tolerance"] and ident["known"] == {"drag_scale": TRUTH["drag_scale"]}
+    # the fitted model brings the simulation to the twin: median ratio within 5 % (4 designs, 2 mN noise)
+    assert abs(ident["ratio_median_fitted"] - 1) < 0.05
+    assert (tmp_path / "calibrate_twin_bars.png").stat().st_size > 0
+    from featherstar.model import load_model
+
+    written = load_model(tmp_path / "calibrate_twin_model.toml")
+    assert written.value("modulus_gpa") == ident["fitted"]["modulus_gpa"]
+    assert written.value("drag_scale") == TRUTH["drag_scale"]
+    table = {r["id"]: r for r in section.data["findings"]["table"]}
+    assert len(table) == 6 and not table["optimised_beats_baseline"]["evaluated"]
+    assert table["controller_1_best_2_second"]["holds_with_defaults"] is True
+    assert section.data["findings"]["points"] == 4
+    assert "| finding | source | holds with defaults? | holds with the best parameters? |" in section.markdown
+    json.dumps(section.data)
+
+
+def test_findings_rerun_simulates_nothing(tmp_path, monkeypatch):
+    from featherstar.calibrate import findings_search
+    from featherstar.report import calibrate
+
+    plan = calibrate._plan(True)
+    plan["grid"] = {"modulus_gpa": (1.3,), "drag_scale": (1.0,), "added_mass_coefficient": (1.0,),
+                    "damping_time_s": (0.0,)}
+    plan["findings_cycles"] = 1
+    first = calibrate.findings(tmp_path, plan)
+    assert first["simulated"] == 29 and first["reused"] == 0
+    monkeypatch.setattr(findings_search, "simulate_chunk", lambda tasks, options: 1 / 0)
+    again = calibrate.findings(tmp_path, plan)
+    assert again["simulated"] == 0 and again["findings"] == first["findings"]
