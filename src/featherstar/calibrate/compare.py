@@ -5,12 +5,28 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Sequence, TypedDict
 
 import numpy as np
 
 from featherstar.calibrate.data import Measurement
 from featherstar.calibrate.predict import predict
+
+
+class _DesignRow(TypedDict):
+    """One design of :func:`compare_thrust`'s summary (compare.json)."""
+
+    label: str
+    width_mm: float
+    length_mm: float
+    rise_s: float
+    fall_s: float
+    hold_s: float
+    measured_N: float
+    sigma_N: float
+    simulated_N: float
+    ratio: float | None
+    source: str
 
 
 def rank_agreement(measured: Sequence[float], simulated: Sequence[float]) -> dict[str, float | None]:
@@ -30,11 +46,12 @@ def compare_thrust(data: Sequence[Measurement], model, options, out: Path | None
     """Simulate every measured design (with ``model``), return ratios and rank agreement; with
     ``out`` write compare.json and the grouped-bar figure there."""
     sim = predict(data, (), np.zeros((1, 0)), model, options)[0]
-    designs = [{"label": m.label, "width_mm": m.width_mm, "length_mm": m.length_mm, "rise_s": m.stroke.rise,
-                "fall_s": m.stroke.fall, "hold_s": m.stroke.hold, "measured_N": float(m.thrust_N),
-                "sigma_N": float(m.sigma_N), "simulated_N": float(s),
-                "ratio": float(s / m.thrust_N) if m.thrust_N else None, "source": m.source}
-               for m, s in zip(data, sim)]
+    designs: list[_DesignRow] = [
+        {"label": m.label, "width_mm": m.width_mm, "length_mm": m.length_mm, "rise_s": m.stroke.rise,
+         "fall_s": m.stroke.fall, "hold_s": m.stroke.hold, "measured_N": float(m.thrust_N),
+         "sigma_N": float(m.sigma_N), "simulated_N": float(s),
+         "ratio": float(s / m.thrust_N) if m.thrust_N else None, "source": m.source}
+        for m, s in zip(data, sim)]
     ratios = [d["ratio"] for d in designs if d["ratio"] is not None and math.isfinite(d["ratio"])]
     summary: dict[str, Any] = {
         "designs": designs,

@@ -27,6 +27,7 @@ import csv
 import dataclasses
 import math
 from pathlib import Path
+from typing import Sequence
 
 import numpy as np
 
@@ -176,7 +177,7 @@ def read_rig(path: Path) -> list[Measurement]:
                         np.asarray(ds.phase.values, float), np.nanmean(prof, axis=0), source=str(path))]
 
 
-def load_data(paths: list[str | Path]) -> list[Measurement]:
+def load_data(paths: Sequence[str | Path]) -> list[Measurement]:
     """Every measurement of ``paths`` (.csv or .nc), checked; ValueError naming the file and value."""
     if not paths:
         raise ValueError("calibration needs at least one --data file")

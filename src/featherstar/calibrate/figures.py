@@ -17,7 +17,7 @@ def _save(fig, path: Path) -> Path:
     return path
 
 
-def grouped_bars(measurements: Sequence[Measurement], simulated: Sequence[float], path: Path,
+def grouped_bars(measurements: Sequence[Measurement], simulated: Sequence[float] | np.ndarray, path: Path,
                  title: str = "measured vs simulated thrust") -> Path:
     """The source's Fig. 5 layout: geometries on the axis, one pair of bars (measured with its
     error bar of 2 standard errors, simulated hatched) per controller."""
@@ -59,7 +59,8 @@ def grouped_bars(measurements: Sequence[Measurement], simulated: Sequence[float]
 def profiles(measurements: Sequence[Measurement], model_profiles: Sequence[tuple[np.ndarray, np.ndarray] | None],
              path: Path) -> Path | None:
     """Measured (rig) thrust profiles over the stroke with the fitted model's last cycle overlaid."""
-    pairs = [(m, p) for m, p in zip(measurements, model_profiles) if m.profile_N is not None and p is not None]
+    pairs = [(m, m.profile_N, p) for m, p in zip(measurements, model_profiles)
+             if m.profile_N is not None and p is not None]
     if not pairs:
         return None
     import matplotlib
@@ -71,8 +72,8 @@ def profiles(measurements: Sequence[Measurement], model_profiles: Sequence[tuple
     cols = min(5, n)
     rows = (n + cols - 1) // cols
     fig, axes = plt.subplots(rows, cols, figsize=(3 * cols, 2.4 * rows), squeeze=False)
-    for ax, (m, (ph, th)) in zip(axes.ravel(), pairs):
-        ax.plot(m.profile_phase, m.profile_N * 1e3, "o", ms=3, label="measured")
+    for ax, (m, profile_N, (ph, th)) in zip(axes.ravel(), pairs):
+        ax.plot(m.profile_phase, profile_N * 1e3, "o", ms=3, label="measured")
         ax.plot(ph, th * 1e3, "-", label="fitted model")
         ax.set_title(m.label, fontsize=8)
         ax.set_xlabel("phase [period]", fontsize=7)

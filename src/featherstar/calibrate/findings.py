@@ -56,7 +56,7 @@ class Finding:
             return [float(x) for x in best] == [float(x) for x in p["expect"]]
         if self.kind == "controller_order":
             mean = {c: sum(at(w, l, c) for w, l in p["designs"]) / len(p["designs"]) for c in p["controllers"]}
-            ranked = sorted(mean, key=mean.get, reverse=True)
+            ranked = sorted(mean, key=lambda c: mean[c], reverse=True)
             return ranked[:len(p["order"])] == list(p["order"])
         if self.kind == "controller_poor":
             return all(at(w, l, p["controller"]) < p["fraction"] * max(at(w, l, c) for c in p["controllers"])

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import logging
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -23,8 +23,11 @@ def _designs(measurements: Sequence[Measurement], names: Sequence[str], thetas: 
             f = FeatherParams.from_mm(m.width_mm, m.length_mm)
             if model is not None:
                 f = model.apply_feather(f)
-            f = dataclasses.replace(f, **{FIT_PARAMETERS[n].field: float(v) * FIT_PARAMETERS[n].si
-                                          for n, v in zip(names, theta)})
+            # Field names chosen at run time (FIT_PARAMETERS, float fields of FeatherParams): no static
+            # type can name them, and dataclasses.replace checks them and their values at run time.
+            changes: dict[str, Any] = {FIT_PARAMETERS[n].field: float(v) * FIT_PARAMETERS[n].si
+                                       for n, v in zip(names, theta)}
+            f = dataclasses.replace(f, **changes)
             feathers.append(f)
             strokes.append(m.stroke)
     return feathers, strokes

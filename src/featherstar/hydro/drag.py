@@ -75,6 +75,8 @@ class DragModel:
         re_t = np.maximum(np.asarray(re_tangential, float), 1e-300)
         if k.kind == KIND_POWER_LAW:
             return k.cn0 + k.cn1 / np.sqrt(re_n), k.ct0 + k.ct1 / np.sqrt(re_t)
+        if k.table is None:
+            raise ValueError(f"{type(self).__name__}: its kernel form is a table (kind {k.kind}) but has no table")
         grid = table_grid()
         return (np.interp(np.log10(re_n), grid, k.table[0]), np.interp(np.log10(re_t), grid, k.table[1]))
 
