@@ -12,13 +12,14 @@ from featherstar.device.config import ServoConfig
 from featherstar.device.driver import Device, parse_target
 from featherstar.device.errors import DeviceError, PortOptionError
 from featherstar.stroke import SHAPES, Stroke
-from featherstar.cli_types import finite_float, int_at_least, nonempty_str, positive_float, quantity
+from featherstar.cli_types import int_at_least, nonempty_str, positive_float, quantity
 
 
 def add_port_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--port", type=nonempty_str, required=True, metavar="URL",
                    help="serial port or pyserial URL: /dev/ttyACM0, sim:// (the twin), sim://?rig=1, ...")
-    p.add_argument("--timeout", type=quantity("reply_timeout_s"), default=1.0, help="seconds to wait for each reply (default 1)")
+    p.add_argument("--timeout", type=quantity("reply_timeout_s"), default=1.0,
+                   help="seconds to wait for each reply (default 1)")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
 
 
@@ -68,6 +69,8 @@ def _info(args) -> int:
     try:
         with Device(args.port, timeout=args.timeout) as d:
             info, st = d.info, d.status()
+            if info is None:
+                raise DeviceError("board sent no HELLO info")
     except DeviceError as exc:
         return device_error(exc)
     obj = {"port": args.port, **dataclasses.asdict(info), "status": st.as_dict()}
@@ -170,20 +173,25 @@ def register(subparsers) -> None:
     p.add_argument("--layer", type=int, choices=(1, 2), action="append",
                    help="layer to drive (repeat for both; default 1)")
     add_stroke_flags(p)
-    p.add_argument("--offset-deg", type=quantity("offset_deg"), default=0.0, help="servo angle of the stroke's zero [deg]")
+    p.add_argument("--offset-deg", type=quantity("offset_deg"), default=0.0,
+                   help="servo angle of the stroke's zero [deg]")
     p.add_argument("--direction", type=int, choices=(1, -1), default=1, help="servo direction (+1 or -1)")
     p.add_argument("--duration", type=quantity("duration_s"), help="seconds to run (default 10 stroke periods)")
-    p.add_argument("--servo-min-us", type=quantity("servo_pulse_us"), help="servo pulse range: shortest pulse [us] (default 1000)")
+    p.add_argument("--servo-min-us", type=quantity("servo_pulse_us"),
+                   help="servo pulse range: shortest pulse [us] (default 1000)")
     p.add_argument("--servo-max-us", type=quantity("servo_pulse_us"), help="longest pulse [us] (default 2000)")
-    p.add_argument("--servo-center-us", type=quantity("servo_pulse_us"), help="pulse at the servo's centre [us] (default 1500)")
-    p.add_argument("--trim-us", type=quantity("servo_trim_us"), help="per-servo trim added to the centre [us] (default 0)")
+    p.add_argument("--servo-center-us", type=quantity("servo_pulse_us"),
+                   help="pulse at the servo's centre [us] (default 1500)")
+    p.add_argument("--trim-us", type=quantity("servo_trim_us"),
+                   help="per-servo trim added to the centre [us] (default 0)")
     p.add_argument("--us-per-deg", type=positive_float, help="servo scale [us/deg] (default 10)")
     p.set_defaults(func=_run)
 
     p = sub.add_parser("detach", help="release one feather (arm + fire; irreversible)")
     add_port_flags(p)
     p.add_argument("target", type=nonempty_str, metavar="LAYER:SLOT", help="e.g. 1:3 (layer 1..2, slot 1..6)")
-    p.add_argument("--pulse-ms", type=int_at_least(1, 500, "the solenoid's longest pulse is 500 ms"), help="solenoid pulse [ms] (default: the board's, 200; max 500)")
+    p.add_argument("--pulse-ms", type=int_at_least(1, 500, "the solenoid's longest pulse is 500 ms"),
+                   help="solenoid pulse [ms] (default: the board's, 200; max 500)")
     p.set_defaults(func=_detach)
 
     p = sub.add_parser("refit", help="tell the board that feathers were put back (clears their detached state)")

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import threading
 import time
+from typing import TypedDict
 
 from serial.serialutil import PortNotOpenError, SerialBase, SerialException, to_bytes
 
@@ -33,6 +34,18 @@ def _load_model(path: str | None):
         raise SimOptionError(f"sim:// option model: {exc}") from None
 
 
+class _BoardOptions(TypedDict):
+    """TwinBoard's keyword arguments from the URL (all but the log file, opened later)."""
+
+    rig: bool
+    seed: int
+    hx711: str
+    thrust: FeatherThrust
+    noise_n: float
+    counts_per_newton: float
+    eeprom: str | None
+
+
 class Serial(SerialBase):
     """A port onto a TwinBoard whose clock follows the wall clock (times ``speed``).
 
@@ -41,6 +54,8 @@ class Serial(SerialBase):
     board's own preparation (the feather simulation behind the rig's load cell) is kept off its
     clock, so a slow host (a cold numba cache, a loaded machine) cannot make it miss a heartbeat.
     """
+
+    is_open: bool  # set by SerialBase (untyped here); declared so that mypy knows its type
 
     def open(self) -> None:
         if self.is_open:
@@ -51,9 +66,10 @@ class Serial(SerialBase):
             opts = parse_url(self.port)
             model = _load_model(opts.model)
             eeprom = default_path(opts.rig) if opts.eeprom is None else (None if opts.eeprom == OFF else opts.eeprom)
-            board_kw = dict(rig=opts.rig, seed=opts.seed, hx711=opts.hx711,
-                            thrust=FeatherThrust(width=opts.width, length=opts.length, model=model),
-                            noise_n=opts.noise_n, counts_per_newton=opts.counts_per_newton, eeprom=eeprom)
+            board_kw = _BoardOptions(rig=opts.rig, seed=opts.seed, hx711=opts.hx711,
+                                     thrust=FeatherThrust(width=opts.width, length=opts.length, model=model),
+                                     noise_n=opts.noise_n, counts_per_newton=opts.counts_per_newton,
+                                     eeprom=eeprom)
         except SimOptionError as exc:
             raise SimPortError(str(exc)) from exc
         try:
