@@ -180,12 +180,19 @@ def _improve(a0, best, best_keys, scorer, tols, depth):
         moves = []
         for k in on:
             if len(off) < depth:
-                m = best.copy(); m[k] = False; moves.append(m)
+                m = best.copy()
+                m[k] = False
+                moves.append(m)
         for k in off:
-            m = best.copy(); m[k] = True; moves.append(m)
+            m = best.copy()
+            m[k] = True
+            moves.append(m)
         for k in on:
             for j in off:
-                m = best.copy(); m[k] = False; m[j] = True; moves.append(m)
+                m = best.copy()
+                m[k] = False
+                m[j] = True
+                moves.append(m)
         if not moves:
             break
         cand = np.vstack([best[None], np.array(moves)])

@@ -79,7 +79,8 @@ polypropylene 0.4 mm, E = 1.3 GPa, N = 10, flat-plate drag, added mass on, water
 
 - Mean thrust of the last cycle: **{float(ds.mean_thrust) * 1e3:.2f} mN** (periodic: {bool(ds.periodic)});
   cycle means [mN]: {means}.
-- Peak dynamic root force {float(ds.peak_force) * 1e3:.0f} mN; mean servo power {float(ds.mean_servo_power) * 1e3:.2f} mW.
+- Peak dynamic root force {float(ds.peak_force) * 1e3:.0f} mN; mean servo power \
+{float(ds.mean_servo_power) * 1e3:.2f} mW.
 - With the servo model (0.17 s / 60 deg, 0.92 N m stall) the root reaches only
   **{math.degrees(float(servo.root_angle.max())):.1f} deg** of the commanded 40 deg and the thrust is
   {float(servo.mean_thrust) * 1e3:.2f} mN. The source reports the same: with controller 1 the servo

@@ -41,7 +41,8 @@ def _motion(w: dict) -> str:
 def _fig9(out_dir: Path) -> tuple[str, dict]:
     ring = single_ring(paper_robot(), 1)
     rows, configs, titles = [], [], []
-    sets = {f"source {k}": w for k, w in SOURCE_FIG9_WEIGHTS.items()} | {f"ours: {k}": w for k, w in FIG9_WEIGHTS.items()}
+    sets = ({f"source {k}": w for k, w in SOURCE_FIG9_WEIGHTS.items()}
+            | {f"ours: {k}": w for k, w in FIG9_WEIGHTS.items()})
     for start in ("111111", "011111"):
         for name, wts in sets.items():
             res = detach_for_thrust(Configuration.parse(ring, start), wts)
@@ -56,7 +57,8 @@ def _fig9(out_dir: Path) -> tuple[str, dict]:
              "| rank paper / consistent | expected motion |", "|---|---|---|---|---|---|---|---|---|"]
     for r in sorted(rows, key=lambda r: not r["set"].startswith("source")):
         lines.append(f"| {r['start']} | {r['set']} {r['weights']} | {r['attached']} | "
-                     f"{[s[1] for s in r['shed']] or '-'} | {r['T_tot']:.3g} | {r['tau_pitch']:.3g} | {r['tau_roll']:.3g} | "
+                     f"{[s[1] for s in r['shed']] or '-'} | {r['T_tot']:.3g} | {r['tau_pitch']:.3g} | "
+                     f"{r['tau_roll']:.3g} | "
                      f"{r['rank_paper']} / {r['rank_consistent']} | {_motion(r)} |")
     return "\n".join(lines), {"cases": rows}
 
@@ -69,7 +71,8 @@ def _fig10(out_dir: Path) -> tuple[str, dict]:
     rows = {"start": _row(start), "option 1 (eq. 9)": _row(opt1.after) | {"shed": opt1.as_dict()["shed"]},
             "option 2 (eq. 8 [1,-1,-1])": _row(opt2.after) | {"shed": opt2.as_dict()["shed"]}}
     save_grid([start, opt1.after, opt2.after], list(rows), out_dir / "robot_fig10_options.png", cols=3)
-    lines = ["| case | attached | shed [layer, slot] | T_tot [N] | tau_pitch | tau_roll [N m] | rank paper / consistent |",
+    lines = ["| case | attached | shed [layer, slot] | T_tot [N] | tau_pitch | tau_roll [N m] "
+             "| rank paper / consistent |",
              "|---|---|---|---|---|---|---|"]
     for k, r in rows.items():
         lines.append(f"| {k} | {r['attached']} | {r.get('shed', '-')} | {r['T_tot']:.3g} | {r['tau_pitch']:.3g} | "

@@ -102,7 +102,7 @@ def _ring_rows(runs: dict, lines: list[str], data: dict) -> None:
         data[name] = {k: s[k] for k in ("heading_change_deg", "heading_undefined_reason", "vertical_turn_deg",
                                         "total_turn_deg", "yaw_turn_deg", "final_position_m", "mean_speed_m_s")}
         data[name]["axis_turn_deg"] = turn
-        if after is not None:
+        if after is not None and before is not None:  # both are there when the run has an event
             data[name]["axis_turn_after_event_deg"] = after
             data[name]["total_turn_before_event_deg"] = before["total_turn_deg"]
             data[name]["total_turn_after_event_deg"] = s["total_turn_deg"] - before["total_turn_deg"]
@@ -125,7 +125,8 @@ def _ring(out_dir: Path, quick: bool) -> tuple[str, dict]:
     plot_speed(detach, out_dir / "swim_fig9_speed.png", "single ring, detachment runs")
     plot_3d(fixed, out_dir / "swim_fig9_fixed_3d.png", "single ring, fixed configurations")
     plot_3d(detach, out_dir / "swim_fig9_detach_3d.png", "single ring, eq. 8 detachments")
-    lines, data = list(RING_HEADER), {}
+    lines = list(RING_HEADER)
+    data: dict[str, dict] = {}
     _ring_rows(fixed, lines, data)
     _ring_rows(detach, lines, data)
     lines_s = list(RING_HEADER)
@@ -275,7 +276,8 @@ and feather drag are estimates and the rod's friction is not modelled. The "flap
 column adds the cross term of the stream with each feather's own flapping (linear damping
 2 c A l / T per feather, `docs/swim.md`): speeds fall into the source's range, but the ranking
 of controllers changes (slow strokes flap less and so lose less), so neither model reproduces
-every finding; we keep quasi-steady drag as the default and show both. Speed grows as the square root of thrust here (quadratic
+every finding; we keep quasi-steady drag as the default and show both. Speed grows as the square root of \
+thrust here (quadratic
 drag), which compresses differences: controller 3's thrust is
 {100 * d_rod['findings']['exact root']['c3_thrust_vs_c1']:.0f} % of controller 1's. The optimised
 feather is faster with controllers 1 and 2 ({100 * exact['opt_over_base_c1']:+.0f} %,

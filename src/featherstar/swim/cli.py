@@ -146,7 +146,8 @@ def _plan(args) -> int:
 
 
 def _common(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--attached", type=nonempty_str, help="configuration, one 0/1 string per layer (default: every slot)")
+    p.add_argument("--attached", type=nonempty_str,
+                   help="configuration, one 0/1 string per layer (default: every slot)")
     p.add_argument("--robot", type=nonempty_str, default="paper", help="robot TOML file or preset (default: paper)")
     p.add_argument("--layers-on", type=nonempty_str, help="layers that flap, e.g. 1,2 (default: all)")
     p.add_argument("--duration", type=quantity("duration_s"), default=25.0, help="run length [s] (default 25)")
@@ -158,7 +159,8 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--servo", action="store_true", help="feathers driven through the servo model")
     p.add_argument("--start", choices=("horizontal", "down", "up"), help="initial attitude of the thrust axis")
     p.add_argument("--tank", type=nonempty_str, help="tank size X,Y,Z [m]; stop at a wall (rod mode: at the floor)")
-    p.add_argument("--buoyancy-centre", type=nonempty_str, help="override the centre of buoyancy X,Y,Z [m] (e.g. 0,0,0)")
+    p.add_argument("--buoyancy-centre", type=nonempty_str,
+                   help="override the centre of buoyancy X,Y,Z [m] (e.g. 0,0,0)")
     p.add_argument("--radial-force", action="store_true", help="also apply the feathers' radial root force")
     p.add_argument("--feather-drag", choices=("quasi-steady", "flapping"), default="quasi-steady",
                    help="feather drag in a stream: quasi-steady (default) or with the flapping cross term")
@@ -173,10 +175,12 @@ def register(subparsers) -> None:
     """Add ``featherstar swim`` and ``featherstar plan``."""
     s = subparsers.add_parser("swim", help="simulate the robot swimming (6-DOF or on a rod)")
     _common(s)
-    s.add_argument("--detach", nargs="+", type=nonempty_str, metavar="T:LAYER:SLOT", help="shed slot SLOT of LAYER at T s")
+    s.add_argument("--detach", nargs="+", type=nonempty_str, metavar="T:LAYER:SLOT",
+                   help="shed slot SLOT of LAYER at T s")
     s.add_argument("--layer-off", nargs="+", type=nonempty_str, metavar="T:LAYER", help="stop a layer at T s")
     s.add_argument("--layer-on", nargs="+", type=nonempty_str, metavar="T:LAYER", help="start a layer at T s")
-    s.add_argument("--events", type=input_file, help="TOML file of [[event]] tables (time_s, detach/layer_on/layer_off)")
+    s.add_argument("--events", type=input_file,
+                   help="TOML file of [[event]] tables (time_s, detach/layer_on/layer_off)")
     s.add_argument("--animate", action="store_true", help="with --out: also write animation.gif")
     s.set_defaults(func=_swim)
 
@@ -186,7 +190,8 @@ def register(subparsers) -> None:
     p.add_argument("--heading", type=finite_float, help="goal heading [deg] in the horizontal plane (from +x)")
     p.add_argument("--max-detach", type=nonnegative_int, default=2, help="at most K detachments (default 2)")
     p.add_argument("--times", type=int_at_least(1, 1000, "candidate times beyond a thousand resolve nothing a "
-                                                         "0.01 s step can"), default=4, help="candidate detachment times (default 4)")
+                                                         "0.01 s step can"), default=4,
+                   help="candidate detachment times (default 4)")
     p.add_argument("--min-gain", type=quantity("min_gain"), default=0.05,
                    help="shed only when a detachment cuts the miss by at least this fraction of it "
                         "(default 0.05: shedding is irreversible)")

@@ -29,6 +29,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import itertools
+from typing import TypedDict
 
 import numpy as np
 import xarray as xr
@@ -48,9 +49,18 @@ CONTROLLERS = {"controller 1": (0.1, 0.5, 0.0), "controller 2": (0.1, 1.0, 1.0)}
 FEATHERS = {"optimised 120x40": (0.040, 0.120), "baseline 192x25": (0.025, 0.192)}
 ROD_TANK = (1.0, 1.0, 1.0)
 NEUTRAL_TRIM = (0.0, 0.0, 0.0)
+class _Uncertain(TypedDict):
+    """The type of ``UNCERTAIN``: (low, high) of a uniform factor, or a normal's standard deviation."""
+
+    servo_speed_scale: tuple[float, float]
+    feather_drag_scale: tuple[float, float]
+    body_drag_scale: tuple[float, float]
+    start_tilt_deg: float
+
+
 #: What the model is unsure of, drawn per seeded rod run (ours; the source does not say what
 #: varied between its five repetitions): uniform factor ranges, and a normal start tilt.
-UNCERTAIN = {
+UNCERTAIN: _Uncertain = {
     "servo_speed_scale": (0.8, 1.2),    # hobby-servo speed tolerance, slowed by the load in water: +-20 %
     "feather_drag_scale": (0.8, 1.2),   # Hoerner's flat-plate C_n against the source's unpublished CFD: +-20 %
     "body_drag_scale": (0.7, 1.3),      # the body's C_d = 1 estimate (docs/robot.md): +-30 %
@@ -149,7 +159,8 @@ def fig9_picks(signed: bool = False) -> list[dict]:
     return out
 
 
-def ring_experiment(duration: float = 25.0, signed: bool = False) -> tuple[dict[str, xr.Dataset], dict[str, xr.Dataset]]:
+def ring_experiment(duration: float = 25.0,
+                    signed: bool = False) -> tuple[dict[str, xr.Dataset], dict[str, xr.Dataset]]:
     """Single-ring runs: (fixed configurations, eq. 8 detachment runs), each name -> trajectory.
 
     Detachment runs start in the pick's start configuration and shed exactly eq. 8's feathers at

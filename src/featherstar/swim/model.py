@@ -86,8 +86,11 @@ def feather_arrays(config: Configuration) -> FeatherArrays:
     if not rows:
         z = np.zeros((0, 3))
         return FeatherArrays(z, z, z, z, np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(0, dtype=np.int64))
-    cols = list(zip(*rows))
-    return FeatherArrays(*(np.array(c, dtype=float) for c in cols[:7]), layer=np.array(cols[7], dtype=np.int64))
+    root, centre, normal, radial, drag, drag_linear, added_mass, layers = zip(*rows)
+    return FeatherArrays(np.array(root, dtype=float), np.array(centre, dtype=float), np.array(normal, dtype=float),
+                         np.array(radial, dtype=float), np.array(drag, dtype=float),
+                         np.array(drag_linear, dtype=float), np.array(added_mass, dtype=float),
+                         layer=np.array(layers, dtype=np.int64))
 
 
 @dataclasses.dataclass(frozen=True)

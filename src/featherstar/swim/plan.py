@@ -107,7 +107,8 @@ def plan(config: Configuration, miss: Callable[[xr.Dataset], float], options: Sw
     declined = None
     for round_ in range(max_detach):
         used = set(start) | {(e.layer, e.slot) for e in events}
-        cands = [(t, p) for t in times for p, a in zip(config.robot.slot_numbers, config.attached) if a and p not in used]
+        cands = [(t, p) for t in times
+                 for p, a in zip(config.robot.slot_numbers, config.attached) if a and p not in used]
         cand_best, cand = best, None
         for k, (t, p) in enumerate(cands):
             s2, e2 = (start + [p], events) if t == 0 else (start, events + [Event(t, "detach", p[0], p[1])])

@@ -156,8 +156,9 @@ def swim(config: Configuration, options: SwimOptions | None = None, events: list
     """
     opts = options or SwimOptions()
     if opts.buoyancy_centre is not None:
+        xb, yb, zb = opts.buoyancy_centre  # three numbers: SwimOptions checks them
         robot = dataclasses.replace(config.robot, body=dataclasses.replace(
-            config.robot.body, buoyancy_centre=tuple(float(v) for v in opts.buoyancy_centre)))
+            config.robot.body, buoyancy_centre=(float(xb), float(yb), float(zb))))
         config = Configuration(robot, config.attached)
     robot = config.robot
     events = validate_events(list(events or []), config, opts.duration)
@@ -188,7 +189,9 @@ def swim(config: Configuration, options: SwimOptions | None = None, events: list
     y[3:7] = _tilted(STARTS[start], opts.start_tilt_deg)
     t = 0.0
     cur = config
-    samples, attached_count, stop = [], [], kernel.STOP_NONE
+    samples: list[np.ndarray] = []
+    attached_count: list[np.ndarray] = []
+    stop = kernel.STOP_NONE
     bounds = [e.time for e in events] + [opts.duration]
     ei = 0
     for t_end in bounds:

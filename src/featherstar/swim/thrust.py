@@ -92,10 +92,9 @@ def layer_thrust(layer: Layer, mode: str = "mean", source: str = "feather", serv
     period = layer.stroke.period
     if source == "robot":
         return LayerThrust(np.array([layer.thrust]), np.zeros(1), period, layer.thrust)
-    radial_on = radial
-    axial, radial, mean, periodic, drift = _feather_run(layer.feather_width, layer.feather_length, layer.stroke, servo,
-                                                        servo_speed_scale, model)
-    rad = radial if radial_on else np.zeros_like(radial)
+    axial, radial_force, mean, periodic, drift = _feather_run(layer.feather_width, layer.feather_length, layer.stroke,
+                                                              servo, servo_speed_scale, model)
+    rad = radial_force if radial else np.zeros_like(radial_force)
     if mode == "mean":
         return LayerThrust(np.array([mean]), np.array([float(rad.mean())]), period, mean, periodic, drift)
     return LayerThrust(axial.copy(), rad.copy(), period, mean, periodic, drift)

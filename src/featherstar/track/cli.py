@@ -209,12 +209,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     sub = track.add_subparsers(dest="track_command", metavar="WHAT")
     p = sub.add_parser("swim", help="the robot's path, heading and speed from a fixed camera")
     p.add_argument("video", type=input_file, help="video file (any format FFmpeg reads)")
-    p.add_argument("--out", type=output_dir, required=True, metavar="DIR", help="writes track.nc, track_summary.json, figures")
+    p.add_argument("--out", type=output_dir, required=True, metavar="DIR",
+                   help="writes track.nc, track_summary.json, figures")
     p.add_argument("--detector", choices=DETECTORS, default="auto",
                    help="aruco (position + heading), blob (dark blob against the background); "
                         "auto: aruco if a marker is seen in the first 2 s (default)")
     p.add_argument("--scale", type=positive_float, metavar="PX_PER_M", help="pixels per metre on the tank plane")
-    p.add_argument("--ruler", type=nonempty_str, metavar="X1,Y1,X2,Y2,METRES", help="two pixels and their distance on the plane")
+    p.add_argument("--ruler", type=nonempty_str, metavar="X1,Y1,X2,Y2,METRES",
+                   help="two pixels and their distance on the plane")
     p.add_argument("--calibration", type=input_file, metavar="VIDEO_OR_IMAGE",
                    help="a checkerboard lying on the tank plane, seen by the same camera: removes lens "
                         "distortion (one radial term) and maps the plane by homography (needs --board)")
@@ -230,23 +232,28 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         "(or a 'video_start' record in the log)")
     p.add_argument("--dictionary", choices=DICTIONARIES, default="4x4_50", help="ArUco dictionary")
     p.add_argument("--marker-id", type=nonnegative_int, help="follow this marker (default: the first seen)")
-    p.add_argument("--window-s", type=positive_float, default=0.5, help="Savitzky-Golay window for speed [s] (default 0.5)")
+    p.add_argument("--window-s", type=positive_float, default=0.5,
+                   help="Savitzky-Golay window for speed [s] (default 0.5)")
     p.add_argument("--max-speed", type=positive_float, default=1.0, metavar="M_S",
                    help="fastest plausible speed; longer jumps are flagged [m/s] (default 1)")
-    p.add_argument("--annotate", type=output_file(".mp4"), metavar="OUT.mp4", help="also write the video with the detection drawn")
+    p.add_argument("--annotate", type=output_file(".mp4"), metavar="OUT.mp4",
+                   help="also write the video with the detection drawn")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     p.set_defaults(func=_guard(cmd_track_swim))
 
     f = sub.add_parser("feather", help="a feather's centreline, tip angle and deflection from a side view")
     f.add_argument("video", type=input_file, help="video file, side view of one feather on the rig")
-    f.add_argument("--root", type=nonempty_str, required=True, metavar="U,V", help="pixel of the feather's root (pivot)")
-    f.add_argument("--out", type=output_dir, required=True, metavar="DIR", help="writes shape.nc, feather_summary.json, a figure")
+    f.add_argument("--root", type=nonempty_str, required=True, metavar="U,V",
+                   help="pixel of the feather's root (pivot)")
+    f.add_argument("--out", type=output_dir, required=True, metavar="DIR",
+                   help="writes shape.nc, feather_summary.json, a figure")
     f.add_argument("--scale", type=positive_float, metavar="PX_PER_M", help="pixels per metre in the feather's plane")
     f.add_argument("--ruler", type=nonempty_str, metavar="X1,Y1,X2,Y2,METRES", help="two pixels and their distance")
     f.add_argument("--direction", choices=("right", "left"), default="right",
                    help="which way the feather points from its root in the image at rest (default right)")
     f.add_argument("--nodes", type=int_at_least(2, 1000), default=12, help="points along the centreline (default 12)")
-    f.add_argument("--start-at", type=nonnegative_float, default=0.0, metavar="S", help="video time that becomes t = 0 [s]")
+    f.add_argument("--start-at", type=nonnegative_float, default=0.0, metavar="S",
+                   help="video time that becomes t = 0 [s]")
     f.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     f.set_defaults(func=_guard(cmd_track_feather))
     track.set_defaults(func=lambda a: (track.print_help(), EXIT_BAD_INPUT)[1])
@@ -255,20 +262,25 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     csub = compare.add_subparsers(dest="compare_command", metavar="WHAT")
     c = csub.add_parser("swim", help="tracked vs simulated path and speed")
     c.add_argument("--track", type=input_file, required=True, metavar="track.nc", help="from `featherstar track swim`")
-    c.add_argument("--sim", type=input_file, required=True, metavar="trajectory.nc", help="from `featherstar swim --out`")
+    c.add_argument("--sim", type=input_file, required=True, metavar="trajectory.nc",
+                   help="from `featherstar swim --out`")
     c.add_argument("--plane", choices=("xy", "xz"), default="xy",
                    help="the camera's plane: xy top view (default), xz side")
-    c.add_argument("--out", type=output_file(".png", ".svg", ".pdf"), metavar="FIG.png", help="write both paths and speeds to this figure")
+    c.add_argument("--out", type=output_file(".png", ".svg", ".pdf"), metavar="FIG.png",
+                   help="write both paths and speeds to this figure")
     c.add_argument("--json", action="store_true", help="print the differences as one JSON object")
     c.set_defaults(func=_guard(cmd_compare_swim))
     cf = csub.add_parser("feather", help="tracked vs simulated feather shape, tip deflection and tip angle")
-    cf.add_argument("--track", type=input_file, required=True, metavar="shape.nc", help="from `featherstar track feather`")
-    cf.add_argument("--sim", type=input_file, required=True, metavar="run.nc", help="from `featherstar feather thrust --out`")
+    cf.add_argument("--track", type=input_file, required=True, metavar="shape.nc",
+                    help="from `featherstar track feather`")
+    cf.add_argument("--sim", type=input_file, required=True, metavar="run.nc",
+                    help="from `featherstar feather thrust --out`")
     cf.add_argument("--offset-s", type=finite_float, metavar="S",
                     help="video time at which a stroke starts (default 0): places the simulated cycle")
     cf.add_argument("--fit-offset", action="store_true",
                     help="instead, the offset that minimises the tip-deflection RMS (reported)")
-    cf.add_argument("--out", type=output_file(".png", ".svg", ".pdf"), metavar="FIG.png", help="write the shapes and tip deflections to this figure")
+    cf.add_argument("--out", type=output_file(".png", ".svg", ".pdf"), metavar="FIG.png",
+                    help="write the shapes and tip deflections to this figure")
     cf.add_argument("--json", action="store_true", help="print the differences as one JSON object")
     cf.set_defaults(func=_guard(cmd_compare_feather))
     compare.set_defaults(func=lambda a: (compare.print_help(), EXIT_BAD_INPUT)[1])
