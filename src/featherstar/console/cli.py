@@ -93,14 +93,17 @@ def register(subparsers) -> None:
     p = subparsers.add_parser("console", help="the operator's console: drive the board live from a web page")
     p.add_argument("--port", type=nonempty_str, required=True, metavar="URL",
                    help="serial port or pyserial URL: /dev/ttyACM0, the simulated board's pty, sim://, sim://?rig=1")
-    p.add_argument("--http-port", type=int_at_least(0, 65535), default=8765, help="web server port (default 8765; 0 picks a free one)")
+    p.add_argument("--http-port", type=int_at_least(0, 65535), default=8765,
+                   help="web server port (default 8765; 0 picks a free one)")
     p.add_argument("--host", type=nonempty_str, default="127.0.0.1",
                    help="address to bind (default 127.0.0.1; any other prints an access token every request needs)")
     p.add_argument("--open", action="store_true", help="open the page in a web browser")
     p.add_argument("--record", type=output_file(), metavar="FILE",
                    help="session file (JSON Lines, docs/console.md; default console-YYYYmmdd-HHMMSS.jsonl)")
-    p.add_argument("--robot", type=nonempty_str, default="paper", help="robot file or preset for the top view (default paper)")
-    p.add_argument("--timeout", type=quantity("reply_timeout_s"), default=1.0, help="seconds to wait for each reply (default 1)")
+    p.add_argument("--robot", type=nonempty_str, default="paper",
+                   help="robot file or preset for the top view (default paper)")
+    p.add_argument("--timeout", type=quantity("reply_timeout_s"), default=1.0,
+                   help="seconds to wait for each reply (default 1)")
     p.set_defaults(func=_console)
 
     sub = _find_device_subparsers(subparsers)

@@ -19,7 +19,7 @@ from typing import Any
 
 from featherstar.model.arguments import add_model_file_argument, model_from_args
 from featherstar.cli_types import (finite_float, input_file, int_at_least, nonempty_str, output_file, positive_float,
-                                   positive_int, quantity)
+                                   quantity)
 from featherstar.optimize.cmaes import DEFAULT_EVALUATIONS, DEFAULT_POPSIZE, DEFAULT_SIGMA0, check_settings, optimize
 from featherstar.optimize.objective import Constraints, feasible
 from featherstar.optimize.space import DEFAULT_BOUNDS, OPTIONAL_VARIABLES, SearchSpace
@@ -176,7 +176,8 @@ def register(subparsers) -> None:
     p.add_argument("--servo", action="store_true", help="simulate the servo and enforce its constraints")
     p.add_argument("--min-reach", type=finite_float, default=0.95,
                    help="with --servo: least fraction of the commanded amplitude the root must reach (default 0.95)")
-    p.add_argument("--store", type=output_file(), default=DEFAULT_STORE, help=f"result store (default {DEFAULT_STORE}, the sweep's)")
+    p.add_argument("--store", type=output_file(), default=DEFAULT_STORE,
+                   help=f"result store (default {DEFAULT_STORE}, the sweep's)")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     add_model_file_argument(p)
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")

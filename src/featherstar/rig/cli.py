@@ -91,19 +91,25 @@ def register(subparsers) -> None:
     p = sub.add_parser("measure", help="measure mean thrust per cycle over repeats; save and plot")
     add_port_flags(p)
     add_stroke_flags(p)
-    p.add_argument("--cycles", type=int_at_least(1, 10000), default=10, help="stroke periods measured per repeat (default 10)")
+    p.add_argument("--cycles", type=int_at_least(1, 10000), default=10,
+                   help="stroke periods measured per repeat (default 10)")
     p.add_argument("--repeats", type=int_at_least(1, 1000), default=5, help="repeats, each tared at rest (default 5)")
-    p.add_argument("--settle-cycles", type=int_at_least(0, 1000), default=1, help="cycles discarded at each start (default 1)")
-    p.add_argument("--tare-samples", type=int_at_least(1, 10000), default=16, help="samples averaged for the tare (default 16)")
+    p.add_argument("--settle-cycles", type=int_at_least(0, 1000), default=1,
+                   help="cycles discarded at each start (default 1)")
+    p.add_argument("--tare-samples", type=int_at_least(1, 10000), default=16,
+                   help="samples averaged for the tare (default 16)")
     p.add_argument("--counts-per-newton", type=positive_float, default=DEFAULT_COUNTS_PER_NEWTON,
                    help=f"load-cell calibration [counts/N] (default {DEFAULT_COUNTS_PER_NEWTON:.0f}, an example)")
-    p.add_argument("--out", type=output_dir, required=True, metavar="DIR", help="directory for dataset, summary and figure")
+    p.add_argument("--out", type=output_dir, required=True, metavar="DIR",
+                   help="directory for dataset, summary and figure")
     add_model_file_argument(p)
     p.set_defaults(func=_measure)
 
     p = sub.add_parser("plot", help="compare saved measurements (bars of mean thrust with spread)")
-    p.add_argument("measurements", nargs="+", type=input_path, metavar="DIR", help="output directories of rig measure (or .nc files)")
+    p.add_argument("measurements", nargs="+", type=input_path, metavar="DIR",
+                   help="output directories of rig measure (or .nc files)")
     p.add_argument("--labels", type=nonempty_str, help="comma-separated labels, one per measurement")
-    p.add_argument("--out", type=output_file(".png", ".svg", ".pdf"), required=True, metavar="FIG.png", help="figure file")
+    p.add_argument("--out", type=output_file(".png", ".svg", ".pdf"), required=True, metavar="FIG.png",
+                   help="figure file")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.set_defaults(func=_plot)

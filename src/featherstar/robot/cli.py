@@ -92,10 +92,13 @@ def _show(args) -> int:
 
 
 def _common(p: argparse.ArgumentParser, model: bool = True) -> None:
-    p.add_argument("--attached", type=nonempty_str, help="configuration, one 0/1 string per layer, comma-separated, slots in the "
-                                      "robot's order (e.g. 111111,011111); default: every slot")
-    p.add_argument("--robot", type=nonempty_str, default="paper", help="robot TOML file or preset name (default: paper)")
-    p.add_argument("--thrust", type=nonempty_str, help="per-feather thrust of each layer [N], comma-separated (default: the robot's)")
+    p.add_argument("--attached", type=nonempty_str,
+                   help="configuration, one 0/1 string per layer, comma-separated, slots in the "
+                        "robot's order (e.g. 111111,011111); default: every slot")
+    p.add_argument("--robot", type=nonempty_str, default="paper",
+                   help="robot TOML file or preset name (default: paper)")
+    p.add_argument("--thrust", type=nonempty_str,
+                   help="per-feather thrust of each layer [N], comma-separated (default: the robot's)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     if model:
         p.add_argument("--model", choices=("paper", "consistent"), default="paper",
@@ -123,7 +126,8 @@ def register(subparsers) -> None:
                    help="eq. 9 measure that separates equal ranks (default logdet)")
     d.add_argument("--method", choices=("auto", "exhaustive", "beam"), default="auto",
                    help="search (default auto: exhaustive up to 2^16 candidates, else beam)")
-    d.add_argument("--beam-width", type=int_at_least(1, 100000, "a wider beam is an exhaustive search"), default=32, help="beam width (default 32)")
+    d.add_argument("--beam-width", type=int_at_least(1, 100000, "a wider beam is an exhaustive search"), default=32,
+                   help="beam width (default 32)")
     d.set_defaults(func=_detach)
 
     s = sub.add_parser("show", help="draw a configuration (terminal; PNG with --out)")

@@ -235,7 +235,8 @@ def register(subparsers) -> None:
                               description=__doc__.split("\n\n")[0].replace("``", ""))
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("--grid", choices=["paper"], help="a built-in grid: 'paper' (the source's 384 designs)")
-    src.add_argument("--config", type=input_file, metavar="FILE.toml", help="a grid and options in TOML (see docs/sweep.md)")
+    src.add_argument("--config", type=input_file, metavar="FILE.toml",
+                     help="a grid and options in TOML (see docs/sweep.md)")
     p.add_argument("--out", type=output_dir, default="sweep", metavar="DIR", help="output folder (default: ./sweep)")
     p.add_argument("--store", type=output_file(), metavar="PATH", help="result store (default: DIR/store.sqlite)")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
