@@ -19,8 +19,6 @@ from __future__ import annotations
 import argparse
 import contextlib
 import io
-import math
-import os
 import signal
 from pathlib import Path
 
@@ -185,7 +183,8 @@ def data(tmp_path_factory) -> Path:
 
 
 def test_every_command_has_a_baseline():
-    assert set(COMMANDS) <= set(BASELINES), f"add a valid command line to BASELINES for {set(COMMANDS) - set(BASELINES)}"
+    assert set(COMMANDS) <= set(BASELINES), \
+        f"add a valid command line to BASELINES for {set(COMMANDS) - set(BASELINES)}"
 
 
 def test_every_option_has_a_checked_type():

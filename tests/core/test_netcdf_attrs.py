@@ -113,7 +113,8 @@ def test_track_swim_and_feather(videos, tmp_path):
     swim, feather = videos
     log = tmp_path / "session.jsonl"  # a console session: the video's start, then a detachment
     log.write_text('{"t": 100.0, "mono": 0.0, "kind": "video_start"}\n'
-                   '{"t": 100.5, "mono": 0.5, "kind": "event", "text": "detached 1:4", "event": "DETACHED", "arg": 4}\n')
+                   '{"t": 100.5, "mono": 0.5, "kind": "event", "text": "detached 1:4", '
+                   '"event": "DETACHED", "arg": 4}\n')
     argv = ["track", "swim", str(swim), "--scale", "640", "--events-log", str(log), "--out", str(tmp_path / "t")]
     _run(argv)
     assert _check(tmp_path / "t" / "track.nc", argv).sizes["event"] >= 1

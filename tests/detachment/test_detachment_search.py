@@ -30,7 +30,10 @@ def test_beam_matches_exhaustive_eq8_magnitude_on_mid_sized_robots():
     for _ in range(6):
         w = np.array([rng.uniform(0, 1), -rng.uniform(0, 2), -rng.uniform(0, 2)])
         a0 = rng.random(18) < 0.9
-        f = lambda b: thrust_objective(robot, b, w)[:, None]
+
+        def f(b):
+            return thrust_objective(robot, b, w)[:, None]
+
         e = exhaustive(a0, f, [1e-9])
         b = beam(a0, f, [1e-9])
         assert b.keys[0] == pytest.approx(e.keys[0], abs=1e-9)
@@ -43,7 +46,10 @@ def test_beam_matches_exhaustive_eq9_on_mid_sized_robot():
     robot = regular_robot(3, 5, offset_deg=40.0)
     for model in ("paper", "consistent"):
         an = BatchAnalyzer(robot, model)
-        f = lambda b: np.stack([an(b)["rank"].astype(float), an(b)["logdet"]], axis=1)
+
+        def f(b):
+            return np.stack([an(b)["rank"].astype(float), an(b)["logdet"]], axis=1)
+
         for _ in range(2):
             a0 = rng.random(15) < 0.9
             e = exhaustive(a0, f, [0.5, 1e-9])

@@ -31,7 +31,8 @@ def synthetic() -> xr.Dataset:
 
 def test_best_design(synthetic):
     best = best_design(synthetic)
-    assert (best["width_mm"], best["length_mm"], best["rise_s"], best["hold_s"], best["fall_s"]) == (40, 120, 0.1, 0, 0.5)
+    assert (best["width_mm"], best["length_mm"], best["rise_s"], best["hold_s"],
+            best["fall_s"]) == (40, 120, 0.1, 0, 0.5)
     assert best["mean_thrust_N"] == pytest.approx(40e-4 * 3 * 1.1)
 
 

@@ -51,7 +51,8 @@ def test_dask_results_equal_the_local_run(cluster, small_toml, write_toml, tmp_p
 
 
 def test_unreachable_scheduler_is_bad_input(small_spec, tmp_path):
-    with ResultStore(tmp_path / "store.sqlite") as store, pytest.raises(ValueError, match="nothing answers at 127.0.0.1:9 within 1 s"):
+    with (ResultStore(tmp_path / "store.sqlite") as store,
+          pytest.raises(ValueError, match="nothing answers at 127.0.0.1:9 within 1 s")):
         # A closed port on loopback: refused at once.
         from featherstar.sweep.distributed import run_distributed
         from featherstar.sweep.runner import iter_chunks, missing_keys
