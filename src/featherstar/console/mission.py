@@ -28,6 +28,10 @@ log = logging.getLogger(__name__)
 MISSION = "mission"
 
 
+class MissionAborted(Exception):
+    """A running mission was aborted (from the page, an emergency stop, the page leaving)."""
+
+
 @dataclasses.dataclass(frozen=True)
 class MissionEvent:
     """One planned event: time [s] after the start, kind (detach / layer_on / layer_off), layer
@@ -94,19 +98,24 @@ def load_mission(path: str | Path, stroke: C.StrokeRequest, duration: float | No
 
 
 def run_mission(session, mission: Mission, *, on_event: Callable[[dict], None] | None = None,
-                clock: Callable[[], float] = time.monotonic) -> dict:
+                clock: Callable[[], float] = time.monotonic, control=None) -> dict:
     """Run ``mission`` on an open ConsoleSession; returns what was executed.
 
     The result's ``events`` list each executed event: ``time_s`` (planned), ``executed_s`` (host
     time since the start when the command was sent), ``kind``, ``layer``, ``slot``, ``reply``
     (``OK`` or the reason it was refused) and ``ok``. The layers are stopped at the end, on an
-    error and on KeyboardInterrupt (``stopped`` says which: end / interrupted / error)."""
+    error, on KeyboardInterrupt and on an abort (``stopped`` says which: end / interrupted / error /
+    aborted). ``control`` (a :class:`featherstar.console.mission_run.MissionControl`) pauses and
+    aborts it between events; its clock, which stands still while paused, times the events."""
     with session._state:
         st = session.status
     check_events(mission.events, mission.duration, mission.layers_on, st.detached if st else ())
     rec = session.recorder
     executed: list[dict] = []
     stopped = "end"
+    abort_reason = None
+    if control is not None:
+        clock = control.clock
     session.hold(MISSION, True)
     try:
         for layer in (1, 2):
@@ -117,8 +126,10 @@ def run_mission(session, mission: Mission, *, on_event: Callable[[dict], None] |
         if mission.layers_on:
             _ok(session.start(MISSION, mission.layers_on))
         t0 = clock()
+        if control is not None:
+            control.t0 = t0
         for e in mission.events:
-            _wait_until(t0 + e.time, clock)
+            _wait_until(t0 + e.time, clock, session, control)
             at = clock() - t0
             try:
                 if e.kind == "detach":
@@ -138,9 +149,11 @@ def run_mission(session, mission: Mission, *, on_event: Callable[[dict], None] |
                 rec.write("mission", phase="event", event=row)
             if on_event:
                 on_event(row)
-        _wait_until(t0 + mission.duration, clock)
+        _wait_until(t0 + mission.duration, clock, session, control)
     except KeyboardInterrupt:
         stopped = "interrupted"
+    except MissionAborted as exc:
+        stopped, abort_reason = "aborted", str(exc)
     except Exception:
         stopped = "error"
         raise
@@ -150,10 +163,12 @@ def run_mission(session, mission: Mission, *, on_event: Callable[[dict], None] |
         finally:
             session.hold(MISSION, False)
             if rec is not None:
-                rec.write("mission", phase="end", stopped=stopped, executed=len(executed))
+                rec.write("mission", phase="end", stopped=stopped, executed=len(executed),
+                          **({"reason": abort_reason} if abort_reason else {}))
     with session._state:
         st = session.status
-    return {"duration_s": mission.duration, "stopped": stopped, "stroke": mission.stroke.as_dict(),
+    return {"duration_s": mission.duration, "stopped": stopped, "abort_reason": abort_reason,
+            "stroke": mission.stroke.as_dict(),
             "layers_on": list(mission.layers_on), "events": executed,
             "detached": [f"{a}:{b}" for a, b in st.detached] if st else []}
 
@@ -165,12 +180,18 @@ def _ok(result: dict) -> None:
         raise DeviceError(f"mission set-up refused: {result.get('error')}")
 
 
-def _wait_until(t: float, clock: Callable[[], float]) -> None:
+def _wait_until(t: float, clock: Callable[[], float], session=None, control=None) -> None:
     while True:
+        if control is not None:
+            control.checkpoint(session)  # a pause holds here; an abort raises MissionAborted
         left = t - clock()
         if left <= 0:
             return
-        time.sleep(min(left, 0.005) if left < 0.02 else min(left - 0.01, 0.1))
+        delay = min(left, 0.005) if left < 0.02 else min(left - 0.01, 0.1)
+        if control is not None:
+            control.sleep(delay)
+        else:
+            time.sleep(delay)
 
 
 def events_from_record(path: str | Path) -> list[dict]:
@@ -222,8 +243,7 @@ def add_mission_flags(p) -> None:
                    help="stroke amplitude [deg] (default 40)")
     p.add_argument("--shape", choices=("cosine", "linear"), default="cosine")
     p.add_argument("--layers-on", default="1,2", help="layers flapping from t = 0 (default 1,2; '' for none)")
-    p.add_argument("--record", type=output_file(), metavar="FILE",
-                   help="session file (default mission-YYYYmmdd-HHMMSS.jsonl)")
+    p.add_argument("--record", type=output_file(), metavar="FILE", help="session file (default mission-YYYYmmdd-HHMMSS.jsonl)")
     p.add_argument("--timeout", type=quantity("reply_timeout_s"), default=1.0,
                    help="seconds to wait for each reply (default 1)")
 

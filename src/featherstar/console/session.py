@@ -122,6 +122,7 @@ class ConsoleSession:
         self._state = threading.RLock()
         self.device: Device | None = None
         self.layout = _layout(robot)
+        self.robot = robot
         self.presets: dict[int, tuple[float, float, float]] = {}
         self.preset_error: str | None = None
         # state (under _state)
@@ -155,6 +156,9 @@ class ConsoleSession:
         self._thread: threading.Thread | None = None
         self.safety = safety or SafetyConfig()
         self._watchdog_ms = self.safety.watchdog_ms
+        from featherstar.console.mission_run import ConsoleMissions
+
+        self.missions = ConsoleMissions(self)
 
     # ---- life ------------------------------------------------------------------------
     def open(self) -> ConsoleSession:
@@ -172,6 +176,8 @@ class ConsoleSession:
 
     def close(self) -> None:
         """Stop the loop; stop any stroke (neutral servos) and close the board and the record."""
+        if self.missions.abort("the console is closing"):
+            self.missions.join()
         self._stop.set()
         if self._thread is not None:
             self._thread.join(timeout=5.0)
@@ -260,6 +266,9 @@ class ConsoleSession:
             if was:
                 self.controller = None
                 self._arming = None
+        if was and self.missions.abort(f"the controlling page {client} left"):
+            self._note("link", f"controlling page {client} left: its mission is aborted (every layer stopped)",
+                       source=client)
         if was:
             self._note("link", f"controlling page {client} left: the host stops feeding the board, whose "
                                f"watchdog stops a running stroke within {self._watchdog_ms} ms", source=client)
@@ -544,6 +553,7 @@ class ConsoleSession:
                 "presets": {str(k): {"rise_s": v[0], "fall_s": v[1], "hold_s": v[2]} for k, v in self.presets.items()},
                 "preset_error": self.preset_error,
                 "rig": {"cycle_mean_N": self.cycle_mean_N, "cycle": self.cycle_mean_of} if info and info.rig else None,
+                "mission": self.missions.snapshot(),
             }
 
     # ---- commands from pages ---------------------------------------------------------
@@ -562,7 +572,13 @@ class ConsoleSession:
                 raise Refused("this page is read-only: take control first")
             handler = {"set_stroke": self._cmd_set_stroke, "start": self._cmd_start, "stop": self._cmd_stop,
                        "arm": self._cmd_arm, "fire": self._cmd_fire, "clear_estop": self._cmd_clear_estop,
-                       "release_control": self._cmd_release}.get(kind)
+                       "release_control": self._cmd_release,
+                       "mission_load": self.missions.load,
+                       "mission_preview": lambda c, m: self.missions.start_preview(c),
+                       "mission_run": lambda c, m: self.missions.run(c),
+                       "mission_pause": lambda c, m: self.missions.pause(c),
+                       "mission_resume": lambda c, m: self.missions.resume(c),
+                       "mission_abort": self._cmd_mission_abort}.get(kind)
             if handler is None:
                 raise Refused(f"unknown command {kind!r}")
             return handler(client, msg)
@@ -709,6 +725,7 @@ class ConsoleSession:
         with self._state:
             self.estop = True
             self._arming = None
+        self.missions.abort("emergency stop")
         self._note("command", "EMERGENCY STOP: STOP both layers, arming dropped, START/ARM/FIRE locked", source=client)
         with self._io:
             d = self._device()
@@ -719,6 +736,12 @@ class ConsoleSession:
         self._note("reply", "EMERGENCY STOP: servos at neutral" + (
             "; a solenoid pulse under way ends by the board's timer" if sol else "; no solenoid on"), source=client)
         return {"ok": True, "solenoid_on": sol}
+
+    def _cmd_mission_abort(self, client: str, msg: dict) -> dict:
+        if not self.missions.abort(f"aborted by page {client}"):
+            raise Refused("no mission is running")
+        self._note("command", "mission abort: every layer stops", source=client)
+        return {"ok": True}
 
     def _cmd_clear_estop(self, client: str, msg: dict) -> dict:
         with self._state:
