@@ -1,7 +1,7 @@
 """The package's floors: no module imports one on a higher floor (issue 12).
 
 A concept package may import the concepts below it, never one above: physics never reaches for a
-command line, a report or a design study. Command-line modules (``*/cli.py``) and the report
+command line, a report or a design study. Command-line modules (``*/cli.py``, ``*/*_cli.py``) and the report
 sit on the top floor. A new package must be given a floor here before it can land.
 """
 
@@ -33,7 +33,7 @@ def _floor(module: str) -> int:
     parts = module.split(".")[1:]
     if not parts:
         return 0
-    if parts[-1] == "cli" or parts[0] in ("report", "__main__", "warmup"):
+    if parts[-1] == "cli" or parts[-1].endswith("_cli") or parts[0] in ("report", "__main__", "warmup"):
         return TOP
     if parts[0] not in FLOORS:
         raise AssertionError(f"module {module}: give the package {parts[0]!r} a floor in FLOORS")
