@@ -112,3 +112,53 @@ def test_second_page_is_read_only_and_closing_the_tab_lets_the_watchdog_stop(bro
     playwright_sync.expect(b.locator("#link-watchdog")).to_contain_text("TRIPPED")
     b.click("#take-control")
     b.wait_for_selector("#role:has-text('you control the robot')")
+
+
+MISSION_TOML = """
+[[event]]
+time_s = 0.5
+detach = [2, 4]
+
+[[event]]
+time_s = 1.0
+layer_off = 1
+"""
+
+
+def test_mission_load_preview_run_pause_abort_in_the_browser(browser, console, tmp_path):
+    s, url = console
+    plan = tmp_path / "plan.toml"
+    plan.write_text(MISSION_TOML)
+    page = browser.new_page()
+    page.goto(url)
+    page.wait_for_selector("#role:has-text('you control the robot')")
+    # a file out of order is refused on the host, naming the event
+    bad = tmp_path / "bad.toml"
+    bad.write_text(MISSION_TOML.replace("1.0", "0.2"))
+    page.set_input_files("#mission-file", str(bad))
+    page.click("#mission-load")
+    playwright_sync.expect(_message(page)).to_contain_text("out of order")
+    page.set_input_files("#mission-file", str(plan))
+    page.fill("#mission-duration", "6")
+    page.click("#mission-load")
+    playwright_sync.expect(page.locator("#mission-state")).to_have_text("loaded")
+    playwright_sync.expect(page.locator("#mission-events")).to_contain_text("detach 2:4")
+    page.click("#mission-preview")
+    playwright_sync.expect(page.locator("#mission-summary")).to_contain_text("predicted: mean speed", timeout=120_000)
+    inked = page.evaluate("""() => { const c = document.querySelector('#mission-path');
+        const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+        let n = 0; for (let i = 3; i < d.length; i += 4) if (d[i]) n++; return n; }""")
+    assert inked > 200, inked  # the path (2 px wide), its markers and the caption were drawn
+    page.click("#mission-run")
+    playwright_sync.expect(page.locator("#mission-state")).to_have_text("running")
+    playwright_sync.expect(page.locator("#slot-2-4")).to_have_attribute("data-state", "detached")
+    page.click("#mission-pause")
+    playwright_sync.expect(page.locator("#mission-state")).to_have_text("paused")
+    wait_for(lambda: not s.status.running, timeout=1.0)
+    playwright_sync.expect(page.locator("#mission-pause")).to_have_text("Resume")
+    page.click("#mission-pause")
+    playwright_sync.expect(page.locator("#mission-state")).to_have_text("running")
+    page.click("#mission-abort")
+    playwright_sync.expect(page.locator("#mission-state")).to_have_text("done (aborted)")
+    assert not s.status.running
+    assert s.missions.snapshot()["executed"][0]["reply"] == "OK"

@@ -134,7 +134,8 @@ def create_app(session: ConsoleSession, *, token: str | None = None, allowed_hos
     from starlette.websockets import WebSocket, WebSocketDisconnect
 
     static = resources.files("featherstar.console") / "static"
-    files = {name: (static / name).read_bytes() for name in ("index.html", "app.js", "style.css", "plot.js")}
+    files = {name: (static / name).read_bytes()
+             for name in ("index.html", "app.js", "style.css", "plot.js", "mission.js")}
     types = {".html": "text/html; charset=utf-8", ".js": "text/javascript; charset=utf-8",
              ".css": "text/css; charset=utf-8"}
     interval = 1.0 / push_hz

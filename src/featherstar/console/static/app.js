@@ -41,7 +41,7 @@ function onMessage(msg) {
   if (msg.type === "reply") {
     const done = pending.get(msg.id); pending.delete(msg.id); if (done) done(msg); return;
   }
-  if (msg.type === "state") { state = msg; render(msg); }
+  if (msg.type === "state") { state = msg; render(msg); if (window.renderMission) renderMission(msg); }
 }
 
 // ---- top view -----------------------------------------------------------------------------
