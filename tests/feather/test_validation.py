@@ -43,7 +43,8 @@ def test_vacuum_frequencies_match_euler_bernoulli(width, length):
 
 def test_frequencies_converge_second_order():
     exact = euler_bernoulli_hz(P_STAR)[0]
-    errs = [abs(natural_frequencies(FeatherParams(0.04, 0.12, elements=n), VACUUM)[0] / exact - 1) for n in (10, 20, 40)]
+    errs = [abs(natural_frequencies(FeatherParams(0.04, 0.12, elements=n), VACUUM)[0] / exact - 1)
+            for n in (10, 20, 40)]
     # Midpoint-rule layout: error ~ 1/N^2, so each doubling divides it by ~4 (allow 3-5).
     assert 3.0 < errs[0] / errs[1] < 5.0
     assert 3.0 < errs[1] / errs[2] < 5.0

@@ -15,7 +15,7 @@ from featherstar.model.arguments import add_model_file_argument, model_from_args
 from featherstar.hydro.medium import MEDIA, medium_by_name
 from featherstar.stroke.servo import ServoModel
 from featherstar.stroke.shapes import SHAPES
-from featherstar.cli_types import (add_max_steps, input_file, output_file, positive_float, positive_int, quantity,
+from featherstar.cli_types import (add_max_steps, input_file, output_file, positive_float, quantity,
                                    int_at_least)
 
 if TYPE_CHECKING:
@@ -42,7 +42,8 @@ def _add_feather_flags(p: argparse.ArgumentParser, media=tuple(MEDIA)) -> None:
                    help="feather density [kg/m^3] (default 905, polypropylene)")
     p.add_argument("--elements", type=quantity("elements"), default=10, help="rigid elements N >= 2 (default 10)")
     p.add_argument("--medium", choices=media, default="water", help="surrounding fluid (default water)")
-    p.add_argument("--fluid-density", type=quantity("fluid_density_kg_m3"), help="override the medium's density [kg/m^3]")
+    p.add_argument("--fluid-density", type=quantity("fluid_density_kg_m3"),
+                   help="override the medium's density [kg/m^3]")
     p.add_argument("--no-added-mass", action="store_true", help="leave out the fluid's added mass")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     add_model_file_argument(p)
@@ -233,17 +234,21 @@ def _add_stroke_flags(p: argparse.ArgumentParser) -> None:
                         "estimated remaining drift of the cycle means is under --periodic-tolerance")
     p.add_argument("--periodic-tolerance", type=positive_float, default=0.005,
                    help="with --cycles auto: remaining drift to reach (relative, default 0.005 = 0.5 %%)")
-    p.add_argument("--max-cycles", type=quantity("cycles"), default=80, help="with --cycles auto: at most this many (default 80)")
-    p.add_argument("--cn", type=quantity("drag_coefficient"), help="constant normal drag coefficient (with --ct; default model: flat plate)")
+    p.add_argument("--max-cycles", type=quantity("cycles"), default=80,
+                   help="with --cycles auto: at most this many (default 80)")
+    p.add_argument("--cn", type=quantity("drag_coefficient"),
+                   help="constant normal drag coefficient (with --ct; default model: flat plate)")
     p.add_argument("--ct", type=quantity("drag_coefficient"), help="constant longitudinal drag coefficient")
     p.add_argument("--drag-table", type=input_file, metavar="CSV", help="drag table: columns re|velocity_m_s, cn[, ct]")
-    p.add_argument("--damping-time", type=quantity("damping_time_s"), default=0.0, help="structural damping time [s] (default 0)")
+    p.add_argument("--damping-time", type=quantity("damping_time_s"), default=0.0,
+                   help="structural damping time [s] (default 0)")
     p.add_argument("--integrator", choices=INTEGRATOR_CHOICES, default=DEFAULT_INTEGRATOR,
                    help=f"time stepping: rosw (linearly implicit Rosenbrock-W, step set by accuracy), rk4 "
                         f"(step set by the chain's stiffest mode) or auto, the cheaper per design "
                         f"(default {DEFAULT_INTEGRATOR})")
     p.add_argument("--servo", action="store_true", help="put the servo model between command and root")
-    p.add_argument("--servo-s-per-60deg", type=quantity("servo_s_per_60deg"), default=0.17, help="servo no-load speed [s per 60 deg]")
+    p.add_argument("--servo-s-per-60deg", type=quantity("servo_s_per_60deg"), default=0.17,
+                   help="servo no-load speed [s per 60 deg]")
     p.add_argument("--servo-stall-torque", type=quantity("servo_stall_torque_N_m"), default=ServoModel().stall_torque,
                    help="servo stall torque [N m]")
     add_max_steps(p)
@@ -271,6 +276,7 @@ def register(subparsers) -> None:
     p = sub.add_parser("animate", help="animate the feather bending through a stroke (GIF or MP4)")
     _add_feather_flags(p)
     _add_stroke_flags(p)
-    p.add_argument("--out", type=output_file(".gif", ".mp4", ".png"), required=True, help="output file (.gif; .mp4 with ffmpeg; .png for a strip of frames)")
+    p.add_argument("--out", type=output_file(".gif", ".mp4", ".png"), required=True,
+                   help="output file (.gif; .mp4 with ffmpeg; .png for a strip of frames)")
     p.add_argument("--fps", type=quantity("fps"), default=25, help="frames per second of the animation")
     p.set_defaults(func=_animate)

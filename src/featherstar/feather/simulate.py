@@ -185,7 +185,8 @@ def kernel_inputs(feather: FeatherParams, stroke: Stroke, opts: SimulationOption
     from featherstar.hydro.drag_kernel import KIND_TABLE, TABLE_POINTS
 
     medium = opts.medium
-    drag = (opts.drag or default_drag()).kernel_form(feather.width, feather.length)
+    drag_model = opts.drag or default_drag()
+    drag = drag_model.kernel_form(feather.width, feather.length)
     n_rise, n_hold, n_fall = _steps(feather, stroke, opts)
     servo = opts.servo
     p = layout.pack(
@@ -208,7 +209,12 @@ def kernel_inputs(feather: FeatherParams, stroke: Stroke, opts: SimulationOption
         rise_steps=n_rise, hold_steps=n_hold, fall_steps=n_fall,
         cycles=opts.cycles,
     )
-    table = drag.table * feather.drag_scale if drag.kind == KIND_TABLE else np.zeros((2, TABLE_POINTS))
+    if drag.kind == KIND_TABLE:
+        if drag.table is None:
+            raise ValueError(f"drag model {type(drag_model).__name__}: its kernel form is a table but has no table")
+        table = drag.table * feather.drag_scale
+    else:
+        table = np.zeros((2, TABLE_POINTS))
     return p, table
 
 
@@ -252,7 +258,7 @@ def run_kernel(feathers: Sequence[FeatherParams], strokes: Sequence[Stroke], opt
         state[:n] = shape.angles
         y0.append(state)
     params = np.ascontiguousarray(rows)
-    tables = np.ascontiguousarray(tables)
+    table_array = np.ascontiguousarray(tables)
     count = len(rows)
     total_samples = opts.cycles * opts.samples_per_cycle
     samples = np.zeros((count, total_samples, layout.N_OUT))
@@ -261,7 +267,7 @@ def run_kernel(feathers: Sequence[FeatherParams], strokes: Sequence[Stroke], opt
     shapes = np.zeros((count, opts.samples_per_cycle, n))
     status = np.zeros(count, dtype=np.int64)
     with announce_compile(kernel.integrate_batch, "the feather kernels"):
-        kernel.integrate_batch(params, tables, n, np.ascontiguousarray(y0), samples, cycle_thrust, cycle_power,
+        kernel.integrate_batch(params, table_array, n, np.ascontiguousarray(y0), samples, cycle_thrust, cycle_power,
                                shapes, status, np.asarray(methods, dtype=np.int64))
     return dict(params=params, dts=np.asarray(dts), samples=samples, cycle_thrust=cycle_thrust,
                 cycle_power=cycle_power, shapes=shapes, status=status, methods=np.asarray(methods))
@@ -304,7 +310,7 @@ def simulate(feathers: FeatherParams | Sequence[FeatherParams], strokes: Stroke 
     groups: dict[int, list[int]] = {}
     for i, f in enumerate(fl):
         groups.setdefault(f.elements, []).append(i)
-    raw = [None] * len(fl)
+    raw: dict[int, dict] = {}  # design index -> its raw arrays; the groups cover every index
     for n, idx in groups.items():
         res = run_kernel([fl[i] for i in idx], [sl[i] for i in idx], opts)
         bad = np.flatnonzero(res["status"])
@@ -316,7 +322,7 @@ def simulate(feathers: FeatherParams | Sequence[FeatherParams], strokes: Stroke 
             )
         for j, i in enumerate(idx):
             raw[i] = {key: val[j] for key, val in res.items()}
-    ds = _to_dataset(fl, sl, opts, raw)
+    ds = _to_dataset(fl, sl, opts, [raw[i] for i in range(len(fl))])
     # A 1-D index for selecting by time: one design's time itself; a batch's nominal cycle_phase
     # (each design has its own time axis). Indexes are not stored in netCDF (docs/feather.md).
     return ds.isel(design=0).set_xindex("time") if single else ds.set_xindex("cycle_phase")
@@ -362,20 +368,25 @@ def _to_dataset(fl: list[FeatherParams], sl: list[Stroke], opts: SimulationOptio
                         {"units": "rad", "long_name": "root angle of the feather"}),
             commanded_angle=(("design", "sample"), commanded,
                              {"units": "rad", "long_name": "root angle commanded by the stroke"}),
-            cycle_mean_thrust=(("design", "cycle"), cycle_thrust, {"units": "N", "long_name": "mean thrust of each cycle"}),
+            cycle_mean_thrust=(("design", "cycle"), cycle_thrust,
+                               {"units": "N", "long_name": "mean thrust of each cycle"}),
             cycle_mean_servo_power=(("design", "cycle"), cycle_power,
                                     {"units": "W", "long_name": "mean servo power of each cycle"}),
             mean_thrust=(("design",), mean_thrust, {"units": "N", "long_name": "mean thrust of the last cycle"}),
-            remaining_drift=(("design",), drift, {"units": "1", "long_name": "estimated remaining drift of the cycle-mean thrust "
-                                                   "(relative)"}),
+            remaining_drift=(("design",), drift,
+                             {"units": "1", "long_name": "estimated remaining drift of the cycle-mean thrust "
+                                                         "(relative)"}),
             periodic=(("design",), periodic, {"units": "1", "long_name": f"remaining drift <= {PERIODIC_TOLERANCE:g}"}),
             peak_force=(("design",), np.sqrt(dyn.max(axis=1)),
                         {"units": "N", "long_name": "largest dynamic root force, last cycle"}),
             peak_thrust=(("design",), samples[:, last, layout.OUT_THRUST].max(axis=1),
                          {"units": "N", "long_name": "largest thrust, last cycle"}),
-            mean_servo_power=(("design",), cycle_power[:, -1], {"units": "W", "long_name": "mean servo power, last cycle"}),
-            shape=(("design", "frame", "node", "axis"), shape, {"units": "m", "long_name": "node positions, last cycle"}),
-            time_step=(("design",), np.array([r["dts"] for r in raw]), {"units": "s", "long_name": "largest time step"}),
+            mean_servo_power=(("design",), cycle_power[:, -1],
+                              {"units": "W", "long_name": "mean servo power, last cycle"}),
+            shape=(("design", "frame", "node", "axis"), shape,
+                   {"units": "m", "long_name": "node positions, last cycle"}),
+            time_step=(("design",), np.array([r["dts"] for r in raw]),
+                       {"units": "s", "long_name": "largest time step"}),
             integrator=(("design",), np.array([_NAMES[int(r["methods"])] for r in raw]),
                         {"units": "1", "long_name": "time stepping: rk4 or rosw (ROS34PW2)"}),
         ),
@@ -397,7 +408,8 @@ def _to_dataset(fl: list[FeatherParams], sl: list[Stroke], opts: SimulationOptio
             thickness=(("design",), [f.thickness for f in fl], {"units": "m", "long_name": "sheet thickness"}),
             youngs_modulus=(("design",), [f.youngs_modulus for f in fl],
                             {"units": "Pa", "long_name": "Young's modulus of the sheet"}),
-            elements=(("design",), [f.elements for f in fl], {"units": "1", "long_name": "rigid elements of the chain"}),
+            elements=(("design",), [f.elements for f in fl],
+                      {"units": "1", "long_name": "rigid elements of the chain"}),
             rise=(("design",), [s.rise for s in sl], {"units": "s", "long_name": "stroke rise time"}),
             fall=(("design",), [s.fall for s in sl], {"units": "s", "long_name": "stroke fall time"}),
             hold=(("design",), [s.hold for s in sl], {"units": "s", "long_name": "stroke hold time"}),
