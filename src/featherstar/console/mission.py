@@ -243,7 +243,8 @@ def add_mission_flags(p) -> None:
                    help="stroke amplitude [deg] (default 40)")
     p.add_argument("--shape", choices=("cosine", "linear"), default="cosine")
     p.add_argument("--layers-on", default="1,2", help="layers flapping from t = 0 (default 1,2; '' for none)")
-    p.add_argument("--record", type=output_file(), metavar="FILE", help="session file (default mission-YYYYmmdd-HHMMSS.jsonl)")
+    p.add_argument("--record", type=output_file(), metavar="FILE",
+                   help="session file (default mission-YYYYmmdd-HHMMSS.jsonl)")
     p.add_argument("--timeout", type=quantity("reply_timeout_s"), default=1.0,
                    help="seconds to wait for each reply (default 1)")
 
