@@ -1,15 +1,22 @@
 """featherstar: simulate, design, control and drive a feather-star swimming robot.
 
-Sub-packages by physical concept:
+Sub-packages by physical concept (README "Layout" gives their floors):
 
 - ``featherstar.stroke``    the root-angle profile of a flapping stroke (and the servo model)
-- ``featherstar.feather``   one flexible feather in water: parameters, dynamics, thrust
 - ``featherstar.hydro``     drag-coefficient models and fluid media
-- ``featherstar.sweep``     design studies over feathers and strokes, resumable and distributed
-- ``featherstar.robot``     the robot body, configurations, wrench, controllability, detachment
+- ``featherstar.feather``   one flexible feather in water: parameters, dynamics, thrust
+- ``featherstar.design``    named designs (p*), the parameter table with units and ranges, design keys
+- ``featherstar.model``     model files: calibrated physical parameters with their provenance
+- ``featherstar.robot``     the robot body, configurations, wrench, rigid-body models
+- ``featherstar.controllability``, ``featherstar.detachment``  Gramians; which feathers to shed
 - ``featherstar.swim``      6-DOF swimming simulation with detachment events
-- ``featherstar.device``    serial protocol, host driver and device twin for the Arduino firmware
+- ``featherstar.sweep``, ``featherstar.optimize``  design studies, resumable and distributed
+- ``featherstar.device``    serial protocol, host driver, device twin and flashing for the firmware
 - ``featherstar.rig``       the thrust rig
+- ``featherstar.track``     measuring swims and feathers from video
+- ``featherstar.calibrate`` fitting the models to measurements; the source's findings
+- ``featherstar.console``   the operator's web console and missions
+- ``featherstar.report``    the reproduction report (``featherstar reproduce``)
 
 All quantities are SI (m, kg, s, N, rad) inside the library; units appear in names only at the
 edges (command line, files, wire protocol), e.g. ``width_mm``.
