@@ -125,6 +125,9 @@ def reproduce_section(out_dir: Path, quick: bool) -> Section:
     tol = RECOVERY_TOL["quick" if quick else "full"]
     ident["tolerance"] = tol
     ident["within_tolerance"] = all(abs(e) <= tol for e in ident["relative_error"].values())
+    # the truth inside each fitted value's 95 % interval (1.96 std of the Jacobian's covariance)
+    ident["truth_in_95_interval"] = {n: bool(abs(ident["fitted"][n] - TRUTH[n]) <= 1.96 * ident["std"][n])
+                                     if ident["fitted"][n] is not None else False for n in ident["relative_error"]}
     lines = [
         "The rig twin (`sim://?rig=1&model=FILE`) measured "
         f"{ident['designs']} designs ({len(plan['geometries'])} geometries x {len(plan['strokes'])} strokes, "
@@ -132,11 +135,11 @@ def reproduce_section(out_dir: Path, quick: bool) -> Section:
         + ", ".join(f"{k} = {v:g}" for k, v in TRUTH.items())
         + "; the fit saw only the files" + (f" (held known: {', '.join(ident['known'])})" if ident["known"] else "")
         + ".", "",
-        "| parameter | truth | fitted | std | error |", "|---|---|---|---|---|"]
+        "| parameter | truth | fitted | std | error | truth in 95 % interval |", "|---|---|---|---|---|---|"]
     for n, e in ident["relative_error"].items():
         v = ident["fitted"][n]
         lines.append(f"| {n} | {TRUTH[n]:g} | {'not identifiable' if v is None else f'{v:.4g}'} | "
-                     f"{ident['std'][n]:.2g} | {100 * e:+.2f} % |")
+                     f"{ident['std'][n]:.2g} | {100 * e:+.2f} % | {_yes(ident['truth_in_95_interval'][n])} |")
     lines += ["", f"Within {100 * tol:g} % of the truth: {_yes(ident['within_tolerance'])}; "
               f"{ident['simulations']} simulations; reduced chi-square {ident['reduced_chi_square']:.2f}. "
               f"Median simulated / twin thrust: {ident['ratio_median_defaults']:.3f} with the defaults, "
