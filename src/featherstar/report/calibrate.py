@@ -51,6 +51,8 @@ def _plan(quick: bool) -> dict[str, Any]:
 def measure_twin(folder: Path, truth_file: Path, geometries, strokes, seed: int = 0) -> list[Path]:
     """Rig-twin measurements (netCDF, as ``rig measure`` writes) of every geometry x stroke."""
     from featherstar.device import Device
+    from featherstar.feather import MODEL_VERSION
+    from featherstar.netcdf import write_netcdf
     from featherstar.rig import measure
 
     paths = []
@@ -60,7 +62,9 @@ def measure_twin(folder: Path, truth_file: Path, geometries, strokes, seed: int 
             for c, stroke in enumerate(strokes):
                 ds = measure(dev, stroke, cycles=2, repeats=3, tare_samples=64, geometry_mm=(w, l))
                 path = folder / f"twin_g{g + 1}_c{c + 1}.nc"
-                ds.to_netcdf(path, engine="h5netcdf")
+                firmware = ".".join(str(v) for v in dev.info.firmware) if dev.info is not None else None
+                write_netcdf(ds, path, history="featherstar reproduce (calibration section: rig twin)",
+                             model_version=MODEL_VERSION, firmware_version=firmware)
                 paths.append(path)
     return paths
 
