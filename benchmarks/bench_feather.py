@@ -27,6 +27,7 @@ from feather_numpy_baseline import solve_baseline  # noqa: E402
 
 from featherstar.feather import FeatherParams, simulate  # noqa: E402
 from featherstar.stroke import Stroke  # noqa: E402
+from timing import best_of
 
 
 def paper_grid():
@@ -36,15 +37,6 @@ def paper_grid():
             feathers.append(FeatherParams.from_mm(w, l))
             strokes.append(Stroke.from_deg(rise, fall, hold))
     return feathers, strokes
-
-
-def best_of(fn, repeats):
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        result = fn()
-        times.append(time.perf_counter() - t0)
-    return min(times), result
 
 
 def per_design(feather, stroke, cycles, integrator, repeats=5):

@@ -11,7 +11,6 @@ Python, and their ratio; plus the agreement of the two final positions.
 
 from __future__ import annotations
 
-import time
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -20,15 +19,7 @@ from featherstar.robot import Configuration, paper_robot
 from featherstar.swim import SwimOptions, swim
 from featherstar.swim import kernel, layout
 from featherstar.swim.simulate import STARTS, _setup, _tables
-
-
-def best_of(fn, repeats=3):
-    best = np.inf
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t0)
-    return best, out
+from timing import best_of
 
 
 def baseline(config, opts):

@@ -13,7 +13,6 @@ fps, blob >= 30 fps.
 from __future__ import annotations
 
 import tempfile
-import time
 from pathlib import Path
 
 import cv2
@@ -23,15 +22,7 @@ from featherstar.track import render
 from featherstar.track.scale import from_scale
 from featherstar.track.swim import SwimTrackOptions, track_swim
 from featherstar.track.video import frames
-
-
-def best_of(fn, repeats=2):
-    best = np.inf
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t0)
-    return best, out
+from timing import best_of
 
 
 def main() -> None:
@@ -41,12 +32,12 @@ def main() -> None:
         truth = render.render_swim(path, *render.arc_path(4.0, 60), fps=60, seed=1)
         n = len(truth.t)
         t_dec, _ = best_of(
-            lambda: sum(1 for _, _, f in frames(path) if cv2.cvtColor(f, cv2.COLOR_BGR2GRAY) is not None))
+            lambda: sum(1 for _, _, f in frames(path) if cv2.cvtColor(f, cv2.COLOR_BGR2GRAY) is not None), 2)
         print(f"1280 x 720 H.264, {n} frames at 60 fps, one core")
         print(f"  decode + grey (baseline): {n / t_dec:7.1f} fps")
         for det in ("aruco", "blob"):
             t, ds = best_of(
-                lambda det=det: track_swim(path, from_scale(truth.px_per_m), SwimTrackOptions(detector=det)))
+                lambda det=det: track_swim(path, from_scale(truth.px_per_m), SwimTrackOptions(detector=det)), 2)
             ok = ds["quality"].values == 0
             f = ds["frame"].values[ok]
             rms = np.sqrt(np.mean((ds["x"].values[ok] - truth.x[f]) ** 2 + (ds["y"].values[ok] - truth.y[f]) ** 2))
