@@ -5,6 +5,6 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 [ -x .venv/bin/python ] || python3 -m venv .venv
 .venv/bin/python -m pip install -q --upgrade pip
-.venv/bin/python -m pip install -q -e ".[plot]"
+.venv/bin/python -m pip install -q -e ".[plot,video]"   # figures; the tracking section renders and tracks a video
 .venv/bin/featherstar warmup   # compile the kernels once, with a message (about 30 s)
 exec .venv/bin/featherstar reproduce --out "${1:-report}"
