@@ -8,23 +8,14 @@ from typing import Sequence
 import numpy as np
 
 from featherstar.calibrate.data import Measurement
-from featherstar.io import atomic_path
-
-
-def _save(fig, path: Path) -> Path:
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format=path.suffix.lstrip("."), dpi=120)
-    return path
+from featherstar.figures import pyplot, save_figure
 
 
 def grouped_bars(measurements: Sequence[Measurement], simulated: Sequence[float] | np.ndarray, path: Path,
                  title: str = "measured vs simulated thrust") -> Path:
     """The source's Fig. 5 layout: geometries on the axis, one pair of bars (measured with its
     error bar of 2 standard errors, simulated hatched) per controller."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     geoms = list(dict.fromkeys(m.geometry for m in measurements))
     ctrls = list(dict.fromkeys(m.controller for m in measurements))
@@ -50,10 +41,7 @@ def grouped_bars(measurements: Sequence[Measurement], simulated: Sequence[float]
     ax.set_ylabel("mean thrust [mN]")
     ax.set_title(title)
     ax.legend(fontsize=7)
-    fig.tight_layout()
-    out = _save(fig, path)
-    plt.close(fig)
-    return out
+    return save_figure(fig, path, dpi=120)
 
 
 def profiles(measurements: Sequence[Measurement], model_profiles: Sequence[tuple[np.ndarray, np.ndarray] | None],
@@ -63,10 +51,7 @@ def profiles(measurements: Sequence[Measurement], model_profiles: Sequence[tuple
              if m.profile_N is not None and p is not None]
     if not pairs:
         return None
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     n = len(pairs)
     cols = min(5, n)
@@ -81,7 +66,4 @@ def profiles(measurements: Sequence[Measurement], model_profiles: Sequence[tuple
     for ax in axes.ravel()[n:]:
         ax.axis("off")
     axes[0, 0].legend(fontsize=7)
-    fig.tight_layout()
-    out = _save(fig, path)
-    plt.close(fig)
-    return out
+    return save_figure(fig, path, dpi=120)

@@ -10,31 +10,13 @@ from typing import Callable
 
 import numpy as np
 
+from featherstar.figures import pyplot, save_figure
 from featherstar.io import atomic_path
-
-
-def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def _save(plt, fig, path: str | Path) -> Path:
-    """Write ``fig`` atomically in the format of ``path``'s suffix and close it."""
-    fig.tight_layout()
-    path = Path(path)
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format=path.suffix.lstrip(".") or "png", dpi=120)
-    plt.close(fig)
-    return path
 
 
 def plot_thrust(ds, path: str | Path, title: str = "") -> Path:
     """Thrust and root angle over time with the cycle means; PNG (or any matplotlib format)."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
     t = ds.time.values
     ax1.plot(t, ds.thrust.values * 1e3, lw=1, label="thrust")
@@ -53,12 +35,12 @@ def plot_thrust(ds, path: str | Path, title: str = "") -> Path:
     ax2.grid(alpha=0.3)
     if title:
         ax1.set_title(title)
-    return _save(plt, fig, path)
+    return save_figure(fig, path, dpi=120)
 
 
 def plot_shape_strip(ds, path: str | Path, frames: int = 10) -> Path:
     """Side view of the bent feather at ``frames`` instants of the last cycle, overlaid and coloured."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6, 4))
     shape = ds.shape.values
     idx = np.linspace(0, shape.shape[0] - 1, frames).astype(int)
@@ -74,7 +56,7 @@ def plot_shape_strip(ds, path: str | Path, frames: int = 10) -> Path:
     ax.set_title("feather shape through the last stroke")
     ax.legend(fontsize=6, loc="lower left", ncol=2)
     ax.grid(alpha=0.3)
-    return _save(plt, fig, path)
+    return save_figure(fig, path, dpi=120)
 
 
 def check_animation_path(path: str | Path) -> str:
@@ -100,7 +82,7 @@ def animate_stroke(ds, path: str | Path, fps: int = 25,
     suffix = check_animation_path(path)
     if suffix == ".png":
         return plot_shape_strip(ds, path)
-    plt = _pyplot()
+    plt = pyplot()
     from matplotlib.animation import FFMpegWriter, FuncAnimation, PillowWriter
 
     shape = ds.shape.values

@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import os
-import sys
 import warnings
 from pathlib import Path
 
 import numpy as np
 import xarray as xr
 
-from featherstar.io import atomic_path
+from featherstar.figures import pyplot, save_figure
 from featherstar.stroke import Stroke, stroke_angle
 
 
@@ -18,11 +17,7 @@ def plot_measurement(ds: xr.Dataset, path: str | os.PathLike) -> Path:
     """Two panels: (a) mean thrust per cycle of every repeat with each repeat's mean and spread
     and the overall mean +- spread; (b) thrust over the stroke (mean over repeats, band = their
     range) with the commanded angle. Written atomically to ``path`` (PNG, PDF, ...)."""
-    import matplotlib
-
-    if "matplotlib.pyplot" not in sys.modules:  # headless default; never switch a session's backend
-        matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 4))
     mn = ds.cycle_thrust.values * 1e3
@@ -57,11 +52,7 @@ def plot_measurement(ds: xr.Dataset, path: str | os.PathLike) -> Path:
     twin.set_ylabel("commanded angle [deg]")
     ax2.legend(loc="upper right", fontsize=8)
     ax2.set_title("(b) thrust over one stroke", fontsize=10)
-    fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=120, format=Path(path).suffix.lstrip(".") or "png")
-    plt.close(fig)
-    return Path(path)
+    return save_figure(fig, path, dpi=120)
 
 
 def plot_comparison(measurements: list[xr.Dataset], path: str | os.PathLike,
@@ -69,11 +60,7 @@ def plot_comparison(measurements: list[xr.Dataset], path: str | os.PathLike,
     """Several measurements side by side, as the source's Figure 5 compares controllers: a bar
     per measurement (mean thrust) with its spread (s.d. of the repeat means) and the repeat
     means as dots. Labels default to "rise/fall/hold" in seconds."""
-    import matplotlib
-
-    if "matplotlib.pyplot" not in sys.modules:  # headless default; never switch a session's backend
-        matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     if not measurements:
         raise ValueError("plot_comparison needs at least one measurement")
@@ -97,8 +84,4 @@ def plot_comparison(measurements: list[xr.Dataset], path: str | os.PathLike,
         ax.set_xlabel("stroke rise/fall/hold [s]")
     ax.set_ylabel("mean thrust [mN]")
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=120, format=Path(path).suffix.lstrip(".") or "png")
-    plt.close(fig)
-    return Path(path)
+    return save_figure(fig, path, dpi=120)

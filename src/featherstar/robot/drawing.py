@@ -3,12 +3,11 @@
 from __future__ import annotations
 
 import math
-import sys
 from pathlib import Path
 
 import numpy as np
 
-from featherstar.io import atomic_path
+from featherstar.figures import pyplot, save_figure
 from featherstar.robot.configuration import Configuration
 from featherstar.robot.wrench import wrench
 
@@ -31,11 +30,7 @@ def draw_top_view(config: Configuration, ax=None, title: str | None = None, show
     layer, layer j's labels a little further out. The legend has one entry per layer (colour,
     marker, radius) and one for "detached / empty", whatever the configuration.
     """
-    import matplotlib
-
-    if "matplotlib.pyplot" not in sys.modules:  # headless default; never switch a session's backend
-        matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
     from matplotlib.lines import Line2D
 
     if ax is None:
@@ -87,28 +82,16 @@ def draw_top_view(config: Configuration, ax=None, title: str | None = None, show
 
 def save_top_view(config: Configuration, path: str | Path, title: str | None = None) -> Path:
     """Write the top view of ``config`` as a PNG at ``path`` (atomically)."""
-    import matplotlib
-
-    if "matplotlib.pyplot" not in sys.modules:  # headless default; never switch a session's backend
-        matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     fig, ax = plt.subplots(figsize=(4.2, 4.2))
     draw_top_view(config, ax, title)
-    fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=120)
-    plt.close(fig)
-    return Path(path)
+    return save_figure(fig, path, dpi=120, format="png")
 
 
 def save_grid(configs: list[Configuration], titles: list[str], path: str | Path, cols: int = 4) -> Path:
     """Several top views in one PNG (the report's Figure 9 / 10 panels)."""
-    import matplotlib
-
-    if "matplotlib.pyplot" not in sys.modules:  # headless default; never switch a session's backend
-        matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     rows = max(1, math.ceil(len(configs) / cols))
     fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols, 3.3 * rows), squeeze=False)
@@ -116,11 +99,7 @@ def save_grid(configs: list[Configuration], titles: list[str], path: str | Path,
         ax.axis("off")
     for ax, c, t in zip(axes.ravel(), configs, titles):
         draw_top_view(c, ax, t)
-    fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=110)
-    plt.close(fig)
-    return Path(path)
+    return save_figure(fig, path, dpi=110, format="png")
 
 
 def terminal_view(config: Configuration, size: int = 9) -> str:

@@ -9,14 +9,14 @@
 from __future__ import annotations
 
 import logging
-import sys
 from pathlib import Path
 
 import numpy as np
 import xarray as xr
 
 from featherstar.design.parameters import PARAMETERS
-from featherstar.io import atomic_path
+from featherstar.figures import pyplot
+from featherstar.figures import save_figure as save_one
 from featherstar.sweep.analysis import controller_stats
 
 log = logging.getLogger(__name__)
@@ -25,26 +25,10 @@ FORMATS = ("png", "svg")
 MN = 1e3  # N -> mN for labels
 
 
-def _pyplot():
-    import matplotlib
-
-    if "matplotlib.pyplot" not in sys.modules:  # headless default; never switch a session's backend
-        matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
 def save_figure(fig, stem: Path) -> list[Path]:
     """Save ``fig`` as ``stem.png`` and ``stem.svg`` atomically; close it; return the paths."""
-    paths = []
-    for fmt in FORMATS:
-        path = stem.with_suffix(f".{fmt}")
-        with atomic_path(path) as tmp:
-            fig.savefig(tmp, format=fmt, dpi=150, bbox_inches="tight")
-        paths.append(path)
-    _pyplot().close(fig)
-    return paths
+    return [save_one(fig, stem.with_suffix(f".{fmt}"), dpi=150, tight=False, bbox_inches="tight", format=fmt)
+            for fmt in FORMATS]
 
 
 def heatmap(ds: xr.Dataset, stem: Path) -> list[Path]:
@@ -52,7 +36,7 @@ def heatmap(ds: xr.Dataset, stem: Path) -> list[Path]:
     if "width_mm" not in ds.mean_thrust.dims or "length_mm" not in ds.mean_thrust.dims:
         log.info("heat map skipped: the grid does not sweep both width_mm and length_mm")
         return []
-    plt = _pyplot()
+    plt = pyplot()
     others = [d for d in ds.mean_thrust.dims if d not in ("width_mm", "length_mm")]
     best = (ds.mean_thrust.max(others) if others else ds.mean_thrust).transpose("length_mm", "width_mm") * MN
     vals = best.values
@@ -79,7 +63,7 @@ def heatmap(ds: xr.Dataset, stem: Path) -> list[Path]:
 def controllers(ds: xr.Dataset, stem: Path) -> list[Path]:
     """Mean (bar), std (error bar, clipped to the min-max range) and min-max (line) of thrust per
     controller, best first."""
-    plt = _pyplot()
+    plt = pyplot()
     stats = controller_stats(ds)
     n = len(stats)
     fig, ax = plt.subplots(figsize=(max(4.0, 0.6 * n + 2), 4))
@@ -108,7 +92,7 @@ def controllers(ds: xr.Dataset, stem: Path) -> list[Path]:
 
 def parameters(ds: xr.Dataset, stem: Path) -> list[Path]:
     """Thrust against each swept parameter: best and mean over the other dims, min-max band."""
-    plt = _pyplot()
+    plt = pyplot()
     dims = [d for d in ds.mean_thrust.dims]
     fig, axes = plt.subplots(1, len(dims), figsize=(3.0 * len(dims), 3.0), squeeze=False, sharey=True)
     for ax, dim in zip(axes[0], dims):

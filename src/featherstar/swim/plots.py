@@ -2,23 +2,13 @@
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import numpy as np
 import xarray as xr
 
+from featherstar.figures import pyplot, save_figure
 from featherstar.io import atomic_path
-
-
-def _plt():
-    import matplotlib
-
-    if "matplotlib.pyplot" not in sys.modules:  # headless default; never switch a session's backend
-        matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
 
 
 def _events(ax, ds: xr.Dataset, i: int, j: int) -> None:
@@ -55,7 +45,7 @@ def _events(ax, ds: xr.Dataset, i: int, j: int) -> None:
 def plot_paths(runs: dict[str, xr.Dataset], path: str | Path, title: str = "", goal=None) -> Path:
     """Top (x-y) and side (x-z) views of several runs in one PNG, events marked with x; ``goal``
     (3,) [m], if given, drawn as a star in both views."""
-    plt = _plt()
+    plt = pyplot()
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 4.4))
     for name, ds in runs.items():
         p = ds["position"].values
@@ -76,16 +66,12 @@ def plot_paths(runs: dict[str, xr.Dataset], path: str | Path, title: str = "", g
     a2.set_title("side view")
     a1.legend(fontsize=6, loc="best")
     fig.suptitle(title, fontsize=9)
-    fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=110)
-    plt.close(fig)
-    return Path(path)
+    return save_figure(fig, path, dpi=110, format="png")
 
 
 def plot_speed(runs: dict[str, xr.Dataset], path: str | Path, title: str = "") -> Path:
     """Speed [mm/s] over time of several runs, events as vertical lines."""
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6, 3.4))
     for name, ds in runs.items():
         line, = ax.plot(ds["time"].values, 1e3 * ds["speed"].values, lw=1.0, label=name)
@@ -96,18 +82,14 @@ def plot_speed(runs: dict[str, xr.Dataset], path: str | Path, title: str = "") -
     ax.grid(alpha=0.3)
     ax.legend(fontsize=6)
     ax.set_title(title, fontsize=9)
-    fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=110)
-    plt.close(fig)
-    return Path(path)
+    return save_figure(fig, path, dpi=110, format="png")
 
 
 def plot_bars(labels: list[str], values_mm_s: dict[str, list[float]], path: str | Path, title: str = "",
               errors_mm_s: dict[str, list[float]] | None = None) -> Path:
     """Grouped bar chart: one group per label, one bar per series (e.g. servo off / on); a series
     in ``errors_mm_s`` gets error bars (e.g. one standard deviation over seeded runs)."""
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(7, 3.6))
     n = len(values_mm_s)
     x = np.arange(len(labels))
@@ -120,11 +102,7 @@ def plot_bars(labels: list[str], values_mm_s: dict[str, list[float]], path: str 
     ax.legend(fontsize=7)
     ax.set_title(title, fontsize=9)
     ax.grid(alpha=0.3, axis="y")
-    fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=110)
-    plt.close(fig)
-    return Path(path)
+    return save_figure(fig, path, dpi=110, format="png")
 
 
 def _body_frames(ds: xr.Dataset) -> np.ndarray:
@@ -140,7 +118,7 @@ def plot_3d(runs: dict[str, xr.Dataset], path: str | Path, title: str = "", ever
             arrow_m: float | None = None) -> Path:
     """3-D paths of several runs with the thrust axis drawn every ``every_s`` seconds (arrows of
     ``arrow_m`` m, default a tenth of the largest extent), events marked with x."""
-    plt = _plt()
+    plt = pyplot()
     fig = plt.figure(figsize=(6.4, 5.4))
     ax = fig.add_subplot(projection="3d")
     allp = np.vstack([ds["position"].values for ds in runs.values()])
@@ -164,11 +142,7 @@ def plot_3d(runs: dict[str, xr.Dataset], path: str | Path, title: str = "", ever
     ax.set_zlabel("z [m] (up)")
     ax.legend(fontsize=6, loc="upper left")
     ax.set_title(title + f"\narrows: thrust axis every {every_s:g} s", fontsize=8)
-    fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=110)
-    plt.close(fig)
-    return Path(path)
+    return save_figure(fig, path, dpi=110, format="png")
 
 
 def animate(ds: xr.Dataset, path: str | Path, frames: int = 60, fps: int = 15, robot=None) -> Path:
@@ -176,7 +150,7 @@ def animate(ds: xr.Dataset, path: str | Path, frames: int = 60, fps: int = 15, r
     (the body disc and every attached feather, projected on the x-y plane; ``robot`` is the run's
     ``featherstar.robot.layout.Robot``, default the preset named in the run's attrs), or only the
     body axis when the robot cannot be found."""
-    plt = _plt()
+    plt = pyplot()
     from matplotlib.animation import FuncAnimation, PillowWriter
 
     p = ds["position"].values

@@ -15,7 +15,7 @@ import numpy as np
 import xarray as xr
 
 from featherstar.errors import require_choice
-from featherstar.io import atomic_path
+from featherstar.figures import pyplot, save_figure
 from featherstar.track.link import OK
 
 PLANES = {"xy": (0, 1), "xz": (0, 2)}
@@ -87,10 +87,7 @@ def compare_swim(track: xr.Dataset, sim: xr.Dataset, plane: str = "xy") -> dict:
 
 def plot_compare(result: dict, path: Path) -> Path:
     """Both start-aligned paths on one view and both speeds over time, in one figure."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     p = result["paths"]
     names = {"xy": ("x", "y"), "xz": ("x", "z")}[result["plane"]]
@@ -110,11 +107,7 @@ def plot_compare(result: dict, path: Path) -> Path:
     b.legend(fontsize=8)
     for ax in (a, b):
         ax.grid(alpha=0.3)
-    fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=100, format="png")
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=100, format="png")
 
 
 def _arc_resample(shape: np.ndarray, fractions: np.ndarray) -> np.ndarray:
@@ -212,10 +205,7 @@ def compare_feather(track: xr.Dataset, sim: xr.Dataset, offset_s: float | None =
 
 def plot_compare_feather(result: dict, path: Path, shapes: int = 6) -> Path:
     """Tracked (dots) over simulated (lines) centrelines at a few frames, and both tip deflections."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     s = result["series"]
     fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4.5))
@@ -240,8 +230,4 @@ def plot_compare_feather(result: dict, path: Path, shapes: int = 6) -> Path:
     b.legend(fontsize=8)
     for ax in (a, b):
         ax.grid(alpha=0.3)
-    fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=100, format="png")
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=100, format="png")

@@ -217,12 +217,9 @@ def summary(ds: xr.Dataset) -> dict:
 
 def plot_feather(ds: xr.Dataset, path: Path) -> Path:
     """Tip deflection [mm] over time, and every tenth centreline in the root frame."""
-    import matplotlib
+    from featherstar.figures import pyplot, save_figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from featherstar.io import atomic_path
+    plt = pyplot()
 
     fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4))
     a.plot(ds["frame_time"].values, 1e3 * ds["tip_deflection"].values)
@@ -236,8 +233,4 @@ def plot_feather(ds: xr.Dataset, path: Path) -> Path:
     b.set_ylabel("z [mm]")
     b.set_aspect("equal", adjustable="datalim")
     b.grid(alpha=0.3)
-    fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=100, format="png")
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=100, format="png")

@@ -7,17 +7,14 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
+from featherstar.figures import pyplot, save_figure
 from featherstar.io import atomic_path
 from featherstar.track import require
 from featherstar.track.link import OK
 
 
 def _figure(**kw):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     return plt, plt.subplots(**kw)
 
 
@@ -32,10 +29,7 @@ def plot_path_on_frame(ds: xr.Dataset, first_frame: np.ndarray, path: Path) -> P
     ax.set_title(f"{ds.attrs['detector']} track, {ds.attrs['frames_lost']} of {ds.sizes['time']} frames lost")
     ax.set_axis_off()
     ax.legend(loc="upper right", fontsize=8)
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=100, bbox_inches="tight", format="png")
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=100, tight=False, bbox_inches="tight", format="png")
 
 
 def plot_speed(ds: xr.Dataset, path: Path) -> Path:
@@ -51,10 +45,7 @@ def plot_speed(ds: xr.Dataset, path: Path) -> Path:
     ax.set_ylabel("speed [mm/s]")
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=100, bbox_inches="tight", format="png")
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=100, tight=False, bbox_inches="tight", format="png")
 
 
 def annotate(video: str | Path, ds: xr.Dataset, path: Path) -> Path:
