@@ -8,7 +8,9 @@ from pathlib import Path
 
 import pytest
 
-sys.path.insert(0, str(Path(__file__).parent))  # for console_helpers
+sys.path.insert(0, str(Path(__file__).parent))  # for console_helpers (which adds tests/device)
+import console_helpers  # noqa: E402,F401
+from device_boards import ROBOT_ELF, SimavrBoard, build_all  # noqa: E402
 
 import featherstar.device  # noqa: F401  (registers sim://)
 from featherstar.console.recorder import Recorder
@@ -52,3 +54,12 @@ def make_session(tmp_path):
     yield make
     for s in made:
         s.close()
+
+
+@pytest.fixture
+def simavr_board(tmp_path):
+    """The robot firmware in simavr (real time), its pin log in tmp_path/pins.txt."""
+    build_all()
+    b = SimavrBoard(ROBOT_ELF, tmp_path / "pins.txt")
+    yield b
+    b.close()

@@ -4,33 +4,21 @@ commanded time, the page leaving lets the watchdog send the servos to neutral.""
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
 import pytest
-from console_helpers import feed, wait_for
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "device"))  # the device tests' boards
-from device_boards import F_CPU, ROBOT_ELF, SimavrBoard, TwinBoard, build_all
+from console_helpers import PULSE_TOL_US, SOLENOID_2_4, feed, wait_for
+from device_boards import F_CPU, TwinBoard
 
 from featherstar.console.recorder import Recorder
 from featherstar.console.session import ConsoleSession
 from featherstar.device.config import SafetyConfig
 
-#: Layer 2 slot 4 is solenoid (2 - 1) * 6 + (4 - 1) = 9: pin PC0 (docs/hardware.md).
-SOLENOID_2_4 = "C0"
-#: Detach pulses come 2.5-3 us long in simavr (the Timer2 interrupt's entry), up to 30 us behind a
-#: servo edge's busy-wait (docs/hardware.md): the tolerance.
-PULSE_TOL_US = 30
-
 
 @pytest.fixture(params=[pytest.param("simavr", marks=pytest.mark.hil), "twin"])
 def board(request, tmp_path):
     if request.param == "simavr":
-        build_all()
-        b = SimavrBoard(ROBOT_ELF, tmp_path / "pins.txt")
-    else:
-        b = TwinBoard(tmp_path / "pins.txt")
+        yield request.getfixturevalue("simavr_board")
+        return
+    b = TwinBoard(tmp_path / "pins.txt")
     yield b
     b.close()
 

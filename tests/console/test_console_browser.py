@@ -9,7 +9,7 @@ from __future__ import annotations
 import os
 
 import pytest
-from console_helpers import wait_for
+from console_helpers import PULSE_TOL_US, SOLENOID_2_4, us, wait_for
 
 from featherstar.console import server as srv
 
@@ -36,11 +36,23 @@ def browser(tmp_path):
             ctx.close()
 
 
+def _serve(session):
+    return srv.Server(srv.create_app(session), "127.0.0.1", 0).start()
+
+
 @pytest.fixture
 def console(make_session):
     s = make_session()  # board watchdog 300 ms
-    server = srv.Server(srv.create_app(s), "127.0.0.1", 0).start()
+    server = _serve(s)
     yield s, f"http://127.0.0.1:{server.port}/"
+    server.stop()
+
+
+@pytest.fixture
+def simavr_console(make_session, simavr_board):
+    s = make_session(simavr_board.url)  # board watchdog 300 ms
+    server = _serve(s)
+    yield s, f"http://127.0.0.1:{server.port}/", simavr_board
     server.stop()
 
 
@@ -112,6 +124,58 @@ def test_second_page_is_read_only_and_closing_the_tab_lets_the_watchdog_stop(bro
     playwright_sync.expect(b.locator("#link-watchdog")).to_contain_text("TRIPPED")
     b.click("#take-control")
     b.wait_for_selector("#role:has-text('you control the robot')")
+
+
+@pytest.mark.hil
+def test_the_browser_at_the_pins_of_the_firmware_in_simavr(browser, simavr_console):
+    """The page against the firmware in simavr, checked in simavr's pin log: the stroke moves the
+    servo pulses, FIRE 2:4 pulses that solenoid for the commanded 150 ms, the emergency stop and,
+    after the tab closes, the watchdog send the servos to neutral."""
+    s, url, board = simavr_console
+    page = browser.new_page()
+    page.goto(url)
+    page.wait_for_selector("#role:has-text('you control the robot')")
+    page.click("#layer1-set")  # preset 1 (controller 1)
+    playwright_sync.expect(_message(page)).to_contain_text("set stroke of layer 1: OK")
+    before = len(board.log().pulses("B1"))
+    page.click("#layer1-start")
+    playwright_sync.expect(page.locator("#layer1-running")).to_have_text("running")
+    page.wait_for_timeout(800)  # more than one stroke cycle (0.6 s)
+    widths = [us(w) for _, w in board.log().pulses("B1")[before:]]
+    print(f"servo 1 pulses while the stroke runs: {min(widths):.0f}..{max(widths):.0f} us")
+    assert max(widths) > 1800 and min(widths) <= 1500, (min(widths), max(widths))
+    # ARM -> FIRE 2:4 with 150 ms through the confirmation: the solenoid's pin, the page
+    page.click("#slot-2-4")
+    page.click("#arm")
+    playwright_sync.expect(page.locator("#slot-2-4")).to_have_attribute("data-state", "armed")
+    page.fill("#pulse-ms", "150")
+    page.click("#fire")
+    playwright_sync.expect(page.locator("#confirm-text")).to_contain_text("layer 2 slot 4")
+    page.click("#confirm-fire")
+    playwright_sync.expect(page.locator("#slot-2-4")).to_have_attribute("data-state", "detached")
+    playwright_sync.expect(_message(page)).to_contain_text("FIRE 2:4: OK")
+    wait_for(lambda: len(board.log().pulses(SOLENOID_2_4)) == 1, timeout=2.0)
+    pulse_us = us(board.log().pulses(SOLENOID_2_4)[0][1])
+    print(f"solenoid 2:4 pulse: {pulse_us:.1f} us (commanded 150 ms)")
+    assert abs(pulse_us - 150_000) < PULSE_TOL_US
+    # emergency stop: the servos go to neutral
+    page.click("#estop")
+    playwright_sync.expect(page.locator("#estop-banner")).to_be_visible()
+    playwright_sync.expect(page.locator("#layer1-running")).to_have_text("stopped")
+    wait_for(lambda: all(abs(us(w) - 1500) < 1 for _, w in board.log().pulses("B1")[-3:]), timeout=1.0)
+    page.click("#clear-estop")
+    playwright_sync.expect(page.locator("#estop-banner")).to_be_hidden()
+    page.click("#layer1-start")
+    playwright_sync.expect(page.locator("#layer1-running")).to_have_text("running")
+    page.wait_for_timeout(600)
+    assert any(abs(us(w) - 1500) > 100 for _, w in board.log().pulses("B1")[-10:])  # flapping again
+    # close the tab: the host goes quiet, the board's watchdog stops the servos
+    page.close()
+    took = wait_for(lambda: not s.status.running, timeout=3.0)
+    print(f"watchdog stopped the stroke {took * 1000:.0f} ms after the tab closed")
+    assert took < 1.0, took
+    wait_for(lambda: all(abs(us(w) - 1500) < 1 for _, w in board.log().pulses("B1")[-3:]), timeout=1.0)
+    assert s.status.watchdog_tripped
 
 
 MISSION_TOML = """

@@ -3,12 +3,15 @@ replays into the same event list, bad files refused before anything is sent, the
 
 from __future__ import annotations
 
+import itertools
 import json
 import re
 import subprocess
 import sys
 
 import pytest
+from console_helpers import SOLENOID_1_3, SOLENOID_2_4, us
+from device_boards import CHAR_CYCLES
 
 from featherstar.console import commands as C
 from featherstar.console.mission import (
@@ -17,6 +20,7 @@ from featherstar.console.mission import (
     load_mission,
     run_mission,
 )
+from featherstar.device import protocol as P
 from featherstar.stroke import Stroke
 
 #: One servo frame [s]: the board applies a command at its next frame.
@@ -63,6 +67,72 @@ def test_mission_runs_events_at_their_times_and_replays_from_the_record(make_ses
     assert s.watchdog_events == 0
     s.close()
     assert events_from_record(tmp_path / "session-0.jsonl") == res["events"]
+
+
+#: On simavr: layer_off mid-stroke (the servo away from neutral), so its effect shows at the pins.
+SIMAVR_EVENTS = EVENTS.replace("time_s = 0.6", "time_s = 0.75").replace("time_s = 0.9", "time_s = 1.15")
+
+
+def _received(log, cmd) -> list[int]:
+    """Board cycles at which each frame with command ``cmd`` was wholly received (the pin log
+    stamps a frame's bytes when they enter the UART; one character time each)."""
+    out = []
+    for cycle, group in itertools.groupby(log.uart_rx, key=lambda t: t[0]):
+        data = bytes(b for _, b in group)
+        end = 0
+        for part in data.split(b"\x7f"):
+            end += len(part) + 1
+            if len(part) > 3 and part[0] == 0x7E and part[3] == cmd:  # 7e LEN SEQ CMD ...
+                out.append(cycle + end * CHAR_CYCLES)
+    return out
+
+
+@pytest.mark.hil
+def test_mission_cli_on_the_firmware_in_simavr_at_the_pins(simavr_board, tmp_path):
+    """``featherstar device mission`` against the firmware in simavr: each event sent on time by
+    the host and acted on by the board (the solenoid's pin, layer 1's servo pin) within one servo
+    frame of its planned time, counting both; the session file replays into the same list."""
+    f = tmp_path / "m.toml"
+    f.write_text(SIMAVR_EVENTS)
+    rec = tmp_path / "rec.jsonl"
+    r = subprocess.run([sys.executable, "-m", "featherstar", "device", "mission", "--events", str(f), "--port",
+                        simavr_board.url, "--duration", "2.2", "--record", str(rec), "--json"],
+                       capture_output=True, text=True, check=False, timeout=120)
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    assert out["stopped"] == "end" and set(out["detached"]) == {"2:4", "1:3"}
+    ev = out["events"]
+    assert [(e["kind"], e["layer"], e["slot"], e["reply"]) for e in ev] == [
+        ("detach", 2, 4, "OK"), ("layer_off", 1, 0, "OK"), ("layer_on", 1, 0, "OK"), ("detach", 1, 3, "OK")]
+    assert events_from_record(rec) == ev
+    late = [e["executed_s"] - e["time_s"] for e in ev]
+    assert all(0 <= x < FRAME_S for x in late), late  # the host sends each on time
+    # the board acts on the event's last command at once (FIRE) or at its next servo frame (START,
+    # STOP): in board cycles, from that command wholly received to the pin
+    log = simavr_board.log()
+    arm, fire, stop, start = (_received(log, c) for c in (P.Cmd.ARM, P.Cmd.FIRE, P.Cmd.STOP, P.Cmd.START))
+    servo = log.pulses("B1")
+    (rise_24, w_24), = log.pulses(SOLENOID_2_4)
+    (rise_13, w_13), = log.pulses(SOLENOID_1_3)
+    assert abs(us(w_24) - 200_000) < 30 and abs(us(w_13) - 200_000) < 30  # the board's default pulse
+    t_off = stop[0]  # the first STOP is layer_off's (the mission stops everything only at its end)
+    t_on = min(c for c in start if c > stop[1])  # layer_on: STOP, then START of both layers
+    after_off = [(c, us(w)) for c, w in servo if t_off < c < stop[1]]
+    assert after_off and all(abs(w - 1500) < 1 for _, w in after_off)  # neutral from the next frame on
+    after_on = [(c, us(w)) for c, w in servo if c > t_on]
+    assert any(abs(w - 1500) > 50 for _, w in after_on[:6])  # flapping again
+    board = [us(c) / 1e6 for c in (rise_24 - fire[0], after_off[0][0] - t_off, after_on[0][0] - t_on,
+                                   rise_13 - fire[1])]
+    arm_to_pin = [us(c) / 1e6 for c in (rise_24 - arm[0], rise_13 - arm[1])]
+    print("simavr mission, host lateness [ms]:", [round(x * 1000, 1) for x in late],
+          "board, last command to pin [ms]:", [round(x * 1000, 1) for x in board],
+          "detach ARM received to pin [ms]:", [round(x * 1000, 1) for x in arm_to_pin])
+    assert board[0] < 0.002 and board[3] < 0.002, board  # FIRE: the solenoid at once
+    assert all(0 < x < FRAME_S for x in board[1:3]), board  # STOP / START: the next servo frame
+    # for the record: simavr's clock against the host's, START to the second detach's ARM
+    first_start = min(start)
+    print(f"simavr clock over the mission: {us(arm[1] - first_start) / 1e6:.3f} s board for "
+          f"{ev[3]['executed_s']:.3f} s host")
 
 
 @pytest.mark.parametrize("text, reason", [
