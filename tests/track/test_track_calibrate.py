@@ -15,6 +15,8 @@ import numpy as np
 import pytest
 import xarray as xr
 
+from track_helpers import refused
+
 from featherstar.cli import main
 from featherstar.track import render
 from featherstar.track.calibrate import (
@@ -100,14 +102,6 @@ def test_cli_calibration(lens_case, tmp_path, capsys):
         assert str(board) in ds.attrs["calibration_source"]
 
 
-def _refused(tmp_path, capsys, args, match):
-    out = tmp_path / "never"
-    code = main(["track", "swim", *args, "--out", str(out)])
-    err = capsys.readouterr().err
-    assert code == 2, err
-    assert match in err, err
-    assert not out.exists()
-
 
 def test_no_board_found_is_refused(lens_case, tmp_path, capsys):
     _, video, _ = lens_case
@@ -118,28 +112,28 @@ def test_no_board_found_is_refused(lens_case, tmp_path, capsys):
     cv2.imwrite(str(plain), frame)             # the swim's first frame: a robot, no board
     with pytest.raises(ValueError, match=r"no 11x6 checkerboard found in calibration '.*no_board.png'"):
         from_calibration(plain, BOARD)
-    _refused(tmp_path, capsys, [str(video), "--calibration", str(plain), "--board", BOARD],
+    refused(tmp_path, capsys, [str(video), "--calibration", str(plain), "--board", BOARD],
              "no 11x6 checkerboard found in calibration")
 
 
 def test_calibration_bad_input(lens_case, tmp_path, capsys):
     board, video, _ = lens_case
-    _refused(tmp_path, capsys, [str(video), "--calibration", str(board)], "needs --board")
-    _refused(tmp_path, capsys, [str(video), "--calibration", str(board), "--board", "11,6"], "COLSxROWS,SQUARE_M")
-    _refused(tmp_path, capsys, [str(video), "--calibration", str(board), "--board", "11x6,0"], "square size")
-    _refused(tmp_path, capsys, [str(video), "--board", BOARD, "--scale", "1000"], "--calibration, which is not given")
-    _refused(tmp_path, capsys, [str(video), "--calibration", str(tmp_path / "none.png"), "--board", BOARD],
+    refused(tmp_path, capsys, [str(video), "--calibration", str(board)], "needs --board")
+    refused(tmp_path, capsys, [str(video), "--calibration", str(board), "--board", "11,6"], "COLSxROWS,SQUARE_M")
+    refused(tmp_path, capsys, [str(video), "--calibration", str(board), "--board", "11x6,0"], "square size")
+    refused(tmp_path, capsys, [str(video), "--board", BOARD, "--scale", "1000"], "--calibration, which is not given")
+    refused(tmp_path, capsys, [str(video), "--calibration", str(tmp_path / "none.png"), "--board", BOARD],
              "does not exist")
     text = tmp_path / "notes.txt"
     text.write_text("not an image")
-    _refused(tmp_path, capsys, [str(video), "--calibration", str(text), "--board", BOARD],
+    refused(tmp_path, capsys, [str(video), "--calibration", str(text), "--board", BOARD],
              "neither an image nor a video")
-    _refused(tmp_path, capsys, [str(video), "--calibration", str(board), "--board", BOARD, "--scale", "1"],
+    refused(tmp_path, capsys, [str(video), "--calibration", str(board), "--board", BOARD, "--scale", "1"],
              "exactly one of")
     small = tmp_path / "small.mp4"
     t, x, y, h, s = render.arc_path(0.3, 30, start=(0.3, 0.25))
     render.render_swim(small, t, x, y, h, s, fps=30, width=640, height=360, px_per_m=640.0)
-    _refused(tmp_path, capsys, [str(small), "--calibration", str(board), "--board", BOARD],
+    refused(tmp_path, capsys, [str(small), "--calibration", str(board), "--board", BOARD],
              "is for 1280 x 720 px frames")
 
 

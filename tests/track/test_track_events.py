@@ -11,7 +11,7 @@ import json
 import numpy as np
 import pytest
 import xarray as xr
-from track_helpers import SMALL
+from track_helpers import SMALL, refused
 
 from featherstar.cli import main
 from featherstar.track import render
@@ -85,31 +85,23 @@ def test_console_session_file_and_video_start_record(step_video, tmp_path, capsy
         assert list(ds["event_kind"].values) == ["command", "event"]
 
 
-def _refused(tmp_path, capsys, args, match):
-    out = tmp_path / "never"
-    code = main(["track", "swim", *args, "--out", str(out)])
-    err = capsys.readouterr().err
-    assert code == 2, err
-    assert match in err, err
-    assert not out.exists()
-
 
 def test_bad_logs_refused(step_video, tmp_path, capsys):
     v = [str(step_video), "--scale", "640"]
     log = _minimal(tmp_path)
-    _refused(tmp_path, capsys, [*v, "--events-log", str(log)], "needs --video-start-host-time")
-    _refused(tmp_path, capsys, [*v, "--video-start-host-time", "5"], "which is not given")
-    _refused(tmp_path, capsys, [*v, "--events-log", str(tmp_path / "none.jsonl"), "--video-start-host-time", "0"],
+    refused(tmp_path, capsys, [*v, "--events-log", str(log)], "needs --video-start-host-time")
+    refused(tmp_path, capsys, [*v, "--video-start-host-time", "5"], "which is not given")
+    refused(tmp_path, capsys, [*v, "--events-log", str(tmp_path / "none.jsonl"), "--video-start-host-time", "0"],
              "does not exist")
     bad = tmp_path / "bad.jsonl"
     bad.write_text('{"t_host": 1, "kind": "event"}\nnot json\n')
-    _refused(tmp_path, capsys, [*v, "--events-log", str(bad), "--video-start-host-time", "0"], "line 2 is not JSON")
+    refused(tmp_path, capsys, [*v, "--events-log", str(bad), "--video-start-host-time", "0"], "line 2 is not JSON")
     bad.write_text('{"kind": "event"}\n')
-    _refused(tmp_path, capsys, [*v, "--events-log", str(bad), "--video-start-host-time", "0"], "no host time")
+    refused(tmp_path, capsys, [*v, "--events-log", str(bad), "--video-start-host-time", "0"], "no host time")
     bad.write_text('{"t_host": "soon", "kind": "event"}\n')
-    _refused(tmp_path, capsys, [*v, "--events-log", str(bad), "--video-start-host-time", "0"], "finite number")
+    refused(tmp_path, capsys, [*v, "--events-log", str(bad), "--video-start-host-time", "0"], "finite number")
     bad.write_text('{"t_host": 3, "kind": "video_start"}\n')
-    _refused(tmp_path, capsys, [*v, "--events-log", str(bad), "--video-start-host-time", "0"], "disagrees")
+    refused(tmp_path, capsys, [*v, "--events-log", str(bad), "--video-start-host-time", "0"], "disagrees")
 
 
 def test_read_events_skips_bookkeeping(tmp_path):

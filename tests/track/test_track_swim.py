@@ -13,7 +13,7 @@ import math
 import numpy as np
 import pytest
 import xarray as xr
-from track_helpers import errors
+from track_helpers import errors, refused
 
 from featherstar.cli import main
 from featherstar.track.scale import from_ruler, from_scale
@@ -128,19 +128,11 @@ def test_cli_writes_track_summary_figures_and_annotation(small_video, tmp_path, 
     cap.release()
 
 
-def _bad(tmp_path, capsys, args, match):
-    out = tmp_path / "never"
-    code = main(["track", "swim", *args, "--out", str(out)])
-    err = capsys.readouterr().err
-    assert code == 2, err
-    assert match in err, err
-    assert not out.exists()                        # nothing written
-
 
 def test_bad_input_not_a_video(tmp_path, capsys):
     p = tmp_path / "notes.mp4"
     p.write_text("this is not a video\n")
-    _bad(tmp_path, capsys, [str(p), "--scale", "1000"], "is not a video")
+    refused(tmp_path, capsys, [str(p), "--scale", "1000"], "is not a video")
 
 
 def test_bad_input_no_frames(tmp_path, capsys):
@@ -149,24 +141,24 @@ def test_bad_input_no_frames(tmp_path, capsys):
     p = tmp_path / "empty.avi"
     w = cv2.VideoWriter(str(p), cv2.VideoWriter_fourcc(*"MJPG"), 30, (64, 64))
     w.release()
-    _bad(tmp_path, capsys, [str(p), "--scale", "1000"], "has no frames")
+    refused(tmp_path, capsys, [str(p), "--scale", "1000"], "has no frames")
 
 
 def test_bad_input_missing_file(tmp_path, capsys):
-    _bad(tmp_path, capsys, [str(tmp_path / "nope.mp4"), "--scale", "1000"], "does not exist")
+    refused(tmp_path, capsys, [str(tmp_path / "nope.mp4"), "--scale", "1000"], "does not exist")
 
 
 @pytest.mark.parametrize("value", ["0", "nan", "-5", "inf"])
 def test_bad_scale(small_video, tmp_path, capsys, value):
-    _bad(tmp_path, capsys, [str(small_video[0]), "--scale", value],
+    refused(tmp_path, capsys, [str(small_video[0]), "--scale", value],
          f"argument --scale: expected a finite number{' > 0' if value in ('0', '-5') else ''}, got {value!r}")
 
 
 @pytest.mark.parametrize("ruler, match", [("10,10,10,10,0.5", "zero length"), ("1,2,3,4,0", "ruler length"),
                                           ("1,2,3", "five finite numbers"), ("1,2,3,4,nan", "five finite numbers")])
 def test_bad_ruler(small_video, tmp_path, capsys, ruler, match):
-    _bad(tmp_path, capsys, [str(small_video[0]), "--ruler", ruler], match)
+    refused(tmp_path, capsys, [str(small_video[0]), "--ruler", ruler], match)
 
 
 def test_scale_and_ruler_together_refused(small_video, tmp_path, capsys):
-    _bad(tmp_path, capsys, [str(small_video[0]), "--scale", "640", "--ruler", "0,0,1,1,1"], "exactly one of")
+    refused(tmp_path, capsys, [str(small_video[0]), "--scale", "640", "--ruler", "0,0,1,1,1"], "exactly one of")

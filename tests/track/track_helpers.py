@@ -13,3 +13,15 @@ def errors(ds, truth):
     ok = ds["quality"].values == 0
     f = ds["frame"].values[ok]
     return np.hypot(ds["x"].values[ok] - truth.x[f], ds["y"].values[ok] - truth.y[f])
+
+
+def refused(tmp_path, capsys, args, match):
+    """`featherstar track swim ARGS --out DIR` exits 2 naming ``match`` on stderr and writes nothing."""
+    from featherstar.cli import main
+
+    out = tmp_path / "never"
+    code = main(["track", "swim", *args, "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert match in err, err
+    assert not out.exists()
