@@ -143,7 +143,8 @@ def test_the_browser_at_the_pins_of_the_firmware_in_simavr(browser, simavr_conso
     page.wait_for_timeout(800)  # more than one stroke cycle (0.6 s)
     widths = [us(w) for _, w in board.log().pulses("B1")[before:]]
     print(f"servo 1 pulses while the stroke runs: {min(widths):.0f}..{max(widths):.0f} us")
-    assert max(widths) > 1800 and min(widths) <= 1500, (min(widths), max(widths))
+    # Neutral is 1500 us; the pin log reads it 0.1-0.2 us long (the pulse ISR's entry latency), so 1 us slack.
+    assert max(widths) > 1800 and min(widths) < 1501, (min(widths), max(widths))
     # ARM -> FIRE 2:4 with 150 ms through the confirmation: the solenoid's pin, the page
     page.click("#slot-2-4")
     page.click("#arm")
