@@ -51,3 +51,13 @@ def _json_default(obj: Any) -> Any:
     if np is not None and isinstance(obj, np.ndarray):
         return obj.tolist()
     raise TypeError(f"cannot encode {type(obj).__name__} as JSON")
+
+
+def device_error(exc: Exception) -> int:
+    """Report a device error on stderr and return its exit code: 2 when it is bad input (a
+    ``ValueError`` such as a ``sim://`` option out of range), else 4 (the board or the link)."""
+    if isinstance(exc, ValueError):
+        print(f"featherstar: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    print(f"featherstar: device error: {exc}", file=sys.stderr)
+    return EXIT_DEVICE_ERROR

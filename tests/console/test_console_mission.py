@@ -222,3 +222,19 @@ def test_dry_run_simulates_and_sends_nothing(tmp_path):
     pred = out["predicted"]
     assert [e["kind"] for e in pred["summary"]["events"]] == ["detach", "layer_off"]
     assert pred["path_t_xyz_m"][0][0] == 0.0 and pred["path_t_xyz_m"][-1][0] > 2.5
+
+
+@pytest.mark.parametrize("command", ["mission", "console"])
+def test_a_bad_sim_port_option_is_bad_input_not_a_device_error(tmp_path, capsys, command):
+    """Console and mission report device errors like every device command: a port option out of
+    range (a ValueError) exits 2 naming it; the link's own failures stay exit 4."""
+    from featherstar.cli import main
+
+    events = tmp_path / "m.toml"
+    events.write_text(EVENTS)
+    record = tmp_path / "session.jsonl"
+    args = (["device", "mission", "--events", str(events), "--duration", "2"] if command == "mission"
+            else ["console", "--http-port", "0"])
+    assert main([*args, "--port", "sim://?rig=2", "--record", str(record)]) == 2
+    err = capsys.readouterr().err
+    assert "rig must be 0" in err and "device error" not in err

@@ -8,7 +8,7 @@ import time
 from pathlib import Path
 
 from featherstar.cli_types import int_at_least, nonempty_str, output_file, quantity
-from featherstar.output import EXIT_BAD_INPUT, EXIT_DEVICE_ERROR
+from featherstar.output import EXIT_BAD_INPUT, device_error
 
 
 def _default_record(prefix: str) -> Path:
@@ -37,8 +37,7 @@ def _console(args) -> int:
         session.open()
     except DeviceError as exc:
         recorder.close(error=str(exc))
-        print(f"featherstar: device error: {exc}", file=sys.stderr)
-        return EXIT_DEVICE_ERROR
+        return device_error(exc)
     import signal
 
     def _terminate(signum, frame):

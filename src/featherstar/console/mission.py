@@ -274,12 +274,11 @@ def _layers_on(text: str) -> tuple[int, ...]:
 
 
 def run_mission_cli(args) -> int:
-    import sys
 
     from featherstar.console.recorder import Recorder
     from featherstar.console.session import ConsoleSession
     from featherstar.device.errors import DeviceError
-    from featherstar.output import EXIT_DEVICE_ERROR, print_json
+    from featherstar.output import EXIT_DEVICE_ERROR, device_error, print_json
 
     stroke = _stroke_from_args(args)
     mission = load_mission(args.events, stroke, args.duration, _layers_on(args.layers_on))
@@ -315,8 +314,7 @@ def run_mission_cli(args) -> int:
             session.close()
     except DeviceError as exc:
         recorder.close(error=str(exc))
-        print(f"featherstar: device error: {exc}", file=sys.stderr)
-        return EXIT_DEVICE_ERROR
+        return device_error(exc)
     result = {"port": args.port, "events_file": str(args.events), "record": str(record), **result}
     if args.json:
         print_json(result)

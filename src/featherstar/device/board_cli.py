@@ -37,7 +37,7 @@ def _list(args) -> int:
 
 def _flash(args) -> int:
     from featherstar.device import limits as L
-    from featherstar.device.cli import device_error
+    from featherstar.output import device_error
     from featherstar.device.driver import Device
     from featherstar.device.errors import DeviceError
     from featherstar.device.flash import plan_flash, run_avrdude

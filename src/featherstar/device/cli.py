@@ -4,15 +4,15 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import sys
 import time
 
 from featherstar.constants import MAX_STROKE_AMPLITUDE_DEG
 from featherstar.device.config import ServoConfig
 from featherstar.device.driver import Device, parse_target
-from featherstar.device.errors import DeviceError, PortOptionError
+from featherstar.device.errors import DeviceError
 from featherstar.stroke import SHAPES, Stroke
 from featherstar.cli_types import int_at_least, nonempty_str, positive_float, quantity
+from featherstar.output import device_error
 
 
 def add_port_flags(p: argparse.ArgumentParser) -> None:
@@ -34,17 +34,6 @@ def add_stroke_flags(p: argparse.ArgumentParser) -> None:
 
 def stroke_from_args(args) -> Stroke:
     return Stroke.from_deg(args.rise, args.fall, args.hold, args.amplitude_deg, args.shape)
-
-
-def device_error(exc: Exception) -> int:
-    """Report a DeviceError: exit 4, or 2 for a port URL that is bad input (PortOptionError)."""
-    from featherstar.output import EXIT_BAD_INPUT, EXIT_DEVICE_ERROR
-
-    if isinstance(exc, PortOptionError):
-        print(f"featherstar: error: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    print(f"featherstar: device error: {exc}", file=sys.stderr)
-    return EXIT_DEVICE_ERROR
 
 
 def _output(args, obj: dict, text: str) -> None:

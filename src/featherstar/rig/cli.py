@@ -5,7 +5,8 @@ from __future__ import annotations
 from pathlib import Path
 
 from featherstar.device import Device, DeviceError
-from featherstar.device.cli import add_port_flags, add_stroke_flags, device_error, stroke_from_args
+from featherstar.device.cli import add_port_flags, add_stroke_flags, stroke_from_args
+from featherstar.output import device_error
 from featherstar.cli_types import input_path, int_at_least, nonempty_str, output_dir, output_file, positive_float
 from featherstar.io import write_json_atomic
 from featherstar.device.hx711 import DEFAULT_COUNTS_PER_NEWTON
