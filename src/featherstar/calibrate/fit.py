@@ -136,6 +136,28 @@ class Evaluator:
         return np.array([np.asarray(self.memo[k], float) for k in keys])
 
 
+class Objective:
+    """The weighted residuals every fit and sampler minimises: r = (predicted - measured) / sigma.
+
+    Attributes:
+        measured, sigma: (R,) the observations and their standard errors [N]; ``Evaluator``'s
+            predictions have the same length R.
+    """
+
+    def __init__(self, measurements: Sequence[Measurement]):
+        self.measured = np.array([m.thrust_N for m in measurements])
+        self.sigma = np.array([m.sigma_N for m in measurements])
+
+    def residuals(self, pred: np.ndarray) -> np.ndarray:
+        """(R,) weighted residuals of predictions ``pred`` (R,); a diverged (NaN) point is far from the data."""
+        r = (np.asarray(pred, float) - self.measured) / self.sigma
+        return np.where(np.isfinite(r), r, 1e6)
+
+    def cost(self, pred: np.ndarray) -> float:
+        """1/2 sum r^2."""
+        return 0.5 * float(np.sum(self.residuals(pred) ** 2))
+
+
 def _scan_points(names: Sequence[str]) -> np.ndarray:
     grids = np.meshgrid(*[np.array(FIT_PARAMETERS[n].scan) for n in names], indexing="ij")
     return np.column_stack([g.ravel() for g in grids])
@@ -161,20 +183,17 @@ def fit(measurements: Sequence[Measurement], names: Sequence[str], *, model=None
     low = np.array([p.low for p in params])
     high = np.array([p.high for p in params])
     scale = np.array([p.scale for p in params])
-    measured = np.array([m.thrust_N for m in measurements])
-    sigma = np.array([m.sigma_N for m in measurements])
+    objective = Objective(measurements)
+    measured = objective.measured
+    residuals = objective.residuals
     ev = Evaluator(measurements, names, model, opts, cache)
-
-    def residuals(pred: np.ndarray) -> np.ndarray:
-        r = (pred - measured) / sigma
-        return np.where(np.isfinite(r), r, 1e6)  # a diverged point is far from the data
 
     if start is not None:
         starts = [np.clip(np.asarray(start, float), low, high)]
         scan_table = np.zeros((0, len(names) + 1))
     elif scan:
         pts = _scan_points(names)
-        costs = np.array([0.5 * float(np.sum(residuals(p) ** 2)) for p in ev(pts)])
+        costs = np.array([objective.cost(p) for p in ev(pts)])
         scan_table = np.column_stack([pts, costs])
         order = np.argsort(costs)
         starts = [pts[order[0]]]
@@ -210,7 +229,8 @@ def fit(measurements: Sequence[Measurement], names: Sequence[str], *, model=None
             progress(f"local fit from {np.array2string(x0, precision=4)}: cost {res.cost:.4g}, {res.message}")
         if best is None or res.cost < best.cost:
             best = res
-    assert best is not None
+    if best is None:
+        raise ValueError("calibrate: no start point for the fit")
     J = jac(best.x)
     r = fun(best.x)
     js = J * scale[None, :]
