@@ -3,14 +3,15 @@
 ``import featherstar`` and the simulation packages need only the core. Plotting imports
 matplotlib (pillow writes GIFs) inside the functions that draw, and ``sweep --scheduler``
 imports dask's ``distributed`` inside the functions that submit, and ``track`` needs OpenCV, so
-only those commands need the extras ``plot``, ``cluster`` and ``video``.
+only those commands need the extras ``plot``, ``cluster`` and ``video`` (and
+``calibrate feather --posterior`` the ``calibrate`` extra: emcee, corner).
 """
 
 from __future__ import annotations
 
 #: Top-level module name -> the extra that installs it.
 EXTRAS = {"matplotlib": "plot", "PIL": "plot", "dask": "cluster", "distributed": "cluster",
-          "cv2": "video", "skimage": "video", "imageio_ffmpeg": "video"}
+          "cv2": "video", "skimage": "video", "imageio_ffmpeg": "video", "emcee": "calibrate", "corner": "calibrate"}
 
 
 def missing_extra_message(exc: ModuleNotFoundError) -> str | None:
