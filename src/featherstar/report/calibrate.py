@@ -69,8 +69,11 @@ def measure_twin(folder: Path, truth_file: Path, geometries, strokes, seed: int 
     return paths
 
 
-def identification(out_dir: Path, plan: dict[str, Any]) -> dict[str, Any]:
-    """Measure on the twin, fit from the files, compare; the numbers and the figure's path."""
+def identification(out_dir: Path, plan: dict[str, Any], model=None) -> dict[str, Any]:
+    """Measure on the twin, fit from the files, compare; the numbers and the figure's path.
+
+    The simulation beside the twin's measurements is the defaults', or ``model``'s (a model file)
+    when given; the fit itself starts from the defaults and sees only the files."""
     from featherstar.calibrate.compare import compare_thrust
     from featherstar.calibrate.data import load_data
     from featherstar.calibrate.figures import grouped_bars
@@ -89,7 +92,7 @@ def identification(out_dir: Path, plan: dict[str, Any]) -> dict[str, Any]:
     res = fit(data, plan["fit"], model=base, options=opts)
     fitted = model_from_dict({"feather": {**known, **dict(zip(res.names, map(float, res.best)))}}, None)
     save_model(fitted, out_dir / "calibrate_twin_model.toml")
-    at_defaults = compare_thrust(data, None, opts)
+    at_defaults = compare_thrust(data, model, opts)
     at_fit = compare_thrust(data, fitted, opts)
     fig = grouped_bars(data, [d["simulated_N"] for d in at_fit["designs"]], out_dir / "calibrate_twin_bars.png",
                        "rig twin (hidden truth) vs simulation with the fitted parameters")
@@ -105,27 +108,45 @@ def identification(out_dir: Path, plan: dict[str, Any]) -> dict[str, Any]:
             "figure": fig.name}
 
 
-def findings(out_dir: Path, plan: dict[str, Any]) -> dict[str, Any]:
-    """The findings search over the plan's grid (stored in the report folder) and its summary."""
+def findings(out_dir: Path, plan: dict[str, Any], model=None) -> dict[str, Any]:
+    """The findings search over the plan's grid (stored in the report folder) and its summary.
+
+    With ``model`` (a model file) the search runs on it: a grid key the model sets is held at the
+    model's value instead of searched (the file's value would otherwise be overwritten)."""
     from featherstar.calibrate import findings_search
     from featherstar.calibrate.findings import load_findings
     from featherstar.calibrate.findings_report import summarize
 
     fs = load_findings()
-    result = findings_search.search(fs, plan["grid"], cycles=plan["findings_cycles"],
+    grid = dict(plan["grid"])
+    if model is not None:
+        grid = {k: ((model.value(k),) if k in model.feather else v) for k, v in grid.items()}
+        model = _without(model, list(grid))
+    result = findings_search.search(fs, grid, cycles=plan["findings_cycles"], model=model,
                                     store=out_dir / "calibrate_findings_store.sqlite")
     return summarize(fs, result)
+
+
+def _without(model, keys: list[str]):
+    """``model`` without the feather keys ``keys`` (the grid holds them), or None if nothing is left."""
+    import dataclasses
+
+    feather = {k: v for k, v in model.feather.items() if k not in keys}
+    if not feather and model.drag is None and not model.body:
+        return None
+    return dataclasses.replace(model, feather=feather)
 
 
 def _yes(v) -> str:
     return "not evaluated" if v is None else "yes" if v else "no"
 
 
-def reproduce_section(out_dir: Path, quick: bool) -> Section:
-    """The calibration section (see the module docstring)."""
+def reproduce_section(out_dir: Path, quick: bool, model=None) -> Section:
+    """The calibration section (see the module docstring); ``model`` (featherstar.model.Model or
+    None): the simulations set beside the twin and the findings search run on it."""
     plan = _plan(quick)
-    ident = identification(out_dir, plan)
-    found = findings(out_dir, plan)
+    ident = identification(out_dir, plan, model)
+    found = findings(out_dir, plan, model)
     tol = RECOVERY_TOL["quick" if quick else "full"]
     ident["tolerance"] = tol
     ident["within_tolerance"] = all(abs(e) <= tol for e in ident["relative_error"].values())
@@ -146,7 +167,8 @@ def reproduce_section(out_dir: Path, quick: bool) -> Section:
                      f"{ident['std'][n]:.2g} | {100 * e:+.2f} % | {_yes(ident['truth_in_95_interval'][n])} |")
     lines += ["", f"Within {100 * tol:g} % of the truth: {_yes(ident['within_tolerance'])}; "
               f"{ident['simulations']} simulations; reduced chi-square {ident['reduced_chi_square']:.2f}. "
-              f"Median simulated / twin thrust: {ident['ratio_median_defaults']:.3f} with the defaults, "
+              f"Median simulated / twin thrust: {ident['ratio_median_defaults']:.3f} with the "
+              f"{'model file' if model is not None else 'defaults'}, "
               f"{ident['ratio_median_fitted']:.3f} with the fitted values.", "",
               f"![twin vs simulation]({ident['figure']})", "",
               "### The source's findings", "",

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -20,9 +21,11 @@ from featherstar.stroke import ServoModel, Stroke
 BETA_L = (1.87510, 4.69409, 7.85476)
 
 
-def validation_rows(quick: bool) -> list[dict]:
-    """The model against its independent truths, computed now (as the tests assert them)."""
-    f = FeatherParams(0.040, 0.120)
+def validation_rows(quick: bool, f: FeatherParams | None = None, options=None) -> list[dict]:
+    """The model against its independent truths, computed now (as the tests assert them), for
+    feather ``f`` (default p*'s geometry at the defaults) with SimulationOptions ``options`` (the
+    drag law; None: the defaults)."""
+    f = FeatherParams(0.040, 0.120) if f is None else f
     rows = []
     exact = [b**2 / (2 * math.pi * f.length**2) * math.sqrt(f.bending_stiffness / f.mass_per_length) for b in BETA_L]
     model = natural_frequencies(f, VACUUM)[:3]
@@ -33,17 +36,17 @@ def validation_rows(quick: bool) -> list[dict]:
     rows.append(dict(check="tip sag in water [mm], N = 10", model=static_equilibrium(f, WATER).tip_deflection * 1e3,
                      truth=q * f.length**4 / (8 * f.bending_stiffness) * 1e3, truth_source="q L^4 / (8 EI)",
                      tolerance="1 %"))
-    ratio = 1 + WATER.density * math.pi * f.width / (4 * f.density * f.thickness)
+    ratio = 1 + f.added_mass_coefficient * WATER.density * math.pi * f.width / (4 * f.density * f.thickness)
     rows.append(dict(check="wet mode 1 [Hz], N = 10", model=natural_frequencies(f, WATER)[0],
                      truth=exact[0] / math.sqrt(ratio), truth_source="strip-theory added mass", tolerance="1 %"))
     if not quick:
         stroke = Stroke.from_deg(0.1, 0.5, 0.0)
-        n20 = float(simulate(FeatherParams(0.04, 0.12, elements=20), stroke).mean_thrust)
-        n40 = float(simulate(FeatherParams(0.04, 0.12, elements=40), stroke).mean_thrust)
+        n20 = float(simulate(dataclasses.replace(f, elements=20), stroke, options).mean_thrust)
+        n40 = float(simulate(dataclasses.replace(f, elements=40), stroke, options).mean_thrust)
         rows.append(dict(check="p* mean thrust [mN], N = 20 vs N = 40", model=n20 * 1e3, truth=n40 * 1e3,
                          truth_source="finer chain", tolerance="2 %"))
-        base = float(simulate(f, stroke).mean_thrust)
-        half = float(simulate(f, stroke, dt_scale=0.5).mean_thrust)
+        base = float(simulate(f, stroke, options).mean_thrust)
+        half = float(simulate(f, stroke, options, dt_scale=0.5).mean_thrust)
         rows.append(dict(check="p* mean thrust [mN], dt vs dt/2", model=base * 1e3, truth=half * 1e3,
                          truth_source="halved time step", tolerance="0.5 %"))
     for row in rows:
@@ -51,7 +54,10 @@ def validation_rows(quick: bool) -> list[dict]:
     return rows
 
 
-def reproduce_section(out_dir: Path, quick: bool):
+def reproduce_section(out_dir: Path, quick: bool, model=None):
+    """The feather section; ``model`` (featherstar.model.Model or None): the feather's model file
+    (its values and drag law replace the defaults in every simulation and check here)."""
+    from featherstar.feather import SimulationOptions
     from featherstar.report.section import Section
 
     folder = out_dir / "feather"
@@ -59,23 +65,29 @@ def reproduce_section(out_dir: Path, quick: bool):
     f = FeatherParams(0.040, 0.120)
     stroke = Stroke.from_deg(0.1, 0.5, 0.0)
     cycles = 4 if quick else 10
-    ds = simulate(f, stroke, cycles=cycles)
-    servo = simulate(f, stroke, cycles=cycles, servo=ServoModel())
+    opts = SimulationOptions(cycles=cycles)
+    if model is not None:
+        f, opts = model.apply_feather(f), model.apply_options(opts)
+    ds = simulate(f, stroke, opts)
+    servo = simulate(f, stroke, opts, servo=ServoModel())
     plot_thrust(ds, folder / "thrust_p_star.png", "p* = [40 mm, 120 mm, 0.1 s, 0.5 s, 0 s], water")
     plot_thrust(servo, folder / "thrust_p_star_servo.png", "p* with the servo model (MG996R class)")
     plot_shape_strip(ds, folder / "shape_p_star.png")
     if not quick:
         animate_stroke(ds, folder / "stroke_p_star.gif")
-    rows = validation_rows(quick)
+    rows = validation_rows(quick, f, None if model is None else model.apply_options(SimulationOptions()))
     table = ["| check | model | truth | error | tolerance | truth from |", "|---|---|---|---|---|---|"]
     for r in rows:
         table.append(f"| {r['check']} | {r['model']:.5g} | {r['truth']:.5g} | {r['error_percent']:+.2f} % | "
                      f"{r['tolerance']} | {r['truth_source']} |")
+    drag = "flat-plate drag" if model is None or model.drag is None else "the model file's drag law"
+    desc = (f"polypropylene {f.thickness * 1e3:g} mm, E = {f.youngs_modulus / 1e9:.3g} GPa, N = {f.elements}, {drag}, "
+            f"drag scale {f.drag_scale:g}, added mass x {f.added_mass_coefficient:g}, water, cosine ramps"
+            + ("" if model is None else f" (model file {model.path})"))
     means = " ".join(f"{v * 1e3:.2f}" for v in ds.cycle_mean_thrust.values)
     md = f"""
 Feather p* = [40 mm, 120 mm, 0.1 s, 0.5 s, 0 s] (the source's experimentally best, "controller 1"),
-polypropylene 0.4 mm, E = 1.3 GPa, N = 10, flat-plate drag, added mass on, water, cosine ramps,
-{cycles} cycles.
+{desc}, {cycles} cycles.
 
 - Mean thrust of the last cycle: **{float(ds.mean_thrust) * 1e3:.2f} mN** (periodic: {bool(ds.periodic)});
   cycle means [mN]: {means}.

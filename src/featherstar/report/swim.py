@@ -20,11 +20,11 @@ SERIES = {"exact root": (False, "quasi-steady"), "servo on": (True, "quasi-stead
 SPREAD_SERIES = {"servo on, seeded": "quasi-steady", "flapping drag, servo on, seeded": "flapping"}
 
 
-def _rod(out_dir: Path, quick: bool) -> tuple[str, dict]:
+def _rod(out_dir: Path, quick: bool, model=None) -> tuple[str, dict]:
     duration = 30.0 if quick else 60.0
-    res = {name: rod_experiment(servo, duration, drag) for name, (servo, drag) in SERIES.items()}
+    res = {name: rod_experiment(servo, duration, drag, model) for name, (servo, drag) in SERIES.items()}
     runs = 2 if quick else SPREAD_RUNS        # quick (tests): two seeded runs show the machinery
-    spread = {name: rod_spread(duration, drag, runs=runs) for name, drag in SPREAD_SERIES.items()}
+    spread = {name: rod_spread(duration, drag, runs=runs, model=model) for name, drag in SPREAD_SERIES.items()}
     ctrls = list(CONTROLLERS) + ["controller 3"]
     labels = [f"{f.split()[0]}\n{c}" for f in FEATHERS for c in ctrls]
     bars = {name: [1e3 * r[(f, c)]["mean_m_s"] for f in FEATHERS for c in ctrls] for name, r in spread.items()}
@@ -113,10 +113,10 @@ RING_HEADER = ["| run | heading change [deg] | vertical turn [deg] | total 3-D t
                "| mean speed [mm/s] |", "|---|---|---|---|---|---|---|---|---|"]
 
 
-def _ring(out_dir: Path, quick: bool) -> tuple[str, dict]:
+def _ring(out_dir: Path, quick: bool, model=None) -> tuple[str, dict]:
     duration = 15.0 if quick else 25.0
-    fixed, detach = ring_experiment(duration)
-    _, detach_signed = ring_experiment(duration, signed=True)
+    fixed, detach = ring_experiment(duration, model=model)
+    _, detach_signed = ring_experiment(duration, signed=True, model=model)
     detach_signed = {k + " (signed)": v for k, v in detach_signed.items()}
     plot_paths(fixed, out_dir / "swim_fig9_fixed.png", "single ring, fixed configurations")
     plot_paths(detach, out_dir / "swim_fig9_detach.png", "single ring, eq. 8 detachments mid-run (x: event)")
@@ -134,12 +134,12 @@ def _ring(out_dir: Path, quick: bool) -> tuple[str, dict]:
     return "\n".join(lines) + "\n\nThe same with eq. 8's signed reading:\n\n" + "\n".join(lines_s), data
 
 
-def _options(out_dir: Path, quick: bool) -> tuple[str, dict]:
-    res = options_experiment(duration=15.0 if quick else 25.0)
+def _options(out_dir: Path, quick: bool, model=None) -> tuple[str, dict]:
+    res = options_experiment(duration=15.0 if quick else 25.0, model=model)
     plot_paths(res["runs"], out_dir / "swim_fig10_options.png", "two layers from a horizontal start")
     plot_3d(res["runs"], out_dir / "swim_fig10_options_3d.png", "two layers from a horizontal start")
     plot_speed(res["runs"], out_dir / "swim_fig10_speed.png", "two layers: speed")
-    preset = options_experiment(duration=15.0 if quick else 25.0, trim=None)
+    preset = options_experiment(duration=15.0 if quick else 25.0, trim=None, model=model)
     lines = ["| run | T_tot [mN] | speed at 2 s [mm/s] | mean speed [mm/s] | displacement [m] | heading change [deg] "
              "| thrust-axis turn [deg] |", "|---|---|---|---|---|---|---|"]
     for name, s in res["summary"].items():
@@ -156,13 +156,16 @@ def _options(out_dir: Path, quick: bool) -> tuple[str, dict]:
     return "\n".join(lines), data
 
 
-def _servo_reach_deg() -> float:
-    """Largest root angle [deg] of the 120 x 40 mm feather with controller 1 through the servo model."""
-    from featherstar.feather import FeatherParams, simulate
+def _servo_reach_deg(model=None) -> float:
+    """Largest root angle [deg] of the 120 x 40 mm feather with controller 1 through the servo model
+    (``model``: a model file or None)."""
+    from featherstar.feather import FeatherParams, SimulationOptions, simulate
     from featherstar.stroke import ServoModel, Stroke
 
-    ds = simulate(FeatherParams(width=0.040, length=0.120), Stroke.from_deg(*CONTROLLERS["controller 1"]),
-                  cycles=3, servo=ServoModel())
+    feather, opts = FeatherParams(width=0.040, length=0.120), SimulationOptions(cycles=3, servo=ServoModel())
+    if model is not None:
+        feather, opts = model.apply_feather(feather), model.apply_options(opts)
+    ds = simulate(feather, Stroke.from_deg(*CONTROLLERS["controller 1"]), opts)
     return float(np.degrees(ds["root_angle"].values.max()))
 
 
@@ -224,16 +227,17 @@ def _findings(d_rod: dict, d_ring: dict, d_opt: dict, reach_deg: float) -> tuple
     return "\n".join(lines), out
 
 
-def reproduce_section(out_dir: Path, quick: bool) -> Section:
-    """The swimming section of ``featherstar reproduce``: figures in ``out_dir``, text and numbers."""
+def reproduce_section(out_dir: Path, quick: bool, model=None) -> Section:
+    """The swimming section of ``featherstar reproduce``: figures in ``out_dir``, text and numbers;
+    ``model`` (featherstar.model.Model or None): the feathers' and the body's model file."""
     out_dir = Path(out_dir)
-    t_rod, d_rod = _rod(out_dir, quick)
+    t_rod, d_rod = _rod(out_dir, quick, model)
     exact = d_rod["findings"]["exact root"]
     exact_speeds = [v for k, v in d_rod["speeds_m_s"].items() if k.startswith("exact root")]
     lo_speed, hi_speed = 1e3 * min(exact_speeds), 1e3 * max(exact_speeds)
-    t_ring, d_ring = _ring(out_dir, quick)
-    t_opt, d_opt = _options(out_dir, quick)
-    t_find, d_find = _findings(d_rod, d_ring, d_opt, _servo_reach_deg())
+    t_ring, d_ring = _ring(out_dir, quick, model)
+    t_opt, d_opt = _options(out_dir, quick, model)
+    t_find, d_find = _findings(d_rod, d_ring, d_opt, _servo_reach_deg(model))
     draws = d_rod["spread"]["servo on, seeded"]["draws"]
     md = f"""
 6-DOF model (`docs/swim.md`): Fossen-form body with the preset's estimated hydrodynamics, each

@@ -41,17 +41,19 @@ START_M = (0.2, 0.28)        # where the simulated origin is drawn in the view [
 CONFIGURATION = "011111"     # the single ring with feather 1 shed: a slow turn
 
 
-def simulate_run(duration: float) -> xr.Dataset:
+def simulate_run(duration: float, model=None) -> xr.Dataset:
     """The simulated swim the video is drawn from: the single ring ``CONFIGURATION``, free,
-    horizontal start, attitude-neutral trim, resolved (periodic) thrust."""
+    horizontal start, attitude-neutral trim, resolved (periodic) thrust; ``model``: a model file
+    (featherstar.model.Model) for the feathers and the body, or None."""
     from featherstar.robot.configuration import Configuration
-    from featherstar.robot.description import paper_robot, single_ring
-    from featherstar.swim.experiments import NEUTRAL_TRIM
+    from featherstar.robot.description import single_ring
+    from featherstar.swim.experiments import NEUTRAL_TRIM, model_options, model_robot
     from featherstar.swim.simulate import SwimOptions, swim
 
-    ring = single_ring(paper_robot(), 1)
+    ring = single_ring(model_robot(model), 1)
     return swim(Configuration.parse(ring, CONFIGURATION),
-                SwimOptions(duration=duration, thrust="resolved", buoyancy_centre=NEUTRAL_TRIM, sample_dt=0.01))
+                SwimOptions(duration=duration, thrust="resolved", buoyancy_centre=NEUTRAL_TRIM, sample_dt=0.01,
+                            **model_options(model)))
 
 
 def at_frames(sim: xr.Dataset, fps: float) -> dict[str, np.ndarray]:
@@ -149,8 +151,9 @@ def _table(cases: list[dict]) -> str:
     return "\n".join(rows)
 
 
-def reproduce_section(out_dir: Path, quick: bool) -> Section:
-    """The tracker's accuracy section of ``featherstar reproduce``: figures in ``out_dir``."""
+def reproduce_section(out_dir: Path, quick: bool, model=None) -> Section:
+    """The tracker's accuracy section of ``featherstar reproduce``: figures in ``out_dir``;
+    ``model``: the model file the simulated swim (the video's truth) runs on, or None."""
     from featherstar.track import require
 
     title = "Measuring swims from video: the tracker on a simulated run"
@@ -164,7 +167,7 @@ def reproduce_section(out_dir: Path, quick: bool) -> Section:
                        {"skipped": str(exc)})
     duration = 4.0 if quick else 10.0
     rates = (30.0,) if quick else (30.0, 60.0)
-    sim = simulate_run(duration)
+    sim = simulate_run(duration, model)
     with tempfile.TemporaryDirectory(prefix="featherstar-track-") as tmp:
         cases = [track_case(sim, fps, Path(tmp), out_dir if k == 0 else None, seed=k)
                  for k, fps in enumerate(rates)]

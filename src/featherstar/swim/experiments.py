@@ -88,6 +88,18 @@ def controller3(servo: bool = False) -> tuple[float, float, float]:
     return GRID[int(np.argmin(thrusts))]
 
 
+def model_robot(model=None) -> Robot:
+    """The paper robot, with the ``[body]`` values of ``model`` (featherstar.model.Model) if any."""
+    robot = paper_robot()
+    return robot if model is None else dataclasses.replace(robot, body=model.apply_body(robot.body))
+
+
+def model_options(model=None) -> dict:
+    """SwimOptions fields for ``model`` (featherstar.model.Model or None), as ``swim --model-file``
+    sets them: the feather simulator's model and the feathers' drag scale in the stream."""
+    return {} if model is None else {"model": model, "feather_drag_scale": model.value("drag_scale", 1.0)}
+
+
 def ring_configuration(robot: Robot, pattern: str = "111111") -> Configuration:
     """The single ring (layer 1 of ``robot``, see the module docstring) with slots ``pattern``."""
     return Configuration.parse(single_ring(robot, 1), pattern)
@@ -100,8 +112,14 @@ def rod_controllers() -> dict[str, tuple[float, float, float]]:
     return ctrl
 
 
-def _rod_run(w: float, l: float, c, duration: float, **opts) -> dict:
-    robot = with_feathers(paper_robot(), w, l, Stroke.from_deg(*c))
+def _rod_run(w: float, l: float, c, duration: float, model=None, **opts) -> dict:
+    """One rod run of feather ``w`` x ``l`` [m] with controller ``c`` [rise, fall, hold] s; ``opts``:
+    SwimOptions fields; ``model``: a model file (its feather drag scale multiplies ``opts``')."""
+    robot = with_feathers(model_robot(model), w, l, Stroke.from_deg(*c))
+    extra = model_options(model)
+    if extra:
+        extra["feather_drag_scale"] *= opts.pop("feather_drag_scale", 1.0)
+    opts |= extra
     ds = swim(ring_configuration(robot), SwimOptions(duration=duration, mode="rod", tank=ROD_TANK, **opts))
     s = summary(ds)
     return {"speed_m_s": s["mean_downward_speed_m_s"], "feather_thrust_N": s["layer_mean_thrust_N"][0],
@@ -109,9 +127,10 @@ def _rod_run(w: float, l: float, c, duration: float, **opts) -> dict:
             "controller": list(c)}
 
 
-def rod_experiment(servo: bool, duration: float = 60.0, feather_drag: str = "quasi-steady") -> dict:
-    """Mean downward speed [m/s] per feather design and controller, single ring on the rod."""
-    return {(fname, cname): _rod_run(w, l, c, duration, servo=servo, feather_drag=feather_drag)
+def rod_experiment(servo: bool, duration: float = 60.0, feather_drag: str = "quasi-steady", model=None) -> dict:
+    """Mean downward speed [m/s] per feather design and controller, single ring on the rod
+    (``model``: a model file, featherstar.model.Model, or None for the defaults)."""
+    return {(fname, cname): _rod_run(w, l, c, duration, model, servo=servo, feather_drag=feather_drag)
             for fname, (w, l) in FEATHERS.items() for cname, c in rod_controllers().items()}
 
 
@@ -123,7 +142,7 @@ def draw_uncertain(rng: np.random.Generator) -> dict:
 
 
 def rod_spread(duration: float = 60.0, feather_drag: str = "quasi-steady", runs: int = SPREAD_RUNS,
-               seed: int = 8) -> dict:
+               seed: int = 8, model=None) -> dict:
     """Seeded rod runs with the servo model on, each drawing ``UNCERTAIN`` once (the same draw for
     every feather and controller, as one session of the source's repetitions would share them).
 
@@ -134,7 +153,7 @@ def rod_spread(duration: float = 60.0, feather_drag: str = "quasi-steady", runs:
     out: dict = {"draws": draws}
     for fname, (w, l) in FEATHERS.items():
         for cname, c in rod_controllers().items():
-            v = np.array([_rod_run(w, l, c, duration, servo=True, feather_drag=feather_drag, **d)["speed_m_s"]
+            v = np.array([_rod_run(w, l, c, duration, model, servo=True, feather_drag=feather_drag, **d)["speed_m_s"]
                           for d in draws])
             out[(fname, cname)] = {"speeds_m_s": v.tolist(), "mean_m_s": float(v.mean()),
                                    "std_m_s": float(v.std(ddof=1)) if runs > 1 else 0.0}
@@ -159,14 +178,14 @@ def fig9_picks(signed: bool = False) -> list[dict]:
     return out
 
 
-def ring_experiment(duration: float = 25.0,
-                    signed: bool = False) -> tuple[dict[str, xr.Dataset], dict[str, xr.Dataset]]:
+def ring_experiment(duration: float = 25.0, signed: bool = False,
+                    model=None) -> tuple[dict[str, xr.Dataset], dict[str, xr.Dataset]]:
     """Single-ring runs: (fixed configurations, eq. 8 detachment runs), each name -> trajectory.
 
     Detachment runs start in the pick's start configuration and shed exactly eq. 8's feathers at
-    0.4 x duration (10 ms apart, in slot order)."""
-    robot = paper_robot()
-    opts = SwimOptions(duration=duration, buoyancy_centre=NEUTRAL_TRIM)
+    0.4 x duration (10 ms apart, in slot order). ``model``: a model file or None."""
+    robot = model_robot(model)
+    opts = SwimOptions(duration=duration, buoyancy_centre=NEUTRAL_TRIM, **model_options(model))
     fixed = {s: swim(ring_configuration(robot, s), opts) for s in ("111111", "011011", "110011", "010101")}
     t = duration * 0.4
     detach = {}
@@ -178,13 +197,14 @@ def ring_experiment(duration: float = 25.0,
 
 
 def options_experiment(start: str = "111111,011111", duration: float = 25.0,
-                       trim: tuple[float, float, float] | None = NEUTRAL_TRIM) -> dict:
-    """Option 1 (eq. 9) vs option 2 (eq. 8 [1, -1, -1]) from ``start``, horizontal start."""
-    robot = paper_robot()
+                       trim: tuple[float, float, float] | None = NEUTRAL_TRIM, model=None) -> dict:
+    """Option 1 (eq. 9) vs option 2 (eq. 8 [1, -1, -1]) from ``start``, horizontal start
+    (``model``: a model file or None)."""
+    robot = model_robot(model)
     c0 = Configuration.parse(robot, start)
     o1 = detach_for_controllability(c0, "paper").after
     o2 = detach_for_thrust(c0, (1.0, -1.0, -1.0)).after
-    opts = SwimOptions(duration=duration, start="horizontal", buoyancy_centre=trim)
+    opts = SwimOptions(duration=duration, start="horizontal", buoyancy_centre=trim, **model_options(model))
     runs = {f"start {c0}": swim(c0, opts), f"option 1 (eq. 9) {o1}": swim(o1, opts),
             f"option 2 (eq. 8) {o2}": swim(o2, opts)}
     s = {k: summary(v) for k, v in runs.items()}
