@@ -1,8 +1,10 @@
 """How fast the command line answers: ``featherstar --help`` and every ``COMMAND --help``.
 
 Each is timed as a fresh interpreter (best of ``--repeats``), beside ``python -c pass`` timed the
-same way in the same run (the interpreter's own start-up, the floor), and ``python -c "import
-numba"`` (what one eager heavy import costs). Target: every help under 0.3 s.
+same way in the same run (the interpreter's own start-up, the floor), ``python -c "import
+numba"`` (what one eager heavy import costs) and the parser built for every command at once (what
+each help cost before the parser was built per command line: every command module imported).
+Target: every help under 0.3 s.
 
     .venv/bin/python benchmarks/bench_cli.py [--repeats 5]
 """
@@ -27,11 +29,9 @@ def wall(argv: list[str], repeats: int) -> float:
 
 
 def commands() -> list[str]:
-    from featherstar.cli import build_parser
+    from featherstar.cli import COMMANDS
 
-    parser = build_parser()
-    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
-    return sorted(sub.choices)
+    return sorted(COMMANDS)
 
 
 def main() -> None:
@@ -44,7 +44,10 @@ def main() -> None:
     floor = wall([py, "-c", "pass"], args.repeats)
     numba_t = wall([py, "-c", "import numba"], args.repeats)
     print(f"  python -c pass       {floor * 1e3:7.1f} ms (baseline)")
+    eager = wall([py, "-c", "from featherstar.cli import build_parser; build_parser()"], args.repeats)
     print(f"  python -c 'import numba' {numba_t * 1e3:7.1f} ms ({numba_t / floor:.1f}x baseline)")
+    print(f"  every command's parser   {eager * 1e3:7.1f} ms ({eager / floor:.1f}x baseline; "
+          "each help before issue 14)")
     rows = [("--help", wall(entry + ["--help"], args.repeats))]
     for name in commands():
         rows.append((f"{name} --help", wall(entry + [name, "--help"], args.repeats)))

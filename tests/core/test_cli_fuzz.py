@@ -206,7 +206,7 @@ class _Alarm(Exception):
 @pytest.mark.parametrize(("path", "action", "cls"), list(_cases()))
 def test_bad_value_is_refused(path, action, cls, data, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    monkeypatch.setattr(cli, "build_parser", lambda: PARSER)
+    monkeypatch.setattr(cli, "build_parser", lambda commands=None: PARSER)
     value = _value(action, cls, data)
     argv = _argv(path, action, value, data)
     before = sorted(p for p in tmp_path.rglob("*"))

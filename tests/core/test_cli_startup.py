@@ -1,12 +1,20 @@
-"""The command line answers at once: building the parser (``featherstar --help`` and every
-``COMMAND --help``) imports none of the heavy libraries. Speed itself is measured by
-benchmarks/bench_cli.py, never here; this checks the cause (sys.modules), which cannot be flaky."""
+"""The command line answers at once (issue 14): the parser is built for the command line at hand.
 
+``featherstar --help`` lists the commands from ``featherstar.cli.COMMANDS`` without importing any
+command module, and ``featherstar CMD ...`` imports only CMD's modules; none of them imports a
+heavy library to build its parser. Speed itself is measured by benchmarks/bench_cli.py, never
+here; this checks the cause (sys.modules), which cannot be flaky. The table cannot drift from the
+modules: the same commands, the same help lines and the same parsers, built lazily or all at once.
+"""
+
+import argparse
 import json
 import subprocess
 import sys
 
 import pytest
+
+from featherstar import cli
 
 #: Libraries that cost 0.1-0.5 s each to import and that no parser needs.
 HEAVY = ("numba", "xarray", "matplotlib", "scipy", "pandas", "dask", "cv2")
@@ -18,33 +26,67 @@ try:
     main({argv!r})
 except SystemExit:
     pass
-print(json.dumps(sorted(m for m in {heavy!r} if m in sys.modules)), file=sys.stderr)
+print(json.dumps(sorted(m for m in {watch!r} if m in sys.modules)), file=sys.stderr)
 """
 
 
-def _heavy_imports(argv: list[str]) -> list[str]:
-    """The heavy modules loaded by running ``featherstar ARGV`` in a fresh interpreter."""
-    res = subprocess.run([sys.executable, "-c", _PROBE.format(argv=argv, heavy=HEAVY)],
+def _loaded(argv: list[str], watch) -> list[str]:
+    """Which of the modules ``watch`` running ``featherstar ARGV`` loads, in a fresh interpreter."""
+    res = subprocess.run([sys.executable, "-c", _PROBE.format(argv=argv, watch=tuple(watch))],
                          capture_output=True, text=True, timeout=120)
     last = res.stderr.strip().splitlines()[-1]
     return json.loads(last)
 
 
-def test_top_level_help_imports_no_heavy_library():
-    assert _heavy_imports(["--help"]) == []
+def _heavy_imports(argv: list[str]) -> list[str]:
+    return _loaded(argv, HEAVY)
 
 
-def _commands() -> list[str]:
-    import argparse
-
-    from featherstar.cli import build_parser
-
-    parser = build_parser()
-    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
-    return sorted(sub.choices)
+def _subparsers(parser: argparse.ArgumentParser) -> argparse._SubParsersAction | None:
+    return next((a for a in parser._actions if isinstance(a, argparse._SubParsersAction)), None)
 
 
-@pytest.mark.parametrize("command", _commands())
+def _helps(parser: argparse.ArgumentParser, path: tuple[str, ...] = ()):
+    """(path, help text) of the parser and of every parser below it."""
+    yield path, parser.format_help()
+    sub = _subparsers(parser)
+    for name, child in (sub.choices.items() if sub else ()):
+        yield from _helps(child, path + (name,))
+
+
+FULL = cli.build_parser()
+
+
+def test_top_level_help_imports_no_command_module_and_no_heavy_library():
+    # numpy too: 0.1-0.2 s of the 0.3 s, and listing the commands needs none of it
+    assert _loaded(["--help"], (*HEAVY, "numpy", *cli.COMMAND_MODULES)) == []
+
+
+def test_top_level_help_is_the_one_of_the_full_parser():
+    assert cli.build_parser([]).format_help() == FULL.format_help()
+
+
+def test_table_lists_every_command_with_the_modules_help_line():
+    sub = _subparsers(FULL)
+    assert list(sub.choices) == list(cli.COMMANDS)
+    helps = {a.dest: a.help for a in sub._choices_actions}
+    assert helps == {name: c.help for name, c in cli.COMMANDS.items()}
+
+
+@pytest.mark.parametrize("command", list(cli.COMMANDS))
+def test_command_built_from_its_own_modules_is_the_full_one(command):
+    lazy = _subparsers(cli.build_parser([command])).choices[command]
+    full = _subparsers(FULL).choices[command]
+    assert dict(_helps(lazy)) == dict(_helps(full))
+
+
+def test_a_command_imports_only_its_own_modules():
+    assert _loaded(["robot", "--help"], cli.COMMAND_MODULES) == ["featherstar.robot.cli"]
+    assert _loaded(["compare", "--help"], cli.COMMAND_MODULES) == ["featherstar.calibrate.cli",
+                                                                   "featherstar.track.cli"]
+
+
+@pytest.mark.parametrize("command", list(cli.COMMANDS))
 def test_command_help_imports_no_heavy_library(command):
     assert _heavy_imports([command, "--help"]) == [], command
 
@@ -52,3 +94,27 @@ def test_command_help_imports_no_heavy_library(command):
 def test_probe_sees_a_heavy_import():
     # The probe can fail: a command that computes imports what it needs (modes: scipy.linalg).
     assert "scipy" in _heavy_imports(["feather", "modes", "--width-mm", "40", "--length-mm", "120"])
+
+
+@pytest.mark.parametrize(("argv", "command"), [
+    (["--help"], None), ([], None), (["--version"], None), (["-v", "-q", "robot", "analyze"], "robot"),
+    (["nosuch", "--help"], None), (["--", "swim"], "swim"), (["plan", "--goal", "1,0,0"], "plan"),
+])
+def test_command_in(argv, command):
+    assert cli.command_in(argv) == command
+
+
+def test_an_unknown_command_is_refused_naming_every_command(capsys):
+    assert cli.main(["nosuch"]) == 2
+    err = capsys.readouterr().err
+    assert "invalid choice: 'nosuch'" in err and all(name in err for name in cli.COMMANDS)
+
+
+def test_unknown_name_for_build_parser_is_refused():
+    with pytest.raises(ValueError, match="unknown command.*'nosuch'.*expected one of feather"):
+        cli.build_parser(["nosuch"])
+
+
+def test_global_flags_before_the_command(capsys):
+    assert cli.main(["-q", "robot", "analyze", "--attached", "111111,111111", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["rank"] >= 1
