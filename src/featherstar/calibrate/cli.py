@@ -2,6 +2,7 @@
 
     featherstar calibrate feather --data FILE [FILE...] --fit modulus[,drag_scale,...] --out DIR [--json]
     featherstar calibrate findings [--json] [--out DIR] [--store FILE] [--quick] [--cycles N] [--model-file F]
+    featherstar calibrate swim --data FILE [FILE...] --fit axial_drag[,...] --out DIR [--json]  (calibrate/swim_cli.py)
     featherstar compare thrust --data FILE [FILE...] [--model-file F] --out DIR [--json]
 
 Everything is checked (data files, --fit names, the model file, the output folder) before any
@@ -206,6 +207,9 @@ def register(subparsers) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     add_model_file_argument(p)
     p.set_defaults(func=_calibrate_findings)
+    from featherstar.calibrate.swim_cli import add_swim_parser
+
+    add_swim_parser(sub)  # calibrate swim: the body's drag from tracked swims
 
     compare = subparsers.choices.get("compare")
     if compare is None:
