@@ -8,6 +8,11 @@ DIR/figures/{heatmap,controllers,parameters}.{png,svg} and DIR/manifest.json. A 
 the same command computes only what the store lacks; a run that computed nothing and whose
 outputs are already those of this grid (manifest fingerprint, and every listed file with the
 size, modification time and SHA-256 of its content it was written with) rewrites nothing.
+
+With ``--model-file F`` whose file holds a ``[posterior]``, the grid runs once per posterior draw
+(``--posterior-draws K`` of its rows, ``featherstar.sweep.posterior``): the Dataset gains a
+``draw`` dimension and the summaries thrust_mean, thrust_std, p_best and rank_mean, the heat map a
+P(best) panel, and the summary names the designs most likely best.
 """
 
 from __future__ import annotations
@@ -28,6 +33,7 @@ from featherstar.io import write_json_atomic
 from featherstar.model.arguments import add_model_file_argument, model_from_args
 from featherstar.sweep.config import SweepSpec, load_config, paper_spec
 from featherstar.sweep.options import with_cli_overrides
+from featherstar.sweep.posterior import DEFAULT_DRAWS, DEFAULT_SEED, PosteriorRun
 from featherstar.sweep.runner import DEFAULT_CHUNK_SIZE, SweepRun, run_sweep
 from featherstar.sweep.store import ResultStore
 from featherstar.sweep.suggest import DEFAULT_CONTROLLERS, format_suggestion, suggest
@@ -48,9 +54,16 @@ def spec_from_args(args: argparse.Namespace) -> SweepSpec:
     model = model_from_args(args)
     if model is not None:
         from featherstar.model.modelfile import check_against_grid
+        from featherstar.sweep.posterior import check_posterior
 
         check_against_grid(model, spec.grid.names)
+        check_posterior(model, spec.grid.names, [n for n, _ in spec.grid.fixed])
         options = dataclasses.replace(options, model=model)
+    if (args.posterior_draws is not None or args.posterior_seed is not None) and (
+            model is None or model.posterior is None):
+        flag = "--posterior-draws" if args.posterior_draws is not None else "--posterior-seed"
+        raise ValueError(f"{flag} needs a --model-file with a [posterior] table (samples to draw from), got "
+                         f"{'no --model-file' if model is None else 'model file ' + repr(model.path) + ' without one'}")
     return spec if options is spec.options else dataclasses.replace(spec, options=options)
 
 
@@ -91,12 +104,21 @@ class _Bar:
 
 
 def write_outputs(spec: SweepSpec, store: ResultStore, out: Path, run: SweepRun, figures: bool,
-                  history: str = "featherstar.sweep.cli.write_outputs (Python API)"):
+                  history: str = "featherstar.sweep.cli.write_outputs (Python API)",
+                  posterior: PosteriorRun | None = None):
     """(dataset, written files, whether reused); skip rewriting when ``run`` computed nothing and
-    the outputs are unchanged."""
+    the outputs are unchanged. ``posterior``: the run was a posterior sweep (its Dataset has draws)."""
     from featherstar.sweep.dataset import build_dataset, save_dataset
 
-    fp = fingerprint(spec, run.keys)
+    def build():
+        if posterior is None:
+            return build_dataset(spec, store, run.keys)
+        from featherstar.sweep.posterior import build_posterior_dataset
+
+        return build_posterior_dataset(posterior, store)
+
+    tag = [] if posterior is None else [f"posterior|{posterior.seed}|{posterior.total_rows}|{list(posterior.rows)}"]
+    fp = fingerprint(spec, [*run.keys, *tag])
     manifest_path = out / "manifest.json"
     ds_path = out / DATASET_NAME
     if run.computed == 0 and manifest_path.is_file():
@@ -112,8 +134,8 @@ def write_outputs(spec: SweepSpec, store: ResultStore, out: Path, run: SweepRun,
         if fresh:
             log.info("outputs in %s are up to date; nothing rewritten", out)
             # Rebuilt from the store rather than read back: no netCDF library to import (faster).
-            return build_dataset(spec, store, run.keys), files, True
-    ds = build_dataset(spec, store, run.keys)
+            return build(), files, True
+    ds = build()
     files = [save_dataset(ds, ds_path, history=history)]
     if figures:
         from featherstar.sweep.figures import all_figures
@@ -147,8 +169,9 @@ def _stat(path: Path) -> list[int] | None:
     return [st.st_size, st.st_mtime_ns]
 
 
-def check_sweep_work(spec: SweepSpec, limit: int) -> None:
-    """Refuse a grid whose estimated steps exceed ``limit`` (--max-steps) before anything runs.
+def check_sweep_work(spec: SweepSpec, limit: int, draws: int = 1) -> None:
+    """Refuse a grid whose estimated steps (times ``draws`` posterior draws) exceed ``limit``
+    (--max-steps) before anything runs.
 
     Counts every design of the grid, stored or not (conservative: a resumed run may do less); from
     the first ``work.SAMPLE_DESIGNS`` designs scaled to the grid's size when it is larger.
@@ -159,8 +182,8 @@ def check_sweep_work(spec: SweepSpec, limit: int) -> None:
     from featherstar.work import SAMPLE_DESIGNS, batch_steps, check_work
 
     sample = [(t.feather, t.stroke, o) for t, o in islice(iter_tasks(spec), SAMPLE_DESIGNS)]
-    check_work(batch_steps(sample, spec.grid.size), limit, f"this sweep of {spec.grid.size} designs",
-               f"--cycles {spec.options.cycles}")
+    what = f"this sweep of {spec.grid.size} designs" + (f" x {draws} posterior draws" if draws > 1 else "")
+    check_work(batch_steps(sample, spec.grid.size * draws), limit, what, f"--cycles {spec.options.cycles}")
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -175,7 +198,14 @@ def _run(args: argparse.Namespace) -> int:
     if out.exists() and not out.is_dir():
         raise ValueError(f"--out {str(out)!r} is a file, not a folder")
     store_path = Path(args.store) if args.store else out / STORE_NAME
-    check_sweep_work(spec, args.max_steps)
+    model = spec.options.model
+    draws = 0
+    if model is not None and model.posterior is not None:
+        from featherstar.sweep.posterior import select_draws
+
+        seed = DEFAULT_SEED if args.posterior_seed is None else args.posterior_seed
+        draws = len(select_draws(len(model.posterior), args.posterior_draws or DEFAULT_DRAWS, seed))
+    check_sweep_work(spec, args.max_steps, max(draws, 1))
     if args.scheduler:
         from featherstar.sweep.distributed import check_scheduler
 
@@ -183,22 +213,32 @@ def _run(args: argparse.Namespace) -> int:
     bar = _Bar(args.quiet)
     try:
         with ResultStore(store_path) as store:
+            prun = None
             try:
-                run = run_sweep(spec, store, chunk_size=args.chunk_size, scheduler=args.scheduler, progress=bar,
-                                scheduler_timeout=args.scheduler_timeout)
+                if draws:
+                    from featherstar.sweep.posterior import run_posterior_sweep
+
+                    prun = run_posterior_sweep(spec, store, args.posterior_draws or DEFAULT_DRAWS, seed,
+                                               chunk_size=args.chunk_size, scheduler=args.scheduler, progress=bar,
+                                               scheduler_timeout=args.scheduler_timeout)
+                    run = prun.run
+                else:
+                    run = run_sweep(spec, store, chunk_size=args.chunk_size, scheduler=args.scheduler,
+                                    progress=bar, scheduler_timeout=args.scheduler_timeout)
             finally:
                 bar.close()
-            ds, files, reused = write_outputs(spec, store, out, run, not args.no_figures, history=args.command_line)
+            ds, files, reused = write_outputs(spec, store, out, run, not args.no_figures, history=args.command_line,
+                                              posterior=prun)
     except TimeoutError as exc:  # the store stayed locked by another process
         print(f"featherstar: error: {exc}", file=sys.stderr)
         return 1
-    from featherstar.sweep.analysis import best_design, controller_stats
+    from featherstar.sweep.analysis import best_design, controller_stats, design_view
 
     best = best_design(ds)
     ranking = controller_stats(ds)
     result: dict[str, Any] = {
         "grid": spec.name,
-        "designs": run.designs,
+        "designs": spec.grid.size,
         "computed": run.computed,
         "stored": run.stored,
         "diverged": run.diverged,
@@ -212,19 +252,30 @@ def _run(args: argparse.Namespace) -> int:
         "best": best,
         "controllers": [{k: c[k] for k in ("rank", "label", "mean_N", "std_N")} for c in ranking],
     }
+    if prun is not None:
+        from featherstar.sweep.posterior import uncertain_ranking
+
+        result["posterior"] = {"names": list(prun.names), "rows": prun.total_rows, "draws": prun.draws,
+                               "seed": prun.seed, "draw_rows": [r + 1 for r in prun.rows],
+                               "simulations": run.designs} | uncertain_ranking(ds)
     if args.suggest is not None:
-        result["suggest"] = suggest(ds, args.suggest, args.controllers)
+        result["suggest"] = suggest(design_view(ds), args.suggest, args.controllers)
     if args.json:
         from featherstar.output import print_json
 
         print_json(result)
         return 0
-    print(f"{spec.name}: {run.designs} designs, {run.computed} computed, {run.stored} from the store"
+    pairs = f" x {prun.draws} posterior draws" if prun is not None else ""
+    print(f"{spec.name}: {spec.grid.size} designs{pairs}, {run.computed} computed, {run.stored} from the store"
           f"{f', {run.diverged} diverged' if run.diverged else ''} ({run.elapsed_s:.1f} s)")
     print(f"dataset: {out / DATASET_NAME}; store: {store_path}")
     swept = ", ".join(f"{k}={best[k]:g}" if isinstance(best[k], float) else f"{k}={best[k]}" for k in spec.grid.names)
     print(f"best: {swept}: {best['mean_thrust_N'] * 1e3:.2f} mN{'' if best['periodic'] else ' (not yet periodic)'}")
     print(f"best controller {ranking[0]['label']}, worst {ranking[-1]['label']} (mean across geometries)")
+    if prun is not None:
+        from featherstar.sweep.posterior import format_ranking
+
+        print(format_ranking(result["posterior"]))
     if args.suggest is not None:
         print(format_suggestion(result["suggest"]))
     return 0
@@ -241,6 +292,11 @@ def register(subparsers) -> None:
     p.add_argument("--store", type=output_file(), metavar="PATH", help="result store (default: DIR/store.sqlite)")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     add_model_file_argument(p)
+    p.add_argument("--posterior-draws", type=positive_int, metavar="K",
+                   help=f"with a model file holding a [posterior]: run the grid under K of its rows (evenly spread, "
+                        f"seeded; all when fewer; default {DEFAULT_DRAWS})")
+    p.add_argument("--posterior-seed", type=positive_int, metavar="N",
+                   help=f"seed of the choice of posterior rows (default {DEFAULT_SEED})")
     p.add_argument("--scheduler", type=nonempty_str, metavar="ADDRESS",
                    help="run chunks on a Dask cluster (tcp://host:8786)")
     p.add_argument("--scheduler-timeout", type=positive_float, default=10.0, metavar="S",

@@ -1,9 +1,14 @@
 """The sweep's figures (matplotlib, Agg), each saved atomically as PNG and SVG.
 
-- ``heatmap``: best thrust across controllers over (width, length), best cell marked;
+- ``heatmap``: best thrust across controllers over (width, length), best cell marked; for a
+  posterior sweep (a ``draw`` dimension) the best posterior-mean thrust +- its spread over the
+  draws, beside P(best) of each cell (summed over its controllers);
 - ``controllers``: mean and spread (std, min-max) of thrust per controller across geometries,
   best and worst named;
 - ``parameters``: thrust against each swept parameter (best and mean over the others, min-max band).
+
+``controllers`` and ``parameters`` read a posterior sweep through ``analysis.design_view`` (the
+posterior mean of every design).
 """
 
 from __future__ import annotations
@@ -17,7 +22,7 @@ import xarray as xr
 from featherstar.design.parameters import PARAMETERS
 from featherstar.figures import pyplot
 from featherstar.figures import save_figure as save_one
-from featherstar.sweep.analysis import controller_stats
+from featherstar.sweep.analysis import controller_stats, design_view
 
 log = logging.getLogger(__name__)
 
@@ -36,6 +41,8 @@ def heatmap(ds: xr.Dataset, stem: Path) -> list[Path]:
     if "width_mm" not in ds.mean_thrust.dims or "length_mm" not in ds.mean_thrust.dims:
         log.info("heat map skipped: the grid does not sweep both width_mm and length_mm")
         return []
+    if "draw" in ds.dims:
+        return posterior_heatmap(ds, stem)
     plt = pyplot()
     others = [d for d in ds.mean_thrust.dims if d not in ("width_mm", "length_mm")]
     best = (ds.mean_thrust.max(others) if others else ds.mean_thrust).transpose("length_mm", "width_mm") * MN
@@ -57,6 +64,68 @@ def heatmap(ds: xr.Dataset, stem: Path) -> list[Path]:
         ax.set_title(f"best thrust across controllers; best {vals[i, j]:.1f} mN at "
                      f"{best.width_mm.values[j]:g} x {best.length_mm.values[i]:g} mm", fontsize=9)
     fig.colorbar(im, ax=ax, label="best mean thrust [mN]")
+    return save_figure(fig, stem)
+
+
+def _best_over_controllers(ds: xr.Dataset) -> tuple[xr.DataArray, xr.DataArray, xr.DataArray]:
+    """Per (length, width) cell: the highest posterior-mean thrust over the other dims [N], the
+    spread over draws of that design [N], and P(best) summed over the cell's designs [1]."""
+    mean = ds.thrust_mean
+    others = [d for d in mean.dims if d not in ("width_mm", "length_mm")]
+    stacked_mean = mean.stack(_other=others) if others else mean.expand_dims(_other=[0])
+    stacked_std = ds.thrust_std.stack(_other=others) if others else ds.thrust_std.expand_dims(_other=[0])
+    filled = stacked_mean.fillna(-np.inf)
+    at = filled.argmax("_other")
+    best = stacked_mean.isel(_other=at).drop_vars(["_other", *others], errors="ignore")
+    spread = stacked_std.isel(_other=at).drop_vars(["_other", *others], errors="ignore")
+    best = best.where(np.isfinite(filled.max("_other")))
+    p = ds.p_best.sum(others) if others else ds.p_best
+    return (best.transpose("length_mm", "width_mm"), spread.transpose("length_mm", "width_mm"),
+            p.transpose("length_mm", "width_mm"))
+
+
+def posterior_heatmap(ds: xr.Dataset, stem: Path) -> list[Path]:
+    """Two panels over (width, length): the best posterior-mean thrust across controllers with its
+    spread over the draws (mean +- std) [mN], and P(best) of each geometry [%] (summed over its
+    controllers); the cell of the best design of the mean boxed in red on both, the most likely
+    best geometry (when another) dashed white."""
+    plt = pyplot()
+    best, spread, p = _best_over_controllers(ds)
+    mean, std, prob = best.values * MN, spread.values * MN, p.values
+    ny, nx = mean.shape
+    fig, axes = plt.subplots(1, 2, figsize=(3.0 + 2.0 * nx, 1.8 + 0.75 * ny), layout="constrained")
+    draws = int(ds.sizes["draw"])
+    panels = ((axes[0], mean, "viridis", "thrust [mN]", "posterior mean +- std, best controller"),
+              (axes[1], prob * 100, "magma", "P(best) [%]", f"P(best) over {draws} draws, summed over controllers"))
+    for ax, vals, cmap, label, title in panels:
+        im = ax.imshow(vals, origin="lower", cmap=cmap, aspect="auto",
+                       **({"vmin": 0.0, "vmax": 100.0} if cmap == "magma" else {}))
+        ax.set_xticks(range(nx), [f"{v:g}" for v in best.width_mm.values])
+        ax.set_yticks(range(ny), [f"{v:g}" for v in best.length_mm.values])
+        ax.set_xlabel("width [mm]")
+        ax.set_ylabel("length [mm]")
+        ax.set_title(title, fontsize=8)
+        fig.colorbar(im, ax=ax, label=label)
+    finite = np.isfinite(mean)
+    for (i, j), v in np.ndenumerate(mean):
+        if finite[i, j]:
+            axes[0].text(j, i, f"{v:.1f}\n+-{std[i, j]:.1f}", ha="center", va="center", fontsize=6,
+                         color="white" if v < np.nanmax(mean) * 0.6 else "black")
+        axes[1].text(j, i, f"{prob[i, j] * 100:.0f}", ha="center", va="center", fontsize=7,
+                     color="white" if prob[i, j] < 0.6 else "black")
+    if finite.any():
+        i, j = np.unravel_index(int(np.nanargmax(mean)), mean.shape)
+        for ax in axes:
+            ax.add_patch(plt.Rectangle((j - 0.5, i - 0.5), 1, 1, fill=False, edgecolor="red", linewidth=2.5))
+        k, m = np.unravel_index(int(np.argmax(prob)), prob.shape)
+        if (k, m) != (i, j):
+            axes[1].add_patch(plt.Rectangle((m - 0.5, k - 0.5), 1, 1, fill=False, edgecolor="white",
+                                            linewidth=1.5, linestyle="--"))
+        design_p = float(np.nanmax(np.where(ds.thrust_mean.values == np.nanmax(ds.thrust_mean.values),
+                                            ds.p_best.values, -1.0)))
+        fig.suptitle(f"best design of the posterior mean (red): {mean[i, j]:.1f} +- {std[i, j]:.1f} mN at "
+                     f"{best.width_mm.values[j]:g} x {best.length_mm.values[i]:g} mm, the best in "
+                     f"{design_p:.0%} of the draws", fontsize=9)
     return save_figure(fig, stem)
 
 
@@ -92,6 +161,7 @@ def controllers(ds: xr.Dataset, stem: Path) -> list[Path]:
 
 def parameters(ds: xr.Dataset, stem: Path) -> list[Path]:
     """Thrust against each swept parameter: best and mean over the other dims, min-max band."""
+    ds = design_view(ds)
     plt = pyplot()
     dims = [d for d in ds.mean_thrust.dims]
     fig, axes = plt.subplots(1, len(dims), figsize=(3.0 * len(dims), 3.0), squeeze=False, sharey=True)

@@ -7,6 +7,11 @@ simulation options, since one ``simulate`` batch shares them), runs each chunk a
 rows in one transaction before the next. Results never accumulate in memory; the dataset is
 built from the store afterwards with the keys the first pass found (``SweepRun.keys``).
 
+Several sweeps can run as one stream (``specs``: a sequence of SweepSpec, e.g. one grid under
+each posterior draw of a model file, ``featherstar.sweep.posterior``): positions run over the first
+spec's grid, then the second's, and so on, and a chunk may hold designs of several specs, so the
+batched kernel takes many (design, draw) pairs at once.
+
 Executors: local (the batched kernel on all cores, the default) or a Dask distributed cluster
 (``scheduler`` address; see ``featherstar.sweep.distributed``).
 """
@@ -16,13 +21,13 @@ from __future__ import annotations
 import dataclasses
 import logging
 import time
-from typing import Callable, Iterator
+from typing import Any, Callable, Iterator, Sequence
 
 from featherstar.feather import SimulationOptions
 from featherstar.feather.simulate import time_step
 from featherstar.sweep.config import SweepSpec
 from featherstar.sweep.execute import Task, simulate_chunk
-from featherstar.sweep.options import design_objects
+from featherstar.sweep.options import SweepOptions, design_objects
 from featherstar.sweep.schema import row_key
 from featherstar.sweep.store import ResultStore
 
@@ -38,6 +43,23 @@ SCAN_BATCH = 2048
 
 #: progress(computed so far, to compute in all) after each stored chunk.
 ProgressCallback = Callable[[int, int], None]
+#: One sweep, or several run as one stream (positions in order: the first spec's grid, then the next's).
+Specs = SweepSpec | Sequence[SweepSpec]
+
+
+def as_specs(spec: Specs) -> tuple[SweepSpec, ...]:
+    """``spec`` as a tuple of sweeps (ValueError when empty)."""
+    specs = (spec,) if isinstance(spec, SweepSpec) else tuple(spec)
+    if not specs:
+        raise ValueError("no sweep to run: got an empty sequence of sweeps")
+    return specs
+
+
+def iter_points(spec: Specs) -> Iterator[tuple[dict[str, Any], SweepOptions]]:
+    """(edge-unit values, the sweep's options) of every design, spec after spec, in grid order (lazy)."""
+    for s in as_specs(spec):
+        for values in s.grid.points(s.options):
+            yield values, s.options
 
 
 @dataclasses.dataclass(frozen=True)
@@ -78,20 +100,20 @@ class Scan:
     points: int
 
 
-def iter_tasks(spec: SweepSpec) -> Iterator[tuple[Task, SimulationOptions]]:
-    """Every design of the grid as (task, its simulation options), in grid order (lazy)."""
-    for values in spec.grid.points(spec.options):
-        feather, stroke, opts = design_objects(values, spec.options)
+def iter_tasks(spec: Specs) -> Iterator[tuple[Task, SimulationOptions]]:
+    """Every design of the grid (or grids) as (task, its simulation options), in grid order (lazy)."""
+    for values, options in iter_points(spec):
+        feather, stroke, opts = design_objects(values, options)
         yield Task(row_key(feather, stroke, opts), values, feather, stroke), opts
 
 
-def grid_keys(spec: SweepSpec) -> Iterator[str]:
+def grid_keys(spec: Specs) -> Iterator[str]:
     """Store keys of every design, in grid order (lazy)."""
     for task, _ in iter_tasks(spec):
         yield task.key
 
 
-def scan(spec: SweepSpec, store: ResultStore) -> Scan:
+def scan(spec: Specs, store: ResultStore) -> Scan:
     """The first pass: key every design once and ask the store, SCAN_BATCH keys a query."""
     keys: list[str] = []
     missing: dict[str, int] = {}
@@ -117,7 +139,7 @@ def scan(spec: SweepSpec, store: ResultStore) -> Scan:
     return Scan(tuple(keys), missing, points)
 
 
-def missing_keys(spec: SweepSpec, store: ResultStore) -> dict[str, int]:
+def missing_keys(spec: Specs, store: ResultStore) -> dict[str, int]:
     """Keys of the grid's designs that the store lacks, each with its grid position."""
     return scan(spec, store).missing
 
@@ -137,7 +159,7 @@ def _balanced(tasks: list[Task], options: SimulationOptions, chunk_size: int) ->
         yield tasks[i:i + chunk_size]
 
 
-def iter_chunks(spec: SweepSpec, missing: dict[str, int], chunk_size: int,
+def iter_chunks(spec: Specs, missing: dict[str, int], chunk_size: int,
                 window: int = BALANCE_WINDOW) -> Iterator[tuple[list[Task], SimulationOptions]]:
     """Chunks of at most ``chunk_size`` missing designs sharing their options (second pass).
 
@@ -150,12 +172,12 @@ def iter_chunks(spec: SweepSpec, missing: dict[str, int], chunk_size: int,
     """
     at = {i: key for key, i in missing.items()}
     pending: dict[SimulationOptions, list[Task]] = {}
-    for i, values in enumerate(spec.grid.points(spec.options)):
+    for i, (values, options) in enumerate(iter_points(spec)):
         key = at.pop(i, None)
         if key is None:
             continue
         del missing[key]
-        feather, stroke, opts = design_objects(values, spec.options)
+        feather, stroke, opts = design_objects(values, options)
         task = Task(key, values, feather, stroke)
         group = pending.setdefault(opts, [])
         group.append(task)
@@ -168,13 +190,13 @@ def iter_chunks(spec: SweepSpec, missing: dict[str, int], chunk_size: int,
             yield chunk, opts
 
 
-def run_sweep(spec: SweepSpec, store: ResultStore, chunk_size: int = DEFAULT_CHUNK_SIZE,
+def run_sweep(spec: Specs, store: ResultStore, chunk_size: int = DEFAULT_CHUNK_SIZE,
               scheduler: str | None = None, progress: ProgressCallback | None = None,
               scheduler_timeout: float = 10.0) -> SweepRun:
     """Simulate every design of ``spec`` missing from ``store`` and store it.
 
     Args:
-        spec: the grid and its options.
+        spec: the grid and its options, or several sweeps run as one stream (``Specs``).
         store: where finished designs go (and are looked up).
         chunk_size: designs per ``simulate`` batch (>= 1).
         scheduler: a Dask scheduler address (``tcp://host:8786``), or None to run locally.
@@ -182,16 +204,19 @@ def run_sweep(spec: SweepSpec, store: ResultStore, chunk_size: int = DEFAULT_CHU
         scheduler_timeout: seconds to wait for the scheduler to answer [s].
 
     Returns:
-        SweepRun with the counts. Interrupting (Ctrl-C) loses only the chunks in flight.
+        SweepRun with the counts (over every spec's designs; ``keys`` spec after spec).
+        Interrupting (Ctrl-C) loses only the chunks in flight.
     """
     if chunk_size < 1:
         raise ValueError(f"chunk size must be >= 1, got {chunk_size!r}")
     t0 = time.perf_counter()
-    designs = spec.grid.size
-    found = scan(spec, store)
+    specs = as_specs(spec)
+    name = specs[0].name
+    designs = sum(s.grid.size for s in specs)
+    found = scan(specs, store)
     missing, missing_points = found.missing, found.points
     todo = len(missing)
-    log.info("sweep %s: %d designs, %d stored, %d to compute", spec.name, designs, designs - missing_points, todo)
+    log.info("sweep %s: %d designs, %d stored, %d to compute", name, designs, designs - missing_points, todo)
     counts = {"computed": 0, "diverged": 0}
 
     def finish(rows: list[dict]) -> None:
@@ -204,7 +229,7 @@ def run_sweep(spec: SweepSpec, store: ResultStore, chunk_size: int = DEFAULT_CHU
     if progress:
         progress(0, todo)
     if todo:
-        chunks = iter_chunks(spec, missing, chunk_size)  # consumes the set as it goes
+        chunks = iter_chunks(specs, missing, chunk_size)  # consumes the set as it goes
         if scheduler:
             from featherstar.sweep.distributed import run_distributed
 
@@ -214,5 +239,5 @@ def run_sweep(spec: SweepSpec, store: ResultStore, chunk_size: int = DEFAULT_CHU
                 finish(simulate_chunk(tasks, opts))
     run = SweepRun(designs=designs, computed=counts["computed"], stored=designs - missing_points,
                    diverged=counts["diverged"], elapsed_s=time.perf_counter() - t0, keys=found.keys)
-    log.info("sweep %s: computed %d (%d diverged) in %.1f s", spec.name, run.computed, run.diverged, run.elapsed_s)
+    log.info("sweep %s: computed %d (%d diverged) in %.1f s", name, run.computed, run.diverged, run.elapsed_s)
     return run
