@@ -26,7 +26,10 @@ def test_calibrate_section_quick(tmp_path):
     assert written.value("modulus_gpa") == ident["fitted"]["modulus_gpa"]
     assert written.value("drag_scale") == TRUTH["drag_scale"]
     table = {r["id"]: r for r in section.data["findings"]["table"]}
-    assert len(table) == 6 and not table["optimised_beats_baseline"]["evaluated"]
+    assert len(table) == 6
+    # the rod findings swum at the quick grid's 4 points (all on the E axis through the defaults)
+    assert table["optimised_beats_baseline"]["evaluated_at_points"] == 4
+    assert section.data["findings"]["rod"]["points"] == 4
     assert table["controller_1_best_2_second"]["holds_with_defaults"] is True
     assert section.data["findings"]["points"] == 4
     assert "| finding | source | holds with defaults? | holds with the best parameters? |" in section.markdown
@@ -43,6 +46,9 @@ def test_findings_rerun_simulates_nothing(tmp_path, monkeypatch):
     plan["findings_cycles"] = 1
     first = calibrate.findings(tmp_path, plan)
     assert first["simulated"] == 29 and first["reused"] == 0
+    assert first["rod"]["swum"] == 4 and first["rod"]["reused"] == 0
     monkeypatch.setattr(findings_search, "simulate_chunk", lambda tasks, options: 1 / 0)
+    monkeypatch.setattr(findings_search, "rod_speed", lambda *a, **k: 1 / 0)   # neither thrust nor rod runs
     again = calibrate.findings(tmp_path, plan)
     assert again["simulated"] == 0 and again["findings"] == first["findings"]
+    assert again["rod"]["swum"] == 0 and again["rod"]["reused"] == 4

@@ -4,8 +4,9 @@ findings hold together, the parameter set satisfying most, and what was seen whe
 ``summarize`` returns a JSON-able dict (``calibrate findings --json``, ``findings.json``):
 
 - ``findings``: per finding ``id, text, source, evaluated`` (False: the search has no result it
-  needs, e.g. the rod-speed findings), ``holds_with_defaults``, ``holds_with_best``,
-  ``holds_at_points`` (count), ``holds_at`` (the parameter sets), ``values_where_holds``
+  needs, e.g. the rod-speed findings with ``rod="none"``), ``evaluated_at_points`` (count),
+  ``holds_with_defaults``, ``holds_with_best``, ``holds_at_points`` (count), ``holds_at`` (the
+  parameter sets), ``values_where_holds``
   {parameter: the grid values at which it holds at some point}, ``seen_at_defaults`` and
   ``seen`` (what the predicate saw: the winning design, the controllers' order, the poor
   controller's worst fraction; over the grid, how often each answer came);
@@ -14,7 +15,9 @@ findings hold together, the parameter set satisfying most, and what was seen whe
 - ``best``: the point where most findings hold (ties: the fewest parameters off their defaults,
   then the smallest summed relative distance to them), with the findings holding and failing;
 - ``all_hold_together``: whether one point satisfies every evaluated finding; ``verdict``: a
-  sentence per finding that holds nowhere, saying what the search saw instead.
+  sentence per finding that holds nowhere, saying what the search saw instead;
+- ``rod``: how the rod-speed findings were evaluated (mode, points, duration, runs swum, reused,
+  not settled).
 """
 
 from __future__ import annotations
@@ -23,7 +26,7 @@ import collections
 from typing import Any
 
 from featherstar.calibrate.findings import Finding
-from featherstar.calibrate.findings_search import DEFAULTS, Point, Search
+from featherstar.calibrate.findings_search import DEFAULTS, ROD_DURATION_S, Point, Search
 
 
 def _design(d) -> str:
@@ -81,6 +84,7 @@ def summarize(findings: list[Finding], result: Search) -> dict[str, Any]:
         where = [p for p in points if p.holds.get(f.id) is True]
         seen = collections.Counter(observe(f, p) for p in points if p.holds.get(f.id) is not None)
         row: dict[str, Any] = {"id": f.id, "text": f.text, "source": f.source, "evaluated": f in evaluated,
+               "evaluated_at_points": sum(p.holds.get(f.id) is not None for p in points),
                "holds_with_defaults": defaults.holds.get(f.id), "holds_with_best": best.holds.get(f.id),
                "holds_at_points": len(where), "holds_at": [p.params for p in where],
                "values_where_holds": {k: sorted({p.params[k] for p in where}) for k in result.grid},
@@ -88,11 +92,12 @@ def summarize(findings: list[Finding], result: Search) -> dict[str, Any]:
                "seen": [{"seen": s, "points": n} for s, n in seen.most_common()]}
         rows.append(row)
         if f not in evaluated:
-            verdict.append(f"{f.id}: not evaluated (the search simulates feather thrust; this finding needs "
-                           f"{f.quantity})")
+            verdict.append(f"{f.id}: not evaluated (this search computed no {f.quantity}"
+                           + (f"; rod mode {result.rod_mode!r})" if f.quantity == "rod_speed" else ")"))
         elif not where:
             common = ", ".join(f"{s['seen']} at {s['points']}" for s in row["seen"][:3])
-            verdict.append(f"{f.id}: holds at none of the {len(points)} points; seen instead: {common}")
+            verdict.append(f"{f.id}: holds at none of the {row['evaluated_at_points']} points evaluated; seen "
+                           f"instead: {common}")
     all_together = bool(ids) and any(holding(p) == frozenset(ids) for p in points)
     if not all_together and ids:
         verdict.append(f"no point satisfies all {len(ids)} evaluated findings; the most at once: "
@@ -105,4 +110,6 @@ def summarize(findings: list[Finding], result: Search) -> dict[str, Any]:
                  "fails": sorted(i for i in ids if best.holds.get(i) is False), "count": len(holding(best)),
                  "of": len(ids)},
         "verdict": verdict,
+        "rod": {"mode": result.rod_mode, "points": result.rod_points, "duration_s": ROD_DURATION_S,
+                "swum": result.rod_swum, "reused": result.rod_reused, "not_settled": list(result.rod_unsettled)},
     }

@@ -42,10 +42,12 @@ def _plan(quick: bool) -> dict[str, Any]:
         return {"geometries": [(25.0, 120.0), (40.0, 140.0)],
                 "strokes": [Stroke(0.1, 0.5, 0.0), Stroke(0.2, 0.3, 0.1)], "fit": ("modulus_gpa",),
                 "grid": {"modulus_gpa": (0.8, 1.3, 1.9, 3.0), "drag_scale": (1.0,),
-                         "added_mass_coefficient": (1.0,), "damping_time_s": (0.0,)}, "findings_cycles": 4}
+                         "added_mass_coefficient": (1.0,), "damping_time_s": (0.0,)}, "findings_cycles": 4,
+                "rod": "axes"}
     return {"geometries": [(25.0, 120.0), (32.5, 130.0), (40.0, 140.0)],
             "strokes": [Stroke(0.1, 0.5, 0.0), Stroke(0.1, 1.0, 1.0), Stroke(0.5, 0.5, 0.5)],
-            "fit": ("modulus_gpa", "drag_scale"), "grid": findings_search.GRID, "findings_cycles": 10}
+            "fit": ("modulus_gpa", "drag_scale"), "grid": findings_search.GRID, "findings_cycles": 10,
+            "rod": "all"}
 
 
 def measure_twin(folder: Path, truth_file: Path, geometries, strokes, seed: int = 0) -> list[Path]:
@@ -123,7 +125,7 @@ def findings(out_dir: Path, plan: dict[str, Any], model=None) -> dict[str, Any]:
         grid = {k: ((model.value(k),) if k in model.feather else v) for k, v in grid.items()}
         model = _without(model, list(grid))
     result = findings_search.search(fs, grid, cycles=plan["findings_cycles"], model=model,
-                                    store=out_dir / "calibrate_findings_store.sqlite")
+                                    store=out_dir / "calibrate_findings_store.sqlite", rod=plan["rod"])
     return summarize(fs, result)
 
 
@@ -176,11 +178,14 @@ def reproduce_section(out_dir: Path, quick: bool, model=None) -> Section:
               + "; ".join(f"{k} {', '.join(f'{x:g}' for x in v)}" for k, v in found["grid"].items())
               + f"), {found['cycles']} periods. Best (most findings at once): "
               + ", ".join(f"{k} {v:g}" for k, v in found["best"]["params"].items())
-              + f", {found['best']['count']} of {found['best']['of']}.", "",
+              + f", {found['best']['count']} of {found['best']['of']}. The rod-speed findings: the source's rod swim "
+              f"(single ring, servo on, 1 m tank, steady speed after {found['rod']['duration_s']:g} s) at "
+              f"{found['rod']['points']} of the points ({found['rod']['mode']}), {found['rod']['swum']} runs swum, "
+              f"{found['rod']['reused']} from the store.", "",
               "| finding | source | holds with defaults? | holds with the best parameters? | holds at |",
               "|---|---|---|---|---|"]
     for f in found["findings"]:
-        where = f"{f['holds_at_points']} / {found['points']}" if f["evaluated"] else "-"
+        where = f"{f['holds_at_points']} / {f['evaluated_at_points']}" if f["evaluated"] else "-"
         lines.append(f"| {f['text']} | {f['source']} | {_yes(f['holds_with_defaults'])} | "
                      f"{_yes(f['holds_with_best'])} | {where} |")
     lines += [""] + [f"- {v}" for v in found["verdict"]]
@@ -190,6 +195,8 @@ def reproduce_section(out_dir: Path, quick: bool, model=None) -> Section:
     data = {"identification": ident,
             "findings": {k: found[k] for k in ("grid", "points", "cycles", "best", "together", "all_hold_together",
                                                "verdict")}
-            | {"table": [{k: f[k] for k in ("id", "source", "evaluated", "holds_with_defaults", "holds_with_best",
-                                            "holds_at_points", "seen_at_defaults")} for f in found["findings"]]}}
+            | {"rod": found["rod"],
+               "table": [{k: f[k] for k in ("id", "source", "evaluated", "evaluated_at_points", "holds_with_defaults",
+                                            "holds_with_best", "holds_at_points", "seen_at_defaults")}
+                         for f in found["findings"]]}}
     return Section("Calibration: the models from measurements", "\n".join(lines), data)
