@@ -73,10 +73,10 @@ def _model_file(path: Path, samples, names=("modulus_gpa",)) -> Path:
 # (1) ----------------------------------------------------------------------------------------------
 
 def test_equal_draws_are_exactly_the_plain_sweep(tmp_path):
-    prun, ds = _posterior(tmp_path, [[1.4], [1.4], [1.4]])
+    prun, ds = _posterior(tmp_path, [[1.4], [1.4], [1.4], [1.4]])
     plain = _plain(tmp_path, 1.4, "plain")
-    assert prun.draws == 3 and ds.sizes["draw"] == 3
-    # The three draws are one design each (equal FeatherParams, equal keys): 4 simulations, not 12.
+    assert prun.draws == 4 and ds.sizes["draw"] == 4
+    # The four draws are one design each (equal FeatherParams, equal keys): 4 simulations, not 16.
     assert prun.run.computed == 4
     np.testing.assert_array_equal(ds.thrust_mean.values, plain.mean_thrust.values)
     np.testing.assert_array_equal(ds.thrust_std.values, 0.0)
@@ -86,10 +86,15 @@ def test_equal_draws_are_exactly_the_plain_sweep(tmp_path):
     # Every reading of the Dataset (best design, the posterior-mean view) agrees with the plain sweep.
     assert best_design(ds)["mean_thrust_N"] == best_design(plain)["mean_thrust_N"]
     np.testing.assert_array_equal(design_view(ds).cycle_mean_thrust.values, plain.cycle_mean_thrust.values)
-    np.testing.assert_array_equal(ds.modulus_gpa.values, [1.4, 1.4, 1.4])
+    np.testing.assert_array_equal(ds.modulus_gpa.values, [1.4] * 4)
     summary = uncertain_ranking(ds)
     assert summary["robust"] and summary["best_of_mean"]["p_best"] == 1.0 and summary["expected_regret_N"] == 0.0
     assert summary["credible_set_90"] == 1 and len(summary["most_likely_best"]) == 1
+    # 95 % Wilson interval of 4 agreeing draws: lower end 0.510 (by hand: z = 1.96, (1 + z^2/8 -
+    # z sqrt(z^2/64)) / (1 + z^2/4)); 3 agreeing draws (0.438) are too few to call a ranking robust.
+    assert summary["p_best_interval"][0] == pytest.approx(0.5101, abs=1e-4)
+    three = uncertain_ranking(ds.isel(draw=slice(0, 3)).assign(p_best=ds.p_best))
+    assert three["p_best_interval"][0] == pytest.approx(0.4385, abs=1e-4) and not three["robust"]
 
 
 # (2) ----------------------------------------------------------------------------------------------
@@ -286,3 +291,32 @@ def test_bad_posterior_input_is_refused_before_any_simulation(tmp_path, capsys):
     many = str(_model_file(tmp_path / "many.toml", [[1.2 + 0.001 * i] for i in range(32)]))
     err = _refused(capsys, tmp_path, "--model-file", many, "--max-steps", "10000")
     assert "x 32 posterior draws" in err
+
+
+# The report's section ------------------------------------------------------------------------------
+
+def test_report_lines_name_the_likely_best_and_the_verdict(tmp_path):
+    from featherstar.report.sweep import uncertainty_lines
+
+    _, ds = _posterior(tmp_path, [[1.2], [1.3], [1.3], [1.2], [1.3]])
+    text = "\n".join(uncertainty_lines(uncertain_ranking(ds), ["modulus_gpa"], 5))
+    assert "5 samples of modulus_gpa" in text and "5 draws" in text
+    assert "| 0.60 | [40, 100] |" in text and "| 0.40 | [40, 120] |" in text
+    assert "is the best in 60% of the draws" in text and "**not robust**" in text
+
+
+@pytest.mark.slow
+def test_report_section_with_a_posterior_model(tmp_path):
+    from featherstar.report.sweep import REPORT_DRAWS, reproduce_section
+
+    model = _model([[1.3], [1.35]])
+    section = reproduce_section(tmp_path, quick=True, model=model)
+    post = section.data["posterior"]
+    assert post["draws"] == 2 <= REPORT_DRAWS[True] and post["simulations"] == 96
+    assert "Design under uncertainty" in section.markdown and "posterior means" in section.markdown
+    ds = load_dataset(tmp_path / "sweep" / "sweep.nc")
+    assert ds.sizes["draw"] == 2 and float(ds.p_best.sum()) == pytest.approx(1.0)
+    assert section.data["best"]["mean_thrust_N"] == post["best_of_mean"]["thrust_mean_N"]
+    # Without a model the section is the plain one (no draw dimension, no posterior numbers).
+    plain = reproduce_section(tmp_path / "plain", quick=True)
+    assert "posterior" not in plain.data and "draw" not in load_dataset(tmp_path / "plain" / "sweep" / "sweep.nc").dims

@@ -40,8 +40,11 @@ DEFAULT_DRAWS = 32
 #: Seed of the draws' selection (``--posterior-seed``).
 DEFAULT_SEED = 1
 #: The ranking is called robust when the best design of the posterior mean is the best in at least
-#: this fraction of the draws.
+#: this fraction of the draws ...
 ROBUST_P = 0.9
+#: ... and the draws are enough to tell: the 95 % Wilson interval of that fraction lies above 0.5
+#: (best more often than not). Agreeing draws pass from 4 on (lower bound 0.51); 2 or 3 cannot.
+ROBUST_LOWER = 0.5
 #: Designs listed as most likely best (JSON, text, report).
 TOP = 5
 
@@ -258,7 +261,8 @@ def uncertain_ranking(ds: xr.Dataset, top: int = TOP) -> dict[str, Any]:
     ``expected_regret_N`` (mean over draws of the draw's best thrust minus that design's, what
     choosing it costs on average) and ``regret_fraction`` (over the draws' mean best thrust);
     ``credible_set_90`` (designs, most likely first, needed for P(best) >= 0.9); ``robust``
-    (p_best of the best of the mean >= ROBUST_P) and ``rule`` (that rule in words).
+    (p_best of the best of the mean >= ROBUST_P, with its interval's lower end >= ROBUST_LOWER)
+    and ``rule`` (that rule in words).
     """
     if "draw" not in ds.dims or "p_best" not in ds:
         raise ValueError("not a posterior sweep's Dataset: it has no draw dimension and p_best")
@@ -296,8 +300,9 @@ def uncertain_ranking(ds: xr.Dataset, top: int = TOP) -> dict[str, Any]:
         "expected_regret_N": regret,
         "regret_fraction": regret / float(np.mean(best_each)) if np.mean(best_each) > 0 else math.nan,
         "credible_set_90": enough,
-        "robust": p >= ROBUST_P,
-        "rule": f"robust when the best design of the posterior mean is the best in >= {ROBUST_P:.0%} of the draws",
+        "robust": bool(p >= ROBUST_P and lo >= ROBUST_LOWER),
+        "rule": f"robust when the best design of the posterior mean is the best in >= {ROBUST_P:.0%} of the draws "
+                f"and the draws are enough to tell (95 % interval above {ROBUST_LOWER:g})",
     }
 
 
