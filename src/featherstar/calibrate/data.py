@@ -11,6 +11,8 @@ Two sources:
   (two repeats give it within a factor of ~3), and the standard error comes from the load cell's
   noise instead: the robust scatter of samples that are neighbours in phase, sigma_s, gives
   sigma_s sqrt(1/samples + 1/(tare_samples x repeats)) (the samples' average and each repeat's tare).
+  Its phase profile (the ``profile`` block of ``observations``) is each bin's mean less the mean of
+  all samples, with the standard errors of ``profile_errors``.
 - CSV of mean thrust per design, columns ``width_mm, length_mm, rise_s, fall_s, hold_s, thrust_N,
   thrust_std_N, repeats`` (published tables, other labs): the prediction is the last cycle's mean,
   the standard error thrust_std_N / sqrt(repeats) (thrust_std_N is the spread of the repeats).
@@ -58,6 +60,9 @@ class Measurement:
         phases: (K,) phases [fraction of the period] of the samples averaged into thrust_N, or None
             (the prediction is then the exact cycle mean).
         profile_phase, profile_N: (B,) the measured mean thrust per phase bin, or None.
+        profile_bin: (K,) the phase bin of each sample of ``phases`` (the rig's binning), or None.
+        profile_dev_N: (B,) each bin's mean less the mean of all samples [N] (NaN: an empty bin), or None.
+        profile_sigma_N: (B,) standard error of ``profile_dev_N`` [N] (see ``profile_errors``), or None.
         source: the file and row it came from.
     """
 
@@ -69,6 +74,9 @@ class Measurement:
     phases: np.ndarray | None = None
     profile_phase: np.ndarray | None = None
     profile_N: np.ndarray | None = None
+    profile_bin: np.ndarray | None = None
+    profile_dev_N: np.ndarray | None = None
+    profile_sigma_N: np.ndarray | None = None
     source: str = ""
 
     @property
@@ -159,13 +167,10 @@ def read_rig(path: Path) -> list[Measurement]:
     mean = float(force.mean())
     _check_thrust(mean, where)
     reps = np.asarray(ds.repeat_thrust.values, float)
+    noise = _sample_noise(force, phase)
     if reps.size >= MIN_REPEATS_FOR_SPREAD:
         sigma = float(np.std(reps, ddof=1) / math.sqrt(reps.size))
     else:  # too few repeats to trust their spread: the load cell's noise, in the samples and in each tare
-        # neighbours in phase (over all cycles and repeats) differ by noise alone where the profile
-        # is smooth; the median absolute deviation ignores the few pairs astride its sharp peaks
-        diff = np.diff(force[np.argsort(phase, kind="stable")])
-        noise = 1.4826 * float(np.median(np.abs(diff - np.median(diff)))) / math.sqrt(2.0)
         tare_n = int(ds.attrs.get("tare_samples", 16))
         sigma = noise * math.sqrt(1.0 / force.size + 1.0 / (tare_n * reps.size))
     if not sigma > 0:
@@ -173,8 +178,45 @@ def read_rig(path: Path) -> list[Measurement]:
     stroke = Stroke(values["rise_s"], values["fall_s"], values["hold_s"],
                     math.radians(float(ds.attrs["amplitude_deg"])), str(ds.attrs.get("shape", "cosine")))
     prof = np.asarray(ds.profile.values, float)
+    n_bins = int(ds.sizes["phase"])
+    bins = np.minimum((phase % 1.0 * n_bins).astype(int), n_bins - 1)  # as rig.measure bins them
+    dev, dev_sigma = profile_errors(force, bins, n_bins, noise)
     return [Measurement(values["width_mm"], values["length_mm"], stroke, mean, sigma, phase % 1.0,
-                        np.asarray(ds.phase.values, float), np.nanmean(prof, axis=0), source=str(path))]
+                        np.asarray(ds.phase.values, float), np.nanmean(prof, axis=0), bins, dev, dev_sigma,
+                        source=str(path))]
+
+
+def _sample_noise(force: np.ndarray, phase: np.ndarray) -> float:
+    """The load cell's noise per sample [N]: neighbours in phase (over all cycles and repeats)
+    differ by noise alone where the profile is smooth; the median absolute deviation ignores the
+    few pairs astride its sharp peaks."""
+    diff = np.diff(force[np.argsort(phase % 1.0, kind="stable")])
+    return 1.4826 * float(np.median(np.abs(diff - np.median(diff)))) / math.sqrt(2.0)
+
+
+def profile_errors(force: np.ndarray, bins: np.ndarray, n_bins: int, noise: float) -> tuple[np.ndarray, np.ndarray]:
+    """The phase profile as deviations from the mean, with standard errors.
+
+    The deviation d_b = (mean of bin b's samples) - (mean of all samples), not the bin means
+    themselves: the mean is the thrust block's observation, and each repeat's tare error is common to
+    all its bins, so the deviations carry the profile's shape without counting the mean twice or
+    its tare. Standard error: the samples' noise ``noise`` [N] (``_sample_noise``, from the raw
+    samples of all repeats) as noise sqrt(1/n_b - 1/N), n_b samples in the bin, N in all: the
+    prediction is the model at the very phases of the bin's samples, so only their noise separates
+    the two. Not the spread of the repeats' bin means: a repeat samples the same few phases in every
+    cycle (80 per second is a whole number of samples per period), and repeats fall at different
+    places in a bin, so on the peaks of a 0.1 s rise that spread measures where the samples fell, not
+    the noise (22x the noise's standard error with 6 repeats, measured on tests/calibrate/profile_truth.py).
+
+    Args: force (K,) [N], bins (K,) int. Returns (n_bins,) deviations and (n_bins,) standard errors
+    [N]; NaN for a bin without samples.
+    """
+    n_b = np.bincount(bins, minlength=n_bins).astype(float)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        dev = np.bincount(bins, force, minlength=n_bins) / n_b - force.mean()
+        sig = noise * np.sqrt(np.clip(1.0 / n_b - 1.0 / force.size, 0.0, None))
+    ok = (n_b > 0) & (sig > 0)
+    return np.where(ok, dev, np.nan), np.where(ok, sig, np.nan)
 
 
 def load_data(paths: Sequence[str | Path]) -> list[Measurement]:

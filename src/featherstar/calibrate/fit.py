@@ -1,8 +1,10 @@
 """Fit model parameters to measurements: coarse scan, weighted least squares, covariance and
 identifiability.
 
-Objective: r_i = (predicted_i - measured_i) / sigma_i over the measurements (cycle-mean thrust;
-for rig files the mean over the measured samples' phases, ``predict``). Steps:
+Objective: r_i = (predicted_i - measured_i) / sigma_i over the observation vector of
+``observations.layout``: blocks of cycle-mean thrust (for rig files the mean over the measured
+samples' phases, ``predict``), and, when chosen (``use``), the rig's phase profile, feather shapes
+and tip angles over time (each series' stroke start profiled out, ``predict``). Steps:
 
 1. Coarse scan: every combination of the parameters' scan values (``FitParameter.scan``; E over
    0.8-3 GPa), all in one simulate batch; the best MULTISTART points that are not neighbours start
@@ -34,7 +36,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from featherstar.calibrate.data import Measurement
+from featherstar.calibrate.observations import DEFAULT_USE, UNITS, Item, item_key, layout
 from featherstar.calibrate.parameters import FIT_PARAMETERS
 from featherstar.calibrate.predict import predict
 from featherstar.feather import MODEL_VERSION, SimulationOptions
@@ -66,11 +68,16 @@ class FitResult:
         correlation: (P, P).
         identifiable: (P,) bool.
         unidentifiable_reason: text, or "".
-        residuals: (M,) weighted residuals at ``best``; predicted, measured: (M,) [N].
+        residuals: (R,) weighted residuals at ``best``; predicted, measured: (R,) the observation
+            vector (``observations.layout``: units per block) -- its first entries are the thrust
+            block, one per thrust measurement [N], when that block is used.
         cost: 1/2 sum r^2; converged: least_squares reported success; message: its message.
         simulations: designs simulated (the cache's not counted); scan: (S, P+1) points and costs.
         singular_values: of the scaled Jacobian.
-        reduced_chi_square: sum r^2 / (measurements - parameters); about 1 when the standard errors are right.
+        reduced_chi_square: sum r^2 / (observations - parameters - nuisance offsets); about 1 when
+            the standard errors are right.
+        blocks: (R,) the block name of each entry ("thrust", "profile", "shape", "tip_angle").
+        use: the blocks the fit used (a sampler of the same fit passes it to Objective and Evaluator).
     """
 
     names: tuple[str, ...]
@@ -89,23 +96,46 @@ class FitResult:
     scan: np.ndarray
     singular_values: np.ndarray
     reduced_chi_square: float
+    blocks: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0, dtype=object))
+    use: tuple[str, ...] = DEFAULT_USE
 
     def fitted(self) -> dict[str, float | None]:
         return {n: (float(v) if ok else None) for n, v, ok in zip(self.names, self.best, self.identifiable)}
 
+    def block_summary(self) -> dict[str, dict[str, float | int | str]]:
+        """Per block: entries ``n``, its share of the ``cost`` (1/2 sum r^2), ``rms`` of its weighted
+        residuals, ``rms_error`` of predicted - measured in the block's ``unit``."""
+        return block_summary(self.blocks, self.residuals, self.predicted, self.measured)
+
+
+def block_summary(blocks: np.ndarray, residuals: np.ndarray, predicted: np.ndarray,
+                  measured: np.ndarray) -> dict[str, dict[str, float | int | str]]:
+    out: dict[str, dict[str, float | int | str]] = {}
+    for b in dict.fromkeys(blocks):
+        sel = blocks == b
+        r = residuals[sel]
+        e = predicted[sel] - measured[sel]
+        if b == "tip_angle":
+            e = np.angle(np.exp(1j * e))
+        out[str(b)] = {"n": int(sel.sum()), "cost": 0.5 * float(np.sum(r ** 2)),
+                       "rms": float(np.sqrt(np.mean(r ** 2))), "rms_error": float(np.sqrt(np.nanmean(e ** 2))),
+                       "unit": UNITS[str(b)]}
+    return out
+
 
 class Evaluator:
-    """Predictions with a memo (and an optional JSON-lines cache file for resuming)."""
+    """Predictions (T, P) thetas -> (T, R) observation vectors (``observations.layout(measurements,
+    use)``) with a memo (and an optional JSON-lines cache file for resuming)."""
 
-    def __init__(self, measurements: Sequence[Measurement], names: Sequence[str], model, options: SimulationOptions,
-                 cache: Path | None = None):
+    def __init__(self, measurements: Sequence[Item], names: Sequence[str], model, options: SimulationOptions,
+                 cache: Path | None = None, use: Sequence[str] | None = None):
         self.measurements, self.names, self.model, self.options = list(measurements), tuple(names), model, options
+        self.use = layout(self.measurements, use).use
         self.memo: dict[tuple, np.ndarray] = {}
         self.simulations = 0
         self.cache = cache
         ident = json.dumps([MODEL_VERSION, repr(options), repr(model.to_dict() if model else None), self.names,
-                            [(m.width_mm, m.length_mm, repr(m.stroke), None if m.phases is None else
-                              hashlib.sha256(m.phases.tobytes()).hexdigest()) for m in self.measurements]])
+                            [item_key(m) for m in self.measurements], list(self.use)])
         self.ident = hashlib.sha256(ident.encode()).hexdigest()
         if cache is not None and cache.is_file():
             for line in cache.read_text(encoding="utf-8").splitlines():
@@ -122,7 +152,7 @@ class Evaluator:
         keys = [tuple(float(v) for v in t) for t in thetas]
         todo = [i for i, k in enumerate(keys) if k not in self.memo]
         if todo:
-            pred = predict(self.measurements, self.names, thetas[todo], self.model, self.options)
+            pred = predict(self.measurements, self.names, thetas[todo], self.model, self.options, self.use)
             self.simulations += len(todo) * len(self.measurements)
             lines = []
             for i, p in zip(todo, pred):
@@ -140,18 +170,25 @@ class Objective:
     """The weighted residuals every fit and sampler minimises: r = (predicted - measured) / sigma.
 
     Attributes:
-        measured, sigma: (R,) the observations and their standard errors [N]; ``Evaluator``'s
-            predictions have the same length R.
+        measured, sigma: (R,) the observations and their standard errors (per block: [N], [m],
+            [rad]); ``Evaluator``'s predictions (same ``use``) have the same length R.
+        blocks: (R,) the block of each entry; use: the blocks used; nuisance: fitted stroke starts.
     """
 
-    def __init__(self, measurements: Sequence[Measurement]):
-        self.measured = np.array([m.thrust_N for m in measurements])
-        self.sigma = np.array([m.sigma_N for m in measurements])
+    def __init__(self, measurements: Sequence[Item], use: Sequence[str] | None = None):
+        lay = layout(measurements, use)
+        self.measured, self.sigma, self.blocks, self.use, self.nuisance = \
+            lay.measured, lay.sigma, lay.block, lay.use, lay.nuisance
 
     def residuals(self, pred: np.ndarray) -> np.ndarray:
-        """(R,) weighted residuals of predictions ``pred`` (R,); a diverged (NaN) point is far from the data."""
+        """(R,) weighted residuals of predictions ``pred`` (R,); a diverged (NaN) point is far from the data.
+        (A tip angle's prediction is already within pi of its measurement: ``predict``.)"""
         r = (np.asarray(pred, float) - self.measured) / self.sigma
         return np.where(np.isfinite(r), r, 1e6)
+
+    def block_summary(self, pred: np.ndarray) -> dict[str, dict[str, float | int | str]]:
+        """Per block cost, RMS of the weighted residuals and of the errors (``FitResult.block_summary``)."""
+        return block_summary(self.blocks, self.residuals(pred), np.asarray(pred, float), self.measured)
 
     def cost(self, pred: np.ndarray) -> float:
         """1/2 sum r^2."""
@@ -163,10 +200,10 @@ def _scan_points(names: Sequence[str]) -> np.ndarray:
     return np.column_stack([g.ravel() for g in grids])
 
 
-def fit(measurements: Sequence[Measurement], names: Sequence[str], *, model=None,
+def fit(measurements: Sequence[Item], names: Sequence[str], *, model=None,
         options: SimulationOptions | None = None, start: Sequence[float] | None = None, scan: bool = True,
         cache: Path | None = None, max_nfev: int = 40,
-        progress: Callable[[str], None] | None = None) -> FitResult:
+        progress: Callable[[str], None] | None = None, use: Sequence[str] | None = None) -> FitResult:
     """Fit ``names`` to ``measurements`` (see the module docstring).
 
     Args:
@@ -174,6 +211,7 @@ def fit(measurements: Sequence[Measurement], names: Sequence[str], *, model=None
         options: simulation options (cycles etc.); the fit and the data's model must agree on them.
         start: a start point instead of the scan's (edge units).
         cache: JSON-lines file of evaluated points (resume).
+        use: the observation blocks (``observations.parse_use``; None: DEFAULT_USE).
     """
     from scipy.optimize import least_squares
 
@@ -183,10 +221,12 @@ def fit(measurements: Sequence[Measurement], names: Sequence[str], *, model=None
     low = np.array([p.low for p in params])
     high = np.array([p.high for p in params])
     scale = np.array([p.scale for p in params])
-    objective = Objective(measurements)
+    objective = Objective(measurements, use)
+    if objective.measured.size == 0:
+        raise ValueError(f"calibrate: the blocks {', '.join(objective.use)} hold no observation of the data")
     measured = objective.measured
     residuals = objective.residuals
-    ev = Evaluator(measurements, names, model, opts, cache)
+    ev = Evaluator(measurements, names, model, opts, cache, use)
 
     if start is not None:
         starts = [np.clip(np.asarray(start, float), low, high)]
@@ -260,4 +300,5 @@ def fit(measurements: Sequence[Measurement], names: Sequence[str], *, model=None
     pred = ev(best.x[None])[0]
     return FitResult(names, best.x, std, corr, identifiable, reason, r, pred, measured, float(best.cost),
                      bool(best.success), str(best.message), ev.simulations, scan_table, sv,
-                     float(np.sum(r**2)) / max(1, len(measured) - len(names)))
+                     float(np.sum(r**2)) / max(1, len(measured) - len(names) - objective.nuisance), objective.blocks,
+                     objective.use)
