@@ -61,9 +61,12 @@ def _calibrate_swim(args) -> int:
     initial = None
     if args.initial:
         initial = _numbers(args.initial, "--initial", len(names))
+    centre = None
+    if args.buoyancy_centre:
+        bx, by, bz = _numbers(args.buoyancy_centre, "--buoyancy-centre", 3)
+        centre = (bx, by, bz)
     opts = SwimFitOptions(mode=args.mode, start=args.start, thrust=args.thrust, servo=args.servo,
-                          buoyancy_centre=_numbers(args.buoyancy_centre, "--buoyancy-centre", 3)
-                          if args.buoyancy_centre else None, feather_drag=args.feather_drag, dt=args.dt,
+                          buoyancy_centre=centre, feather_drag=args.feather_drag, dt=args.dt,
                           time_origin=args.time_origin, max_offset_s=args.max_offset, align=args.align)
     trajs = load_trajectories(args.data, configurations=args.configuration, controllers=args.controller,
                               plane=args.plane,

@@ -129,7 +129,7 @@ def parse_controller(text: str, where: str) -> tuple[float, float, float]:
         low, high = VALIDITY[key]
         if not math.isfinite(v) or not low <= v <= high:
             raise ValueError(f"{where}: controller {key} = {v!r} is outside the model's validity [{low:g}, {high:g}]")
-    return vals  # type: ignore[return-value]
+    return vals[0], vals[1], vals[2]
 
 
 def _read_csv(path: Path):
@@ -265,7 +265,8 @@ def read_trajectory(path: str | Path, *, configuration: str | None = None, contr
     steps = np.diff(t)
     if np.any(steps <= 0):
         i = int(np.flatnonzero(steps <= 0)[0])
-        raise ValueError(f"{where}: times must increase, got {t[i]!r} s then {t[i + 1]!r} s (row {i + 2})")
+        raise ValueError(f"{where}: times must increase, got {float(t[i])!r} s then {float(t[i + 1])!r} s "
+                         f"(row {i + 2})")
     finite = np.isfinite(pos[:, list(i for i in range(3) if observed[i])])
     if not finite.any():
         raise ValueError(f"{where}: every position is NaN (no tracked sample)")
@@ -316,7 +317,7 @@ def read_trajectory(path: str | Path, *, configuration: str | None = None, contr
     if heading is not None:
         s = heading_sigma if heading_sigma is not None else noise_sigma(t, heading)
         hs = max(s if math.isfinite(s) else MIN_HEADING_SIGMA_RAD, MIN_HEADING_SIGMA_RAD)
-    return SwimTrajectory(str(p), t, pos, observed, heading, cfg.strip(), ctl, sigma, hs)  # type: ignore[arg-type]
+    return SwimTrajectory(str(p), t, pos, observed, heading, cfg.strip(), ctl, sigma, hs)
 
 
 def load_trajectories(paths: Sequence[str | Path], *, configurations: Sequence[str] | None = None,

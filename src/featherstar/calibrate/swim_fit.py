@@ -59,8 +59,8 @@ log = logging.getLogger(__name__)
 FD_STEP = 1e-4
 #: Step of a time offset's difference [s] (the interpolant is C1 in time).
 OFFSET_STEP = 1e-5
-#: Grid spacing of the time offsets in the scan [s].
-OFFSET_GRID_S = 0.02
+#: Grid spacing of the time offsets in the scan [s] (refined tenfold around the best).
+OFFSET_GRID_S = 0.1
 #: Null-vector components above this magnitude name a parameter as part of a rank deficiency.
 NULL_COMPONENT = 0.1
 
@@ -267,7 +267,7 @@ class SwimSimulator:
                              ok=np.array(track.ok))
         return track
 
-    def __call__(self, theta: Sequence[float]) -> list[SimTrack]:
+    def __call__(self, theta: Sequence[float] | np.ndarray) -> list[SimTrack]:
         key = tuple(float(v) for v in theta)
         if key not in self.memo:
             self.memo[key] = [self._one(k, key) for k in range(len(self.trajectories))]
@@ -394,15 +394,22 @@ class SwimFitResult:
 
 
 def _best_offsets(trajs, sims, options, lo_hi) -> tuple[np.ndarray, float]:
-    """The grid-best start offset of each file on swims ``sims`` and the summed cost."""
-    taus, cost = [], 0.0
+    """The grid-best start offset of each file on swims ``sims`` and the summed cost: a grid of
+    OFFSET_GRID_S over the bounds, then a tenth of that step around its best point."""
+    def cost(tr, sim, g):
+        return 0.5 * float(np.sum(align(tr, sim, g, options).residuals ** 2))
+
+    taus, total = [], 0.0
     for tr, sim, (lo, hi) in zip(trajs, sims, lo_hi):
         grid = np.linspace(lo, hi, max(2, int(math.ceil((hi - lo) / OFFSET_GRID_S)) + 1))
-        costs = [0.5 * float(np.sum(align(tr, sim, g, options).residuals ** 2)) for g in grid]
+        costs = [cost(tr, sim, g) for g in grid]
         j = int(np.argmin(costs))
-        taus.append(grid[j])
-        cost += costs[j]
-    return np.array(taus), cost
+        fine = np.clip(grid[j] + np.linspace(-OFFSET_GRID_S, OFFSET_GRID_S, 21), lo, hi)
+        fine_costs = [cost(tr, sim, g) for g in fine]
+        k = int(np.argmin(fine_costs))
+        taus.append(fine[k])
+        total += fine_costs[k]
+    return np.array(taus), total
 
 
 def fit_swim(trajectories: Sequence[SwimTrajectory], names: Sequence[str], robot, *, model=None,
