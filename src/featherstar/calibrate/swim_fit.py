@@ -4,8 +4,8 @@ the feather model fixed.
 Parameters (``SWIM_PARAMETERS``) are **scales on the body's values** (the robot file's
 ``[body]``, or a model file's ``[body]`` when given): the body swims along its z axis (the
 thrust axis; index 2 of BodyParams' 6-vectors, which Fossen's order calls heave), so
-``axial_drag`` scales linear_damping[2] and quadratic_damping[2] together (at the swim's speeds
-the quadratic term is ~50x the linear one, and one trajectory cannot separate them);
+``axial_drag`` scales linear_damping[2] and quadratic_damping[2] together (at
+50 mm/s the quadratic term is ~150x the linear one, and one trajectory cannot separate them);
 ``lateral_drag`` indices 0, 1; ``rotational_drag`` 3-5; ``axial_added_mass``,
 ``lateral_added_mass``, ``rotational_added_mass`` the same indices of added_mass. Bounds 0.05-20
 (a C_d from 0.05 to 20 on the preset's C_d = 1 estimate).
