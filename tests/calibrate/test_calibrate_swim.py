@@ -45,7 +45,7 @@ def test_identifies_axial_drag_from_a_noisy_side_view(tmp_path, capsys):
     assert abs(tr["start_offset_s"] - 0.7) < 0.05
     assert tr["sigma_m"]["x"] == pytest.approx(0.003, rel=0.15)  # the noise estimate
     assert 0.7 < res["reduced_chi_square"] < 1.4
-    assert res["unidentifiable"] is None and res["converged"]
+    assert res["unidentifiable"] is None and res["converged"] and res["at_bounds"] == []
     # the model file: the fitted [body] vectors, the data's SHA-256, the uncertainty
     from featherstar.model import load_model
     from featherstar.model.provenance import sha256_file

@@ -91,6 +91,10 @@ def _calibrate_swim(args) -> int:
     summary["base_model_file"] = model_record(model)
     summary["files"] = files
     write_json_atomic(out / "fit.json", summary)
+    if summary["at_bounds"]:
+        log.warning("calibrate swim: %s at a bound of its range (0.05-20 x the base body): the data want a value "
+                    "outside it; check what is held fixed (the feather model's thrust and drag)",
+                    ", ".join(summary["at_bounds"]))
     if args.json:
         print_json(summary)
         return 0

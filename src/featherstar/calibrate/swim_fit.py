@@ -553,6 +553,18 @@ def _num(v: float) -> float | None:
     return float(v) if math.isfinite(v) else None
 
 
+def at_bounds(res: SwimFitResult) -> list[str]:
+    """Physics parameters whose fitted value sits on a bound: the data want a value outside the
+    plausible range (often a sign that what is held fixed, e.g. the thrust, is wrong); their std
+    is not an interval there."""
+    out = []
+    for n, v in zip(res.names, res.best):
+        p = SWIM_PARAMETERS[n]
+        if v <= p.low * (1 + 1e-6) or v >= p.high * (1 - 1e-6):
+            out.append(n)
+    return out
+
+
 def swim_fit_summary(res: SwimFitResult, trajectories: Sequence[SwimTrajectory], model_file: str | None,
                      options: SwimFitOptions) -> dict[str, Any]:
     """The ``--json`` object: fitted {name: scale or null}, std, correlation, residuals, cost, ..."""
@@ -581,6 +593,7 @@ def swim_fit_summary(res: SwimFitResult, trajectories: Sequence[SwimTrajectory],
         "best_point": {k: float(v) for k, v in zip(names, res.best)},
         "identifiable": {k: bool(v) for k, v in zip(names, res.identifiable)},
         "unidentifiable": res.unidentifiable_reason or None,
+        "at_bounds": at_bounds(res),
         "correlation_names": list(names),
         "correlation": [[_num(res.correlation[i, j]) for j in range(len(names))] for i in range(len(names))],
         "singular_values": [float(s) for s in res.singular_values],
