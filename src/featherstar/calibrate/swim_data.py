@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import logging
 import math
 from pathlib import Path
 from typing import Sequence
@@ -34,6 +35,8 @@ from typing import Sequence
 import numpy as np
 
 from featherstar.calibrate.data import VALIDITY
+
+log = logging.getLogger(__name__)
 
 #: Fewest observed samples of a trajectory: a start offset, a speed and a transient need more.
 MIN_SAMPLES = 8
@@ -209,6 +212,9 @@ def _read_netcdf(path: Path, plane: str):
     else:
         raise ValueError(f"data file {str(path)!r}: no position variables (needs 'position' (time, xyz) or "
                          f"'x', 'y'[, 'z']), has {', '.join(map(str, ds.data_vars))}")
+    if "event_time" in ds and ds["event_time"].size:
+        log.warning("data file %s has %d events; calibrate swim simulates no events (a detachment or a layer "
+                    "switched during the record is not modelled): fit runs without them", path, ds["event_time"].size)
     attrs = dict(ds.attrs)
     return t, pos, observed, heading, attrs
 
