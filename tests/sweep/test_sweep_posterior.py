@@ -128,6 +128,20 @@ def test_select_draws_spreads_a_seeded_subset():
             select_draws(10, draws)
 
 
+def test_a_chunk_holds_pairs_of_several_draws(tmp_path):
+    """The kernel gets (design, draw) pairs in one batch, not one grid per draw."""
+    from featherstar.sweep.posterior import draw_specs
+    from featherstar.sweep.runner import iter_chunks, missing_keys
+
+    model = _model([[1.2], [1.3], [1.3]])
+    specs = draw_specs(_spec(model), model, [0, 1, 2])
+    with ResultStore(tmp_path / "empty.sqlite") as store:
+        missing = missing_keys(specs, store)
+    assert len(missing) == 8, "rows 2 and 3 are equal: one set of keys"
+    [(tasks, _)] = list(iter_chunks(specs, missing, chunk_size=8))
+    assert sorted({t.feather.youngs_modulus for t in tasks}) == [1.2e9, 1.3e9]
+
+
 # (3) ----------------------------------------------------------------------------------------------
 
 def test_p_best_counts_the_best_of_two_plain_sweeps(tmp_path):
