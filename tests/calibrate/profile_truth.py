@@ -59,6 +59,6 @@ def rig_file(path, width_mm=40.0, length_mm=120.0, stroke=Stroke(0.1, 0.5, 0.0),
         coords={"repeat": np.arange(1, repeats + 1), "phase": (np.arange(n_bins) + 0.5) / n_bins},
         attrs={"width_mm": width_mm, "length_mm": length_mm, "rise_s": stroke.rise, "fall_s": stroke.fall,
                "hold_s": stroke.hold, "amplitude_deg": math.degrees(stroke.amplitude), "shape": stroke.shape,
-               "tare_samples": tare_samples})
+               "tare_samples": tare_samples, "phase_stamp_s": 1e-3 if ms_stamps else 0.0})
     out.to_netcdf(path, engine="h5netcdf")
     return float(np.mean(th))

@@ -5,14 +5,15 @@ Two sources:
 - rig netCDF (``featherstar rig measure``): one design per file; the feather's ``width_mm`` and
   ``length_mm`` attributes, the stroke's attributes and the raw samples (``raw_*``). The model's
   prediction is the simulated last cycle's thrust at the phases of the used samples, averaged as the
-  rig averages them, so that the rig's sampling (80 per second) biases nothing; the measured value
-  is the mean of those samples and its standard error the spread of the repeat means / sqrt(repeats)
-  with MIN_REPEATS_FOR_SPREAD repeats or more; with fewer, that spread is too uncertain to weigh by
-  (two repeats give it within a factor of ~3), and the standard error comes from the load cell's
-  noise instead: the robust scatter of samples that are neighbours in phase, sigma_s, gives
-  sigma_s sqrt(1/samples + 1/(tare_samples x repeats)) (the samples' average and each repeat's tare).
-  Its phase profile (the ``profile`` block of ``observations``) is each bin's mean less the mean of
-  all samples, with the standard errors of ``profile_errors``.
+  rig averages them, so that the rig's sampling (80 per second) biases nothing (each sample at the
+  middle of its millisecond stamp, PHASE_STAMP_S); the measured value is the mean of those samples
+  and its standard error the spread of the repeat means / sqrt(repeats) with MIN_REPEATS_FOR_SPREAD
+  repeats or more; with fewer, that spread is too uncertain to weigh by (two repeats give it within
+  a factor of ~3), and the standard error comes from the load cell's noise instead: the robust
+  scatter of samples that are neighbours in phase, sigma_s, gives sigma_s sqrt(1/samples +
+  1/(tare_samples x repeats)) (the samples' average and each repeat's tare). Its phase profile (the
+  ``profile`` block of ``observations``) is each bin's mean less the mean of all samples, with the
+  standard errors of ``profile_errors``.
 - CSV of mean thrust per design, columns ``width_mm, length_mm, rise_s, fall_s, hold_s, thrust_N,
   thrust_std_N, repeats`` (published tables, other labs): the prediction is the last cycle's mean,
   the standard error thrust_std_N / sqrt(repeats) (thrust_std_N is the spread of the repeats).
@@ -43,6 +44,13 @@ MAX_THRUST_N = 10.0
 #: the strip theory of the added mass, ramps under 20 ms outside the servo's reach).
 VALIDITY = {"width_mm": (5.0, 100.0), "length_mm": (20.0, 300.0), "rise_s": (0.02, 10.0),
             "fall_s": (0.02, 10.0), "hold_s": (0.0, 10.0)}
+#: The rig's phase stamps: the board sends each sample's stroke time in whole milliseconds,
+#: truncated (firmware/featherstar/rig.cpp divides the servo ticks down), so a sample's true phase
+#: lies uniformly in the millisecond after its stamp; the prediction is taken at its middle. Left
+#: at the stamp, a fit of E to the phase profile of a 0.1 s rise was 13 standard errors off
+#: (1.9038 +- 0.0003 GPa for 1.9, tests/calibrate/profile_truth.py); at the middle it is not.
+#: A file whose phases are finer says so in its ``phase_stamp_s`` attribute (0: exact).
+PHASE_STAMP_S = 1e-3
 #: Repeats from which their spread is the standard error (see the module docstring).
 MIN_REPEATS_FOR_SPREAD = 5
 CSV_COLUMNS = ("width_mm", "length_mm", "rise_s", "fall_s", "hold_s", "thrust_N", "thrust_std_N", "repeats")
@@ -181,7 +189,11 @@ def read_rig(path: Path) -> list[Measurement]:
     n_bins = int(ds.sizes["phase"])
     bins = np.minimum((phase % 1.0 * n_bins).astype(int), n_bins - 1)  # as rig.measure bins them
     dev, dev_sigma = profile_errors(force, bins, n_bins, noise)
-    return [Measurement(values["width_mm"], values["length_mm"], stroke, mean, sigma, phase % 1.0,
+    stamp = float(ds.attrs.get("phase_stamp_s", PHASE_STAMP_S))  # a file may say its stamps are finer
+    if not (math.isfinite(stamp) and 0 <= stamp < 0.1 * stroke.period):
+        raise ValueError(f"{where}: phase_stamp_s must be in [0, period / 10), got {stamp!r}")
+    at = (phase + 0.5 * stamp / stroke.period) % 1.0  # the middle of each sample's stamp interval
+    return [Measurement(values["width_mm"], values["length_mm"], stroke, mean, sigma, at,
                         np.asarray(ds.phase.values, float), np.nanmean(prof, axis=0), bins, dev, dev_sigma,
                         source=str(path))]
 

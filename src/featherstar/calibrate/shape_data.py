@@ -139,12 +139,12 @@ def _text(d: dict[str, float]) -> str:
 
 def _check_times(t: np.ndarray, where: str, strict: bool = True) -> None:
     if not np.all(np.isfinite(t)):
-        raise ValueError(f"{where}: time_s must be finite, got {t[~np.isfinite(t)][0]!r}")
+        raise ValueError(f"{where}: time_s must be finite, got {float(t[~np.isfinite(t)][0])!r}")
     d = np.diff(t)
     bad = np.flatnonzero(d <= 0 if strict else d < 0)
     if bad.size:
         i = int(bad[0])
-        raise ValueError(f"{where}: times must increase, but time {t[i + 1]!r} s follows {t[i]!r} s")
+        raise ValueError(f"{where}: times must increase, but time {float(t[i + 1])!r} s follows {float(t[i])!r} s")
 
 
 def _check_extent(values: np.ndarray, name: str, length_m: float, where: str) -> None:
@@ -157,7 +157,7 @@ def _check_extent(values: np.ndarray, name: str, length_m: float, where: str) ->
 def _check_sigma(sigma: np.ndarray, name: str, where: str) -> None:
     s = np.asarray(sigma, float)
     if s.size and not (np.all(np.isfinite(s)) and np.all(s > 0)):
-        bad = s[~(np.isfinite(s) & (s > 0))][0]
+        bad = float(s[~(np.isfinite(s) & (s > 0))][0])
         raise ValueError(f"{where}: {name} must be finite and > 0, got {bad!r}")
 
 
@@ -275,7 +275,7 @@ def _csv_design(header: list[str], rows: list[dict[str, str]], where: str) -> di
         col = _column(rows, k, where, finite=True)
         if np.ptp(col) > 0:
             raise ValueError(f"{where}: {k} must be the same on every row (one design per file), got "
-                             f"{col.min()!r} and {col.max()!r}")
+                             f"{float(col.min())!r} and {float(col.max())!r}")
         out[k] = float(col[0])
     return out
 
@@ -302,7 +302,7 @@ def read_shape_csv(path: Path, design: dict[str, float] | None = None,
         node = _column(rows, "node", where, finite=True)
         bad = (node < 0) | (node != np.round(node))
         if bad.any():
-            raise ValueError(f"{where}: node must be whole numbers >= 0, got {node[bad][0]!r}")
+            raise ValueError(f"{where}: node must be whole numbers >= 0, got {float(node[bad][0])!r}")
         if node.max() < 1:
             raise ValueError(f"{where}: node needs values above 0 (0 is the root)")
         s = node / node.max() * length_m
