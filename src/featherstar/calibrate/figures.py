@@ -67,3 +67,31 @@ def profiles(measurements: Sequence[Measurement], model_profiles: Sequence[tuple
         ax.axis("off")
     axes[0, 0].legend(fontsize=7)
     return save_figure(fig, path, dpi=120)
+
+
+def posterior_corner(names: Sequence[str], samples: np.ndarray, path: Path, *, best: Sequence[float] | None = None,
+                     jacobian_std: Sequence[float] | None = None) -> Path:
+    """Corner plot of posterior ``samples`` (S, P) [edge units of ``names``], with the 2.5 / 50 /
+    97.5 % quantiles dashed on the histograms and the least-squares point ``best`` marked; where
+    ``jacobian_std`` is given, the Jacobian's 95 % interval (best +- 1.96 std) is shaded on each
+    histogram for comparison. Drawn by the ``corner`` package (the ``calibrate`` extra)."""
+    import corner
+
+    plt = pyplot()
+    samples = np.asarray(samples, float)
+    p = samples.shape[1]
+    fig = plt.figure(figsize=(2.6 * p + 1.2, 2.6 * p + 1.2))
+    corner.corner(samples, fig=fig, labels=list(names), quantiles=[0.025, 0.5, 0.975], show_titles=True,
+                  title_fmt=".4g", title_kwargs={"fontsize": 8}, label_kwargs={"fontsize": 9}, bins=30)
+    axes = np.array(fig.axes).reshape(p, p)
+    if best is not None:  # drawn here: corner's own ``truths`` fails for one parameter (corner 2.3)
+        for i in range(p):
+            axes[i, i].axvline(best[i], color="C3", lw=1)
+            if jacobian_std is not None and np.isfinite(jacobian_std[i]):
+                s = jacobian_std[i]
+                axes[i, i].axvspan(best[i] - 1.96 * s, best[i] + 1.96 * s, color="C3", alpha=0.12, lw=0)
+            for j in range(i):
+                axes[i, j].plot(best[j], best[i], "s", color="C3", ms=4)
+    fig.suptitle(f"posterior, {len(samples)} samples (red: least-squares point"
+                 + (", its Jacobian 95 % interval shaded)" if jacobian_std is not None else ")"), fontsize=9)
+    return save_figure(fig, path, dpi=110, tight=False)
