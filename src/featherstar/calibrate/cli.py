@@ -63,15 +63,20 @@ def _calibrate_feather(args) -> int:
         start = [float(v) for v in args.start.split(",")]
         if len(start) != len(names):
             raise ValueError(f"--start needs {len(names)} values ({', '.join(names)}), got {args.start!r}")
+    from featherstar.calibrate import posterior_cli
+
+    post_settings = posterior_cli.settings(args, len(names), figures=not args.no_figures)
     data = load_data(args.data)
     opts = _options(args)
     log.info("calibrate: fitting %s to %d measurements from %d files", ", ".join(names), len(data), len(args.data))
     res = fit(data, names, model=model, options=opts, start=start, scan=not args.no_scan,
               cache=out / "evaluations.jsonl", progress=log.info)
+    post, post_files = (posterior_cli.run(post_settings, data, names, res, model, opts, out, not args.no_figures)
+                        if post_settings is not None else (None, []))
     model_path = out / "model.toml"
-    save_model(fitted_model(res, args.data, model, note=f"featherstar calibrate feather --fit {','.join(names)}"),
-               model_path)
-    files = [str(model_path)]
+    save_model(fitted_model(res, args.data, model, note=f"featherstar calibrate feather --fit {','.join(names)}",
+                            posterior=post), model_path)
+    files = [str(model_path), *post_files]
     if not args.no_figures:
         from featherstar.calibrate.figures import grouped_bars, profiles
 
@@ -80,7 +85,7 @@ def _calibrate_feather(args) -> int:
             prof = profiles(data, last_cycles(data, names, res.best, model, opts), out / "fit_profiles.png")
             if prof:
                 files.append(str(prof))
-    summary = fit_summary(res, data, str(model_path))
+    summary = fit_summary(res, data, str(model_path), posterior=post)
     summary["files"] = files
     from featherstar.io import write_json_atomic
 
@@ -93,6 +98,8 @@ def _calibrate_feather(args) -> int:
         print(f"{n}: " + (f"{v:.5g} +- {s:.2g}" if v is not None else "not identifiable"))
     if res.unidentifiable_reason:
         print(f"unidentifiable: {res.unidentifiable_reason}")
+    for line in posterior_cli.text_lines(post) if post is not None else []:
+        print(line)
     print(f"cost {res.cost:.4g}, converged {res.converged}, {res.simulations} simulations; model file {model_path}")
     return 0
 
@@ -191,6 +198,9 @@ def register(subparsers) -> None:
     p.add_argument("--start", type=nonempty_str, metavar="V1,V2,...",
                    help="start values instead of the coarse scan (edge units)")
     p.add_argument("--no-scan", action="store_true", help="start from the defaults without the coarse scan")
+    from featherstar.calibrate import posterior_cli
+
+    posterior_cli.add_arguments(p)
     p.set_defaults(func=_calibrate_feather)
 
     p = sub.add_parser("findings", help="where the source's findings hold over plausible E, drag scale, added "
