@@ -43,10 +43,8 @@ def _options(args):
 
 
 def _calibrate_feather(args) -> int:
-    from featherstar.calibrate.data import load_data
     from featherstar.calibrate.fit import fit
     from featherstar.calibrate.parameters import parse_fit
-    from featherstar.calibrate.predict import last_cycles
     from featherstar.calibrate.result import fit_summary, fitted_model
     from featherstar.model import save_model
     from featherstar.output import print_json
@@ -63,29 +61,30 @@ def _calibrate_feather(args) -> int:
         start = [float(v) for v in args.start.split(",")]
         if len(start) != len(names):
             raise ValueError(f"--start needs {len(names)} values ({', '.join(names)}), got {args.start!r}")
-    from featherstar.calibrate import posterior_cli
+    from featherstar.calibrate import observations_cli
 
-    post_settings = posterior_cli.settings(args, len(names), figures=not args.no_figures)
-    data = load_data(args.data)
-    opts = _options(args)
-    log.info("calibrate: fitting %s to %d measurements from %d files", ", ".join(names), len(data), len(args.data))
+    data, use = observations_cli.load(args)
+    opts = observations_cli.options_for(use, _options(args))
+    log.info("calibrate: fitting %s to %d measurements and series from %d files (%s)", ", ".join(names), len(data),
+             len(args.data), ",".join(use))
     res = fit(data, names, model=model, options=opts, start=start, scan=not args.no_scan,
-              cache=out / "evaluations.jsonl", progress=log.info)
-    post, post_files = (posterior_cli.run(post_settings, data, names, res, model, opts, out, not args.no_figures)
-                        if post_settings is not None else (None, []))
-    model_path = out / "model.toml"
-    save_model(fitted_model(res, args.data, model, note=f"featherstar calibrate feather --fit {','.join(names)}",
-                            posterior=post), model_path)
-    files = [str(model_path), *post_files]
-    if not args.no_figures:
-        from featherstar.calibrate.figures import grouped_bars, profiles
+              cache=out / "evaluations.jsonl", progress=log.info, use=use)
+    thrust, thrust_pred = observations_cli.thrust_part(data, res, use)
+    from featherstar.calibrate.predict import series_fits
 
-        files.append(str(grouped_bars(data, res.predicted, out / "fit_bars.png", "measured vs fitted thrust")))
-        if any(m.profile_N is not None for m in data):
-            prof = profiles(data, last_cycles(data, names, res.best, model, opts), out / "fit_profiles.png")
-            if prof:
-                files.append(str(prof))
-    summary = fit_summary(res, data, str(model_path), posterior=post)
+    fits = series_fits(data, names, res.best, model, opts, use)
+    model_path = out / "model.toml"
+    save_model(fitted_model(res, args.data, model, note=f"featherstar calibrate feather --fit {','.join(names)}"),
+               model_path)
+    files = [str(model_path)]
+    if not args.no_figures:
+        from featherstar.calibrate.figures import grouped_bars
+
+        if thrust:
+            files.append(str(grouped_bars(thrust, thrust_pred, out / "fit_bars.png", "measured vs fitted thrust")))
+        files += observations_cli.figures(data, res, names, model, opts, out, fits)
+    summary = fit_summary(res, thrust, str(model_path))
+    summary.update(observations_cli.summary_part(res, fits))
     summary["files"] = files
     from featherstar.io import write_json_atomic
 
@@ -98,8 +97,6 @@ def _calibrate_feather(args) -> int:
         print(f"{n}: " + (f"{v:.5g} +- {s:.2g}" if v is not None else "not identifiable"))
     if res.unidentifiable_reason:
         print(f"unidentifiable: {res.unidentifiable_reason}")
-    for line in posterior_cli.text_lines(post) if post is not None else []:
-        print(line)
     print(f"cost {res.cost:.4g}, converged {res.converged}, {res.simulations} simulations; model file {model_path}")
     return 0
 
@@ -175,9 +172,9 @@ def _calibrate_findings(args) -> int:
     return 0
 
 
-def _data_flags(p: argparse.ArgumentParser) -> None:
+def _data_flags(p: argparse.ArgumentParser, data_help: str | None = None) -> None:
     p.add_argument("--data", nargs="+", type=input_file, required=True, metavar="FILE",
-                   help="rig netCDF (featherstar rig measure) or CSV of mean thrust per design "
+                   help=data_help or "rig netCDF (featherstar rig measure) or CSV of mean thrust per design "
                         "(width_mm,length_mm,rise_s,fall_s,hold_s,thrust_N,thrust_std_N,repeats)")
     p.add_argument("--out", type=output_dir, required=True, metavar="DIR", help="output folder")
     p.add_argument("--cycles", type=quantity("cycles"), default=10,
@@ -192,15 +189,15 @@ def register(subparsers) -> None:
     cal = subparsers.add_parser("calibrate", help="fit the model's physical parameters to measurements")
     sub = cal.add_subparsers(dest="calibrate_command", metavar="SUBCOMMAND", required=True)
     p = sub.add_parser("feather", help="fit modulus, drag scale, added mass, damping to thrust measurements")
-    _data_flags(p)
+    from featherstar.calibrate import observations_cli
+
+    _data_flags(p, observations_cli.DATA_HELP)
     p.add_argument("--fit", type=nonempty_str, required=True, metavar="NAMES",
                    help="comma-separated: modulus_gpa, drag_scale, added_mass_coefficient, damping_time_s")
     p.add_argument("--start", type=nonempty_str, metavar="V1,V2,...",
                    help="start values instead of the coarse scan (edge units)")
     p.add_argument("--no-scan", action="store_true", help="start from the defaults without the coarse scan")
-    from featherstar.calibrate import posterior_cli
-
-    posterior_cli.add_arguments(p)
+    observations_cli.add_arguments(p)
     p.set_defaults(func=_calibrate_feather)
 
     p = sub.add_parser("findings", help="where the source's findings hold over plausible E, drag scale, added "
