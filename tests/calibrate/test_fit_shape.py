@@ -92,6 +92,17 @@ def test_tip_angle_series_is_its_own_block(video, tmp_path):
     assert rms[0] < 1.3 < rms[1], rms
 
 
+def test_shape_nc_tip_angle_alone_has_its_derived_errors(video):
+    # --use tip_angle on a shape.nc: the tracker's tip angle (its last two points), with the error
+    # derived from the points' (sqrt 2 x 0.5 px over the last segment): RMS ~1 at the truth.
+    _, path = video
+    items = load_observations([path])
+    obj = Objective(items, use=("tip_angle",))
+    pred = Evaluator(items, ("modulus_gpa",), None, OPTS, use=("tip_angle",))(np.array([[TRUE_E]]))[0]
+    summary = obj.block_summary(pred)
+    assert list(summary) == ["tip_angle"] and 0.7 < summary["tip_angle"]["rms"] < 1.3, summary
+
+
 def test_shape_separates_modulus_and_drag_that_thrust_cannot(tmp_path):
     # One design's mean thrust fixes E and the drag scale only together (rank-deficient); a video
     # of that design adds how it bends, which separates them. (With two designs' thrust, measured at
@@ -110,7 +121,7 @@ def test_shape_separates_modulus_and_drag_that_thrust_cannot(tmp_path):
     assert set(both.block_summary()) == {"thrust", "shape"}
 
 
-def test_profile_block_weights_are_honest(tmp_path):
+def test_profile_block_weights_are_honest(tmp_path, capsys):
     # A rig file of the truth (3 repeats, 2 mN noise): the profile's per-bin standard errors come
     # from the samples' noise; at the fitted E the profile's weighted residuals have RMS ~1, which
     # they would not with wrong weights. With exact phase stamps the RMS is ~0.8; with the board's
@@ -131,6 +142,15 @@ def test_profile_block_weights_are_honest(tmp_path):
         # 1e-3 GPa beside the interval: the truth's own 400-sample cycle is interpolated at the samples
         assert abs(res.best[0] - TRUE_E) <= 1.96 * res.std[0] + 1e-3, (ms_stamps, res.best, res.std)
         assert 0.6 < blocks["profile"]["rms"] < rms_high, (ms_stamps, blocks)
+    # the command: --use adds the profile, at 400 samples per cycle, with its figure
+    out = tmp_path / "fit"
+    assert main(["calibrate", "feather", "--data", str(path), "--fit", "modulus", "--out", str(out), "--cycles",
+                 str(CYCLES), "--use", "thrust,profile", "--start", "1.85", "--json"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    assert res["use"] == ["thrust", "profile"] and res["blocks"]["profile"]["n"] == m.profile_dev_N.size
+    assert abs(res["fitted"]["modulus_gpa"] - TRUE_E) <= 1.96 * res["std"]["modulus_gpa"] + 1e-3
+    assert {"fit_profiles.png", "fit_bars.png"} <= {p.split("/")[-1] for p in res["files"]}
+    assert len(res["designs"]) == 1 and res["designs"][0]["measured_N"] == pytest.approx(m.thrust_N)
 
 
 @pytest.mark.parametrize("text, extra, needle", [
