@@ -93,7 +93,7 @@ def posterior_heatmap(ds: xr.Dataset, stem: Path) -> list[Path]:
     best, spread, p = _best_over_controllers(ds)
     mean, std, prob = best.values * MN, spread.values * MN, p.values
     ny, nx = mean.shape
-    fig, axes = plt.subplots(1, 2, figsize=(3.0 + 2.0 * nx, 1.8 + 0.75 * ny), layout="constrained")
+    fig, axes = plt.subplots(1, 2, figsize=(max(7.0, 2.5 + 1.5 * nx), 1.8 + 0.7 * ny), layout="constrained")
     draws = int(ds.sizes["draw"])
     panels = ((axes[0], mean, "viridis", "thrust [mN]", "posterior mean +- std, best controller"),
               (axes[1], prob * 100, "magma", "P(best) [%]", f"P(best) over {draws} draws, summed over controllers"))
