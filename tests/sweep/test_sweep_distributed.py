@@ -59,3 +59,25 @@ def test_unreachable_scheduler_is_bad_input(small_spec, tmp_path):
 
         run_distributed(iter_chunks(small_spec, missing_keys(small_spec, store), 4), "tcp://127.0.0.1:9",
                         lambda rows: None, timeout=1)
+
+
+def test_no_chunk_stays_in_the_cluster_after_it_ran(cluster, small_spec, tmp_path):
+    # Dask keeps the last 1000 messages of every stream (distributed.admin.low-level-log-length):
+    # a chunk sent inside its compute-task message stayed in the scheduler's log after it ran, about
+    # 1.5 kB per design, so the memory grew with the number of designs (bench_sweep_scale.py: 2.2 kB
+    # per design from 10^3 to 10^4). Scattered, the messages name the chunk's key only. The
+    # LocalCluster's scheduler lives in this process, so its objects are visible to gc here.
+    import gc
+
+    from featherstar.sweep.distributed import run_distributed
+    from featherstar.sweep.execute import Task
+    from featherstar.sweep.runner import grid_keys, iter_chunks, missing_keys
+
+    keys = set(grid_keys(small_spec))
+    with ResultStore(tmp_path / "store.sqlite") as store:
+        run_distributed(iter_chunks(small_spec, missing_keys(small_spec, store), 2), cluster.scheduler_address,
+                        store.put_many)
+        assert len(store) == len(keys)
+    gc.collect()
+    alive = [o for o in gc.get_objects() if isinstance(o, Task) and o.key in keys]
+    assert alive == [], f"{len(alive)} designs of finished chunks still held"

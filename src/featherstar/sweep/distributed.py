@@ -97,7 +97,12 @@ def run_distributed(chunks: Iterable[tuple[list[Task], SimulationOptions]], sche
 
         def submit_next() -> bool:
             for tasks, opts in it:
-                fut = client.submit(simulate_on_worker, tasks, opts, pure=False)
+                # The chunk travels as scattered data, not inside its task: the scheduler keeps the
+                # last messages of every stream (distributed.admin.low-level-log-length, 1000 each),
+                # and a chunk inside a compute-task message stays there after it ran (1.5 kB per
+                # design, with one such log per worker: the memory grew with the number of designs).
+                data, options = client.scatter([tasks, opts], hash=False)
+                fut = client.submit(simulate_on_worker, data, options, pure=False)
                 submitted.append(fut)
                 queue.add(fut)
                 return True
