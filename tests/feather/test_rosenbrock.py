@@ -5,6 +5,7 @@ grid, its energy error, and a step that does not shrink with N."""
 
 import importlib.util
 import math
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -14,7 +15,9 @@ from featherstar.feather import FeatherParams, SimulationOptions, simulate
 from featherstar.feather import kernel, rosenbrock
 from featherstar.feather.chain import N_WORK, body_constants, rhs
 from featherstar.feather.layout import N_OUT
-from featherstar.feather.simulate import INTEGRATORS, design_integrator, kernel_inputs, rosw_step, time_step
+from featherstar.feather.simulate import (
+    ADAPTIVE_TOLERANCE, INTEGRATORS, design_integrator, kernel_inputs, rosw_step, time_step,
+)
 from featherstar.hydro import VACUUM, WATER, ConstantDrag
 from featherstar.stroke import ServoModel, Stroke
 
@@ -64,9 +67,74 @@ def test_tableau_is_third_order_with_a_wrong_jacobian():
         assert min(_order(errors)) > 2.7, errors
 
 
-def test_chain_thrust_converges_third_order():
+def test_embedded_solution_is_second_order_with_a_wrong_jacobian():
+    # The error estimate of the step-size control is y - y_hat, y_hat the embedded solution of
+    # weights b-hat (Rang & Angermann 2005, table 4.1): it must be of order 2 for any J (else the
+    # estimate would not shrink as h^3 per step and the control would mis-size steps). Same
+    # NumPy transcription as above, with M_T - E_T as the weights; measured 2.0-2.1.
+    def f(t, y):
+        return np.array([y[1], -4.0 * y[0] - 0.3 * y[1] ** 3 + math.sin(3.0 * t) - 0.5 * math.sin(y[0])])
+
+    def run(h, jac, weights):
+        y, t = np.array([1.0, 0.0]), 0.0
+        w = np.eye(2) / (h * rosenbrock.GAMMA) - jac
+        for _ in range(int(round(2.0 / h))):
+            u = []
+            for i in range(rosenbrock.STAGES):
+                yi = y + sum(rosenbrock.A_T[i, j] * u[j] for j in range(i))
+                r = f(t + rosenbrock.C_STAGE[i] * h, yi) + sum(rosenbrock.C_T[i, j] / h * u[j] for j in range(i))
+                u.append(np.linalg.solve(w, r))
+            y = y + sum(weights[j] * u[j] for j in range(rosenbrock.STAGES))
+            t += h
+        return y
+
+    embedded = rosenbrock.M_T - rosenbrock.E_T
+    for jac in (np.array([[0.0, 1.0], [-3.0, -0.1]]), np.zeros((2, 2))):
+        ref = run(1 / 1280, jac, rosenbrock.M_T)
+        errors = [np.abs(run(h, jac, embedded) - ref).max() for h in (0.05, 0.025, 0.0125)]
+        assert 1.8 < min(_order(errors)) and max(_order(errors)) < 2.5, errors
+
+
+def test_o_n_solves_equal_the_dense_matrices():
+    # chain_solve (the articulated-inertia recursion, with and without the Rosenbrock springs)
+    # and mass_times against the dense O(n^2) mass matrix (chain.mass_matrix, itself checked
+    # against the NumPy model through the right-hand side) and linear.stiffness_matrix, at random
+    # large deflections: equal to round-off (measured 6e-14 relative at N = 40).
+    from featherstar.feather.chain import W_C, W_S, chain_solve, mass_matrix, mass_times
+    from featherstar.feather.layout import P_K
+    from featherstar.feather.linear import stiffness_matrix
+
+    rng = np.random.default_rng(14)
+    for n in (2, 3, 10, 40):
+        f = FeatherParams(0.04, 0.12, elements=n)
+        p, _ = kernel_inputs(f, Stroke.from_deg(0.1, 0.5, 0.0), SimulationOptions())
+        w = np.zeros((N_WORK, n))
+        body_constants(p, n, w)
+        theta = rng.uniform(-1.5, 1.5, n)
+        w[W_C], w[W_S] = np.cos(theta), np.sin(theta)
+        dense = np.zeros((n, n))
+        mass_matrix(n, w, dense)
+        pattern = stiffness_matrix(f) / p[P_K]
+        for kappa in (0.0, 1e-3, 10.0):
+            x = rng.normal(size=n)
+            a = x.copy()
+            chain_solve(n, w, W_C, W_S, a, kappa)
+            np.testing.assert_allclose((dense + kappa * pattern) @ a, x, rtol=0, atol=1e-12 * np.abs(x).max())
+        v = rng.normal(size=n)
+        out = np.zeros(n)
+        mass_times(n, w, W_C, W_S, v, out)
+        np.testing.assert_allclose(out, dense @ v, rtol=1e-12, atol=1e-15)
+
+
+def _tolerance(monkeypatch, tol):
+    """ROS34PW2 under error control at tolerance tol (0: the default fixed steps of rosw_step)."""
+    monkeypatch.setattr(sys.modules["featherstar.feather.simulate"], "ROSW_TOLERANCE", tol)
+
+
+def test_chain_thrust_converges_third_order(monkeypatch):
     # p* at N = 6 over 2 cycles (the start-up transient, the hardest part): the cycle means at
-    # 1/2, 1/4, 1/8 of the step against 1/64 (at the full step the fall is pre-asymptotic).
+    # 1/2, 1/4, 1/8 of the fixed step against 1/64 (at the full step the fall is pre-asymptotic).
+    _tolerance(monkeypatch, 0.0)
     f, s = FeatherParams(0.04, 0.12, elements=6), Stroke.from_deg(0.1, 0.5, 0.0)
 
     def means(scale):
@@ -111,11 +179,11 @@ def _free_vibration(f, medium, duration, h, gravity=9.80665):
     out = np.zeros(N_OUT)
     w = np.zeros((N_WORK, n))
     body_constants(p, n, w)
-    wm, m0, sm, tmp = np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, n)), np.zeros((2, n))
+    wm, tmp = np.zeros((n, n)), np.zeros((2, n))
     totals, kinetics = [], []
     for _ in range(int(round(duration / h))):
         rhs(1, 0.0, y, p, table, n, kw[rosenbrock.F0], out, w, wm)
-        assert rosenbrock.w_step(1, 0.0, h, y, p, table, n, kw, out, w, wm, m0, sm, tmp)
+        assert rosenbrock.w_step(1, 0.0, h, y, p, table, n, kw, out, w, tmp)
         e, k = energy(y, f, medium, True, gravity)
         totals.append(e)
         kinetics.append(k)
@@ -175,6 +243,54 @@ def test_auto_takes_rosw_where_rk4_is_held_by_stability():
     assert list(ds.integrator.values) == ["rk4", "rosw"]
     # With a servo model (its rate limit is not smooth) auto keeps RK4.
     assert design_integrator(FeatherParams(0.04, 0.12, elements=40), s, SimulationOptions(servo=ServoModel())) == "rk4"
+
+
+def test_error_control_converges_with_its_tolerance(monkeypatch):
+    # The adaptive step's whole point: the thrust error follows the tolerance. p* at N = 6, two
+    # cycles, against RK4 at an eighth of its step; tolerance 1e-3, 1e-4, 1e-5 (measured errors
+    # fall about 4-10x per decade, as a third-order method's local control predicts: h ~ tol^1/3
+    # and a global error ~ h^3 ~ tol... less the rejections' slack). Each decade must gain 3x.
+    module = sys.modules["featherstar.feather.simulate"]
+    f, s = FeatherParams(0.04, 0.12, elements=6), Stroke.from_deg(0.1, 0.5, 0.0)
+    ref = float(simulate(f, s, cycles=2, samples_per_cycle=4, integrator="rk4", dt_scale=1 / 8).mean_thrust)
+    errors, steps = [], []
+    for tol in (1e-3, 1e-4, 1e-5):
+        monkeypatch.setattr(module, "ROSW_TOLERANCE", tol)
+        ds = simulate(f, s, cycles=2, samples_per_cycle=4, integrator="rosw")
+        errors.append(abs(float(ds.mean_thrust) / ref - 1))
+        steps.append(int(ds.steps))
+    assert errors[0] > 3 * errors[1] > 9 * errors[2], errors
+    assert steps[0] < steps[1] < steps[2]
+
+
+def test_samples_sit_at_exact_times_and_match_fixed_steps(monkeypatch):
+    # Error-controlled steps do not land on the output times; the samples come from the cubic
+    # Hermite interpolant of each step (then one right-hand side) at exactly k * period / S. At
+    # p*, N = 10, ROS34PW2's fixed 2 ms steps put every third step start on those times, so the
+    # fixed run samples the same instants: the two agree within 0.5 % of the peak thrust (the
+    # methods' own difference at these steps; a sample taken at a step start instead of the
+    # sample time would be off by up to 10 %).
+    f, s = FeatherParams(0.04, 0.12), Stroke.from_deg(0.1, 0.5, 0.0)
+    _tolerance(monkeypatch, ADAPTIVE_TOLERANCE)
+    adaptive = simulate(f, s, cycles=3, integrator="rosw")
+    np.testing.assert_allclose(adaptive.time.values, np.arange(300) * 0.006, rtol=0, atol=1e-12)
+    _tolerance(monkeypatch, 0.0)
+    fixed = simulate(f, s, cycles=3, integrator="rosw")
+    np.testing.assert_allclose(fixed.time.values, adaptive.time.values, rtol=0, atol=1e-12)
+    peak = float(np.abs(fixed.thrust).max())
+    assert np.abs(adaptive.thrust.values - fixed.thrust.values).max() < 0.005 * peak
+    np.testing.assert_allclose(adaptive.root_angle.values, adaptive.commanded_angle.values, atol=1e-12)
+
+
+def test_adaptive_steps_do_not_grow_with_elements(monkeypatch):
+    # The error control resolves the low modes; the chain's highest ones (growing as N^2) are
+    # damped by L-stability and never set the step: p*'s step counts at N = 10, 20, 40 are within
+    # 20 % of each other (measured 3018, 3172, 3111), where RK4's grow 16x.
+    _tolerance(monkeypatch, ADAPTIVE_TOLERANCE)
+    s = Stroke.from_deg(0.1, 0.5, 0.0)
+    steps = [int(simulate(FeatherParams(0.04, 0.12, elements=n), s, samples_per_cycle=4, integrator="rosw").steps)
+             for n in (10, 20, 40)]
+    assert max(steps) / min(steps) < 1.2, steps
 
 
 def test_integrator_codes_match_the_kernel():

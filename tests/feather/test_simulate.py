@@ -126,7 +126,7 @@ def test_divergence_is_reported_not_returned_as_nan(monkeypatch):
     monkeypatch.setattr(module, "STABILITY_FRACTION", 10.0)
     monkeypatch.setattr(module, "STEPS_PER_RAMP", 1)
     with pytest.raises(SimulationDiverged, match="diverged"):
-        simulate(FeatherParams(0.015, 0.08), Stroke.from_deg(1.0, 1.0, 0.0), cycles=2)
+        simulate(FeatherParams(0.015, 0.08), Stroke.from_deg(1.0, 1.0, 0.0), cycles=2, integrator="rk4")
 
 
 def _cli(*args):

@@ -44,7 +44,14 @@ from featherstar.stroke.compiled import segment_angle_rate_acc
 # Work-array rows (w has shape (N_WORK, n)): per-body constants, then per-evaluation scratch.
 W_L, W_M, W_MA, W_J, W_WN = range(5)
 W_C, W_S, W_Q, W_RX, W_RZ, W_FX, W_FZ, W_BX, W_BZ, W_TAU, W_CX, W_CZ = range(5, 17)
-N_WORK = 17
+#: The generalised forces Q before the mass solve (rhs leaves them here; the Rosenbrock step's
+#: time derivative uses them).
+W_QF = 17
+#: Per-body scratch of the O(n) mass solve (``chain_solve``): e (x, z), 1 / D, r.
+W_UX, W_UZ, W_D, W_RHO = range(18, 22)
+#: cos, sin of the body angles at a Rosenbrock step's start (its M0; ``featherstar.feather.rosenbrock``).
+W_C0, W_S0 = range(22, 24)
+N_WORK = 24
 
 
 @numba.njit(cache=True)
@@ -102,10 +109,126 @@ def project_forces(n, w, with_moments):
 
 @numba.njit(cache=True)
 def mass_solve(n, w, wm):
-    """Solve M(theta) x = w[W_Q] in place (w[W_C], w[W_S] hold cos, sin of the body angles)."""
-    mass_matrix(n, w, wm)
-    cholesky(n, wm)
-    cholesky_solve(n, wm, w[W_Q])
+    """Solve M(theta) x = w[W_Q] in place (w[W_C], w[W_S] hold cos, sin of the body angles), in
+    O(n) (``chain_solve``); wm (n, n) is not used (kept for the dense form's callers)."""
+    chain_solve(n, w, W_C, W_S, w[W_Q], 0.0)
+
+
+@numba.njit(cache=True)
+def chain_solve(n, w, rc, rs, x, kappa):
+    """Solve (M(theta) + kappa K / k) a = x (n,) in place in O(n), K / k the springs' pattern
+    (2 on the diagonal, 1 at the tip, -1 beside it); theta's cos, sin in rows rc, rs of w.
+
+    kappa = 0 is the mass solve of the right-hand side; kappa > 0 the Rosenbrock stage matrix
+    S / s^2. The chain's articulated-inertia recursion: with a_i = sum_k B_ik n_k a_k the
+    acceleration of body i's centre, p_j that of body j's pin (p_0 = 0: the root's own motion is
+    in the right-hand side), P_j = sum_{i > j} G_i a_i the inertial force of the bodies beyond j
+    and T_j = kappa (a_j - a_{j-1}) the spring term of joint j (a_{-1} = 0, T_n = 0), row j reads
+
+        L_j n_j . P_j + (L_j / 2)(m_j + ma_j) n_j . a_j + J_j a_j + T_j - T_{j+1} = x_j
+
+    (G n = (m + ma) n for the unit normal n). From the tip inwards the bodies beyond joint j
+    answer affinely to (p_j, a_{j-1}): P_{j-1} = Phi_j p_j + psi_j a_{j-1} + beta_j and
+    T_j = zeta_j . p_j + chi_j a_{j-1} + gamma_j (all 0 beyond the tip). Eliminating a_j:
+    a_j = (r_j - e_j . p_j + kappa a_{j-1}) / D_j with e_j = L_j Phi' n_j + (L_j/2)(m+ma) n_j - zeta',
+    D_j = L_j^2 n.Phi' n + L_j n.psi' + L_j^2 (m+ma)/4 + J_j + kappa - L_j zeta'.n - chi',
+    r_j = x_j - L_j n.beta' + gamma' (' = of joint j+1); then with
+    f_j = (L_j/2)(m+ma) n_j + L_j Phi' n_j + psi': Phi_j = G_j + Phi' - f_j e_j^T / D_j,
+    psi_j = kappa f_j / D_j, beta_j = beta' + f_j r_j / D_j, zeta_j = -kappa e_j / D_j,
+    chi_j = kappa (kappa / D_j - 1), gamma_j = kappa r_j / D_j; outwards p_{j+1} = p_j + L_j n_j a_j.
+    Equal to a dense solve to round-off (tests/feather/test_numpy_cross_check.py).
+    """
+    fxx = 0.0  # Phi (not assumed symmetric)
+    fxz = 0.0
+    fzx = 0.0
+    fzz = 0.0
+    psx = 0.0
+    psz = 0.0
+    bx = 0.0
+    bz = 0.0
+    zx = 0.0
+    zz = 0.0
+    chi = 0.0
+    gam = 0.0
+    for j in range(n - 1, -1, -1):
+        lj = w[W_L, j]
+        nx = -w[rs, j]
+        nz = -w[rc, j]
+        mj = w[W_M, j]
+        maj = w[W_MA, j]
+        half = 0.5 * lj * (mj + maj)
+        phnx = fxx * nx + fxz * nz  # Phi n
+        phnz = fzx * nx + fzz * nz
+        nphx = nx * fxx + nz * fzx  # n^T Phi
+        nphz = nx * fxz + nz * fzz
+        ex = lj * nphx + half * nx - zx
+        ez = lj * nphz + half * nz - zz
+        d = (lj * lj * (nx * phnx + nz * phnz) + lj * (nx * psx + nz * psz) + 0.25 * lj * lj * (mj + maj)
+             + w[W_J, j] + kappa - lj * (zx * nx + zz * nz) - chi)
+        r = x[j] - lj * (nx * bx + nz * bz) + gam
+        fx = half * nx + lj * phnx + psx
+        fz = half * nz + lj * phnz + psz
+        inv = 1.0 / d
+        w[W_UX, j] = ex
+        w[W_UZ, j] = ez
+        w[W_D, j] = inv
+        w[W_RHO, j] = r
+        gx = fx * inv
+        gz = fz * inv
+        fxx += mj + maj * nx * nx - gx * ex
+        fxz += maj * nx * nz - gx * ez
+        fzx += maj * nz * nx - gz * ex
+        fzz += mj + maj * nz * nz - gz * ez
+        psx = kappa * gx
+        psz = kappa * gz
+        bx += gx * r
+        bz += gz * r
+        ki = kappa * inv
+        zx = -ki * ex
+        zz = -ki * ez
+        chi = kappa * (ki - 1.0)
+        gam = ki * r
+    apx = 0.0
+    apz = 0.0
+    prev = 0.0
+    for j in range(n):
+        acc = (w[W_RHO, j] - (w[W_UX, j] * apx + w[W_UZ, j] * apz) + kappa * prev) * w[W_D, j]
+        x[j] = acc
+        prev = acc
+        lj = w[W_L, j]
+        apx -= lj * w[rs, j] * acc
+        apz -= lj * w[rc, j] * acc
+
+
+@numba.njit(cache=True)
+def mass_times(n, w, rc, rs, v, out):
+    """out (n,) = M(theta) v in O(n) (theta's cos, sin in rows rc, rs of w): the bodies'
+    centre accelerations a_i = sum_k B_ik n_k v_k outwards, then the rows of ``chain_solve``'s
+    equation (without springs) inwards."""
+    apx = 0.0
+    apz = 0.0
+    for j in range(n):  # centre accelerations into the scratch rows
+        lj = w[W_L, j]
+        nx = -w[rs, j]
+        nz = -w[rc, j]
+        w[W_UX, j] = apx + 0.5 * lj * nx * v[j]
+        w[W_UZ, j] = apz + 0.5 * lj * nz * v[j]
+        apx += lj * nx * v[j]
+        apz += lj * nz * v[j]
+    px = 0.0
+    pz = 0.0
+    for j in range(n - 1, -1, -1):
+        lj = w[W_L, j]
+        nx = -w[rs, j]
+        nz = -w[rc, j]
+        ax = w[W_UX, j]
+        az = w[W_UZ, j]
+        mj = w[W_M, j]
+        maj = w[W_MA, j]
+        na = nx * ax + nz * az
+        out[j] = lj * (nx * px + nz * pz) + 0.5 * lj * (mj + maj) * na + w[W_J, j] * v[j]
+        px += mj * ax + maj * na * nx
+        pz += mj * az + maj * na * nz
 
 
 @numba.njit(cache=True)
@@ -176,7 +299,64 @@ def rhs(seg, tloc, y, p, table, n, dy, out, w, wm):
     2 fall, 3 hold) for parameter row p; fills out (N_OUT,).
 
     w: (N_WORK, n) work array whose per-body rows were filled by body_constants; wm: (n, n).
+    On return wm holds the Cholesky factor of M(theta) and w[W_QF] the generalised forces.
     """
+    (phi, phid, phidd, lr, mr, mar, enx, enz, nnx, nnz, rax, raz, rna, rfx, rfz,
+     rtau) = generalised_forces(seg, tloc, y, p, table, n, w)
+    for j in range(n):
+        w[W_QF, j] = w[W_Q, j]
+    mass_solve(n, w, wm)
+
+    # Root force sum (F - G a) and the pivot's angular-momentum balance, root half-element first.
+    gx = mr * rax + mar * rna * nnx - rfx
+    gz = mr * raz + mar * rna * nnz - rfz
+    fx_root = -gx
+    fz_root = -gz
+    rcx = 0.5 * lr * enx
+    rcz = 0.5 * lr * enz
+    torque = -(rcx * gz - rcz * gx) + ((mr + mar) * lr * lr / 12.0) * phidd - rtau
+    ax_acc = 0.0
+    az_acc = 0.0
+    for i in range(n):
+        nx = -w[W_S, i]
+        nz = -w[W_C, i]
+        li = w[W_L, i]
+        acc = w[W_Q, i]
+        ax = ax_acc + 0.5 * li * acc * nx + w[W_BX, i]
+        az = az_acc + 0.5 * li * acc * nz + w[W_BZ, i]
+        na = ax * nx + az * nz
+        gx = w[W_M, i] * ax + w[W_MA, i] * na * nx - w[W_FX, i]
+        gz = w[W_M, i] * az + w[W_MA, i] * na * nz - w[W_FZ, i]
+        fx_root -= gx
+        fz_root -= gz
+        torque += -(w[W_CX, i] * gz - w[W_CZ, i] * gx) + w[W_J, i] * acc - w[W_TAU, i]
+        ax_acc += li * acc * nx
+        az_acc += li * acc * nz
+
+    thrust = fz_root + p[P_WNET] * n  # root half + (n - 1) full + tip half = n elements
+    for i in range(n):
+        dy[i] = y[n + i]
+        dy[n + i] = w[W_Q, i]
+    base = 2 * n
+    if p[P_SERVO] == SERVO_ON:
+        dy[base] = phid
+        base += 1
+    dy[base] = thrust
+    dy[base + 1] = torque * phid
+
+    out[OUT_FX] = fx_root
+    out[OUT_FZ] = fz_root
+    out[OUT_THRUST] = thrust
+    out[OUT_TORQUE] = torque
+    out[OUT_ANGLE] = phi
+    out[OUT_RATE] = phid
+
+
+@numba.njit(cache=True)
+def generalised_forces(seg, tloc, y, p, table, n, w):
+    """The generalised forces Q (n,) into w[W_Q] at state y, time tloc into segment seg, with
+    the per-body rows rhs needs after the mass solve; returns the root half-element's motion and
+    loads (phi, phid, phidd, lr, mr, mar, enx, enz, nnx, nnz, rax, raz, rna, rfx, rfz, rtau)."""
     le = p[P_LE]
     k = p[P_K]
     eta = p[P_ETA]
@@ -270,49 +450,4 @@ def rhs(seg, tloc, y, p, table, n, dy, out, w, wm):
         w[W_Q, j] -= mom
         if j > 0:
             w[W_Q, j - 1] += mom
-
-    mass_solve(n, w, wm)
-
-    # Root force sum (F - G a) and the pivot's angular-momentum balance, root half-element first.
-    gx = mr * rax + mar * rna * nnx - rfx
-    gz = mr * raz + mar * rna * nnz - rfz
-    fx_root = -gx
-    fz_root = -gz
-    rcx = 0.5 * lr * enx
-    rcz = 0.5 * lr * enz
-    torque = -(rcx * gz - rcz * gx) + ((mr + mar) * lr * lr / 12.0) * phidd - rtau
-    ax_acc = 0.0
-    az_acc = 0.0
-    for i in range(n):
-        nx = -w[W_S, i]
-        nz = -w[W_C, i]
-        li = w[W_L, i]
-        acc = w[W_Q, i]
-        ax = ax_acc + 0.5 * li * acc * nx + w[W_BX, i]
-        az = az_acc + 0.5 * li * acc * nz + w[W_BZ, i]
-        na = ax * nx + az * nz
-        gx = w[W_M, i] * ax + w[W_MA, i] * na * nx - w[W_FX, i]
-        gz = w[W_M, i] * az + w[W_MA, i] * na * nz - w[W_FZ, i]
-        fx_root -= gx
-        fz_root -= gz
-        torque += -(w[W_CX, i] * gz - w[W_CZ, i] * gx) + w[W_J, i] * acc - w[W_TAU, i]
-        ax_acc += li * acc * nx
-        az_acc += li * acc * nz
-
-    thrust = fz_root + p[P_WNET] * n  # root half + (n - 1) full + tip half = n elements
-    for i in range(n):
-        dy[i] = y[n + i]
-        dy[n + i] = w[W_Q, i]
-    base = 2 * n
-    if p[P_SERVO] == SERVO_ON:
-        dy[base] = phid
-        base += 1
-    dy[base] = thrust
-    dy[base + 1] = torque * phid
-
-    out[OUT_FX] = fx_root
-    out[OUT_FZ] = fz_root
-    out[OUT_THRUST] = thrust
-    out[OUT_TORQUE] = torque
-    out[OUT_ANGLE] = phi
-    out[OUT_RATE] = phid
+    return phi, phid, phidd, lr, mr, mar, enx, enz, nnx, nnz, rax, raz, rna, rfx, rfz, rtau

@@ -15,15 +15,18 @@ or edit this file, or the old compiled code is loaded.
 
 from __future__ import annotations
 
+import math
+
 import numba
 import numpy as np
 
 from featherstar.feather.chain import N_WORK, body_constants, rhs
 from featherstar.feather.impulse import corner_impulse
 from featherstar.feather.layout import (
-    N_OUT, OUT_TIME, P_AMP, P_CYCLES, P_FALL, P_HOLD, P_NFALL, P_NHOLD, P_NRISE, P_RISE, P_SERVO, P_SHAPE, SERVO_ON,
+    N_OUT, OUT_TIME, P_AMP, P_CYCLES, P_FALL, P_HOLD, P_NFALL, P_NHOLD, P_NRISE, P_RISE, P_SERVO, P_SHAPE, P_TOL,
+    SERVO_ON,
 )
-from featherstar.feather.rosenbrock import F0, w_step
+from featherstar.feather.rosenbrock import F0, w_prepare, w_step, w_trial
 from featherstar.feather.rosenbrock import N_WORK_ROWS as W_WORK_ROWS
 from featherstar.integrate.rk4 import K1, N_WORK_ROWS, make_step
 from featherstar.stroke.compiled import segment_angle_rate_acc, stroke_segment
@@ -38,6 +41,22 @@ _LINEAR = SHAPES["linear"]
 METHOD_RK4 = 0
 METHOD_ROSW = 1
 
+#: Step-size control of the adaptive ROS34PW2, a PI controller (Gustafsson 1991; Hairer & Wanner
+#: II, sec. IV.8): h_new = h * SAFETY * err^-PI_ALPHA * err_prev^PI_BETA with
+#: PI_ALPHA = 0.7 / 3, PI_BETA = 0.4 / 3 (the embedded solution is of order 2, so the local error
+#: estimate is O(h^3)); after a rejection h * SAFETY * err^(-1/3); the factor limited to
+#: [FAC_MIN, FAC_MAX] (and to at most 1 right after a rejection).
+SAFETY = 0.9
+PI_ALPHA = 0.7 / 3.0
+PI_BETA = 0.4 / 3.0
+FAC_MIN = 0.2
+FAC_MAX = 4.0
+#: Smallest step [s] relative to the period before a run is declared failed.
+MIN_STEP_FRACTION = 1e-9
+#: Row of the stats array (designs, N_STATS): accepted steps, rejected steps, largest step [s].
+ST_STEPS, ST_REJECTED, ST_MAX_STEP = range(3)
+N_STATS = 3
+
 
 @numba.njit(cache=True, inline="always")
 def _derivative(t, y, dy, args):
@@ -50,11 +69,25 @@ _step = make_step(_derivative)
 
 
 @numba.njit(cache=True)
-def _integrate_one(p, table, n, y0, samples, cycle_thrust, cycle_power, shapes, method):
-    """``cycles`` periods from y0 with RK4 or ROS34PW2 (``method``); 0 on success, 1 if it diverged.
+def _corner(y, seg, prev_rate, p, n, w, wm):
+    """At the start of segment seg: a linear ramp's corner impulse (if its rate jumps there, from
+    prev_rate); returns the rate at the segment's end (the next corner's rate before)."""
+    rate = segment_angle_rate_acc(seg, 0.0, p[P_RISE], p[P_FALL], p[P_AMP], _LINEAR)[1]
+    if rate != prev_rate:
+        phi0 = segment_angle_rate_acc(seg, 0.0, p[P_RISE], p[P_FALL], p[P_AMP], _LINEAR)[0]
+        corner_impulse(y, phi0, prev_rate, rate, p, n, w, wm)
+    seg_end = p[P_RISE] if seg == 0 else (p[P_FALL] if seg == 2 else p[P_HOLD])
+    return segment_angle_rate_acc(seg, seg_end, p[P_RISE], p[P_FALL], p[P_AMP], _LINEAR)[1]
+
+
+@numba.njit(cache=True)
+def _integrate_one(p, table, n, y0, samples, cycle_thrust, cycle_power, shapes, method, stats):
+    """``cycles`` periods from y0 with fixed steps of RK4 or ROS34PW2 (``method``); 0 on success,
+    1 if it diverged.
 
     samples: (cycles * S, N_OUT) at the start of steps spread evenly through each period;
-    cycle_thrust, cycle_power: (cycles,) period means; shapes: (S, n) theta over the last period.
+    cycle_thrust, cycle_power: (cycles,) period means; shapes: (S, n) theta over the last period;
+    stats: (N_STATS,) filled with the step counts and the largest step.
     """
     cycles = int(p[P_CYCLES])
     seg_steps = (int(p[P_NRISE]), int(p[P_NHOLD]), int(p[P_NFALL]), int(p[P_NHOLD]))
@@ -65,8 +98,6 @@ def _integrate_one(p, table, n, y0, samples, cycle_thrust, cycle_power, shapes, 
     qi = nstate - 2
     y = y0.copy()
     k = np.empty((max(N_WORK_ROWS, W_WORK_ROWS), nstate))
-    m0 = np.empty((n, n))
-    sm = np.empty((n, n))
     tmp = np.empty((2, n))
     out = np.empty(N_OUT)
     scratch = np.empty(N_OUT)
@@ -74,6 +105,12 @@ def _integrate_one(p, table, n, y0, samples, cycle_thrust, cycle_power, shapes, 
     wm = np.empty((n, n))
     body_constants(p, n, w)
     per_cycle = samples.shape[0] // cycles
+    stats[ST_STEPS] = cycles * per_period
+    stats[ST_REJECTED] = 0.0
+    stats[ST_MAX_STEP] = 0.0
+    for seg in range(4):
+        if seg_steps[seg] > 0:
+            stats[ST_MAX_STEP] = max(stats[ST_MAX_STEP], seg_time[seg] / seg_steps[seg])
     # A linear ramp's rate jumps at its corners (the chain starts at rest); without a servo the
     # root follows that jump and the chain gets its impulse (corner_impulse).
     linear_corners = int(p[P_SHAPE]) == _LINEAR and p[P_SERVO] != SERVO_ON
@@ -91,11 +128,7 @@ def _integrate_one(p, table, n, y0, samples, cycle_thrust, cycle_power, shapes, 
                 continue
             h = seg_time[seg] / ns
             if linear_corners:
-                rate = segment_angle_rate_acc(seg, 0.0, p[P_RISE], p[P_FALL], p[P_AMP], _LINEAR)[1]
-                if rate != prev_rate:
-                    phi0 = segment_angle_rate_acc(seg, 0.0, p[P_RISE], p[P_FALL], p[P_AMP], _LINEAR)[0]
-                    corner_impulse(y, phi0, prev_rate, rate, p, n, w, wm)
-                prev_rate = segment_angle_rate_acc(seg, seg_time[seg], p[P_RISE], p[P_FALL], p[P_AMP], _LINEAR)[1]
+                prev_rate = _corner(y, seg, prev_rate, p, n, w, wm)
             args = (seg, p, table, n, scratch, w, wm)
             for j in range(ns):
                 tloc = j * h
@@ -112,7 +145,7 @@ def _integrate_one(p, table, n, y0, samples, cycle_thrust, cycle_power, shapes, 
                 if method == METHOD_RK4:
                     if not _step(tloc, h, y, k, args):
                         return 1
-                elif not w_step(seg, tloc, h, y, p, table, n, k, scratch, w, wm, m0, sm, tmp):
+                elif not w_step(seg, tloc, h, y, p, table, n, k, scratch, w, tmp):
                     return 1
                 for i in range(n):
                     if abs(y[n + i]) > DIVERGED_RATE:
@@ -124,17 +157,170 @@ def _integrate_one(p, table, n, y0, samples, cycle_thrust, cycle_power, shapes, 
     return 0
 
 
+@numba.njit(cache=True)
+def _record(samples, shapes, si, k, last_cycle, out, time, y, n):
+    """Sample si of the run (k of its cycle) at time [s]: the outputs out, and y's angles into
+    shapes in the last cycle."""
+    for q in range(N_OUT - 1):
+        samples[si, q] = out[q]
+    samples[si, OUT_TIME] = time
+    if last_cycle:
+        for i in range(n):
+            shapes[k, i] = y[i]
+
+
+@numba.njit(cache=True)
+def _integrate_adaptive(p, table, n, y0, samples, cycle_thrust, cycle_power, shapes, stats):
+    """``cycles`` periods from y0 with ROS34PW2 under local error control (tolerance p[P_TOL]);
+    0 on success, 1 if it diverged (or its step fell below MIN_STEP_FRACTION of the period).
+
+    Steps end on every segment's end (the stroke's corners, where the root's acceleration jumps
+    and a linear ramp's impulse applies). Output samples sit at their exact times
+    k * period / S: a sample inside a step is the outputs at the cubic Hermite interpolant of
+    the step's ends (y, f at both; error O(h^4), below the method's own), one right-hand side
+    each; a sample on a corner belongs to the segment it starts. Arrays as for _integrate_one.
+    """
+    cycles = int(p[P_CYCLES])
+    tol = p[P_TOL]
+    seg_time = (p[P_RISE], p[P_HOLD], p[P_FALL], p[P_HOLD])
+    period = seg_time[0] + seg_time[1] + seg_time[2] + seg_time[3]
+    nstate = y0.shape[0]
+    qi = nstate - 2
+    y = y0.copy()
+    ynew = np.empty(nstate)
+    ya = np.empty(nstate)
+    fa = np.empty(nstate)
+    yi = np.empty(nstate)
+    fi = np.empty(nstate)
+    kw = np.empty((W_WORK_ROWS, nstate))
+    tmp = np.empty((2, n))
+    out = np.empty(N_OUT)
+    scratch = np.empty(N_OUT)
+    w = np.empty((N_WORK, n))
+    wm = np.empty((n, n))
+    body_constants(p, n, w)
+    per_cycle = samples.shape[0] // cycles
+    dt_sample = period / per_cycle
+    snap = 1e-9 * period  # a sample this close to a step's end is taken there
+    h_min = MIN_STEP_FRACTION * period
+    linear_corners = int(p[P_SHAPE]) == _LINEAR and p[P_SERVO] != SERVO_ON
+    prev_rate = 0.0
+    h_prop = p[P_RISE] / max(int(p[P_NRISE]), 1)  # the first trial step: the fixed-step rule's
+    accepted = 0
+    rejected = 0
+    h_largest = 0.0
+    err_prev = 1.0
+    for c in range(cycles):
+        thrust_start = y[qi]
+        power_start = y[qi + 1]
+        t0 = c * period
+        last_cycle = c == cycles - 1
+        next_sample = 0
+        seg_start = 0.0
+        for seg in range(4):
+            seg_len = seg_time[seg]
+            if seg_len == 0.0:
+                continue
+            if linear_corners:
+                prev_rate = _corner(y, seg, prev_rate, p, n, w, wm)
+            seg_end_abs = seg_start + seg_len
+            tloc = 0.0
+            ta = 0.0
+            h = 0.0
+            while True:
+                # f and the outputs at (tloc, y): the step's F0, the end of the last step.
+                rhs(seg, tloc, y, p, table, n, kw[F0], out, w, wm)
+                if tloc < seg_len:
+                    w_prepare(seg, tloc, y, p, table, n, kw, w)
+                # Samples inside the last step (ta, tloc), from the Hermite interpolant.
+                while (next_sample < per_cycle and h > 0.0 and next_sample * dt_sample < seg_start + tloc - snap
+                       and next_sample * dt_sample < seg_end_abs - snap):
+                    ts = next_sample * dt_sample - seg_start
+                    th = (ts - ta) / h
+                    h00 = (1.0 + 2.0 * th) * (1.0 - th) ** 2
+                    h10 = th * (1.0 - th) ** 2
+                    h01 = th * th * (3.0 - 2.0 * th)
+                    h11 = th * th * (th - 1.0)
+                    for q in range(nstate):
+                        yi[q] = h00 * ya[q] + h10 * h * fa[q] + h01 * y[q] + h11 * h * kw[F0, q]
+                    rhs(seg, ts, yi, p, table, n, fi, scratch, w, wm)
+                    _record(samples, shapes, c * per_cycle + next_sample, next_sample, last_cycle, scratch,
+                            t0 + next_sample * dt_sample, yi, n)
+                    next_sample += 1
+                # A sample at tloc itself (not at the segment's end: that one starts the next).
+                if (next_sample < per_cycle and abs(seg_start + tloc - next_sample * dt_sample) <= snap
+                        and next_sample * dt_sample < seg_end_abs - snap):
+                    _record(samples, shapes, c * per_cycle + next_sample, next_sample, last_cycle, out,
+                            t0 + next_sample * dt_sample, y, n)
+                    next_sample += 1
+                if tloc >= seg_len:
+                    break
+                rest = seg_len - tloc
+                reject_before = False
+                while True:
+                    if h_prop >= rest:
+                        h = rest
+                    elif h_prop > 0.5 * rest:
+                        h = 0.5 * rest  # two even steps rather than one long and one tiny
+                    else:
+                        h = h_prop
+                    err = w_trial(seg, tloc, h, y, ynew, p, table, n, kw, scratch, w, tmp, tol)
+                    if err <= 1.0:
+                        break
+                    rejected += 1
+                    fac = SAFETY * err ** (-1.0 / 3.0) if math.isfinite(err) else FAC_MIN
+                    h_prop = h * min(1.0, max(FAC_MIN, fac))
+                    reject_before = True
+                    if h_prop < h_min:
+                        return 1
+                accepted += 1
+                h_largest = max(h_largest, h)
+                for q in range(nstate):
+                    ya[q] = y[q]
+                    fa[q] = kw[F0, q]
+                    y[q] = ynew[q]
+                for i in range(n):
+                    if abs(y[n + i]) > DIVERGED_RATE:
+                        return 1
+                err = max(err, 1e-6)
+                fac = SAFETY * err ** (-PI_ALPHA) * err_prev ** PI_BETA
+                err_prev = err
+                fac = min(FAC_MAX, max(FAC_MIN, fac))
+                if reject_before:
+                    fac = min(fac, 1.0)
+                if h == rest or h == 0.5 * rest:
+                    # A step shortened to the segment's end: keep the controller's longer proposal.
+                    h_prop = max(h_prop, h * fac) if fac >= 1.0 else h * fac
+                else:
+                    h_prop = h * fac
+                ta = tloc
+                tloc = seg_len if h == rest else tloc + h
+            seg_start += seg_len
+        cycle_thrust[c] = (y[qi] - thrust_start) / period
+        cycle_power[c] = (y[qi + 1] - power_start) / period
+    stats[ST_STEPS] = accepted
+    stats[ST_REJECTED] = rejected
+    stats[ST_MAX_STEP] = h_largest
+    return 0
+
+
 @numba.njit(cache=True, parallel=True)
-def integrate_batch(params, tables, n, y0, samples, cycle_thrust, cycle_power, shapes, status, methods):
+def integrate_batch(params, tables, n, y0, samples, cycle_thrust, cycle_power, shapes, status, methods, stats):
     """Integrate every design (leading axis) in parallel; see _integrate_one for the arrays.
 
     params: (designs, N_PARAMS) rows; tables: (designs, 2, TABLE_POINTS) drag tables;
     y0: (designs, nstate) initial states; status: (designs,) int64, 1 where a design diverged;
-    methods: (designs,) int64, METHOD_RK4 or METHOD_ROSW per design.
+    methods: (designs,) int64, METHOD_RK4 or METHOD_ROSW per design (ROS34PW2 under error
+    control where the row's tolerance is > 0, else at the row's fixed steps);
+    stats: (designs, N_STATS) float, the steps taken (ST_*).
     """
     for d in numba.prange(params.shape[0]):
-        status[d] = _integrate_one(params[d], tables[d], n, y0[d], samples[d], cycle_thrust[d],
-                                   cycle_power[d], shapes[d], methods[d])
+        if methods[d] == METHOD_ROSW and params[d, P_TOL] > 0.0:
+            status[d] = _integrate_adaptive(params[d], tables[d], n, y0[d], samples[d], cycle_thrust[d],
+                                            cycle_power[d], shapes[d], stats[d])
+        else:
+            status[d] = _integrate_one(params[d], tables[d], n, y0[d], samples[d], cycle_thrust[d],
+                                       cycle_power[d], shapes[d], methods[d], stats[d])
 
 
 @numba.njit(cache=True)

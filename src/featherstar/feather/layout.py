@@ -47,6 +47,10 @@ class ChainRow(NamedTuple):
             model (ignored with SERVO_OFF).
         rise_steps, hold_steps, fall_steps: RK4 steps in the rise, each hold and the fall.
         cycles: stroke periods to integrate.
+        tolerance: local error tolerance of the adaptive ROS34PW2 (relative, with unit scales
+            1 rad and 1 rad/s; ``featherstar.feather.rosenbrock.error_norm``); the step counts
+            then give only its first step. Unused by the fixed-step methods.
+        error_rate_scale: the absolute scale of the rates in that error norm [rad/s].
     """
 
     element_length: float
@@ -76,6 +80,8 @@ class ChainRow(NamedTuple):
     hold_steps: int
     fall_steps: int
     cycles: int
+    tolerance: float
+    error_rate_scale: float
 
 
 # Row indices, in ChainRow's field order.
@@ -83,7 +89,7 @@ P_LE, P_M, P_MA, P_WNET, P_K, P_ETA, P_RHO, P_WIDTH, P_NU = range(9)
 P_DKIND, P_CN0, P_CN1, P_CT0, P_CT1 = range(9, 14)
 P_RISE, P_FALL, P_HOLD, P_AMP, P_SHAPE = range(14, 19)
 P_SERVO, P_W0, P_TSTALL, P_BW = range(19, 23)
-P_NRISE, P_NHOLD, P_NFALL, P_CYCLES = range(23, 27)
+P_NRISE, P_NHOLD, P_NFALL, P_CYCLES, P_TOL, P_ERR_RATE = range(23, 29)
 N_PARAMS = len(ChainRow._fields)
 
 OUT_FX, OUT_FZ, OUT_THRUST, OUT_TORQUE, OUT_ANGLE, OUT_RATE, OUT_TIME = range(7)

@@ -36,8 +36,8 @@ import math
 import numba
 import numpy as np
 
-from featherstar.feather.chain import W_C, W_S, cholesky, cholesky_solve, mass_matrix, rhs
-from featherstar.feather.layout import P_ETA, P_K
+from featherstar.feather.chain import W_C0, W_Q, W_QF, W_S0, chain_solve, generalised_forces, mass_times, rhs
+from featherstar.feather.layout import P_ERR_RATE, P_ETA, P_FALL, P_K, P_RISE
 
 #: ROS34PW2 (Rang & Angermann 2005, table 4.1): gamma, alpha_ij, gamma_ij (i > j) and b.
 GAMMA = 0.435866521508459
@@ -54,7 +54,11 @@ _GAMMA_IJ = np.array([
     [0.24212380706095346, -1.2232505839045147, 0.54526025533510214, GAMMA],
 ])
 _B = np.array([0.24212380706095346, -1.2232505839045147, 1.5452602553351020, GAMMA])
+#: The embedded second-order solution's weights b-hat (same table): b - b-hat estimates the
+#: local error of the third-order solution (error per step O(h^3)), which sets the adaptive step.
+_B_HAT = np.array([0.37810903145819369, -0.096042292212423178, 0.5, 0.2179332607542295])
 ORDER = 3
+EMBEDDED_ORDER = 2
 STAGES = 4
 
 # Transformed form: u_i = sum_j gamma_ij k_j; A = alpha Gamma^-1, C = diag(1/gamma) - Gamma^-1,
@@ -63,15 +67,17 @@ _GINV = np.linalg.inv(_GAMMA_IJ)
 A_T = _ALPHA @ _GINV
 C_T = np.diag(1.0 / np.diag(_GAMMA_IJ)) - _GINV
 M_T = _B @ _GINV
+#: Weights of the error estimate y - y_hat = sum_j E_T[j] u_j.
+E_T = (_B - _B_HAT) @ _GINV
 C_STAGE = _ALPHA.sum(axis=1)
 #: gamma_i = sum_j gamma_ij: the weight of the explicit time derivative h f_t in stage i.
 G_STAGE = _GAMMA_IJ.sum(axis=1)
-#: Relative time offset of the forward difference that gives f_t (the root's prescribed motion).
-FT_DELTA = 1e-4
+#: Time offset of the forward difference that gives f_t, relative to the shorter ramp.
+FT_DELTA = 1e-6
 
 #: Rows of the work array (N_WORK_ROWS, nstate): F0 = f(t, y) on entry (the caller evaluates it
 #: to read the outputs at the step's start), the four stage increments, the stage state, a stage
-#: derivative.
+#: derivative, f_t.
 F0, U1, U2, U3, U4, STAGE, FS, FT = range(8)
 N_WORK_ROWS = 8
 _U = (U1, U2, U3, U4)
@@ -88,37 +94,103 @@ def _spring_times(n, k, v, out):
 
 
 @numba.njit(cache=True)
-def w_step(seg, tloc, h, y, p, table, n, kw, out, w, wm, m0, sm, tmp):
+def w_step(seg, tloc, h, y, p, table, n, kw, out, w, tmp):
     """Advance y (nstate,) in place by one ROS34PW2 step of h [s] from tloc [s] into segment seg.
 
-    kw: (N_WORK_ROWS, nstate) with row F0 = rhs at (tloc, y) on entry; out: (N_OUT,) scratch for
-    the stage outputs; w: (N_WORK, n) with the body constants; wm, m0, sm: (n, n) scratch (rhs's
-    factor, M0, S); tmp: (2, n) scratch. Returns False if a component of the new y is not finite.
+    On entry rhs has just been evaluated at (tloc, y) into kw's row F0 with this w (see
+    ``w_prepare``). kw: (N_WORK_ROWS, nstate); out: (N_OUT,) scratch for the stage outputs; w:
+    (N_WORK, n) with the body constants; tmp: (2, n) scratch. Returns False if a component of
+    the new y is not finite.
+    """
+    w_prepare(seg, tloc, y, p, table, n, kw, w)
+    w_stages(seg, tloc, h, y, p, table, n, kw, out, w, tmp)
+    finite = True
+    for q in range(y.shape[0]):
+        v = y[q]
+        for j in range(STAGES):
+            v += M_T[j] * kw[_U[j], q]
+        y[q] = v
+        if not math.isfinite(v):
+            finite = False
+    return finite
+
+
+@numba.njit(cache=True)
+def w_prepare(seg, tloc, y, p, table, n, kw, w):
+    """What a step from (tloc, y) needs whatever its length: M0 = M(theta) (as theta's cos and
+    sin in w's rows W_C0, W_S0), and the time derivative f_t into kw's row FT. Call it right
+    after rhs at (tloc, y) (which left the generalised forces Q in w[W_QF]).
+
+    f_t is a forward difference of Q in time at fixed state, solved with M0 (the mass matrix
+    does not depend on time): only the rates depend on time through the root's motion; the
+    angles' f_t is 0 and the thrust and work quadratures get 0 (a W-method keeps its order for
+    any approximation of the Jacobian, f_t included, and these do not feed back).
     """
     nstate = y.shape[0]
-    k = p[P_K]
-    eta = p[P_ETA]
-    s = 1.0 / (h * GAMMA)
-    for i in range(n):
-        w[W_C, i] = math.cos(y[i])
-        w[W_S, i] = math.sin(y[i])
-    mass_matrix(n, w, m0)
-    ks = (1.0 + eta * s) * k
-    for i in range(n):
-        for j in range(n):
-            sm[i, j] = s * s * m0[i, j]
-        sm[i, i] += ks * (2.0 if i < n - 1 else 1.0)
-        if i > 0:
-            sm[i, i - 1] -= ks
-            sm[i - 1, i] -= ks
-    cholesky(n, sm)
-    # f_t at the step's start, by a forward difference in time at fixed state: the root's motion
-    # forces the stiff modes, and leaving f_t out costs order there (order reduction).
-    dt_ft = FT_DELTA * h
-    rhs(seg, tloc + dt_ft, y, p, table, n, kw[FT], out, w, wm)
-    for q in range(nstate):
-        kw[FT, q] = (kw[FT, q] - kw[F0, q]) / dt_ft
+    delta = FT_DELTA * min(p[P_RISE], p[P_FALL])
+    ft = kw[FT]
+    for j in range(n):
+        w[W_C0, j] = math.cos(y[j])
+        w[W_S0, j] = math.sin(y[j])
+        ft[n + j] = w[W_QF, j]
+    generalised_forces(seg, tloc + delta, y, p, table, n, w)
+    for j in range(n):
+        ft[j] = (w[W_Q, j] - ft[n + j]) / delta
+    chain_solve(n, w, W_C0, W_S0, ft[:n], 0.0)
+    for j in range(n):
+        ft[n + j] = ft[j]
+        ft[j] = 0.0
+    for q in range(2 * n, nstate):
+        ft[q] = 0.0
 
+
+@numba.njit(cache=True)
+def w_trial(seg, tloc, h, y, ynew, p, table, n, kw, out, w, tmp, tol):
+    """One ROS34PW2 step of h [s] from (tloc, y) into ynew (nstate,), y unchanged; returns the
+    error norm of the step (``error_norm``; inf if ynew is not finite): accept it when <= 1.
+
+    Arrays as for ``w_step``, with w_prepare's M0 and f_t at (tloc, y); tol: the relative
+    tolerance (row field ``tolerance``).
+    """
+    w_stages(seg, tloc, h, y, p, table, n, kw, out, w, tmp)
+    nstate = y.shape[0]
+    err = kw[STAGE]
+    for q in range(nstate):
+        v = y[q]
+        e = 0.0
+        for j in range(STAGES):
+            v += M_T[j] * kw[_U[j], q]
+            e += E_T[j] * kw[_U[j], q]
+        ynew[q] = v
+        err[q] = e
+        if not math.isfinite(v):
+            return math.inf
+    return error_norm(y, ynew, err, n, tol, p[P_ERR_RATE])
+
+
+@numba.njit(cache=True)
+def error_norm(y, ynew, err, n, tol, rate_scale):
+    """RMS over the angles, rates and a servo's angle (not the thrust and work integrals,
+    quadratures that follow the state) of err_i / (tol (c_i + max(|y_i|, |ynew_i|))), c_i = 1 rad
+    for angles and rate_scale [rad/s] for rates: a mixed absolute and relative tolerance ``tol``
+    on the local error estimate err (nstate,)."""
+    acc = 0.0
+    count = err.shape[0] - 2
+    for q in range(count):
+        c = rate_scale if n <= q < 2 * n else 1.0
+        sc = tol * (c + max(abs(y[q]), abs(ynew[q])))
+        r = err[q] / sc
+        acc += r * r
+    return math.sqrt(acc / count)
+
+
+@numba.njit(cache=True)
+def w_stages(seg, tloc, h, y, p, table, n, kw, out, w, tmp):
+    """The four stage increments of a ROS34PW2 step into kw's rows U1..U4 (arrays as for
+    w_trial): one rhs and one O(n) solve with S = s^2 M0 + (1 + eta s) K per later stage."""
+    nstate = y.shape[0]
+    k = p[P_K]
+    s = 1.0 / (h * GAMMA)
     for st in range(STAGES):
         r = kw[_U[st]]
         if st == 0:
@@ -131,33 +203,31 @@ def w_step(seg, tloc, h, y, p, table, n, kw, out, w, wm, m0, sm, tmp):
                 for j in range(st):
                     v += A_T[st, j] * kw[_U[j], q]
                 stage[q] = v
-            rhs(seg, tloc + C_STAGE[st] * h, stage, p, table, n, kw[FS], out, w, wm)
+            rhs(seg, tloc + C_STAGE[st] * h, stage, p, table, n, kw[FS], out, w, tmp)
             for q in range(nstate):
                 v = kw[FS, q]
                 for j in range(st):
                     v += C_T[st, j] / h * kw[_U[j], q]
                 r[q] = v + h * G_STAGE[st] * kw[FT, q]
-        # Solve W u = r in place: S u_w = s M0 r_w - K r_th, u_th = (r_th + u_w) / s.
-        rhs_w = tmp[0]
-        _spring_times(n, k, r[:n], tmp[1])
-        for i in range(n):
-            v = 0.0
-            for j in range(n):
-                v += m0[i, j] * r[n + j]
-            rhs_w[i] = s * v - tmp[1, i]
-        cholesky_solve(n, sm, rhs_w)
-        for i in range(n):
-            r[i] = (r[i] + rhs_w[i]) / s
-            r[n + i] = rhs_w[i]
-        for q in range(2 * n, nstate):
-            r[q] = r[q] / s
+        w_solve(n, s, k, p[P_ETA], r, w, tmp)
 
-    finite = True
-    for q in range(nstate):
-        v = y[q]
-        for j in range(STAGES):
-            v += M_T[j] * kw[_U[j], q]
-        y[q] = v
-        if not math.isfinite(v):
-            finite = False
-    return finite
+
+@numba.njit(cache=True)
+def w_solve(n, s, k, eta, r, w, tmp):
+    """Solve W u = r in place (r (nstate,)), W = s I - J with J the stiff part (module docstring):
+    S u_w = s M0 r_w - K r_th, u_th = (r_th + u_w) / s, u = r / s for the other states, with
+    S = s^2 (M0 + kappa K / k), kappa = (1 + eta s) k / s^2, solved in O(n) by
+    ``featherstar.feather.chain.chain_solve`` (M0 from w's rows W_C0, W_S0); tmp (2, n) scratch."""
+    nstate = r.shape[0]
+    rhs_w = tmp[0]
+    _spring_times(n, k, r[:n], tmp[1])
+    mass_times(n, w, W_C0, W_S0, r[n:2 * n], rhs_w)
+    inv_s2 = 1.0 / (s * s)
+    for i in range(n):
+        rhs_w[i] = (s * rhs_w[i] - tmp[1, i]) * inv_s2
+    chain_solve(n, w, W_C0, W_S0, rhs_w, (1.0 + eta * s) * k * inv_s2)
+    for i in range(n):
+        r[i] = (r[i] + rhs_w[i]) / s
+        r[n + i] = rhs_w[i]
+    for q in range(2 * n, nstate):
+        r[q] = r[q] / s

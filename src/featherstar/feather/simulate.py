@@ -73,6 +73,15 @@ DEFAULT_INTEGRATOR = "auto"
 ROSW_STEPS_PER_RAMP = 50
 ROSW_RESOLVED_MODE = 2
 ROSW_MODE_PHASE = 0.2
+#: Local error tolerance of ROS34PW2's optional step-size control (``featherstar.feather.
+#: rosenbrock.error_norm``; times dt_scale^3, so that dt_scale still refines the steps about in
+#: proportion); 0 (the default) gives the fixed accuracy steps of ``rosw_step``. Read at each
+#: call: set it (e.g. to ADAPTIVE_TOLERANCE) for error-controlled steps. On the paper grid the
+#: control needs as many steps as the fixed rule for the same accuracy and costs more per step
+#: (rejections, the samples' interpolation), so it is off (docs/feather.md, "Error control").
+ROSW_TOLERANCE = 0.0
+#: The tolerance that keeps the paper grid within 0.14 % of RK4 at an eighth of its step.
+ADAPTIVE_TOLERANCE = 1e-4
 #: Cost of a ROS34PW2 step over an RK4 step (5 right-hand sides, one for f_t, against 4, plus
 #: one mass matrix and Cholesky factor; benchmarks/bench_feather.py prints it).
 ROSW_COST_RATIO = 1.6
@@ -124,7 +133,7 @@ class SimulationOptions:
 def time_step(feather: FeatherParams, stroke: Stroke, opts: SimulationOptions) -> float:
     """The largest step [s] of one design with its integrator (``design_integrator``), before
     whole steps per segment (module docstring)."""
-    if design_integrator(feather, stroke, opts) == "rosw":
+    if design_integrator(feather, stroke, opts) != "rk4":
         return rosw_step(feather, stroke, opts) * opts.dt_scale
     return rk4_step(feather, stroke, opts) * opts.dt_scale
 
@@ -208,6 +217,8 @@ def kernel_inputs(feather: FeatherParams, stroke: Stroke, opts: SimulationOption
         servo_bandwidth=0.0 if servo is None else servo.bandwidth,
         rise_steps=n_rise, hold_steps=n_hold, fall_steps=n_fall,
         cycles=opts.cycles,
+        tolerance=ROSW_TOLERANCE * opts.dt_scale**3,
+        error_rate_scale=mode_frequency(feather, medium, min(ROSW_RESOLVED_MODE, feather.elements), opts.added_mass),
     )
     if drag.kind == KIND_TABLE:
         if drag.table is None:
@@ -245,14 +256,13 @@ def run_kernel(feathers: Sequence[FeatherParams], strokes: Sequence[Stroke], opt
     from featherstar.integrate.compile_notice import announce_compile
 
     n = feathers[0].elements
-    rows, tables, y0, dts, methods = [], [], [], [], []
+    rows, tables, y0, methods = [], [], [], []
     servo = opts.servo is not None
     for f, s in zip(feathers, strokes):
         p, table = kernel_inputs(f, s, opts)
         methods.append(INTEGRATORS[design_integrator(f, s, opts)])
         rows.append(p)
         tables.append(table)
-        dts.append(max(s.rise / p[layout.P_NRISE], s.fall / p[layout.P_NFALL]))
         shape = static_equilibrium(f, opts.medium, 0.0, opts.gravity)
         state = np.zeros(layout.state_size(n, servo))
         state[:n] = shape.angles
@@ -266,11 +276,14 @@ def run_kernel(feathers: Sequence[FeatherParams], strokes: Sequence[Stroke], opt
     cycle_power = np.zeros((count, opts.cycles))
     shapes = np.zeros((count, opts.samples_per_cycle, n))
     status = np.zeros(count, dtype=np.int64)
+    stats = np.zeros((count, kernel.N_STATS))
     with announce_compile(kernel.integrate_batch, "the feather kernels"):
         kernel.integrate_batch(params, table_array, n, np.ascontiguousarray(y0), samples, cycle_thrust, cycle_power,
-                               shapes, status, np.asarray(methods, dtype=np.int64))
-    return dict(params=params, dts=np.asarray(dts), samples=samples, cycle_thrust=cycle_thrust,
-                cycle_power=cycle_power, shapes=shapes, status=status, methods=np.asarray(methods))
+                               shapes, status, np.asarray(methods, dtype=np.int64), stats)
+    return dict(params=params, dts=stats[:, kernel.ST_MAX_STEP], steps=stats[:, kernel.ST_STEPS].astype(np.int64),
+                rejected=stats[:, kernel.ST_REJECTED].astype(np.int64), samples=samples,
+                cycle_thrust=cycle_thrust, cycle_power=cycle_power, shapes=shapes, status=status,
+                methods=np.asarray(methods))
 
 
 def simulate(feathers: FeatherParams | Sequence[FeatherParams], strokes: Stroke | Sequence[Stroke],
@@ -387,6 +400,10 @@ def _to_dataset(fl: list[FeatherParams], sl: list[Stroke], opts: SimulationOptio
                    {"units": "m", "long_name": "node positions, last cycle"}),
             time_step=(("design",), np.array([r["dts"] for r in raw]),
                        {"units": "s", "long_name": "largest time step"}),
+            steps=(("design",), np.array([r["steps"] for r in raw]),
+                   {"units": "1", "long_name": "time steps taken (accepted)"}),
+            rejected_steps=(("design",), np.array([r["rejected"] for r in raw]),
+                            {"units": "1", "long_name": "time steps rejected by the error control"}),
             integrator=(("design",), np.array([_NAMES[int(r["methods"])] for r in raw]),
                         {"units": "1", "long_name": "time stepping: rk4 or rosw (ROS34PW2)"}),
         ),
