@@ -11,7 +11,10 @@ and tip angles over time (each series' stroke start profiled out, ``predict``). 
    local fits (thrust is not monotone in E, so a fit from the default alone may end in the wrong basin).
 2. ``scipy.optimize.least_squares`` (trust-region reflective, within the bounds), its Jacobian by
    forward differences with every perturbation in one batch (``predict``).
-3. Covariance (J^T J)^-1 of the weighted residuals, with the data's standard errors taken as
+3. Covariance (J^T J)^-1 of the weighted residuals, J by a local linear regression over
+   +-COV_HALF_WIDTH of each parameter's scale (``stencil_jacobian``: the simulation's prediction
+   jumps by ~0.2 % where its step count changes with a parameter, so a 1e-4 forward difference
+   straddling a jump inflated that derivative 16x and the std 60x too small), with the data's standard errors taken as
    absolute (scipy's curve_fit ``absolute_sigma=True``; lmfit instead scales by the reduced
    chi-square, which with few designs widens or narrows intervals at random: with 6 designs and 2
    parameters the scaled 95 % interval covers ~88 %); the reduced chi-square is reported to check
@@ -48,9 +51,23 @@ log = logging.getLogger(__name__)
 RANK_TOLERANCE = 1e-6
 #: |correlation| above which two parameters cannot be told apart by the data.
 CORRELATION_LIMIT = 0.99
-#: Relative forward-difference step (of the parameter's typical size ``scale``): large against the
-#: simulation's step-count noise (~1e-6), small against the curvature of thrust in the parameters.
+#: Relative forward-difference step (of the parameter's typical size ``scale``) of the least-squares
+#: Jacobian: only steers the minimiser (a step straddling a step-count jump misleads one iteration,
+#: whose trial point is then rejected); the covariance uses ``stencil_jacobian``.
 FD_STEP = 1e-4
+#: Half-width of the covariance Jacobian's stencil, relative to each parameter's ``scale``. Large
+#: against the prediction's jumps where the simulation's step count changes with the parameter
+#: (~20 uN, 0.2 % of 11 mN, every ~0.016 GPa of E: a jump J moves a slope over +-h by at most
+#: ~0.6 J / h, 3 % of a rig design's dT/dE ~ 13 mN/GPa at h = 0.02 GPa), small against the
+#: curvature (the symmetric stencil cancels the second derivative; the third's bias is ~h^2 f'''/7,
+#: below 1e-3 at h = 0.02 of the scale). Measured: benchmarks/bench_calibrate_jacobian.py.
+COV_HALF_WIDTH = 2e-2
+#: Stencil offsets in units of the half-width (with the point itself): five points, so one jump
+#: moves the slope by at most 0.6 J / h and the quadratic fit's residuals measure the non-smoothness.
+COV_STENCIL = (-1.0, -0.5, 0.5, 1.0)
+#: Warn when the prediction's non-smoothness over the stencil could change a parameter's std by
+#: more than this fraction (the Jacobian is then unreliable: widen COV_HALF_WIDTH).
+COV_NOISE_WARN = 0.1
 #: Local fits started from the best scan points.
 MULTISTART = 2
 #: A second local fit starts only from a scan point whose cost is within this factor of the best's.
@@ -195,6 +212,57 @@ class Objective:
         return 0.5 * float(np.sum(self.residuals(pred) ** 2))
 
 
+def stencil_jacobian(residuals: Callable[[np.ndarray], np.ndarray], x: np.ndarray, scale: np.ndarray,
+                     low: np.ndarray, high: np.ndarray, half_width: float = COV_HALF_WIDTH,
+                     stencil: Sequence[float] = COV_STENCIL) -> tuple[np.ndarray, np.ndarray]:
+    """Jacobian (R, P) of ``residuals`` ((T, P) points -> (T, R), one batch for all) at ``x`` (P,)
+    by a local regression per parameter, robust to small jumps of the prediction.
+
+    Parameter p is moved to x_p + o h_p for o in (0,) + ``stencil``, h_p = ``half_width`` x
+    ``scale``_p (the stencil is shifted, not shrunk, to stay within [low, high]; shrunk only where the
+    bounds are narrower than 2 h_p); the slope of a quadratic least-squares fit in o (on a symmetric
+    stencil the straight line's slope: the curvature cancels) is the derivative, so a jump of the
+    prediction between two points moves it by at most ~0.6 jump / h rather than jump / step.
+
+    Returns J (R, P) [residual units per edge unit] and spread (P,): the residuals of the quadratic
+    fits (what no smooth function explains: jumps, noise), propagated to the slope of each column, as a
+    fraction of the column's norm (a bound on the relative change of the parameter's std they can cause).
+    """
+    x = np.asarray(x, float)
+    offsets = np.array([0.0, *stencil])
+    h = np.minimum(half_width * np.asarray(scale, float), 0.5 * (high - low) / max(1.0, float(np.max(np.abs(offsets)))))
+    # centre of the stencil: x, moved inward where a point would leave the bounds
+    lo_room, hi_room = -float(offsets.min()), float(offsets.max())
+    centre = np.clip(x, low + lo_room * h, high - hi_room * h)
+    p_count = x.size
+    pts = []
+    for p in range(p_count):
+        for o in offsets:
+            q = x.copy()
+            q[p] = centre[p] + o * h[p]
+            pts.append(q)
+    r = residuals(np.array(pts))
+    k = offsets.size
+    u = offsets  # positions in units of h (relative to the centre)
+    design = np.column_stack([np.ones(k), u, u ** 2])
+    pinv = np.linalg.pinv(design)  # (3, k): rows give intercept, slope, curvature
+    J = np.empty((r.shape[1], p_count))
+    spread = np.zeros(p_count)
+    for p in range(p_count):
+        rp = r[p * k:(p + 1) * k]  # (k, R)
+        coef = pinv @ rp
+        # slope at x (the centre's slope plus the curvature's shift where the stencil was moved)
+        J[:, p] = (coef[1] + 2 * coef[2] * (x[p] - centre[p]) / h[p]) / h[p]
+        dof = k - 3
+        if dof > 0:
+            res = rp - design @ coef
+            noise = np.sqrt(np.sum(res ** 2, axis=0) / dof)  # (R,) per-observation scatter about the quadratic
+            slope_noise = noise * np.linalg.norm(pinv[1]) / h[p]
+            norm = float(np.linalg.norm(J[:, p]))
+            spread[p] = float(np.linalg.norm(slope_noise)) / norm if norm > 0 else math.inf
+    return J, spread
+
+
 def _scan_points(names: Sequence[str]) -> np.ndarray:
     grids = np.meshgrid(*[np.array(FIT_PARAMETERS[n].scan) for n in names], indexing="ij")
     return np.column_stack([g.ravel() for g in grids])
@@ -271,8 +339,13 @@ def fit(measurements: Sequence[Item], names: Sequence[str], *, model=None,
             best = res
     if best is None:
         raise ValueError("calibrate: no start point for the fit")
-    J = jac(best.x)
     r = fun(best.x)
+    J, spread = stencil_jacobian(lambda pts: np.array([residuals(p) for p in ev(pts)]), best.x, scale, low, high)
+    if np.any(spread > COV_NOISE_WARN):
+        log.warning("calibrate: the prediction is not smooth over +-%g of the scale of %s (non-smoothness %s of "
+                    "the std): the std is uncertain by that much", COV_HALF_WIDTH,
+                    ", ".join(n for n, v in zip(names, spread) if v > COV_NOISE_WARN),
+                    ", ".join(f"{v:.2g}" for v in spread))
     js = J * scale[None, :]
     sv = np.linalg.svd(js, compute_uv=False) if js.size else np.zeros(0)
     rank = int(np.sum(sv > RANK_TOLERANCE * (sv[0] if sv.size else 1.0)))
