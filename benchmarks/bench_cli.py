@@ -2,7 +2,8 @@
 
 Each is timed as a fresh interpreter (best of ``--repeats``), beside ``python -c pass`` timed the
 same way in the same run (the interpreter's own start-up, the floor), ``python -c "import
-numba"`` (what one eager heavy import costs) and the parser built for every command at once (what
+numba"`` (what one eager heavy import costs), ``python -c "import numpy"`` (the floor of a command
+whose modules import numpy) and the parser built for every command at once (what
 each help cost before the parser was built per command line: every command module imported).
 Target: every help under 0.3 s.
 
@@ -43,9 +44,12 @@ def main() -> None:
     print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f}; best of {args.repeats}")
     floor = wall([py, "-c", "pass"], args.repeats)
     numba_t = wall([py, "-c", "import numba"], args.repeats)
+    numpy_t = wall([py, "-c", "import numpy"], args.repeats)
     print(f"  python -c pass       {floor * 1e3:7.1f} ms (baseline)")
     eager = wall([py, "-c", "from featherstar.cli import build_parser; build_parser()"], args.repeats)
     print(f"  python -c 'import numba' {numba_t * 1e3:7.1f} ms ({numba_t / floor:.1f}x baseline)")
+    print(f"  python -c 'import numpy' {numpy_t * 1e3:7.1f} ms ({numpy_t / floor:.1f}x baseline; the floor of a "
+          "command whose module imports numpy)")
     print(f"  every command's parser   {eager * 1e3:7.1f} ms ({eager / floor:.1f}x baseline; "
           "each help before issue 14)")
     rows = [("--help", wall(entry + ["--help"], args.repeats))]
