@@ -18,8 +18,9 @@ second part is a velocity force (the fluid's force then does work -d/dt(m_a V_n^
 body feels a drag moment) and longitudinal at its centre.
 
 Equations: M(theta) theta'' = Q with M_jk = sum_i B_ij B_ik n_j^T G_i n_k + delta_jk J_j,
-G_i = m_i I + m_a,i n_i n_i^T, B_ij = L_j (j < i), L_i / 2 (j = i); assembled in O(N^2) from
-suffix sums and solved by Cholesky. The root force (of the feather on its clamp) is
+G_i = m_i I + m_a,i n_i n_i^T, B_ij = L_j (j < i), L_i / 2 (j = i); solved in O(N) by the
+chain's articulated-inertia recursion (``chain_solve``; ``mass_matrix`` assembles the dense M in
+O(N^2) from suffix sums, for the tests and as the recursion's check). The root force (of the feather on its clamp) is
 sum_i (F_i - G_i a_i) over all bodies including the root half-element, and the actuator torque
 follows from the angular-momentum balance of the whole feather about the pivot.
 
@@ -47,11 +48,15 @@ W_C, W_S, W_Q, W_RX, W_RZ, W_FX, W_FZ, W_BX, W_BZ, W_TAU, W_CX, W_CZ = range(5, 
 #: The generalised forces Q before the mass solve (rhs leaves them here; the Rosenbrock step's
 #: time derivative uses them).
 W_QF = 17
-#: Per-body scratch of the O(n) mass solve (``chain_solve``): e (x, z), 1 / D, r.
-W_UX, W_UZ, W_D, W_RHO = range(18, 22)
+#: Per-body rows of an O(n) solve's factor (``chain_factor``): e (x, z), 1 / D, f (x, z); the
+#: right-hand side's own solve uses W_FAC.., a Rosenbrock step's stage matrix W_SFAC.. (kept
+#: through the step's stages); W_R: the right-hand side r of one solve.
+W_FAC = 18
+W_R = 23
 #: cos, sin of the body angles at a Rosenbrock step's start (its M0; ``featherstar.feather.rosenbrock``).
-W_C0, W_S0 = range(22, 24)
-N_WORK = 24
+W_C0, W_S0 = range(24, 26)
+W_SFAC = 26
+N_WORK = 31
 
 
 @numba.njit(cache=True)
@@ -138,18 +143,23 @@ def chain_solve(n, w, rc, rs, x, kappa):
     chi_j = kappa (kappa / D_j - 1), gamma_j = kappa r_j / D_j; outwards p_{j+1} = p_j + L_j n_j a_j.
     Equal to a dense solve to round-off (tests/feather/test_numpy_cross_check.py).
     """
+    chain_factor(n, w, rc, rs, kappa, W_FAC)
+    chain_apply(n, w, rc, rs, x, kappa, W_FAC)
+
+
+@numba.njit(cache=True)
+def chain_factor(n, w, rc, rs, kappa, fac):
+    """The part of ``chain_solve`` that does not depend on its right-hand side (Phi, psi, zeta,
+    chi inwards): e_j, 1 / D_j, f_j into w's rows fac .. fac + 4, for ``chain_apply``."""
     fxx = 0.0  # Phi (not assumed symmetric)
     fxz = 0.0
     fzx = 0.0
     fzz = 0.0
     psx = 0.0
     psz = 0.0
-    bx = 0.0
-    bz = 0.0
     zx = 0.0
     zz = 0.0
     chi = 0.0
-    gam = 0.0
     for j in range(n - 1, -1, -1):
         lj = w[W_L, j]
         nx = -w[rs, j]
@@ -165,14 +175,14 @@ def chain_solve(n, w, rc, rs, x, kappa):
         ez = lj * nphz + half * nz - zz
         d = (lj * lj * (nx * phnx + nz * phnz) + lj * (nx * psx + nz * psz) + 0.25 * lj * lj * (mj + maj)
              + w[W_J, j] + kappa - lj * (zx * nx + zz * nz) - chi)
-        r = x[j] - lj * (nx * bx + nz * bz) + gam
         fx = half * nx + lj * phnx + psx
         fz = half * nz + lj * phnz + psz
         inv = 1.0 / d
-        w[W_UX, j] = ex
-        w[W_UZ, j] = ez
-        w[W_D, j] = inv
-        w[W_RHO, j] = r
+        w[fac, j] = ex
+        w[fac + 1, j] = ez
+        w[fac + 2, j] = inv
+        w[fac + 3, j] = fx
+        w[fac + 4, j] = fz
         gx = fx * inv
         gz = fz * inv
         fxx += mj + maj * nx * nx - gx * ex
@@ -181,18 +191,32 @@ def chain_solve(n, w, rc, rs, x, kappa):
         fzz += mj + maj * nz * nz - gz * ez
         psx = kappa * gx
         psz = kappa * gz
-        bx += gx * r
-        bz += gz * r
         ki = kappa * inv
         zx = -ki * ex
         zz = -ki * ez
         chi = kappa * (ki - 1.0)
-        gam = ki * r
+
+
+@numba.njit(cache=True)
+def chain_apply(n, w, rc, rs, x, kappa, fac):
+    """Solve in place with the factor ``chain_factor`` left in rows fac .. fac + 4 (the same
+    angles and kappa): beta, gamma inwards, then the accelerations outwards."""
+    bx = 0.0
+    bz = 0.0
+    gam = 0.0
+    for j in range(n - 1, -1, -1):
+        lj = w[W_L, j]
+        r = x[j] - lj * (-w[rs, j] * bx - w[rc, j] * bz) + gam
+        w[W_R, j] = r
+        ri = r * w[fac + 2, j]
+        bx += w[fac + 3, j] * ri
+        bz += w[fac + 4, j] * ri
+        gam = kappa * ri
     apx = 0.0
     apz = 0.0
     prev = 0.0
     for j in range(n):
-        acc = (w[W_RHO, j] - (w[W_UX, j] * apx + w[W_UZ, j] * apz) + kappa * prev) * w[W_D, j]
+        acc = (w[W_R, j] - (w[fac, j] * apx + w[fac + 1, j] * apz) + kappa * prev) * w[fac + 2, j]
         x[j] = acc
         prev = acc
         lj = w[W_L, j]
@@ -211,8 +235,8 @@ def mass_times(n, w, rc, rs, v, out):
         lj = w[W_L, j]
         nx = -w[rs, j]
         nz = -w[rc, j]
-        w[W_UX, j] = apx + 0.5 * lj * nx * v[j]
-        w[W_UZ, j] = apz + 0.5 * lj * nz * v[j]
+        w[W_FAC, j] = apx + 0.5 * lj * nx * v[j]
+        w[W_FAC + 1, j] = apz + 0.5 * lj * nz * v[j]
         apx += lj * nx * v[j]
         apz += lj * nz * v[j]
     px = 0.0
@@ -221,8 +245,8 @@ def mass_times(n, w, rc, rs, v, out):
         lj = w[W_L, j]
         nx = -w[rs, j]
         nz = -w[rc, j]
-        ax = w[W_UX, j]
-        az = w[W_UZ, j]
+        ax = w[W_FAC, j]
+        az = w[W_FAC + 1, j]
         mj = w[W_M, j]
         maj = w[W_MA, j]
         na = nx * ax + nz * az

@@ -36,7 +36,9 @@ import math
 import numba
 import numpy as np
 
-from featherstar.feather.chain import W_C0, W_Q, W_QF, W_S0, chain_solve, generalised_forces, mass_times, rhs
+from featherstar.feather.chain import (
+    W_C0, W_Q, W_QF, W_S0, W_SFAC, chain_apply, chain_factor, chain_solve, generalised_forces, mass_times, rhs,
+)
 from featherstar.feather.layout import P_ERR_RATE, P_ETA, P_FALL, P_K, P_RISE
 
 #: ROS34PW2 (Rang & Angermann 2005, table 4.1): gamma, alpha_ij, gamma_ij (i > j) and b.
@@ -191,6 +193,8 @@ def w_stages(seg, tloc, h, y, p, table, n, kw, out, w, tmp):
     nstate = y.shape[0]
     k = p[P_K]
     s = 1.0 / (h * GAMMA)
+    # S's factor at this step's M0 and h, for the four stage solves.
+    chain_factor(n, w, W_C0, W_S0, (1.0 + p[P_ETA] * s) * k / (s * s), W_SFAC)
     for st in range(STAGES):
         r = kw[_U[st]]
         if st == 0:
@@ -216,8 +220,9 @@ def w_stages(seg, tloc, h, y, p, table, n, kw, out, w, tmp):
 def w_solve(n, s, k, eta, r, w, tmp):
     """Solve W u = r in place (r (nstate,)), W = s I - J with J the stiff part (module docstring):
     S u_w = s M0 r_w - K r_th, u_th = (r_th + u_w) / s, u = r / s for the other states, with
-    S = s^2 (M0 + kappa K / k), kappa = (1 + eta s) k / s^2, solved in O(n) by
-    ``featherstar.feather.chain.chain_solve`` (M0 from w's rows W_C0, W_S0); tmp (2, n) scratch."""
+    S = s^2 (M0 + kappa K / k), kappa = (1 + eta s) k / s^2, solved in O(n) with the factor that
+    ``featherstar.feather.chain.chain_factor`` left in w's rows W_SFAC.. (M0 from w's rows W_C0,
+    W_S0); tmp (2, n) scratch."""
     nstate = r.shape[0]
     rhs_w = tmp[0]
     _spring_times(n, k, r[:n], tmp[1])
@@ -225,7 +230,7 @@ def w_solve(n, s, k, eta, r, w, tmp):
     inv_s2 = 1.0 / (s * s)
     for i in range(n):
         rhs_w[i] = (s * rhs_w[i] - tmp[1, i]) * inv_s2
-    chain_solve(n, w, W_C0, W_S0, rhs_w, (1.0 + eta * s) * k * inv_s2)
+    chain_apply(n, w, W_C0, W_S0, rhs_w, (1.0 + eta * s) * k * inv_s2, W_SFAC)
     for i in range(n):
         r[i] = (r[i] + rhs_w[i]) / s
         r[n + i] = rhs_w[i]
