@@ -5,19 +5,46 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from featherstar.report.calibrate import RECOVERY_TOL, TRUTH, reproduce_section
 from featherstar.report.run import SECTIONS
 
 
+def _small_plan(original, quick: bool):
+    """The quick plan cut for the default test run (~100 s -> ~25 s on the loaded CI machine): one
+    geometry (40 x 140 mm, the most E-sensitive of the two: dT/dE ~13 mN/GPa) x the two strokes, and
+    the findings at two points on the E axis (the defaults' 1.3 GPa and the truth's 1.9). E's std from
+    2 designs is ~1.5 % (twin files over seeds), so the 5 % bound sits at > 3 of its sigmas."""
+    plan = original(True)
+    plan["geometries"] = [(40.0, 140.0)]
+    plan["grid"] = dict(plan["grid"], modulus_gpa=(1.3, 1.9))
+    return plan
+
+
+def test_calibrate_section_small(tmp_path, monkeypatch):
+    from featherstar.report import calibrate
+
+    original = calibrate._plan
+    monkeypatch.setattr(calibrate, "_plan", lambda quick: _small_plan(original, quick))
+    _check_section(tmp_path, points=2, designs=2)
+
+
+@pytest.mark.slow
 def test_calibrate_section_quick(tmp_path):
+    _check_section(tmp_path, points=4, designs=4)
+
+
+def _check_section(tmp_path, points: int, designs: int):
     assert "featherstar.report.calibrate" in SECTIONS
     section = reproduce_section(tmp_path, quick=True)
+    assert section.data["identification"]["designs"] == designs
     ident = section.data["identification"]
-    # the twin's truth, which the fit did not see, recovered from 4 noisy designs
+    # the twin's truth, which the fit did not see, recovered from the noisy designs
     err = ident["relative_error"]["modulus_gpa"]
     assert abs(err) <= RECOVERY_TOL["quick"], ident["fitted"]
     assert ident["within_tolerance"] and ident["known"] == {"drag_scale": TRUTH["drag_scale"]}
-    # the fitted model brings the simulation to the twin: median ratio within 5 % (4 designs, 2 mN noise)
+    # the fitted model brings the simulation to the twin: median ratio within 5 % (2 mN noise)
     assert abs(ident["ratio_median_fitted"] - 1) < 0.05
     assert (tmp_path / "calibrate_twin_bars.png").stat().st_size > 0
     from featherstar.model import load_model
@@ -27,11 +54,11 @@ def test_calibrate_section_quick(tmp_path):
     assert written.value("drag_scale") == TRUTH["drag_scale"]
     table = {r["id"]: r for r in section.data["findings"]["table"]}
     assert len(table) == 6
-    # the rod findings swum at the quick grid's 4 points (all on the E axis through the defaults)
-    assert table["optimised_beats_baseline"]["evaluated_at_points"] == 4
-    assert section.data["findings"]["rod"]["points"] == 4
+    # the rod findings swum at the grid's points (all on the E axis through the defaults)
+    assert table["optimised_beats_baseline"]["evaluated_at_points"] == points
+    assert section.data["findings"]["rod"]["points"] == points
     assert table["controller_1_best_2_second"]["holds_with_defaults"] is True
-    assert section.data["findings"]["points"] == 4
+    assert section.data["findings"]["points"] == points
     assert "| finding | source | holds with defaults? | holds with the best parameters? |" in section.markdown
     json.dumps(section.data)
 
