@@ -58,6 +58,7 @@ BASELINES: dict[tuple[str, ...], list[str]] = {
     ("reproduce",): [],
     ("calibrate", "feather"): ["--data", "{D}/a.nc", "--out", "cal", "--fit", "modulus_gpa"],
     ("calibrate", "findings"): [],
+    ("calibrate", "swim"): ["--data", "{D}/a.nc", "--out", "cal", "--fit", "axial_drag"],
     ("compare", "thrust"): ["--data", "{D}/a.nc", "--out", "cmp"],
 }
 
