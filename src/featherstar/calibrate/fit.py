@@ -56,11 +56,12 @@ CORRELATION_LIMIT = 0.99
 #: whose trial point is then rejected); the covariance uses ``stencil_jacobian``.
 FD_STEP = 1e-4
 #: Half-width of the covariance Jacobian's stencil, relative to each parameter's ``scale``. Large
-#: against the prediction's jumps where the simulation's step count changes with the parameter
-#: (~20 uN, 0.2 % of 11 mN, every ~0.016 GPa of E: a jump J moves a slope over +-h by at most
-#: ~0.6 J / h, 3 % of a rig design's dT/dE ~ 13 mN/GPa at h = 0.02 GPa), small against the
-#: curvature (the symmetric stencil cancels the second derivative; the third's bias is ~h^2 f'''/7,
-#: below 1e-3 at h = 0.02 of the scale). Measured: benchmarks/bench_calibrate_jacobian.py.
+#: against the prediction's jumps where the simulation's step count changes with the parameter, small
+#: against the curvature (the symmetric stencil cancels the second derivative). Measured on the rig
+#: design the jump was found on (benchmarks/bench_calibrate_jacobian.py: 40 x 140 mm, controller 1,
+#: dT/dE 12.8 mN/GPa; jumps median 22 uN, max 66 uN, every ~0.014 GPa), the derivative's worst error
+#: over E 1.88-1.92 GPa: forward 1e-4 17.6x; +-0.005 58 %; +-0.01 28 %; +-0.02 8 % (median 2 %), of
+#: which 0.3 % truncation; +-0.05 6 %, of which 1.8 % truncation.
 COV_HALF_WIDTH = 2e-2
 #: Stencil offsets in units of the half-width (with the point itself): five points, so one jump
 #: moves the slope by at most 0.6 J / h and the quadratic fit's residuals measure the non-smoothness.
@@ -225,8 +226,9 @@ def stencil_jacobian(residuals: Callable[[np.ndarray], np.ndarray], x: np.ndarra
     prediction between two points moves it by at most ~0.6 jump / h rather than jump / step.
 
     Returns J (R, P) [residual units per edge unit] and spread (P,): the residuals of the quadratic
-    fits (what no smooth function explains: jumps, noise), propagated to the slope of each column, as a
-    fraction of the column's norm (a bound on the relative change of the parameter's std they can cause).
+    fits (what no smooth function explains: jumps, noise; 2 degrees of freedom per entry, so a rough
+    figure) propagated to each entry's slope and from there to the column's norm, as a fraction of it:
+    about the relative uncertainty of the parameter's std that the non-smoothness leaves.
     """
     x = np.asarray(x, float)
     offsets = np.array([0.0, *stencil])
@@ -257,9 +259,10 @@ def stencil_jacobian(residuals: Callable[[np.ndarray], np.ndarray], x: np.ndarra
         if dof > 0:
             res = rp - design @ coef
             noise = np.sqrt(np.sum(res ** 2, axis=0) / dof)  # (R,) per-observation scatter about the quadratic
-            slope_noise = noise * np.linalg.norm(pinv[1]) / h[p]
-            norm = float(np.linalg.norm(J[:, p]))
-            spread[p] = float(np.linalg.norm(slope_noise)) / norm if norm > 0 else math.inf
+            slope_noise = noise * np.linalg.norm(pinv[1]) / h[p]  # (R,) sd of each entry's slope
+            # the std goes as 1 / |column|: its relative change from independent entry errors
+            norm2 = float(J[:, p] @ J[:, p])
+            spread[p] = float(np.linalg.norm(J[:, p] * slope_noise)) / norm2 if norm2 > 0 else math.inf
     return J, spread
 
 
