@@ -81,3 +81,28 @@ def test_no_chunk_stays_in_the_cluster_after_it_ran(cluster, small_spec, tmp_pat
     gc.collect()
     alive = [o for o in gc.get_objects() if isinstance(o, Task) and o.key in keys]
     assert alive == [], f"{len(alive)} designs of finished chunks still held"
+
+
+def test_a_chunk_whose_data_is_lost_is_sent_again(cluster, small_spec, tmp_path, monkeypatch, caplog):
+    # Scattered data cannot be recomputed: when it is gone (here released before its task is
+    # submitted, as when the worker holding it dies), the chunk's future is cancelled and the
+    # chunk is sent again inside its task. Every design still reaches the store.
+    from featherstar.sweep.distributed import run_distributed
+    from featherstar.sweep.runner import iter_chunks, missing_keys
+
+    real = distributed.Client.scatter
+    lost = []
+
+    def scatter(self, data, **kwargs):
+        futures = real(self, data, **kwargs)
+        if not lost:
+            lost.append(futures)
+            self.cancel(futures, force=True)
+        return futures
+
+    monkeypatch.setattr(distributed.Client, "scatter", scatter)
+    with ResultStore(tmp_path / "store.sqlite") as store:
+        run_distributed(iter_chunks(small_spec, missing_keys(small_spec, store), 2), cluster.scheduler_address,
+                        store.put_many)
+        assert len(store) == small_spec.grid.size and missing_keys(small_spec, store) == {}
+    assert lost and "lost its data" in caplog.text

@@ -3,13 +3,16 @@
 Each chunk is one task (``simulate_chunk``, a plain function of picklable inputs); on a worker
 the batched kernel uses that worker's threads. At most ``in_flight`` chunks are submitted at a
 time, so a 100,000-design grid never sits in the scheduler's memory at once; each result is
-stored as soon as it arrives (in this process: only the client writes the store).
+stored as soon as it arrives (in this process: only the client writes the store). A chunk travels
+as scattered data beside its task (Dask's message logs then hold its key, not its designs); if
+that data is lost with a worker, the chunk is sent once more inside its task.
 Workers need featherstar installed (same version: the model version is in every key).
 """
 
 from __future__ import annotations
 
 import logging
+from concurrent.futures import CancelledError  # what a Dask future raises when its input is gone
 from typing import Callable, Iterable
 
 from featherstar.feather import SimulationOptions
@@ -88,23 +91,29 @@ def run_distributed(chunks: Iterable[tuple[list[Task], SimulationOptions]], sche
         client = Client(scheduler, timeout=timeout, set_as_default=False)
     except (OSError, TimeoutError, ValueError) as exc:
         raise ValueError(f"cannot reach the Dask scheduler at {scheduler!r} within {timeout:g} s: {exc}") from None
-    submitted = []
+    chunk_of: dict = {}  # future in flight -> its chunk (to send again if its scattered data is lost)
     try:
         workers = max(1, len(client.scheduler_info().get("workers", {})))
         in_flight = CHUNKS_PER_WORKER * workers
         log.info("dask: %d workers at %s, %d chunks in flight", workers, scheduler, in_flight)
         it = iter(chunks)
 
-        def submit_next() -> bool:
-            for tasks, opts in it:
-                # The chunk travels as scattered data, not inside its task: the scheduler keeps the
-                # last messages of every stream (distributed.admin.low-level-log-length, 1000 each),
-                # and a chunk inside a compute-task message stays there after it ran (1.5 kB per
-                # design, with one such log per worker: the memory grew with the number of designs).
+        def submit(tasks: list[Task], opts: SimulationOptions, embedded: bool = False) -> None:
+            if embedded:
+                fut = client.submit(simulate_on_worker, tasks, opts, pure=False)
+            else:
+                # The chunk travels as scattered data, not inside its task: Dask keeps the last
+                # messages of every stream (distributed.admin.low-level-log-length, 1000 each), and
+                # a chunk inside its compute-task message stayed there after it ran (1.5 kB per
+                # design, one such log per worker: the memory grew with the number of designs).
                 data, options = client.scatter([tasks, opts], hash=False)
                 fut = client.submit(simulate_on_worker, data, options, pure=False)
-                submitted.append(fut)
-                queue.add(fut)
+            chunk_of[fut] = (tasks, opts, embedded)
+            queue.add(fut)
+
+        def submit_next() -> bool:
+            for tasks, opts in it:
+                submit(tasks, opts)
                 return True
             return False
 
@@ -113,11 +122,22 @@ def run_distributed(chunks: Iterable[tuple[list[Task], SimulationOptions]], sche
             if not submit_next():
                 break
         for fut in queue:
-            finish(fut.result())
-            submitted.remove(fut)
+            tasks, opts, embedded = chunk_of.pop(fut)
+            try:
+                rows = fut.result()
+            except CancelledError:
+                if embedded:
+                    raise
+                # Scattered data cannot be recomputed: a worker that died holding a chunk loses it.
+                # Send that chunk once more inside its task, which Dask reruns elsewhere itself.
+                log.warning("dask: a chunk of %d designs lost its data (a worker left?); sending it again",
+                            len(tasks))
+                submit(tasks, opts, embedded=True)
+                continue
+            finish(rows)
             submit_next()
     except BaseException:
-        for fut in submitted:
+        for fut in chunk_of:
             fut.cancel()
         raise
     finally:
