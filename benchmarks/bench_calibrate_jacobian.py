@@ -5,7 +5,7 @@ The design the jump was found on: 40 x 140 mm, controller 1 (0.1, 0.5, 0 s), dra
 periods, its rig samples at 80/s over 3 repeats x 2 periods with millisecond stamps (as ``rig
 measure`` writes them), predicted by ``calibrate.predict`` as the fit does. Printed:
 
-- the prediction on a fine grid of E (1.85-1.95 GPa, 5e-4 apart): the step count's changes and the
+- the prediction on a fine grid of E (1.82-1.98 GPa, 5e-4 apart): the step count's changes and the
   jumps there (the prediction less a smooth degree-5 fit);
 - per stencil, the derivative's error against that smooth fit's, worst over E in 1.88-1.92: a
   forward difference of FD_STEP (the old covariance), central differences and the 5-point
@@ -51,7 +51,7 @@ def main() -> None:
     m = _rig_measurement()
     names = ("modulus_gpa",)
     predict([m], names, [[1.9]], MODEL, OPTS)  # compile
-    fine = np.round(np.arange(1.85, 1.95 + 1e-9, 5e-4), 6)
+    fine = np.round(np.arange(1.82, 1.98 + 1e-9, 5e-4), 6)
     t = time.perf_counter()
     y = predict([m], names, fine[:, None], MODEL, OPTS)[:, 0]
     t_fine = time.perf_counter() - t
@@ -66,7 +66,7 @@ def main() -> None:
     print(f"design 40x140 mm, controller 1, drag 1.3, {OPTS.cycles} periods, {m.phases.size} rig samples; "
           f"{fine.size} points in {t_fine:.1f} s")
     print(f"dT/dE at 1.9 GPa (smooth fit): {slope * 1e3:.3f} mN/GPa; step count {steps.min()}-{steps.max()}, "
-          f"{changes.size} changes over 0.1 GPa (every {0.1 / max(1, changes.size):.4f} GPa)")
+          f"{changes.size} changes over 0.16 GPa (every {0.16 / max(1, changes.size):.4f} GPa)")
     if changes.size:
         print(f"jumps at those changes: |median| {np.median(np.abs(jumps)) * 1e6:.1f} uN, max "
               f"{np.abs(jumps).max() * 1e6:.1f} uN, mean {jumps.mean() * 1e6:+.1f} uN; "
@@ -86,7 +86,7 @@ def main() -> None:
           f"{'-':>16}")
     lookup = {round(e, 6): v for e, v in zip(fine, y)}
     ref = poly.deriv()(centres - 1.9)
-    for h in (1e-3, 2e-3, 5e-3, 1e-2, 2e-2, 3e-2, 5e-2):
+    for h in (1e-3, 2e-3, 5e-3, 1e-2, 2e-2, 3e-2, 4e-2, 5e-2, 6e-2):
         offs = np.array([-1.0, -0.5, 0.0, 0.5, 1.0])
         design = np.column_stack([np.ones(5), offs, offs ** 2])
         row = np.linalg.pinv(design)[1]

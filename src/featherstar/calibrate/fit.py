@@ -52,23 +52,26 @@ RANK_TOLERANCE = 1e-6
 #: |correlation| above which two parameters cannot be told apart by the data.
 CORRELATION_LIMIT = 0.99
 #: Relative forward-difference step (of the parameter's typical size ``scale``) of the least-squares
-#: Jacobian: only steers the minimiser (a step straddling a step-count jump misleads one iteration,
-#: whose trial point is then rejected); the covariance uses ``stencil_jacobian``.
+#: Jacobian: it only steers the minimiser, which may then stop on a jump of the prediction (the cost
+#: has a kink there), within ~jump / slope (~0.002 GPa of E for a rig design) of the smooth optimum,
+#: well inside the std; the covariance uses ``stencil_jacobian``.
 FD_STEP = 1e-4
 #: Half-width of the covariance Jacobian's stencil, relative to each parameter's ``scale``. Large
 #: against the prediction's jumps where the simulation's step count changes with the parameter, small
 #: against the curvature (the symmetric stencil cancels the second derivative). Measured on the rig
 #: design the jump was found on (benchmarks/bench_calibrate_jacobian.py: 40 x 140 mm, controller 1,
-#: dT/dE 12.8 mN/GPa; jumps median 22 uN, max 66 uN, every ~0.014 GPa), the derivative's worst error
-#: over E 1.88-1.92 GPa: forward 1e-4 17.6x; +-0.005 58 %; +-0.01 28 %; +-0.02 8 % (median 2 %), of
-#: which 0.3 % truncation; +-0.05 6 %, of which 1.8 % truncation.
+#: dT/dE 12.8 mN/GPa; jumps median 28 uN, max 82 uN, every ~0.016 GPa), the derivative's worst error
+#: over E 1.88-1.92 GPa: forward 1e-4 17.5x (median 1 %); +-0.005 50 %; +-0.01 22 %; +-0.02 7.9 %
+#: (median 2.9 %), of which 0.3 % truncation; +-0.04 6.8 %, of which 1.2 %; +-0.05 12 %, of which 1.8 %.
 COV_HALF_WIDTH = 2e-2
 #: Stencil offsets in units of the half-width (with the point itself): five points, so one jump
 #: moves the slope by at most 0.6 J / h and the quadratic fit's residuals measure the non-smoothness.
 COV_STENCIL = (-1.0, -0.5, 0.5, 1.0)
-#: Warn when the prediction's non-smoothness over the stencil could change a parameter's std by
-#: more than this fraction (the Jacobian is then unreliable: widen COV_HALF_WIDTH).
-COV_NOISE_WARN = 0.1
+#: Warn when the prediction's non-smoothness over the stencil leaves a parameter's std uncertain by
+#: more than this fraction (the Jacobian is then unreliable: widen COV_HALF_WIDTH). Rig fits of 4-15
+#: designs show ~0.1 (their std then varies ~10 % with the point the fit stops at), below the std's
+#: own uncertainty from the data's estimated standard errors, so that is not warned about.
+COV_NOISE_WARN = 0.25
 #: Local fits started from the best scan points.
 MULTISTART = 2
 #: A second local fit starts only from a scan point whose cost is within this factor of the best's.
