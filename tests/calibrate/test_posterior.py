@@ -146,13 +146,15 @@ def test_posterior_end_to_end_covers_the_truth_and_resumes(tmp_path, e2e_rows, c
 
 @pytest.mark.slow
 def test_posterior_interval_covers_the_truth_20_draws(tmp_path, e2e_rows, capsys):
-    # 20 seeded noise draws: the posterior's 95 % interval covers the truth in >= 17 (issue 9's
-    # figure for the fit's interval; P(< 17 | 95 %) = 1.6 %).
+    # 20 seeded noise draws, each with its own sampler seed (one seed for all would repeat the same
+    # Monte-Carlo error in every draw): the posterior's 95 % interval covers the truth in >= 17
+    # (issue 9's figure for the fit's interval; P(< 17 | 95 %) = 1.6 %). Measured: 17, the
+    # Jacobian's interval 18 on the same draws (two draws lie 2.7 and 3.2 std from the truth).
     covered = 0
     for seed in range(20):
         data = write_csv(tmp_path / f"noisy{seed}.csv", e2e_rows, std_N=E2E_STD_N, rng=np.random.default_rng(seed))
         post = _run(tmp_path, data, tmp_path / f"fit{seed}", capsys, "--posterior", "--walkers", "4",
-                    "--samples", "200", "--no-figures")["posterior"]
+                    "--samples", "200", "--seed", str(seed), "--no-figures")["posterior"]
         covered += post["q2_5"]["modulus_gpa"] <= TRUTH["modulus_gpa"] <= post["q97_5"]["modulus_gpa"]
     assert covered >= 17, covered
 
