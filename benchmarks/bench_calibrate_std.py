@@ -28,6 +28,7 @@ import numpy as np
 
 from featherstar.calibrate import fit as fit_module
 from featherstar.calibrate.data import load_data
+from featherstar.device.errors import DeviceError
 from featherstar.feather import SimulationOptions
 from featherstar.model import save_model
 from featherstar.model.modelfile import model_from_dict
@@ -76,7 +77,16 @@ def main() -> None:
             folder = Path(tmp) / f"s{seed}"
             folder.mkdir()
             t = time.perf_counter()
-            data = load_data(measure_twin(folder, truth_file, GEOMETRIES, STROKES, seed=100 * seed))
+            try:
+                files = measure_twin(folder, truth_file, GEOMETRIES, STROKES, seed=100 * seed)
+            except DeviceError as exc:  # the twin's watchdog on a loaded machine: once more
+                if "WATCHDOG" not in str(exc):
+                    raise
+                print(f"seed {seed}: the twin stalled ({exc}); measuring again", file=sys.stderr)
+                for f in folder.iterdir():
+                    f.unlink()
+                files = measure_twin(folder, truth_file, GEOMETRIES, STROKES, seed=100 * seed)
+            data = load_data(files)
             t_twin = time.perf_counter() - t
             t = time.perf_counter()
             res = fit_module.fit(data, ("modulus_gpa",), model=known, options=opts)

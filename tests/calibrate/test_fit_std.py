@@ -116,27 +116,56 @@ def test_reported_std_matches_the_scatter_over_seeds_with_injected_jumps(tmp_pat
 
 @pytest.mark.slow
 def test_reported_std_matches_the_twin_scatter_over_8_seeds(tmp_path):
-    """The rig twin (E 1.9, drag 1.3 hidden), 2 x 2 designs, 8 seeds, E fitted with the drag known:
-    each seed's std within a factor 2 of the across-seed scatter of E (issue 9: one seed's was 60x
-    too small). 8 draws give the scatter's sd to ~25 %, so a factor 2 is > 3 of its sigmas."""
+    """The rig twin (E 1.9, drag 1.3 hidden), 2 x 2 designs, 8 seeds, E fitted with the drag known.
+
+    - no seed's std below a third of the across-seed scatter of E (the Jacobian: issue 9's seed had
+      1/60; before the fix 1 of 15 seeds here had 0.12 of the scatter);
+    - the std scaled by the seeds' pooled reduced chi-square (so the rig files' standard errors
+      cancel) within a factor 2 of the scatter (measured 1.2);
+    - the reported std itself within a factor 2.5 (measured 1.8: the rig files' sigma_N is ~1.5x the
+      spread of their means, reduced chi-square ~0.45 over 15 seeds; that is ``data.read_rig``'s
+      standard error, not the covariance's).
+    8 draws give the scatter's sd to ~25 %, so each factor is > 2.5 of its sigmas from the measured
+    ratio. Each seed's std follows its own data's sigma_N, which varies between seeds, so a factor
+    per seed would test those, not the Jacobian."""
     from featherstar.calibrate.fit import fit
     from featherstar.feather import SimulationOptions
     from featherstar.model import save_model
     from featherstar.model.modelfile import model_from_dict
-    from featherstar.report.calibrate import CYCLES, measure_twin
+    from featherstar.report.calibrate import CYCLES
 
     truth_file = save_model(model_from_dict({"feather": dict(TRUTH)}, None), tmp_path / "truth.toml")
     known = model_from_dict({"feather": {"drag_scale": TRUTH["drag_scale"]}}, None)
     geometries = [(25.0, 120.0), (40.0, 140.0)]
     strokes = [Stroke(0.1, 0.5, 0.0), Stroke(0.2, 0.3, 0.1)]
-    fitted, stds = [], []
+    fitted, stds, chi2 = [], [], []
     for seed in range(8):
         folder = tmp_path / f"s{seed}"
         folder.mkdir()
-        data = load_data(measure_twin(folder, truth_file, geometries, strokes, seed=100 * seed))
+        data = load_data(_measure_retrying(folder, truth_file, geometries, strokes, 100 * seed))
         res = fit(data, ("modulus_gpa",), model=known, options=SimulationOptions(cycles=CYCLES))
         fitted.append(res.best[0])
         stds.append(res.std[0])
+        chi2.append(res.reduced_chi_square)
     scatter = float(np.std(fitted, ddof=1))
     stds_a = np.array(stds)
-    assert np.all((stds_a > scatter / 2) & (stds_a < 2 * scatter)), (fitted, stds, scatter)
+    info = (fitted, stds, chi2, scatter)
+    assert stds_a.min() > scatter / 3, info
+    assert 0.5 < float(np.median(stds_a)) * np.sqrt(np.mean(chi2)) / scatter < 2, info
+    assert 0.5 < float(np.median(stds_a)) / scatter < 2.5, info
+
+
+def _measure_retrying(folder, truth_file, geometries, strokes, seed):
+    """``measure_twin``, once more after a stall of the twin's link (its watchdog fires when a loaded
+    machine delays the keep-alive by ~0.1 s at speed 3): a stall says nothing about the fit."""
+    from featherstar.device.errors import DeviceError
+    from featherstar.report.calibrate import measure_twin
+
+    try:
+        return measure_twin(folder, truth_file, geometries, strokes, seed=seed)
+    except DeviceError as exc:
+        if "WATCHDOG" not in str(exc):
+            raise
+        for f in folder.iterdir():
+            f.unlink()
+        return measure_twin(folder, truth_file, geometries, strokes, seed=seed)
