@@ -191,3 +191,34 @@ def test_missing_emcee_names_the_calibrate_extra(tmp_path, capsys, monkeypatch, 
                  "--posterior"]) == 2
     assert "pip install 'featherstar[calibrate]'" in capsys.readouterr().err
     assert not out.exists()
+
+
+@pytest.mark.slow
+@pytest.mark.validation
+def test_posterior_of_the_simulator_matches_quadrature_on_a_grid(tmp_path, e2e_rows):
+    # One parameter: the exact posterior's mean and std by quadrature of exp(log L) on a fine grid
+    # of E (+-6 Jacobian std, 241 points, uniform prior), an independent truth for the sampler on
+    # the real likelihood. Tolerance: 2000 samples at tau ~2 steps, n_eff ~1000: the std to
+    # ~2.2 % (1 sigma), the mean to ~0.03 std; checked within MC_SIGMAS of those.
+    from featherstar.calibrate.data import load_data
+    from featherstar.calibrate.fit import Evaluator, Objective, fit
+    from featherstar.calibrate.posterior import posterior
+    from featherstar.feather import SimulationOptions
+    from featherstar.model.modelfile import model_from_dict
+
+    model = model_from_dict({"feather": {"drag_scale": TRUTH["drag_scale"]}}, None)
+    opts = SimulationOptions(cycles=E2E_CYCLES)
+    data = load_data([write_csv(tmp_path / "d.csv", e2e_rows, std_N=E2E_STD_N, rng=np.random.default_rng(0))])
+    res = fit(data, ("modulus_gpa",), model=model, options=opts, start=[1.8])
+    grid = np.linspace(res.best[0] - 6 * res.std[0], res.best[0] + 6 * res.std[0], 241)
+    objective = Objective(data)
+    ll = np.array([-0.5 * np.sum(objective.residuals(p) ** 2)
+                   for p in Evaluator(data, ("modulus_gpa",), model, opts)(grid[:, None])])
+    w = np.exp(ll - ll.max())
+    w /= w.sum()
+    mean = float(np.sum(w * grid))
+    std = float(np.sqrt(np.sum(w * (grid - mean) ** 2)))
+    post = posterior(data, ("modulus_gpa",), res, model=model, options=opts, walkers=8, samples=2000, seed=1)
+    se_mean, se_std = _mc_errors(post, std)
+    assert abs(post.mean[0] - mean) < MC_SIGMAS * se_mean, (post.mean, mean, se_mean)
+    assert abs(post.std[0] - std) < MC_SIGMAS * se_std, (post.std, std, se_std)
