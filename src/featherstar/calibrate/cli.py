@@ -61,6 +61,9 @@ def _calibrate_feather(args) -> int:
         start = [float(v) for v in args.start.split(",")]
         if len(start) != len(names):
             raise ValueError(f"--start needs {len(names)} values ({', '.join(names)}), got {args.start!r}")
+    from featherstar.calibrate import posterior_cli
+
+    post_settings = posterior_cli.settings(args, len(names), figures=not args.no_figures)
     from featherstar.calibrate import observations_cli
 
     data, use = observations_cli.load(args)
@@ -73,17 +76,19 @@ def _calibrate_feather(args) -> int:
     from featherstar.calibrate.predict import series_fits
 
     fits = series_fits(data, names, res.best, model, opts, use)
+    post, post_files = (posterior_cli.run(post_settings, data, names, res, model, opts, out, not args.no_figures)
+                        if post_settings is not None else (None, []))
     model_path = out / "model.toml"
-    save_model(fitted_model(res, args.data, model, note=f"featherstar calibrate feather --fit {','.join(names)}"),
-               model_path)
-    files = [str(model_path)]
+    save_model(fitted_model(res, args.data, model, note=f"featherstar calibrate feather --fit {','.join(names)}",
+                            posterior=post), model_path)
+    files = [str(model_path), *post_files]
     if not args.no_figures:
         from featherstar.calibrate.figures import grouped_bars
 
         if thrust:
             files.append(str(grouped_bars(thrust, thrust_pred, out / "fit_bars.png", "measured vs fitted thrust")))
         files += observations_cli.figures(data, res, names, model, opts, out, fits)
-    summary = fit_summary(res, thrust, str(model_path))
+    summary = fit_summary(res, thrust, str(model_path), posterior=post)
     summary.update(observations_cli.summary_part(res, fits))
     summary["files"] = files
     from featherstar.io import write_json_atomic
@@ -97,6 +102,8 @@ def _calibrate_feather(args) -> int:
         print(f"{n}: " + (f"{v:.5g} +- {s:.2g}" if v is not None else "not identifiable"))
     if res.unidentifiable_reason:
         print(f"unidentifiable: {res.unidentifiable_reason}")
+    for line in posterior_cli.text_lines(post) if post is not None else []:
+        print(line)
     print(f"cost {res.cost:.4g}, converged {res.converged}, {res.simulations} simulations; model file {model_path}")
     return 0
 
@@ -189,7 +196,7 @@ def register(subparsers) -> None:
     cal = subparsers.add_parser("calibrate", help="fit the model's physical parameters to measurements")
     sub = cal.add_subparsers(dest="calibrate_command", metavar="SUBCOMMAND", required=True)
     p = sub.add_parser("feather", help="fit modulus, drag scale, added mass, damping to thrust measurements")
-    from featherstar.calibrate import observations_cli
+    from featherstar.calibrate import observations_cli, posterior_cli
 
     _data_flags(p, observations_cli.DATA_HELP)
     p.add_argument("--fit", type=nonempty_str, required=True, metavar="NAMES",
@@ -198,6 +205,7 @@ def register(subparsers) -> None:
                    help="start values instead of the coarse scan (edge units)")
     p.add_argument("--no-scan", action="store_true", help="start from the defaults without the coarse scan")
     observations_cli.add_arguments(p)
+    posterior_cli.add_arguments(p)
     p.set_defaults(func=_calibrate_feather)
 
     p = sub.add_parser("findings", help="where the source's findings hold over plausible E, drag scale, added "
