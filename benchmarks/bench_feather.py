@@ -54,10 +54,21 @@ def with_tolerance(tol, fn):
         SIM.ROSW_TOLERANCE = saved
 
 
+#: Best CPU time [s] of this process in the last per_design call (less disturbed than the wall
+#: time by other jobs on a shared machine: what a quiet core would take, about).
+LAST_CPU = [0.0]
+
+
 def per_design(feather, stroke, cycles, integrator, repeats=5, tol=0.0):
-    """(best wall time [s], Dataset) of one design on one core."""
-    return with_tolerance(tol, lambda: best_of(
-        lambda: simulate(feather, stroke, cycles=cycles, integrator=integrator), repeats))
+    """(best wall time [s], Dataset) of one design on one core; its best CPU time in LAST_CPU."""
+    def run():
+        c0 = time.process_time()
+        out = simulate(feather, stroke, cycles=cycles, integrator=integrator)
+        LAST_CPU[0] = min(LAST_CPU[0], time.process_time() - c0)
+        return out
+
+    LAST_CPU[0] = float("inf")
+    return with_tolerance(tol, lambda: best_of(run, repeats))
 
 
 def grid_accuracy(label, grid, ref, strokes, feathers, seconds):
@@ -102,11 +113,15 @@ def main() -> None:
           f"{'steps':>6s} {'ratio':>6s} {'auto':>5s} {'RK4 mN':>9s} {'ROSW mN':>9s} {'diff %':>7s} {'ctrl %':>7s} "
           f"{'target':>7s}")
     targets = {20: 50.0, 40: 150.0}
+    cpu = {}
     for n in (10, 20, 40):
         f = FeatherParams(0.040, 0.120, elements=n)
         ta, a = per_design(f, stroke, cycles, "rk4", repeats=1 if n == 40 else 3)
+        ca = LAST_CPU[0]
         tb, b = per_design(f, stroke, cycles, "rosw", repeats=3)
+        cb = LAST_CPU[0]
         tc, c = per_design(f, stroke, cycles, "rosw", repeats=3, tol=adaptive)
+        cpu[n] = (ca, cb)
         ref = float(a.mean_thrust)
         target = f"{targets[n]:.0f} ms" if n in targets else ""
         print(f"  {n:3d} {ta * 1e3:8.1f} {float(a.time_step) * 1e3:6.3f} {tb * 1e3:8.1f} "
@@ -115,6 +130,8 @@ def main() -> None:
               f"{ref * 1e3:9.4f} {float(b.mean_thrust) * 1e3:9.4f} "
               f"{(float(b.mean_thrust) / ref - 1) * 100:7.3f} {(float(c.mean_thrust) / ref - 1) * 100:7.3f} "
               f"{target:>7s}")
+    print("  CPU time of this process (best of the same runs): " + "; ".join(
+        f"N = {n} RK4 {ca * 1e3:.1f} ms, ROSW {cb * 1e3:.1f} ms ({ca / cb:.2f}x)" for n, (ca, cb) in cpu.items()))
     numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
     base_cycles = 3 if args.quick else cycles
     t0 = time.perf_counter()
@@ -143,16 +160,20 @@ def main() -> None:
         t_tight = time.perf_counter() - t0
         if cache is not None:
             np.save(cache, tight)
+    source = f"read from {cache}" if np.isnan(t_tight) else f"RK4 at dt x {scale}, {t_tight:.0f} s"
     print(f"\npaper grid: 384 designs x 10 cycles ({total_sim:.0f} simulated s), one batch on "
-          f"{numba.get_num_threads()} threads; reference RK4 at dt x {scale} ({t_tight:.0f} s"
-          f"{', from ' + str(cache) if np.isnan(t_tight) else ''}); best of 2")
+          f"{numba.get_num_threads()} threads; tight reference {source}; best of 2")
     times = {}
     runs = (("rk4", "rk4", 0.0), ("rosw", "rosw", 0.0), (f"rosw ctrl {adaptive:g}", "rosw", adaptive),
             ("auto", "auto", 0.0))
     for label, name, tol in runs:
+        c0 = time.process_time()
         times[label], grid = with_tolerance(tol, lambda: best_of(
             lambda: simulate(feathers, strokes, cycles=cycles, integrator=name), 2))
         grid_accuracy(label, grid, tight, strokes, feathers, times[label])
+        print(f"  {'':28s} CPU {(time.process_time() - c0) / 2:6.2f} s per run (both threads; / "
+              f"{numba.get_num_threads()} = {(time.process_time() - c0) / 2 / numba.get_num_threads():.2f} s on "
+              f"idle cores)")
         if name == "auto":
             print(f"  auto took ROS34PW2 for {int((grid.integrator.values == 'rosw').sum())} of 384 designs; "
                   f"not yet periodic after 10 cycles: {int((~grid.periodic).sum())}")

@@ -266,19 +266,21 @@ def test_error_control_converges_with_its_tolerance(monkeypatch):
 def test_samples_sit_at_exact_times_and_match_fixed_steps(monkeypatch):
     # Error-controlled steps do not land on the output times; the samples come from the cubic
     # Hermite interpolant of each step (then one right-hand side) at exactly k * period / S. At
-    # p*, N = 10, ROS34PW2's fixed 2 ms steps put every third step start on those times, so the
-    # fixed run samples the same instants: the two agree within 0.5 % of the peak thrust (the
-    # methods' own difference at these steps; a sample taken at a step start instead of the
-    # sample time would be off by up to 10 %).
+    # p*, N = 10, ROS34PW2's fixed steps at a quarter of its 2 ms put every 12th step start on
+    # those times, so the fixed run samples the same instants: the thrust samples agree within
+    # 1 % of the peak, median 0.2 % (measured 0.39 % and 0.08 %: the interpolated state's small
+    # error in the stiff modes shows in the accelerations, hence in the root force; a sample
+    # taken at the nearest step start instead of the sample time would be off by up to 10 %).
     f, s = FeatherParams(0.04, 0.12), Stroke.from_deg(0.1, 0.5, 0.0)
     _tolerance(monkeypatch, ADAPTIVE_TOLERANCE)
     adaptive = simulate(f, s, cycles=3, integrator="rosw")
     np.testing.assert_allclose(adaptive.time.values, np.arange(300) * 0.006, rtol=0, atol=1e-12)
     _tolerance(monkeypatch, 0.0)
-    fixed = simulate(f, s, cycles=3, integrator="rosw")
+    fixed = simulate(f, s, cycles=3, integrator="rosw", dt_scale=0.25)
     np.testing.assert_allclose(fixed.time.values, adaptive.time.values, rtol=0, atol=1e-12)
     peak = float(np.abs(fixed.thrust).max())
-    assert np.abs(adaptive.thrust.values - fixed.thrust.values).max() < 0.005 * peak
+    diff = np.abs(adaptive.thrust.values - fixed.thrust.values)
+    assert diff.max() < 0.01 * peak and np.median(diff) < 0.002 * peak
     np.testing.assert_allclose(adaptive.root_angle.values, adaptive.commanded_angle.values, atol=1e-12)
 
 

@@ -14,17 +14,24 @@ with K the constant spring matrix in the absolute angles (k on the diagonal, 2k 
 bodies, -k beside it) and M0 = M(theta at the step start) including the added mass. Then the
 high modes are damped (L-stable) instead of limiting the step, which accuracy alone sets
 (``featherstar.feather.simulate.time_step``). Eliminating theta' turns each stage's solve into
-one n x n symmetric positive definite solve with S = s^2 M0 + (1 + eta s) K, s = 1 / (h gamma),
-factored once per step:
+one n x n symmetric positive definite solve with S = s^2 M0 + (1 + eta s) K, s = 1 / (h gamma):
 
     S u_w = s M0 r_w - K r_th,    u_th = (r_th + u_w) / s,    u = r / s for the other states.
 
+K couples neighbours only, so S / s^2 is the mass matrix plus joint springs, and the chain's
+O(n) articulated-inertia recursion solves it (``featherstar.feather.chain.chain_factor`` once per
+step, ``chain_apply`` per stage); M0 r_w is ``chain.mass_times``, O(n): nothing is formed or
+factored densely.
+
 The explicit time derivative f_t enters each stage (h gamma_i f_t, the non-autonomous form), by
-a forward difference at the step's start: the root's prescribed motion forces the stiff modes,
+a forward difference of the generalised forces at the step's start (``w_prepare``; the mass
+matrix does not depend on time): the root's prescribed motion forces the stiff modes,
 and without f_t the method loses order there (stage order 1: p* at N = 40 was 30 % off in its
 first cycle and 0.37 % after ten at a 2 ms step; with f_t 0.06 % and 0.045 %).
 
-Per step: 5 right-hand sides (RK4: 4) plus one mass matrix and one Cholesky factor. The method
+Per step: 4 right-hand sides (RK4: 4), one evaluation of the forces for f_t and O(n) solves.
+``w_trial`` also returns the error estimate of the embedded second-order solution (b-hat), for
+the optional step-size control (``featherstar.feather.kernel``). The method
 is written in the transformed form of Hairer & Wanner, Solving ODEs II, sec. IV.7 (eq. 7.25),
 whose coefficients are computed here from the published (alpha, gamma, b).
 """

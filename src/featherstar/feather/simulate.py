@@ -80,8 +80,13 @@ ROSW_MODE_PHASE = 0.2
 #: control needs as many steps as the fixed rule for the same accuracy and costs more per step
 #: (rejections, the samples' interpolation), so it is off (docs/feather.md, "Error control").
 ROSW_TOLERANCE = 0.0
-#: The tolerance that keeps the paper grid within 0.14 % of RK4 at an eighth of its step.
-ADAPTIVE_TOLERANCE = 1e-4
+#: The tolerance that keeps the paper grid within 0.12 % of RK4 at an eighth of its step
+#: (0.119 % at worst, 2.34 M steps; the fixed rule: 0.121 %, 2.57 M steps).
+ADAPTIVE_TOLERANCE = 2e-5
+#: The wet mode whose angular frequency is the rates' absolute scale in the error norm [rad/s]
+#: (on the grid mode 2 at 2e-5 beat mode 1 at 1e-4: 0.119 % in 2.34 M steps against 0.133 % in
+#: 2.27 M steps and 30 % more CPU time).
+ERROR_RATE_MODE = 2
 #: Cost of a ROS34PW2 step over an RK4 step (5 right-hand sides, one for f_t, against 4, plus
 #: one mass matrix and Cholesky factor; benchmarks/bench_feather.py prints it).
 ROSW_COST_RATIO = 1.6
@@ -218,7 +223,7 @@ def kernel_inputs(feather: FeatherParams, stroke: Stroke, opts: SimulationOption
         rise_steps=n_rise, hold_steps=n_hold, fall_steps=n_fall,
         cycles=opts.cycles,
         tolerance=ROSW_TOLERANCE * opts.dt_scale**3,
-        error_rate_scale=mode_frequency(feather, medium, min(ROSW_RESOLVED_MODE, feather.elements), opts.added_mass),
+        error_rate_scale=mode_frequency(feather, medium, ERROR_RATE_MODE, opts.added_mass),
     )
     if drag.kind == KIND_TABLE:
         if drag.table is None:
