@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING
 
 from featherstar import constants
 from featherstar.feather.params import FeatherParams
-from featherstar.feather.simulate import DEFAULT_INTEGRATOR, INTEGRATOR_CHOICES
+from featherstar.feather.choices import DEFAULT_INTEGRATOR, INTEGRATOR_CHOICES
 from featherstar.model.arguments import add_model_file_argument, model_from_args
 from featherstar.hydro.medium import MEDIA, medium_by_name
 from featherstar.stroke.servo import ServoModel

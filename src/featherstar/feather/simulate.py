@@ -31,6 +31,7 @@ import numpy as np
 from featherstar import constants
 from featherstar.errors import SimulationDiverged, require_choice, require_int_at_least, require_positive
 from featherstar.feather import layout
+from featherstar.feather.choices import DEFAULT_INTEGRATOR, INTEGRATOR_CHOICES, INTEGRATORS
 from featherstar.feather.linear import (
     element_added_mass, element_mass, element_net_weight, highest_frequency, joint_stiffness, mode_frequency,
 )
@@ -60,12 +61,7 @@ STABILITY_FRACTION = 0.6
 #: RK4 time steps per ramp (rise, fall) at least.
 STEPS_PER_RAMP = 40
 
-#: Integrator names -> kernel codes (``featherstar.feather.kernel.METHOD_*``); "auto" picks one
-#: per design (``design_integrator``).
-INTEGRATORS = {"rk4": 0, "rosw": 1}
-INTEGRATOR_CHOICES = ("auto", *INTEGRATORS)
 _NAMES = {code: name for name, code in INTEGRATORS.items()}
-DEFAULT_INTEGRATOR = "auto"
 #: ROS34PW2 steps per ramp at least, and the largest phase [rad] per step (h omega) of wet mode
 #: ROSW_RESOLVED_MODE (the modes above it are barely excited; its L-stability damps them): set
 #: by accuracy against RK4 at an eighth of its step over the paper grid, every design forced to
