@@ -24,20 +24,22 @@ import json
 import logging
 import sys
 from pathlib import Path
-from typing import Any, Iterable
+from typing import TYPE_CHECKING, Any, Iterable
 
-from featherstar.feather import MODEL_VERSION
 from featherstar.cli_types import (add_max_steps, input_file, nonempty_str, output_dir, output_file, positive_float,
                                    positive_int, quantity)
 from featherstar.io import write_json_atomic
 from featherstar.model.arguments import add_model_file_argument, model_from_args
-from featherstar.sweep.config import SweepSpec, load_config, paper_spec
-from featherstar.sweep.options import with_cli_overrides
-from featherstar.sweep.posterior import DEFAULT_DRAWS, DEFAULT_SEED, PosteriorRun
-from featherstar.sweep.runner import DEFAULT_CHUNK_SIZE, SweepRun, run_sweep
-from featherstar.sweep.store import ResultStore
-from featherstar.sweep.suggest import DEFAULT_CONTROLLERS, format_suggestion, suggest
-# xarray (the analysis) is imported by the command, so that `featherstar sweep --help` answers at once.
+from featherstar.sweep.defaults import DEFAULT_CHUNK_SIZE, DEFAULT_CONTROLLERS, DEFAULT_DRAWS, DEFAULT_SEED
+
+if TYPE_CHECKING:
+    from featherstar.sweep.config import SweepSpec
+    from featherstar.sweep.posterior import PosteriorRun
+    from featherstar.sweep.runner import SweepRun
+    from featherstar.sweep.store import ResultStore
+
+# The sweep's modules (numpy), the kernels and xarray are imported by the functions that run the
+# command, so that `featherstar sweep --help` answers at once (issue 14).
 
 log = logging.getLogger(__name__)
 
@@ -49,6 +51,9 @@ STORE_NAME = "store.sqlite"
 
 def spec_from_args(args: argparse.Namespace) -> SweepSpec:
     """The sweep the command line asks for (config checked before anything runs)."""
+    from featherstar.sweep.config import load_config, paper_spec
+    from featherstar.sweep.options import with_cli_overrides
+
     spec = paper_spec() if args.grid == "paper" else load_config(args.config)
     options = with_cli_overrides(spec.options, args.cycles, args.elements, args.servo)
     model = model_from_args(args)
@@ -76,6 +81,8 @@ def fingerprint(spec: SweepSpec, keys: Iterable[str]) -> str:
     decide: two grids of the same designs under other drag-model names or another config name
     give other coordinate labels and titles.
     """
+    from featherstar.feather.simulate import MODEL_VERSION
+
     h = hashlib.sha256(f"{OUTPUT_VERSION}|{MODEL_VERSION}|{spec!r}".encode())
     for key in keys:
         h.update(key.encode())
@@ -187,6 +194,10 @@ def check_sweep_work(spec: SweepSpec, limit: int, draws: int = 1) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from featherstar.sweep.runner import run_sweep
+    from featherstar.sweep.store import ResultStore
+    from featherstar.sweep.suggest import format_suggestion, suggest
+
     spec = spec_from_args(args)
     if args.suggest is not None and args.suggest < 1:
         raise ValueError(f"--suggest K must be >= 1, got {args.suggest}")

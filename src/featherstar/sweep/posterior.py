@@ -25,7 +25,8 @@ from typing import TYPE_CHECKING, Any, Sequence
 import numpy as np
 
 from featherstar.sweep.config import SweepSpec
-from featherstar.sweep.runner import DEFAULT_CHUNK_SIZE, ProgressCallback, SweepRun, run_sweep
+from featherstar.sweep.defaults import DEFAULT_CHUNK_SIZE, DEFAULT_DRAWS, DEFAULT_SEED
+from featherstar.sweep.runner import ProgressCallback, SweepRun, run_sweep
 from featherstar.sweep.store import ResultStore
 
 if TYPE_CHECKING:
@@ -33,12 +34,6 @@ if TYPE_CHECKING:
 
     from featherstar.model.modelfile import Model
 
-#: Draws simulated by default. Each draw costs one whole grid; 32 draws give P(best) to a Monte-Carlo
-#: standard error of at most sqrt(0.25 / 32) = 0.09 and the mean thrust to 0.18 of its spread, the
-#: point beyond which halving the error costs four times the work (the paper grid: 12,288 simulations).
-DEFAULT_DRAWS = 32
-#: Seed of the draws' selection (``--posterior-seed``).
-DEFAULT_SEED = 1
 #: The ranking is called robust when the best design of the posterior mean is the best in at least
 #: this fraction of the draws ...
 ROBUST_P = 0.9

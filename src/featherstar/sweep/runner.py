@@ -26,6 +26,7 @@ from typing import Any, Callable, Iterator, Sequence
 from featherstar.feather import SimulationOptions
 from featherstar.feather.simulate import time_step
 from featherstar.sweep.config import SweepSpec
+from featherstar.sweep.defaults import DEFAULT_CHUNK_SIZE
 from featherstar.sweep.execute import Task, simulate_chunk
 from featherstar.sweep.options import SweepOptions, design_objects
 from featherstar.sweep.schema import row_key
@@ -33,9 +34,6 @@ from featherstar.sweep.store import ResultStore
 
 log = logging.getLogger(__name__)
 
-#: Designs per ``simulate`` call: enough to keep both cores busy through the batched kernel,
-#: few enough that a kill loses little and results reach the store often.
-DEFAULT_CHUNK_SIZE = 32
 #: Chunks' worth of missing designs sorted by cost together (see ``_balanced``).
 BALANCE_WINDOW = 16
 #: Designs hashed per store query in the first pass.

@@ -13,12 +13,10 @@ from typing import TYPE_CHECKING, Any
 
 from featherstar.design.parameters import CONTROLLER
 from featherstar.errors import require_int_at_least
+from featherstar.sweep.defaults import DEFAULT_CONTROLLERS
 
 if TYPE_CHECKING:  # xarray and the analysis are imported by suggest(), so the CLI parser stays light
     import xarray as xr
-
-#: The source's experiments: six best controllers per geometry (and one poor one).
-DEFAULT_CONTROLLERS = 6
 
 
 def suggest(ds: xr.Dataset, k: int, controllers: int = DEFAULT_CONTROLLERS) -> dict[str, Any]:
