@@ -15,18 +15,21 @@ import math
 import sys
 import tomllib
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from featherstar.model.arguments import add_model_file_argument, model_from_args
 from featherstar.cli_types import (finite_float, input_file, int_at_least, nonempty_str, output_file, positive_float,
                                    quantity)
-from featherstar.optimize.cmaes import DEFAULT_EVALUATIONS, DEFAULT_POPSIZE, DEFAULT_SIGMA0, check_settings, optimize
-from featherstar.optimize.objective import Constraints, feasible
-from featherstar.optimize.space import DEFAULT_BOUNDS, OPTIONAL_VARIABLES, SearchSpace
-from featherstar.sweep.config import SweepSpec, parse_options
-from featherstar.sweep.grid import paper_grid
-from featherstar.sweep.options import SweepOptions, with_cli_overrides
-from featherstar.sweep.store import ResultStore
+from featherstar.optimize.defaults import (DEFAULT_BOUNDS, DEFAULT_EVALUATIONS, DEFAULT_POPSIZE, DEFAULT_SIGMA0,
+                                           OPTIONAL_VARIABLES)
+
+if TYPE_CHECKING:
+    from featherstar.optimize.objective import Constraints
+    from featherstar.sweep.options import SweepOptions
+    from featherstar.sweep.store import ResultStore
+
+# The search, the sweep's modules (numpy) and the kernels are imported by the functions that run
+# the command, so that `featherstar optimize --help` answers at once (issue 14).
 
 DEFAULT_STORE = "sweep/store.sqlite"
 
@@ -43,6 +46,8 @@ def parse_bound(text: str) -> tuple[str, tuple[float, float]]:
 
 def load_optimize_config(path: str) -> tuple[SweepOptions, dict[str, tuple[float, float]]]:
     """[options], [drag.*] and [bounds] (name = [low, high]) of a TOML file, checked."""
+    from featherstar.sweep.config import parse_options
+
     p = Path(path)
     if not p.is_file():
         raise FileNotFoundError(f"config {path!r} does not exist")
@@ -63,7 +68,10 @@ def load_optimize_config(path: str) -> tuple[SweepOptions, dict[str, tuple[float
 
 def grid_best(options: SweepOptions, store: ResultStore, constraints: Constraints, quiet: bool) -> dict[str, Any]:
     """The paper grid's best (feasible) design at ``options``, computing what the store lacks."""
+    from featherstar.optimize.objective import feasible
+    from featherstar.sweep.config import SweepSpec
     from featherstar.sweep.dataset import build_dataset
+    from featherstar.sweep.grid import paper_grid
     from featherstar.sweep.runner import run_sweep
 
     spec = SweepSpec(paper_grid(), options, name="paper")
@@ -84,6 +92,12 @@ def grid_best(options: SweepOptions, store: ResultStore, constraints: Constraint
 
 
 def _run(args: argparse.Namespace) -> int:
+    from featherstar.optimize.cmaes import check_settings, optimize
+    from featherstar.optimize.objective import Constraints
+    from featherstar.optimize.space import SearchSpace
+    from featherstar.sweep.options import SweepOptions, with_cli_overrides
+    from featherstar.sweep.store import ResultStore
+
     options, bounds = load_optimize_config(args.config) if args.config else (SweepOptions(), {})
     options = with_cli_overrides(options, args.cycles, args.elements, args.servo)
     bounds |= dict(parse_bound(b) for b in args.bound or [])

@@ -17,20 +17,13 @@ from typing import Any, Callable
 
 import numpy as np
 
+from featherstar.optimize.defaults import DEFAULT_EVALUATIONS, DEFAULT_POPSIZE, DEFAULT_SIGMA0
 from featherstar.optimize.objective import Constraints, evaluate, score
 from featherstar.optimize.space import SearchSpace
 from featherstar.sweep.options import SweepOptions
 from featherstar.sweep.store import ResultStore
 
 log = logging.getLogger(__name__)
-
-#: Initial step size on the unit cube: a quarter of every range (cma's advice: ~1/4 of the domain).
-DEFAULT_SIGMA0 = 0.25
-#: Candidates per generation: twice cma's default for 5 parameters (8), to keep both cores busy
-#: in the batched kernel and to search more globally.
-DEFAULT_POPSIZE = 16
-#: Simulations in all, by default: the paper grid's 384, for a like-for-like comparison.
-DEFAULT_EVALUATIONS = 384
 
 
 @dataclasses.dataclass(frozen=True)

@@ -16,24 +16,10 @@ import numpy as np
 
 from featherstar.constants import MAX_STROKE_AMPLITUDE_DEG
 from featherstar.design.parameters import PARAMETERS
+from featherstar.optimize.defaults import DEFAULT_BOUNDS, DEFAULT_VARIABLES, OPTIONAL_VARIABLES
 
 #: Decimal places of decoded values (1e-4 mm, 1e-4 s, 1e-4 deg): far below any physical effect.
 DECIMALS = 4
-
-#: Parameters the optimiser may vary and their default bounds (edge units).
-DEFAULT_BOUNDS: dict[str, tuple[float, float]] = {
-    "width_mm": (15.0, 50.0),
-    "length_mm": (80.0, 140.0),
-    "rise_s": (0.1, 0.5),
-    "fall_s": (0.5, 1.0),
-    "hold_s": (0.0, 1.0),
-    "amplitude_deg": (10.0, MAX_STROKE_AMPLITUDE_DEG),
-    "thickness_mm": (0.2, 0.8),
-}
-#: Varied unless asked otherwise (the source's design vector p).
-DEFAULT_VARIABLES = ("width_mm", "length_mm", "rise_s", "fall_s", "hold_s")
-#: May be added with ``--vary``.
-OPTIONAL_VARIABLES = ("amplitude_deg", "thickness_mm")
 
 
 @dataclasses.dataclass(frozen=True)
