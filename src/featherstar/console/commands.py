@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from featherstar.constants import MAX_STROKE_AMPLITUDE_DEG
 from featherstar.device.limits import (
@@ -20,7 +20,10 @@ from featherstar.device.limits import (
     PULSE_HARD_MAX_MS,
     RISE_MIN_MS,
 )
-from featherstar.stroke import SHAPES, Stroke
+from featherstar.stroke.shapes import SHAPES
+
+if TYPE_CHECKING:  # featherstar.stroke's profile imports numpy: `device mission --help` must not (issue 14)
+    from featherstar.stroke import Stroke
 
 #: The board's longest stroke period [s] (SET_STROKE: rise + fall + 2 hold).
 MAX_PERIOD_S = PERIOD_MAX_MS / 1000.0
@@ -126,4 +129,6 @@ def stroke_request(msg: dict, presets: dict[int, tuple[float, float, float]]) ->
     direction = msg.get("direction", 1)
     if isinstance(direction, bool) or direction not in (1, -1):
         raise ValueError(f"stroke direction must be +1 or -1, got {direction!r}")
+    from featherstar.stroke import Stroke
+
     return StrokeRequest(Stroke.from_deg(rise, fall, hold, amp, shape), offset, int(direction), preset)

@@ -5,14 +5,21 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import time
+from typing import TYPE_CHECKING
 
 from featherstar.constants import MAX_STROKE_AMPLITUDE_DEG
 from featherstar.device.config import ServoConfig
 from featherstar.device.driver import Device, parse_target
 from featherstar.device.errors import DeviceError
-from featherstar.stroke import SHAPES, Stroke
+from featherstar.stroke.shapes import SHAPES
 from featherstar.cli_types import int_at_least, nonempty_str, positive_float, quantity
 from featherstar.output import device_error
+
+if TYPE_CHECKING:
+    from featherstar.stroke import Stroke
+
+# featherstar.stroke's profile (numpy) is imported by the commands that send a stroke, so that
+# `featherstar device --help` answers at once (issue 14).
 
 
 def add_port_flags(p: argparse.ArgumentParser) -> None:
@@ -33,6 +40,8 @@ def add_stroke_flags(p: argparse.ArgumentParser) -> None:
 
 
 def stroke_from_args(args) -> Stroke:
+    from featherstar.stroke import Stroke
+
     return Stroke.from_deg(args.rise, args.fall, args.hold, args.amplitude_deg, args.shape)
 
 

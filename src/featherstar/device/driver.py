@@ -13,7 +13,7 @@ import logging
 import math
 import struct
 import time
-from typing import Callable, Iterable
+from typing import TYPE_CHECKING, Callable, Iterable
 
 import serial
 
@@ -24,7 +24,9 @@ from featherstar.device.config import SafetyConfig, ServoConfig
 from featherstar.device.errors import (BadState, DeviceError, DeviceTimeout, NoSession, PortOptionError, ProtocolError,
                                       rejection)
 from featherstar.errors import require_in_range, require_positive
-from featherstar.stroke import Stroke
+
+if TYPE_CHECKING:  # only named in annotations: featherstar.stroke.profile imports numpy (issue 14)
+    from featherstar.stroke import Stroke
 
 log = logging.getLogger(__name__)
 
