@@ -202,8 +202,7 @@ def cmd_compare_feather(args) -> int:
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    from featherstar.track.detect import DICTIONARIES
-    from featherstar.track.swim import DETECTORS
+    from featherstar.track.choices import DETECTORS, DICTIONARIES
 
     track = subparsers.add_parser("track", help="measure swims and feathers from video")
     sub = track.add_subparsers(dest="track_command", metavar="WHAT")

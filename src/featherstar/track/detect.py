@@ -14,12 +14,10 @@ import numpy as np
 
 from featherstar.errors import require_positive
 from featherstar.track import require
+from featherstar.track.choices import DICTIONARIES
 
 CANDIDATE = np.dtype([("u", "f8"), ("v", "f8"), ("angle_px", "f8"), ("size_px", "f8"),
                       ("marker_id", "i4"), ("edge", "?")])
-
-#: Marker dictionaries by the names the CLI takes.
-DICTIONARIES = ("4x4_50", "4x4_100", "5x5_50", "5x5_100", "6x6_50", "6x6_250", "apriltag_36h11")
 
 
 def aruco_detector(dictionary: str = "4x4_50"):

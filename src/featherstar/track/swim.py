@@ -17,6 +17,7 @@ import numpy as np
 from featherstar.errors import require_choice, require_nonnegative, require_positive
 from featherstar.track import link as linking
 from featherstar.track import require
+from featherstar.track.choices import DETECTORS
 from featherstar.track.detect import (
     BlobParams,
     aruco_detector,
@@ -33,8 +34,6 @@ if TYPE_CHECKING:  # xarray is imported where the Dataset is built, so the CLI p
     import xarray as xr
 
 log = logging.getLogger(__name__)
-
-DETECTORS = ("auto", "aruco", "blob")
 
 
 @dataclasses.dataclass(frozen=True)
