@@ -18,6 +18,8 @@ from featherstar import cli
 
 #: Libraries that cost 0.1-0.5 s each to import and that no parser needs.
 HEAVY = ("numba", "xarray", "matplotlib", "scipy", "pandas", "dask", "cv2")
+#: ... and numpy (0.2 s of a 0.3 s budget): no help imports it either (issue 14).
+NO_HELP_IMPORTS = ("numpy", *HEAVY)
 
 _PROBE = """
 import json, sys
@@ -40,6 +42,29 @@ def _loaded(argv: list[str], watch) -> list[str]:
 
 def _heavy_imports(argv: list[str]) -> list[str]:
     return _loaded(argv, HEAVY)
+
+
+_PROBE_EACH = """
+import json, sys
+from featherstar.cli import main
+watch, seen = {watch!r}, {{}}
+for argv in {argvs!r}:
+    try:
+        main(argv)
+    except SystemExit:
+        pass
+    now = [m for m in watch if m in sys.modules and not any(m in v for v in seen.values())]
+    seen[" ".join(argv)] = now
+print(json.dumps(seen), file=sys.stderr)
+"""
+
+
+def _first_loaded_by(argvs: list[list[str]], watch) -> dict[str, list[str]]:
+    """``featherstar ARGV`` for each of ``argvs`` in turn, in one fresh interpreter: which of
+    ``watch`` each loads first (a module counts for the first command line that loaded it)."""
+    res = subprocess.run([sys.executable, "-c", _PROBE_EACH.format(argvs=argvs, watch=tuple(watch))],
+                         capture_output=True, text=True, timeout=120)
+    return json.loads(res.stderr.strip().splitlines()[-1])
 
 
 def _subparsers(parser: argparse.ArgumentParser) -> argparse._SubParsersAction | None:
@@ -86,14 +111,36 @@ def test_a_command_imports_only_its_own_modules():
                                                                    "featherstar.track.cli"]
 
 
+#: Every parser's path below the top: ("feather",), ("feather", "thrust"), ...
+PATHS = [path for path, _ in _helps(FULL) if path]
+
+
 @pytest.mark.parametrize("command", list(cli.COMMANDS))
-def test_command_help_imports_no_heavy_library(command):
-    assert _heavy_imports([command, "--help"]) == [], command
+def test_command_and_subcommand_helps_import_no_heavy_library_nor_numpy(command):
+    # COMMAND --help, then each SUBCOMMAND's --help, in one interpreter: none loads any of them
+    argvs = [[*path, "--help"] for path in PATHS if path[0] == command]
+    loaded = _first_loaded_by(argvs, NO_HELP_IMPORTS)
+    assert list(loaded) == [" ".join(a) for a in argvs]
+    assert {argv: mods for argv, mods in loaded.items() if mods} == {}
+
+
+def test_every_subcommand_is_probed():
+    # The subcommands of the commands with subcommands are in PATHS (a command's own parser only
+    # would leave the probe above blind to `device mission --help`, built by another module).
+    assert {("feather", "thrust"), ("device", "mission"), ("compare", "thrust"), ("calibrate", "swim")} <= set(PATHS)
+    assert {path[0] for path in PATHS} == set(cli.COMMANDS)
 
 
 def test_probe_sees_a_heavy_import():
     # The probe can fail: a command that computes imports what it needs (modes: scipy.linalg).
     assert "scipy" in _heavy_imports(["feather", "modes", "--width-mm", "40", "--length-mm", "120"])
+
+
+def test_probe_of_each_command_line_names_the_one_that_imports():
+    # ... and names the command line that loaded it, not the helps before or after it
+    modes = ["feather", "modes", "--width-mm", "40", "--length-mm", "120", "--json"]
+    loaded = _first_loaded_by([["feather", "--help"], modes, ["feather", "sag", "--help"]], ("numpy", "scipy"))
+    assert loaded == {"feather --help": [], " ".join(modes): ["numpy", "scipy"], "feather sag --help": []}
 
 
 @pytest.mark.parametrize(("argv", "command"), [
