@@ -113,8 +113,7 @@ def _calibrate_swim(args) -> int:
 
 def add_swim_parser(sub) -> None:
     """Add ``calibrate swim`` to the ``calibrate`` subparsers ``sub``."""
-    from featherstar.calibrate.swim_data import PLANES
-    from featherstar.calibrate.swim_fit import ALIGNS, SWIM_PARAMETERS, TIME_ORIGINS
+    from featherstar.calibrate.swim_parameters import ALIGNS, PLANES, SWIM_PARAMETERS, TIME_ORIGINS
 
     p = sub.add_parser("swim", help="fit the body's drag (and added mass) to tracked swim trajectories, "
                                     "the feather model held fixed")

@@ -35,13 +35,12 @@ from typing import Sequence
 import numpy as np
 
 from featherstar.calibrate.data import VALIDITY
+from featherstar.calibrate.swim_parameters import PLANES
 
 log = logging.getLogger(__name__)
 
 #: Fewest observed samples of a trajectory: a start offset, a speed and a transient need more.
 MIN_SAMPLES = 8
-#: Planes of a two-coordinate track: which world axes its (x, y) are.
-PLANES = {"xy": (0, 1), "xz": (0, 2)}
 #: Smallest position noise the fit assumes [m]: below any camera's resolution; keeps the weights
 #: finite for noise-free (simulated) data.
 MIN_POSITION_SIGMA_M = 1e-5
