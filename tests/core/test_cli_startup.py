@@ -1,8 +1,9 @@
 """The command line answers at once (issue 14): the parser is built for the command line at hand.
 
 ``featherstar --help`` lists the commands from ``featherstar.cli.COMMANDS`` without importing any
-command module, and ``featherstar CMD ...`` imports only CMD's modules; none of them imports a
-heavy library to build its parser. Speed itself is measured by benchmarks/bench_cli.py, never
+command module, and ``featherstar CMD ...`` imports only CMD's modules; none of them imports
+numpy or a heavy library to build its parser (the defaults and choices a parser shows live in light
+modules: feather/choices.py, sweep/defaults.py, ...). Speed itself is measured by benchmarks/bench_cli.py, never
 here; this checks the cause (sys.modules), which cannot be flaky. The table cannot drift from the
 modules: the same commands, the same help lines and the same parsers, built lazily or all at once.
 """
