@@ -14,6 +14,7 @@ from calibrate_helpers import CONTROLLERS, CYCLES, GEOMETRIES, TRUTH, truth_mode
 from featherstar.calibrate.data import load_data
 from featherstar.calibrate.fit import fit
 from featherstar.device import Device
+from featherstar.device.errors import DeviceError
 from featherstar.device.twin import FeatherThrust
 from featherstar.feather import SimulationOptions
 from featherstar.rig import measure
@@ -42,15 +43,29 @@ CI_CONTROLLERS = [CONTROLLERS[0], Stroke(0.2, 0.3, 0.1)]
 
 def _measure_all(folder, geometries, controllers, seed=0, cycles=2, speed=SPEED):
     paths = []
-    for g, (w, l) in enumerate(geometries):
-        with Device(f"sim://?rig=1&seed={seed + g}&speed={speed}&width_mm={w}&length_mm={l}") as dev:
-            # the hidden truth, set on the twin's load cell (the fit sees only the files)
-            dev._port.board.thrust = FeatherThrust(w * 1e-3, l * 1e-3, cycles=CYCLES, model=truth_model())
-            for c, stroke in enumerate(controllers):
-                ds = measure(dev, stroke, cycles=cycles, repeats=3, tare_samples=64, geometry_mm=(w, l))
-                path = folder / f"g{g}c{c}.nc"
-                ds.to_netcdf(path, engine="h5netcdf")
-                paths.append(path)
+    for g, geometry in enumerate(geometries):
+        try:
+            paths += _measure_geometry(folder, g, geometry, controllers, seed, cycles, speed)
+        except DeviceError as exc:
+            # the twin's watchdog fires when a loaded machine delays the link's keep-alive (~0.1 s
+            # of margin at speed 3): a stall says nothing about the fit, so measure that geometry again
+            if "WATCHDOG" not in str(exc):
+                raise
+            paths += _measure_geometry(folder, g, geometry, controllers, seed, cycles, speed)
+    return paths
+
+
+def _measure_geometry(folder, g, geometry, controllers, seed, cycles, speed):
+    w, l = geometry
+    paths = []
+    with Device(f"sim://?rig=1&seed={seed + g}&speed={speed}&width_mm={w}&length_mm={l}") as dev:
+        # the hidden truth, set on the twin's load cell (the fit sees only the files)
+        dev._port.board.thrust = FeatherThrust(w * 1e-3, l * 1e-3, cycles=CYCLES, model=truth_model())
+        for c, stroke in enumerate(controllers):
+            ds = measure(dev, stroke, cycles=cycles, repeats=3, tare_samples=64, geometry_mm=(w, l))
+            path = folder / f"g{g}c{c}.nc"
+            ds.to_netcdf(path, engine="h5netcdf")
+            paths.append(path)
     return paths
 
 
