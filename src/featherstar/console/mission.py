@@ -109,6 +109,7 @@ def run_mission(session, mission: Mission, *, on_event: Callable[[dict], None] |
     aborts it between events; its clock, which stands still while paused, times the events."""
     with session._state:
         st = session.status
+    session.wait_presets()
     check_events(mission.events, mission.duration, mission.layers_on, st.detached if st else ())
     rec = session.recorder
     executed: list[dict] = []
@@ -307,7 +308,7 @@ def run_mission_cli(args) -> int:
                   + (f" slot {row['slot']}" if row["slot"] else "") + f": {row['reply']}", flush=True)
 
     try:
-        session.open()
+        session.open(load_presets=False)
         try:
             result = run_mission(session, mission, on_event=show)
         finally:

@@ -49,6 +49,9 @@ BOARD_REASONS = {NotArmed: "not armed", BadState: "slot already detached",
 STATUS_RECORD_INTERVAL = 0.2
 #: Seconds of load-cell history kept for the page's plot.
 PLOT_HISTORY_S = 20.0
+#: Longest wait of a mission for the background presets [s] (a few feather simulations; a cold
+#: kernel cache compiles first, about 30 s).
+PRESETS_WAIT_S = 60.0
 
 
 class Refused(ValueError):
@@ -154,6 +157,7 @@ class ConsoleSession:
         self._status_recorded: tuple[float, P.BoardStatus | None] = (0.0, None)
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
+        self._presets_thread: threading.Thread | None = None
         self.safety = safety or SafetyConfig()
         self._watchdog_ms = self.safety.watchdog_ms
         from featherstar.console.mission_run import ConsoleMissions
@@ -161,15 +165,22 @@ class ConsoleSession:
         self.missions = ConsoleMissions(self)
 
     # ---- life ------------------------------------------------------------------------
-    def open(self) -> ConsoleSession:
-        """Open the board (DeviceError if it cannot be reached) and start the loop thread."""
+    def open(self, load_presets: bool = True) -> ConsoleSession:
+        """Open the board (DeviceError if it cannot be reached) and start the loop thread.
+
+        ``load_presets``: compute controller 3's preset in the background (feather simulations);
+        a mission from the command line needs no presets and leaves it out, so that no simulation
+        competes with its timing.
+        """
         from featherstar.swim.experiments import CONTROLLERS
 
         # Controllers 1 and 2 of the source, as the report runs them.
         self.presets[1] = _stroke_preset(CONTROLLERS["controller 1"])
         self.presets[2] = _stroke_preset(CONTROLLERS["controller 2"])
         self._connect()
-        threading.Thread(target=self._load_presets, name="console-presets", daemon=True).start()
+        if load_presets:
+            self._presets_thread = threading.Thread(target=self._load_presets, name="console-presets", daemon=True)
+            self._presets_thread.start()
         self._thread = threading.Thread(target=self._run, name="console-session", daemon=True)
         self._thread.start()
         return self
@@ -231,6 +242,14 @@ class ConsoleSession:
         self._note("link", f"connected to {self.url}: protocol {info.protocol[0]}.{info.protocol[1]}, firmware "
                            f"{'.'.join(map(str, info.firmware))}{' (rig build)' if info.rig else ''}",
                    firmware=list(info.firmware), rig=info.rig)
+
+    def wait_presets(self, timeout: float = PRESETS_WAIT_S) -> None:
+        """Wait for the background preset computation (a mission waits before its clock starts:
+        the simulations would otherwise compete with the events' timing)."""
+        t = self._presets_thread
+        if t is not None and t.is_alive():
+            log.info("waiting for the controller presets before the mission starts")
+            t.join(timeout)
 
     def _load_presets(self) -> None:
         """Controller 3 (the weakest grid controller) as the report chooses it: a few feather
