@@ -51,6 +51,9 @@ log = logging.getLogger(__name__)
 RANK_TOLERANCE = 1e-6
 #: |correlation| above which two parameters cannot be told apart by the data.
 CORRELATION_LIMIT = 0.99
+#: Null-vector components above this magnitude name a parameter as part of a rank deficiency: any
+#: component leaves the parameter free along the null direction (only rounding makes it non-zero).
+NULL_COMPONENT = 1e-3
 #: Relative forward-difference step (of the parameter's typical size ``scale``) of the least-squares
 #: Jacobian: it only steers the minimiser, which may then stop on a jump of the prediction (the cost
 #: has a kink there), within ~jump / slope (~0.002 GPa of E for a rig design) of the smooth optimum,
@@ -269,6 +272,61 @@ def stencil_jacobian(residuals: Callable[[np.ndarray], np.ndarray], x: np.ndarra
     return J, spread
 
 
+@dataclasses.dataclass(frozen=True)
+class Identifiability:
+    """What a Jacobian of weighted residuals tells of the parameters (absolute sigma).
+
+    Attributes:
+        std: (Q,) one standard deviation (NaN where unidentifiable); correlation: (Q, Q).
+        identifiable: (Q,) bool; reason: why some are not, or "".
+        singular_values: of the Jacobian scaled by the parameters' typical sizes.
+    """
+
+    std: np.ndarray
+    correlation: np.ndarray
+    identifiable: np.ndarray
+    reason: str
+    singular_values: np.ndarray
+
+
+def identifiability(J: np.ndarray, scale: np.ndarray, names: Sequence[str]) -> Identifiability:
+    """Covariance (J^T J)^-1 of a (R, Q) Jacobian of weighted residuals, and which parameters it
+    determines: a rank below Q (singular values of J scaled by ``scale`` under RANK_TOLERANCE of
+    the largest) names the parameters in the null vectors (components above NULL_COMPONENT); a
+    |correlation| above CORRELATION_LIMIT names the pair. Neither gets a std."""
+    names = list(names)
+    Q = len(names)
+    js = J * np.asarray(scale)[None, :]
+    if js.size:
+        _, sv, vt = np.linalg.svd(js, full_matrices=True)  # vt (Q, Q): its rows past the rank span the null space
+    else:
+        sv, vt = np.zeros(0), np.zeros((0, Q))
+    rank = int(np.sum(sv > RANK_TOLERANCE * (sv[0] if sv.size else 1.0)))
+    identifiable = np.ones(Q, bool)
+    reasons = []
+    with np.errstate(invalid="ignore", divide="ignore"):
+        cov = np.linalg.pinv(J.T @ J, rcond=RANK_TOLERANCE**2)
+        d = np.sqrt(np.clip(np.diag(cov), 0, None))
+        corr = cov / np.outer(d, d)
+    if rank < Q:
+        null = vt[rank:]
+        involved = [i for i in range(Q) if np.max(np.abs(null[:, i])) > NULL_COMPONENT]
+        identifiable[involved] = False
+        reasons.append(f"rank-deficient Jacobian: rank {rank} < {Q} parameters (singular values "
+                       f"{', '.join(f'{s:.3g}' for s in sv)}); the data cannot determine "
+                       + ", ".join(names[i] for i in involved))
+        if J.shape[0] < Q:  # fewer observations than parameters: no correlation means anything
+            corr = np.full_like(corr, np.nan)
+    pairs = [(i, j, corr[i, j]) for i in range(Q) for j in range(i + 1, Q)
+             if identifiable[i] and identifiable[j] and abs(corr[i, j]) > CORRELATION_LIMIT]
+    for i, j, _ in pairs:
+        identifiable[i] = identifiable[j] = False
+    if pairs:
+        reasons.append("; ".join(f"{names[i]} and {names[j]} correlated {c:+.4f}" for i, j, c in pairs)
+                       + f" (|correlation| > {CORRELATION_LIMIT}): the data fix only a combination of them")
+    return Identifiability(np.where(identifiable, d, np.nan), corr, identifiable, "; ".join(reasons), sv)
+
+
 def _scan_points(names: Sequence[str]) -> np.ndarray:
     grids = np.meshgrid(*[np.array(FIT_PARAMETERS[n].scan) for n in names], indexing="ij")
     return np.column_stack([g.ravel() for g in grids])
@@ -352,30 +410,9 @@ def fit(measurements: Sequence[Item], names: Sequence[str], *, model=None,
                     "the std): the std is uncertain by that much", COV_HALF_WIDTH,
                     ", ".join(n for n, v in zip(names, spread) if v > COV_NOISE_WARN),
                     ", ".join(f"{v:.2g}" for v in spread))
-    js = J * scale[None, :]
-    sv = np.linalg.svd(js, compute_uv=False) if js.size else np.zeros(0)
-    rank = int(np.sum(sv > RANK_TOLERANCE * (sv[0] if sv.size else 1.0)))
-    reason = ""
-    identifiable = np.ones(len(names), bool)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        cov = np.linalg.pinv(J.T @ J)  # absolute sigma: the data's standard errors are the weights
-        d = np.sqrt(np.clip(np.diag(cov), 0, None))
-        corr = cov / np.outer(d, d)
-    if rank < len(names):
-        identifiable[:] = False
-        reason = (f"rank-deficient Jacobian: rank {rank} < {len(names)} parameters "
-                  f"(singular values {', '.join(f'{s:.3g}' for s in sv)}); the data cannot separate "
-                  + ", ".join(names))
-        corr = np.full_like(corr, np.nan) if len(measured) < len(names) else corr
-    else:
-        pairs = [(names[i], names[j], corr[i, j]) for i in range(len(names)) for j in range(i + 1, len(names))
-                 if abs(corr[i, j]) > CORRELATION_LIMIT]
-        if pairs:
-            for a, b, _ in pairs:
-                identifiable[names.index(a)] = identifiable[names.index(b)] = False
-            reason = "; ".join(f"{a} and {b} correlated {c:+.4f}" for a, b, c in pairs) + \
-                f" (|correlation| > {CORRELATION_LIMIT}): the data fix only a combination of them"
-    std = np.where(identifiable, d, np.nan)
+    ident = identifiability(J, scale, names)
+    std, corr, identifiable, reason, sv = (ident.std, ident.correlation, ident.identifiable, ident.reason,
+                                           ident.singular_values)
     pred = ev(best.x[None])[0]
     return FitResult(names, best.x, std, corr, identifiable, reason, r, pred, measured, float(best.cost),
                      bool(best.success), str(best.message), ev.simulations, scan_table, sv,

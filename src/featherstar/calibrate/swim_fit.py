@@ -49,7 +49,7 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from featherstar.calibrate.fit import CORRELATION_LIMIT, RANK_TOLERANCE, SECOND_START_COST
+from featherstar.calibrate.fit import SECOND_START_COST, identifiability
 from featherstar.calibrate.swim_data import SwimTrajectory
 from featherstar.calibrate.swim_parameters import ALIASES, ALIGNS, SWIM_PARAMETERS, TIME_ORIGINS
 
@@ -62,8 +62,6 @@ FD_STEP = 1e-4
 OFFSET_STEP = 1e-5
 #: Grid spacing of the time offsets in the scan [s] (refined tenfold around the best).
 OFFSET_GRID_S = 0.1
-#: Null-vector components above this magnitude name a parameter as part of a rank deficiency.
-NULL_COMPONENT = 0.1
 
 
 def parse_swim_fit(text: str) -> tuple[str, ...]:
@@ -481,34 +479,9 @@ def fit_swim(trajectories: Sequence[SwimTrajectory], names: Sequence[str], robot
     r = residuals(x)
     all_names = names + offset_names
     Q = len(all_names)
-    js = J * scale[None, :]
-    if js.size:
-        _, sv, vt = np.linalg.svd(js, full_matrices=False)
-    else:
-        sv, vt = np.zeros(0), np.zeros((0, Q))
-    tol = RANK_TOLERANCE * (sv[0] if sv.size else 1.0)
-    rank = int(np.sum(sv > tol))
-    identifiable = np.ones(Q, bool)
-    reasons = []
-    with np.errstate(invalid="ignore", divide="ignore"):
-        cov = np.linalg.pinv(J.T @ J, rcond=RANK_TOLERANCE**2)
-        d = np.sqrt(np.clip(np.diag(cov), 0, None))
-        corr = cov / np.outer(d, d)
-    if rank < Q:
-        null = vt[rank:]
-        involved = [i for i in range(Q) if np.max(np.abs(null[:, i])) > NULL_COMPONENT]
-        identifiable[involved] = False
-        reasons.append(f"rank-deficient Jacobian: rank {rank} < {Q} parameters (singular values "
-                       f"{', '.join(f'{s:.3g}' for s in sv)}); the data cannot determine "
-                       + ", ".join(all_names[i] for i in involved))
-    pairs = [(i, j, corr[i, j]) for i in range(Q) for j in range(i + 1, Q)
-             if identifiable[i] and identifiable[j] and abs(corr[i, j]) > CORRELATION_LIMIT]
-    for i, j, c in pairs:
-        identifiable[i] = identifiable[j] = False
-    if pairs:
-        reasons.append("; ".join(f"{all_names[i]} and {all_names[j]} correlated {c:+.4f}" for i, j, c in pairs)
-                       + f" (|correlation| > {CORRELATION_LIMIT}): the data fix only a combination of them")
-    std = np.where(identifiable, d, np.nan)
+    ident = identifiability(J, scale, all_names)
+    std, corr, identifiable, sv = ident.std, ident.correlation, ident.identifiable, ident.singular_values
+    reasons = [ident.reason] if ident.reason else []
     taus = x[P:] if fit_offsets else np.zeros(F)
     sims = sim(x[:P])
     alignments = [align(tr, s, tau, opts) for tr, s, tau in zip(trajs, sims, taus)]
