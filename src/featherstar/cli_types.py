@@ -24,6 +24,17 @@ def _number(text: str) -> float:
         raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
 
 
+def numbers(text: str, flag: str, n: int) -> tuple[float, ...]:
+    """``"1,2,3"`` -> (1.0, 2.0, 3.0): ``n`` finite comma-separated numbers for ``flag``, else ValueError."""
+    try:
+        vals = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        vals = ()
+    if len(vals) != n or not all(math.isfinite(v) for v in vals):
+        raise ValueError(f"{flag} needs {n} comma-separated numbers, got {text!r}")
+    return vals
+
+
 def finite_float(text: str) -> float:
     """Any finite number (NaN and infinities refused)."""
     v = _number(text)

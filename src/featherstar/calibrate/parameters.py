@@ -50,18 +50,23 @@ ALIASES = {"modulus": "modulus_gpa", "E": "modulus_gpa", "drag": "drag_scale", "
            "damping": "damping_time_s"}
 
 
-def parse_fit(text: str) -> tuple[str, ...]:
-    """``--fit modulus,drag_scale`` -> ("modulus_gpa", "drag_scale"); ValueError naming an unknown one."""
-    names = []
-    for raw in text.split(","):
+def parse_names(text: str, known, aliases: dict[str, str]) -> tuple[str, ...]:
+    """``--fit a,b`` -> the names (aliases resolved), each once; ValueError naming an unknown one."""
+    names: list[str] = []
+    for raw in str(text).split(","):
         raw = raw.strip()
-        name = ALIASES.get(raw, raw)
-        if name not in FIT_PARAMETERS:
-            raise ValueError(f"--fit: unknown parameter {raw!r}; known: {', '.join(FIT_PARAMETERS)} "
-                             f"(or {', '.join(ALIASES)})")
+        name = aliases.get(raw, raw)
+        if name not in known:
+            raise ValueError(f"--fit: unknown parameter {raw!r}; known: {', '.join(known)} "
+                             f"(or {', '.join(aliases)})")
         if name in names:
             raise ValueError(f"--fit: {name} given twice")
         names.append(name)
     if not names:
         raise ValueError("--fit needs at least one parameter")
     return tuple(names)
+
+
+def parse_fit(text: str) -> tuple[str, ...]:
+    """``--fit modulus,drag_scale`` -> ("modulus_gpa", "drag_scale"); ValueError naming an unknown one."""
+    return parse_names(text, FIT_PARAMETERS, ALIASES)

@@ -15,22 +15,12 @@ import logging
 import math
 from pathlib import Path
 
-from featherstar.cli_types import input_file, nonempty_str, output_dir, positive_float
+from featherstar.cli_types import numbers, input_file, nonempty_str, output_dir, positive_float
 from featherstar.model.arguments import add_model_file_argument, model_from_args
 
 log = logging.getLogger(__name__)
 
 CACHE_DIR = "swim_evaluations"
-
-
-def _numbers(text: str, flag: str, n: int) -> tuple[float, ...]:
-    try:
-        vals = tuple(float(v) for v in text.split(","))
-    except ValueError:
-        vals = ()
-    if len(vals) != n or not all(math.isfinite(v) for v in vals):
-        raise ValueError(f"{flag} needs {n} comma-separated numbers, got {text!r}")
-    return vals
 
 
 def _calibrate_swim(args) -> int:
@@ -60,10 +50,10 @@ def _calibrate_swim(args) -> int:
         robot = dataclasses.replace(robot, body=model.apply_body(robot.body))
     initial = None
     if args.initial:
-        initial = _numbers(args.initial, "--initial", len(names))
+        initial = numbers(args.initial, "--initial", len(names))
     centre = None
     if args.buoyancy_centre:
-        bx, by, bz = _numbers(args.buoyancy_centre, "--buoyancy-centre", 3)
+        bx, by, bz = numbers(args.buoyancy_centre, "--buoyancy-centre", 3)
         centre = (bx, by, bz)
     opts = SwimFitOptions(mode=args.mode, start=args.start, thrust=args.thrust, servo=args.servo,
                           buoyancy_centre=centre, feather_drag=args.feather_drag, dt=args.dt,

@@ -50,6 +50,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from featherstar.calibrate.fit import SECOND_START_COST, identifiability
+from featherstar.calibrate.parameters import parse_names
 from featherstar.calibrate.swim_data import SwimTrajectory
 from featherstar.calibrate.swim_parameters import ALIASES, ALIGNS, SWIM_PARAMETERS, TIME_ORIGINS
 
@@ -66,19 +67,7 @@ OFFSET_GRID_S = 0.1
 
 def parse_swim_fit(text: str) -> tuple[str, ...]:
     """``--fit axial_drag,axial_added_mass`` -> names; ValueError naming an unknown one."""
-    names: list[str] = []
-    for raw in str(text).split(","):
-        raw = raw.strip()
-        name = ALIASES.get(raw, raw)
-        if name not in SWIM_PARAMETERS:
-            raise ValueError(f"--fit: unknown parameter {raw!r}; known: {', '.join(SWIM_PARAMETERS)} "
-                             f"(or {', '.join(ALIASES)})")
-        if name in names:
-            raise ValueError(f"--fit: {name} given twice")
-        names.append(name)
-    if not names:
-        raise ValueError("--fit needs at least one parameter")
-    return tuple(names)
+    return parse_names(text, SWIM_PARAMETERS, ALIASES)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -4,23 +4,12 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import math
 from pathlib import Path
 
-from featherstar.cli_types import (add_max_steps, finite_float, input_file, int_at_least, nonempty_str,
+from featherstar.cli_types import (numbers, add_max_steps, finite_float, input_file, int_at_least, nonempty_str,
                                    nonnegative_int, output_dir, quantity)
 from featherstar.model.arguments import add_model_file_argument, model_from_args, model_record
 from featherstar.output import print_json
-
-
-def _numbers(text: str, flag: str, n: int) -> tuple[float, ...]:
-    try:
-        vals = tuple(float(v) for v in text.split(","))
-    except ValueError:
-        vals = ()
-    if len(vals) != n or not all(math.isfinite(v) for v in vals):
-        raise ValueError(f"{flag} needs {n} comma-separated numbers, got {text!r}")
-    return vals
 
 
 def _layers(text: str) -> tuple[int, ...]:
@@ -48,8 +37,8 @@ def _setup(args):
     opts = SwimOptions(
         duration=args.duration, mode=args.mode, thrust=args.thrust, thrust_source=args.thrust_source,
         servo=args.servo, layers_on=_layers(args.layers_on) if args.layers_on else None,
-        start=args.start, tank=_numbers(args.tank, "--tank", 3) if args.tank else None, dt=args.dt,
-        buoyancy_centre=_numbers(args.buoyancy_centre, "--buoyancy-centre", 3) if args.buoyancy_centre else None,
+        start=args.start, tank=numbers(args.tank, "--tank", 3) if args.tank else None, dt=args.dt,
+        buoyancy_centre=numbers(args.buoyancy_centre, "--buoyancy-centre", 3) if args.buoyancy_centre else None,
         radial_force=args.radial_force, feather_drag=args.feather_drag, model=model,
         feather_drag_scale=model.value("drag_scale", 1.0) if model is not None else 1.0)
     events = [parse_detach(t) for t in (getattr(args, "detach", None) or [])]
@@ -117,12 +106,12 @@ def _plan(args) -> int:
     if (args.goal is None) == (args.heading is None):
         raise ValueError("plan needs exactly one of --goal X,Y,Z and --heading DEG")
     config, opts, _ = _setup(args)
-    miss = point_miss(_numbers(args.goal, "--goal", 3)) if args.goal else heading_miss(args.heading)
+    miss = point_miss(numbers(args.goal, "--goal", 3)) if args.goal else heading_miss(args.heading)
     unit = "m" if args.goal else "deg"
     res = plan(config, miss, opts, max_detach=args.max_detach, n_times=args.times, min_gain=args.min_gain)
     s = summary(res.trajectory)
     out = {
-        "goal": {"point_m": list(_numbers(args.goal, "--goal", 3))} if args.goal else {"heading_deg": args.heading},
+        "goal": {"point_m": list(numbers(args.goal, "--goal", 3))} if args.goal else {"heading_deg": args.heading},
         "shed_at_start": [list(p) for p in res.shed_at_start],
         "detach": [f"{e.time:g}:{e.layer}:{e.slot}" for e in res.events],
         f"miss_{unit}": res.miss, f"miss_without_detachment_{unit}": res.miss_without,
@@ -136,7 +125,7 @@ def _plan(args) -> int:
     }
     if args.out:
         out["files"] = _write(res.trajectory, Path(args.out), False,
-                              goal=_numbers(args.goal, "--goal", 3) if args.goal else None, history=args.command_line)
+                              goal=numbers(args.goal, "--goal", 3) if args.goal else None, history=args.command_line)
     if args.json:
         print_json(out)
     else:
