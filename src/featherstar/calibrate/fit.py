@@ -327,6 +327,27 @@ def identifiability(J: np.ndarray, scale: np.ndarray, names: Sequence[str]) -> I
     return Identifiability(np.where(identifiable, d, np.nan), corr, identifiable, "; ".join(reasons), sv)
 
 
+def multistart(fun: Callable[[np.ndarray], np.ndarray], jac: Callable[[np.ndarray], np.ndarray],
+               starts: Sequence[np.ndarray], low: np.ndarray, high: np.ndarray, scale: np.ndarray,
+               max_nfev: int, progress: Callable[[str], None] | None = None):
+    """The best of ``scipy.optimize.least_squares`` (trust-region reflective within the bounds,
+    ``x_scale`` the parameters' typical sizes) from each start point; ValueError without one."""
+    from scipy.optimize import least_squares
+
+    best = None
+    for x0 in starts:
+        res = least_squares(fun, x0, jac=jac, bounds=(low, high), x_scale=scale, method="trf",
+                            xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=max_nfev)
+        if progress:
+            progress(f"local fit from {np.array2string(np.asarray(x0), precision=4)}: cost {res.cost:.6g}, "
+                     f"{res.message}")
+        if best is None or res.cost < best.cost:
+            best = res
+    if best is None:
+        raise ValueError("calibrate: no start point for the fit")
+    return best
+
+
 def _scan_points(names: Sequence[str]) -> np.ndarray:
     grids = np.meshgrid(*[np.array(FIT_PARAMETERS[n].scan) for n in names], indexing="ij")
     return np.column_stack([g.ravel() for g in grids])
@@ -345,7 +366,6 @@ def fit(measurements: Sequence[Item], names: Sequence[str], *, model=None,
         cache: JSON-lines file of evaluated points (resume).
         use: the observation blocks (``observations.parse_use``; None: DEFAULT_USE).
     """
-    from scipy.optimize import least_squares
 
     names = tuple(names)
     opts = options or SimulationOptions()
@@ -392,17 +412,8 @@ def fit(measurements: Sequence[Item], names: Sequence[str], *, model=None,
         r = np.array([residuals(p) for p in ev(pts)])
         return ((r[1:] - r[0]) / steps[:, None]).T
 
-    best = None
-    for x0 in starts:
-        x0 = np.clip(x0, low + 1e-12 * scale, high - 1e-12 * scale)
-        res = least_squares(fun, x0, jac=jac, bounds=(low, high), x_scale=scale, method="trf",
-                            xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=max_nfev)
-        if progress:
-            progress(f"local fit from {np.array2string(x0, precision=4)}: cost {res.cost:.4g}, {res.message}")
-        if best is None or res.cost < best.cost:
-            best = res
-    if best is None:
-        raise ValueError("calibrate: no start point for the fit")
+    best = multistart(fun, jac, [np.clip(x0, low + 1e-12 * scale, high - 1e-12 * scale) for x0 in starts],
+                      low, high, scale, max_nfev, progress)
     r = fun(best.x)
     J, spread = stencil_jacobian(lambda pts: np.array([residuals(p) for p in ev(pts)]), best.x, scale, low, high)
     if np.any(spread > COV_NOISE_WARN):

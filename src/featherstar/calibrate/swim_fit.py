@@ -49,7 +49,7 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from featherstar.calibrate.fit import SECOND_START_COST, identifiability
+from featherstar.calibrate.fit import SECOND_START_COST, identifiability, multistart
 from featherstar.calibrate.parameters import parse_names
 from featherstar.calibrate.swim_data import SwimTrajectory
 from featherstar.calibrate.swim_parameters import ALIASES, ALIGNS, SWIM_PARAMETERS, TIME_ORIGINS
@@ -382,7 +382,6 @@ def fit_swim(trajectories: Sequence[SwimTrajectory], names: Sequence[str], robot
         start: start scales (P,) instead of the scan's.
         cache: folder for the swims (resume).
     """
-    from scipy.optimize import least_squares
 
     names = tuple(names)
     opts = options or SwimFitOptions()
@@ -450,19 +449,11 @@ def fit_swim(trajectories: Sequence[SwimTrajectory], names: Sequence[str], robot
             cols.append((residuals(xk, base_sims) - r0) / step)
         return np.column_stack(cols) if cols else np.zeros((len(r0), 0))
 
-    best = None
+    x0s = []
     for th0 in starts:
         th0 = np.clip(th0, low[:P] * (1 + 1e-9), high[:P] * (1 - 1e-9))
-        x0 = np.concatenate([th0, initial_offsets(th0)])
-        x0 = np.clip(x0, low + 1e-9 * scale, high - 1e-9 * scale)
-        res = least_squares(residuals, x0, jac=jac, bounds=(low, high), x_scale=scale, method="trf",
-                            xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=max_nfev)
-        if progress:
-            progress(f"local fit from {np.array2string(th0, precision=4)}: cost {res.cost:.6g}, {res.message}")
-        if best is None or res.cost < best.cost:
-            best = res
-    if best is None:
-        raise ValueError("calibrate swim: no start point for the fit")
+        x0s.append(np.clip(np.concatenate([th0, initial_offsets(th0)]), low + 1e-9 * scale, high - 1e-9 * scale))
+    best = multistart(residuals, jac, x0s, low, high, scale, max_nfev, progress)
     x = best.x
     J = jac(x)
     r = residuals(x)
