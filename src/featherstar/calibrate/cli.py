@@ -97,11 +97,9 @@ def _calibrate_feather(args) -> int:
     if args.json:
         print_json(summary)
         return 0
-    for n in names:
-        v, s = summary["fitted"][n], summary["std"][n]
-        print(f"{n}: " + (f"{v:.5g} +- {s:.2g}" if v is not None else "not identifiable"))
-    if res.unidentifiable_reason:
-        print(f"unidentifiable: {res.unidentifiable_reason}")
+    from featherstar.calibrate.result import print_fitted
+
+    print_fitted(summary, names, res.unidentifiable_reason)
     for line in posterior_cli.text_lines(post) if post is not None else []:
         print(line)
     print(f"cost {res.cost:.4g}, converged {res.converged}, {res.simulations} simulations; model file {model_path}")

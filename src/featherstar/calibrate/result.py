@@ -86,3 +86,12 @@ def fitted_model(res: FitResult, data_paths: Sequence[str | Path], base=None, no
         post = {"posterior_names": (), "posterior": None}  # the base's samples describe the values refitted here
     return dataclasses.replace(base, feather=feather, fit=fit, path=None, **post) if base is not None else \
         Model(feather=feather, fit=fit, **post)
+
+
+def print_fitted(summary: dict[str, Any], names: Sequence[str], reason: str, unit: str = "") -> None:
+    """The text report's lines of fitted values (``value +- std`` or "not identifiable") and the reason."""
+    for n in names:
+        v, s = summary["fitted"][n], summary["std"][n]
+        print(f"{n}: " + (f"{v:.5g} +- {s:.2g}{unit}" if v is not None else "not identifiable"))
+    if reason:
+        print(f"unidentifiable: {reason}")

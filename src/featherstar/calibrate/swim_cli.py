@@ -88,11 +88,9 @@ def _calibrate_swim(args) -> int:
     if args.json:
         print_json(summary)
         return 0
-    for n in names:
-        v, s = summary["fitted"][n], summary["std"][n]
-        print(f"{n}: " + (f"{v:.5g} +- {s:.2g} (x the base body's values)" if v is not None else "not identifiable"))
-    if res.unidentifiable_reason:
-        print(f"unidentifiable: {res.unidentifiable_reason}")
+    from featherstar.calibrate.result import print_fitted
+
+    print_fitted(summary, names, res.unidentifiable_reason, " (x the base body's values)")
     for t in summary["trajectories"]:
         off = f", start offset {t['start_offset_s']:.3f} s" if t["start_offset_s"] is not None else ""
         print(f"  {t['label']}: rms position error {1e3 * t['rms_position_error_m']:.2f} mm{off}")
