@@ -194,3 +194,34 @@ def test_another_sqlite_file_is_refused(tmp_path):
     with pytest.raises(ValueError, match="not a featherstar result store"):
         ResultStore(path)
     assert path.read_bytes() == before, "another program's database must be left untouched"
+
+
+def _open_and_read(path: str, results) -> None:
+    try:
+        with ResultStore(path, timeout=30.0) as store:
+            store.existing(["0" * 64])
+        results.put("ok")
+    except Exception as exc:  # reported to the parent, which names it in the failure
+        results.put(repr(exc))
+
+
+def test_processes_opening_one_new_store_at_once_all_succeed(tmp_path):
+    """Six processes create the same new store at the same moment, twelve times over: none sees half a
+    schema or an unwaited 'database is locked' (both happened before the schema was one transaction)."""
+    import multiprocessing
+
+    ctx = multiprocessing.get_context("spawn" if multiprocessing.get_start_method() != "fork" else "fork")
+    failures = []
+    for trial in range(12):
+        path = str(tmp_path / f"new{trial}.sqlite")
+        results = ctx.Queue()
+        procs = [ctx.Process(target=_open_and_read, args=(path, results)) for _ in range(6)]
+        for p in procs:
+            p.start()
+        outcomes = [results.get(timeout=60) for _ in procs]
+        for p in procs:
+            p.join(timeout=60)
+        failures += [o for o in outcomes if o != "ok"]
+        with ResultStore(path) as store:
+            assert store.integrity_ok() and len(store) == 0
+    assert failures == []

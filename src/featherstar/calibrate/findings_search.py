@@ -211,27 +211,36 @@ def _rod_key(params: Mapping[str, float], design: tuple[float, float, int], stro
 class _RodTable:
     """Rod speeds in the store's file (table ROD_TABLE), or in memory without a store."""
 
+    TIMEOUT_S = 60.0
+
     def __init__(self, path: str | Path | None):
         import sqlite3
 
-        self.db = None if path is None else sqlite3.connect(str(path), timeout=60.0, isolation_level=None)
-        if self.db is not None:
-            self.db.execute(f"CREATE TABLE IF NOT EXISTS {ROD_TABLE} (key TEXT PRIMARY KEY, params TEXT NOT NULL, "
-                            "speed_m_s REAL NOT NULL, settled INTEGER NOT NULL, created REAL NOT NULL)")
+        self.path = path
+        self.db = None if path is None else sqlite3.connect(str(path), timeout=self.TIMEOUT_S, isolation_level=None)
+        self._execute(f"CREATE TABLE IF NOT EXISTS {ROD_TABLE} (key TEXT PRIMARY KEY, params TEXT NOT NULL, "
+                      "speed_m_s REAL NOT NULL, settled INTEGER NOT NULL, created REAL NOT NULL)", ())
+
+    def _execute(self, query: str, args: tuple) -> list[tuple]:
+        """Rows of ``query``; waits out another process's lock like the result store does."""
+        from featherstar.sweep.store import retry_busy
+
+        if self.db is None:
+            return []
+        db = self.db
+        return retry_busy(lambda: db.execute(query, args).fetchall(), str(self.path), self.TIMEOUT_S,
+                          "using its rod-speed table")
 
     def get(self, key: str) -> tuple[float, bool] | None:
-        if self.db is None:
-            return None
-        row = self.db.execute(f"SELECT speed_m_s, settled FROM {ROD_TABLE} WHERE key = ?", (key,)).fetchone()
-        return None if row is None else (float(row[0]), bool(row[1]))
+        rows = self._execute(f"SELECT speed_m_s, settled FROM {ROD_TABLE} WHERE key = ?", (key,))
+        return None if not rows else (float(rows[0][0]), bool(rows[0][1]))
 
     def put(self, key: str, params: dict, speed: float, settled: bool) -> None:
         import json
         import time
 
-        if self.db is not None:
-            self.db.execute(f"INSERT OR REPLACE INTO {ROD_TABLE} VALUES (?, ?, ?, ?, ?)",
-                            (key, json.dumps(params, sort_keys=True), speed, int(settled), time.time()))
+        self._execute(f"INSERT OR REPLACE INTO {ROD_TABLE} VALUES (?, ?, ?, ?, ?)",
+                      (key, json.dumps(params, sort_keys=True), speed, int(settled), time.time()))
 
     def close(self) -> None:
         if self.db is not None:

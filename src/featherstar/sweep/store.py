@@ -22,13 +22,14 @@ import logging
 import sqlite3
 import time
 from pathlib import Path
-from typing import Iterable, Iterator, Sequence
+from typing import Callable, Iterable, Iterator, Sequence, TypeVar
 
 import numpy as np
 
 from featherstar.sweep.schema import PER_CYCLE, RESULTS
 
 log = logging.getLogger(__name__)
+T = TypeVar("T")
 
 SCHEMA_VERSION = 1
 #: Result columns (besides key, params, cycle_mean_thrust) in table order.
@@ -41,10 +42,8 @@ _COLUMNS = len(TABLE)
 #: Keys asked of SQLite per query (well under its variable limit).
 QUERY_BATCH = 500
 
-_CREATE = f"""
-CREATE TABLE IF NOT EXISTS designs ({", ".join(f"{name} {kind}" for name, kind in TABLE)});
-CREATE TABLE IF NOT EXISTS meta (name TEXT PRIMARY KEY, value TEXT NOT NULL);
-"""
+_CREATE = (f"CREATE TABLE IF NOT EXISTS designs ({', '.join(f'{name} {kind}' for name, kind in TABLE)})",
+           "CREATE TABLE IF NOT EXISTS meta (name TEXT PRIMARY KEY, value TEXT NOT NULL)")
 
 
 class ResultStore:
@@ -62,30 +61,48 @@ class ResultStore:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._db = sqlite3.connect(self.path, timeout=timeout, isolation_level=None)
         try:
-            self._check_foreign()  # read-only: nothing is written into a file that is not ours
-            mode = self._db.execute("PRAGMA journal_mode=WAL").fetchone()[0]
-            if str(mode).lower() != "wal":  # e.g. a network file system without shared memory
-                log.warning("store %s: SQLite refused WAL (journal mode %s); concurrent sweeps will wait "
-                            "for each other", self.path, mode)
-            self._db.execute("PRAGMA synchronous=NORMAL")
-            self._db.executescript(_CREATE)
-            self._db.execute("INSERT OR IGNORE INTO meta VALUES ('schema_version', ?)", (str(SCHEMA_VERSION),))
-            found = self._db.execute("SELECT value FROM meta WHERE name='schema_version'").fetchone()[0]
+            found = self._retry_busy(self._initialise, "opening it")
+        except (ValueError, TimeoutError):
+            self._db.close()
+            raise
         except sqlite3.OperationalError as exc:
             self._db.close()
-            if "locked" in str(exc) or "busy" in str(exc):
-                raise TimeoutError(f"result store {self.path} stayed locked for {timeout:g} s: {exc}") from None
             raise ValueError(f"result store {self.path} cannot be opened: {exc}") from None
         except sqlite3.DatabaseError as exc:  # not SQLite at all, or a damaged file
             self._db.close()
             raise ValueError(f"result store {self.path} is not a readable featherstar store ({exc}); "
                              f"move it away to start a new one") from None
-        except ValueError:
-            self._db.close()
-            raise
         if str(found) != str(SCHEMA_VERSION):
             self._db.close()
             raise ValueError(f"store {self.path} has schema version {found}, this featherstar reads {SCHEMA_VERSION}")
+
+    def _initialise(self) -> str:
+        """Switch to WAL and create the tables in one write transaction; the schema version found.
+
+        One transaction, so a second process opening the same new file never sees half a schema.
+        """
+        self._check_foreign()  # read-only: nothing is written into a file that is not ours
+        mode = self._db.execute("PRAGMA journal_mode=WAL").fetchone()[0]
+        if str(mode).lower() != "wal":  # e.g. a network file system without shared memory
+            log.warning("store %s: SQLite refused WAL (journal mode %s); concurrent sweeps will wait "
+                        "for each other", self.path, mode)
+        self._db.execute("PRAGMA synchronous=NORMAL")
+        self._db.execute("BEGIN IMMEDIATE")
+        try:
+            self._check_foreign()  # again, now that no other writer can be mid-way
+            for statement in _CREATE:
+                self._db.execute(statement)
+            self._db.execute("INSERT OR IGNORE INTO meta VALUES ('schema_version', ?)", (str(SCHEMA_VERSION),))
+            found = self._db.execute("SELECT value FROM meta WHERE name='schema_version'").fetchone()[0]
+            self._db.execute("COMMIT")
+        except BaseException:
+            if self._db.in_transaction:
+                self._db.execute("ROLLBACK")
+            raise
+        return str(found)
+
+    def _retry_busy(self, work: Callable[[], T], doing: str) -> T:
+        return retry_busy(work, self.path, self.timeout, doing)
 
     def _check_foreign(self) -> None:
         """ValueError unless the file is empty (new) or has this store's tables and columns."""
@@ -119,27 +136,22 @@ class ResultStore:
              np.asarray(r[PER_CYCLE.name], "<f8").tobytes(), now)
             for r in rows
         ]
-        try:
+        def write() -> None:
             with self._db:  # isolation_level=None: `with` alone does not open a transaction
                 self._db.execute("BEGIN IMMEDIATE")
                 self._db.executemany(f"INSERT OR REPLACE INTO designs VALUES ({', '.join('?' * _COLUMNS)})",
                                      records)
-        except sqlite3.OperationalError as exc:
-            if "locked" in str(exc) or "busy" in str(exc):
-                raise TimeoutError(f"result store {self.path} stayed locked by another process for "
-                                   f"{self.timeout:g} s; {len(rows)} designs not stored: {exc}") from None
-            raise
+
+        self._retry_busy(write, f"storing {len(rows)} designs (not stored)")
         log.debug("stored %d designs in %s", len(rows), self.path)
 
     def _select(self, query: str, args: Sequence = ()) -> list[tuple]:
         """Rows of a read query; a damaged file reads as ValueError naming the store."""
         try:
-            return self._db.execute(query, args).fetchall()
-        except sqlite3.OperationalError as exc:
-            if "locked" in str(exc) or "busy" in str(exc):
-                raise TimeoutError(f"result store {self.path} stayed locked for {self.timeout:g} s: {exc}") from None
-            raise
+            return self._retry_busy(lambda: self._db.execute(query, args).fetchall(), "reading it")
         except sqlite3.DatabaseError as exc:
+            if isinstance(exc, sqlite3.OperationalError):
+                raise
             raise ValueError(f"result store {self.path} is damaged ({exc}); move it away to start a new one") from None
 
     def existing(self, keys: Iterable[str]) -> set[str]:
@@ -172,6 +184,33 @@ class ResultStore:
             return self._db.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
         except sqlite3.DatabaseError:
             return False
+
+
+def retry_busy(work: Callable[[], T], path: str | Path, timeout: float, doing: str) -> T:
+    """``work()`` on the SQLite file ``path``, tried again while SQLite reports it busy, for up to
+    ``timeout`` seconds; then TimeoutError naming the file and what was being done.
+
+    SQLite's own busy wait does not cover every case: a WAL switch, a read snapshot that another
+    process moved past, or WAL recovery answer SQLITE_BUSY at once, so the wait is done here too.
+    """
+    start = time.monotonic()
+    delay = 0.002
+    while True:
+        try:
+            return work()
+        except sqlite3.OperationalError as exc:
+            waited = time.monotonic() - start
+            if not _is_busy(exc):
+                raise
+            if waited >= timeout:
+                raise TimeoutError(f"result store {path} stayed locked by another process for "
+                                   f"{waited:.0f} s (limit {timeout:g} s) while {doing}: {exc}") from None
+            time.sleep(min(delay, max(timeout - waited, 0.0)))
+            delay = min(2 * delay, 0.25)
+
+
+def _is_busy(exc: sqlite3.OperationalError) -> bool:
+    return "locked" in str(exc) or "busy" in str(exc)
 
 
 def _batches(items: list, size: int) -> Iterator[list]:
