@@ -26,9 +26,9 @@ SAMPLE_DESIGNS = 2000
 
 def feather_steps(feather, stroke, opts) -> float:
     """Estimated steps of one feather design (``simulate``'s own step count, cost-weighted by N)."""
-    from featherstar.feather.simulate import _steps
+    from featherstar.feather.simulate import period_steps
 
-    per_period = sum(_steps(feather, stroke, opts)) + _steps(feather, stroke, opts)[1]
+    per_period = period_steps(feather, stroke, opts)
     weight = max(1.0, (feather.elements / REFERENCE_ELEMENTS) ** 2)
     return float(per_period) * opts.cycles * weight
 

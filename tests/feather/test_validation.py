@@ -205,12 +205,14 @@ def test_linear_ramp_corners_conserve_momentum_in_vacuum():
     peak = float(np.abs(ds.thrust).max())
     assert peak > 0.05  # the stroke really loads the root
     assert abs(float(ds.mean_thrust)) < 1e-6 * peak
-    # The default ("auto") takes ROS34PW2 here (the damping holds RK4 to a 0.03 ms step): its
-    # quadrature of the thrust integral leaves 1.6e-5 of the peak at its 0.45 ms step, falling as
-    # h^2 (4.2e-6 at half the step), still 50 times below the missing impulse's 8e-4.
+    # The default ("auto") takes RK4 for linear ramps: the corners' impulses set every mode
+    # ringing, which ROS34PW2's L-stability would damp out of the root force. Forced, ROS34PW2
+    # leaves 4.8e-5 of the peak at its 0.9 ms step (falling as h^2), 16 times below the missing
+    # impulse's 8e-4.
     ds = simulate(f, stroke, medium=VACUUM, gravity=0.0, cycles=4)
-    assert str(ds.integrator.values) == "rosw"
-    assert abs(float(ds.mean_thrust)) < 5e-5 * peak
+    assert str(ds.integrator.values) == "rk4"
+    ds = simulate(f, stroke, medium=VACUUM, gravity=0.0, cycles=4, integrator="rosw")
+    assert abs(float(ds.mean_thrust)) < 1e-4 * peak
 
 
 def test_linear_ramp_thrust_converges_in_elements():

@@ -35,11 +35,12 @@ import math
 import numba
 
 from featherstar.feather.layout import (
-    OUT_ANGLE, OUT_FX, OUT_FZ, OUT_RATE, OUT_THRUST, OUT_TORQUE, P_AMP, P_BW, P_CN0, P_CN1, P_CT0, P_CT1,
-    P_DKIND, P_ETA, P_FALL, P_K, P_LE, P_M, P_MA, P_NU, P_RHO, P_RISE, P_SERVO, P_SHAPE, P_TSTALL, P_W0,
-    P_WIDTH, P_WNET, SERVO_ON,
+    OUT_ANGLE, OUT_FX, OUT_FZ, OUT_RATE, OUT_THRUST, OUT_TORQUE, P_AMP, P_BW, P_CN0, P_CN1, P_CT0, P_CT1, P_DKIND,
+    P_ETA, P_FALL, P_K, P_LE, P_M, P_MA, P_NU, P_RHO, P_RISE, P_SERVO, P_SHAPE, P_TSTALL, P_W0, P_WIDTH, P_WNET,
+    SERVO_ON,
 )
-from featherstar.hydro.drag_kernel import element_drag
+from featherstar.hydro.drag_kernel import KIND_POWER_LAW, element_drag, power_law_speed_coefficient
+from featherstar.integrate.fastmath import FASTMATH
 from featherstar.stroke.compiled import segment_angle_rate_acc
 
 # Work-array rows (w has shape (N_WORK, n)): per-body constants, then per-evaluation scratch.
@@ -59,7 +60,7 @@ W_SFAC = 26
 N_WORK = 31
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, fastmath=FASTMATH)
 def body_constants(p, n, w):
     """Fill w's per-body rows: lengths [m], masses, added masses [kg], inertia [kg m^2], weights [N].
 
@@ -76,7 +77,7 @@ def body_constants(p, n, w):
         w[W_WN, i] = f * p[P_WNET]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, fastmath=FASTMATH)
 def root_motion(seg, tloc, y, p, n):
     """Root angle [rad], rate [rad/s] and acceleration [rad/s^2]: the stroke, or the servo's output."""
     cmd, cmd_rate, cmd_acc = segment_angle_rate_acc(seg, tloc, p[P_RISE], p[P_FALL], p[P_AMP], int(p[P_SHAPE]))
@@ -97,7 +98,7 @@ def root_motion(seg, tloc, y, p, n):
     return phi, desired, p[P_BW] * (cmd_rate - desired)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, fastmath=FASTMATH)
 def project_forces(n, w, with_moments):
     """w[W_Q] = generalised forces of the body forces w[W_RX], w[W_RZ] (suffix sums over the
     outer bodies), plus the bodies' own moments w[W_TAU] when ``with_moments``."""
@@ -112,14 +113,14 @@ def project_forces(n, w, with_moments):
         sz += w[W_RZ, j]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, fastmath=FASTMATH)
 def mass_solve(n, w, wm):
     """Solve M(theta) x = w[W_Q] in place (w[W_C], w[W_S] hold cos, sin of the body angles), in
     O(n) (``chain_solve``); wm (n, n) is not used (kept for the dense form's callers)."""
     chain_solve(n, w, W_C, W_S, w[W_Q], 0.0)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, fastmath=FASTMATH)
 def chain_solve(n, w, rc, rs, x, kappa):
     """Solve (M(theta) + kappa K / k) a = x (n,) in place in O(n), K / k the springs' pattern
     (2 on the diagonal, 1 at the tip, -1 beside it); theta's cos, sin in rows rc, rs of w.
@@ -143,11 +144,60 @@ def chain_solve(n, w, rc, rs, x, kappa):
     chi_j = kappa (kappa / D_j - 1), gamma_j = kappa r_j / D_j; outwards p_{j+1} = p_j + L_j n_j a_j.
     Equal to a dense solve to round-off (tests/feather/test_numpy_cross_check.py).
     """
+    if kappa == 0.0:
+        _mass_solve(n, w, rc, rs, x)
+        return
     chain_factor(n, w, rc, rs, kappa, W_FAC)
     chain_apply(n, w, rc, rs, x, kappa, W_FAC)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, fastmath=FASTMATH)
+def _mass_solve(n, w, rc, rs, x):
+    """``chain_solve`` at kappa = 0 (the mass matrix alone), in two passes: without springs psi,
+    zeta, chi vanish, f_j = e_j and Phi stays symmetric, so the factor and beta are formed in one
+    inward pass and the accelerations in one outward pass (the right-hand side's solve, about
+    40 % of its cost before). w's rows W_FAC .. W_FAC + 3 keep e, 1 / D and r."""
+    fxx = 0.0  # Phi, symmetric
+    fxz = 0.0
+    fzz = 0.0
+    bx = 0.0
+    bz = 0.0
+    for j in range(n - 1, -1, -1):
+        lj = w[W_L, j]
+        nx = -w[rs, j]
+        nz = -w[rc, j]
+        mj = w[W_M, j]
+        maj = w[W_MA, j]
+        half = 0.5 * lj * (mj + maj)
+        phnx = fxx * nx + fxz * nz  # Phi n
+        phnz = fxz * nx + fzz * nz
+        ex = lj * phnx + half * nx
+        ez = lj * phnz + half * nz
+        inv = 1.0 / (lj * lj * (nx * phnx + nz * phnz + 0.25 * (mj + maj)) + w[W_J, j])
+        r = x[j] - lj * (nx * bx + nz * bz)
+        w[W_FAC, j] = ex
+        w[W_FAC + 1, j] = ez
+        w[W_FAC + 2, j] = inv
+        w[W_FAC + 3, j] = r
+        gx = ex * inv
+        gz = ez * inv
+        fxx += mj + maj * nx * nx - gx * ex
+        fxz += maj * nx * nz - gx * ez
+        fzz += mj + maj * nz * nz - gz * ez
+        ri = r * inv
+        bx += ex * ri
+        bz += ez * ri
+    apx = 0.0
+    apz = 0.0
+    for j in range(n):
+        acc = (w[W_FAC + 3, j] - (w[W_FAC, j] * apx + w[W_FAC + 1, j] * apz)) * w[W_FAC + 2, j]
+        x[j] = acc
+        lj = w[W_L, j]
+        apx -= lj * w[rs, j] * acc
+        apz -= lj * w[rc, j] * acc
+
+
+@numba.njit(cache=True, fastmath=FASTMATH)
 def chain_factor(n, w, rc, rs, kappa, fac):
     """The part of ``chain_solve`` that does not depend on its right-hand side (Phi, psi, zeta,
     chi inwards): e_j, 1 / D_j, f_j into w's rows fac .. fac + 4, for ``chain_apply``."""
@@ -197,7 +247,7 @@ def chain_factor(n, w, rc, rs, kappa, fac):
         chi = kappa * (ki - 1.0)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, fastmath=FASTMATH)
 def chain_apply(n, w, rc, rs, x, kappa, fac):
     """Solve in place with the factor ``chain_factor`` left in rows fac .. fac + 4 (the same
     angles and kappa): beta, gamma inwards, then the accelerations outwards."""
@@ -224,7 +274,7 @@ def chain_apply(n, w, rc, rs, x, kappa, fac):
         apz -= lj * w[rc, j] * acc
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, fastmath=FASTMATH)
 def mass_times(n, w, rc, rs, v, out):
     """out (n,) = M(theta) v in O(n) (theta's cos, sin in rows rc, rs of w): the bodies'
     centre accelerations a_i = sum_k B_ik n_k v_k outwards, then the rows of ``chain_solve``'s
@@ -255,7 +305,7 @@ def mass_times(n, w, rc, rs, v, out):
         pz += mj * az + maj * na * nz
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, fastmath=FASTMATH)
 def mass_matrix(n, w, wm):
     """wm (n, n) = M(theta) [kg m^2] (w[W_C], w[W_S] hold cos, sin of the body angles)."""
     # Mass matrix in O(n^2) from suffix sums over the outer bodies i > k.
@@ -286,7 +336,7 @@ def mass_matrix(n, w, wm):
         ss += mak * 2.0 * sk * ck
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, fastmath=FASTMATH)
 def cholesky(n, wm):
     """Cholesky factor L (lower triangle, in place) of the symmetric positive definite wm (n, n)."""
     for j in range(n):
@@ -302,7 +352,7 @@ def cholesky(n, wm):
             wm[r, j] = v / d
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, fastmath=FASTMATH)
 def cholesky_solve(n, wm, x):
     """Solve L L^T z = x in place (x (n,)), L the factor ``cholesky`` left in wm."""
     for j in range(n):
@@ -317,7 +367,7 @@ def cholesky_solve(n, wm, x):
         x[j] = v / wm[j, j]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, fastmath=FASTMATH)
 def rhs(seg, tloc, y, p, table, n, dy, out, w, wm):
     """Time derivative dy of state y at time tloc [s] into stroke segment seg (0 rise, 1 hold,
     2 fall, 3 hold) for parameter row p; fills out (N_OUT,).
@@ -376,7 +426,7 @@ def rhs(seg, tloc, y, p, table, n, dy, out, w, wm):
     out[OUT_RATE] = phid
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, fastmath=FASTMATH)
 def generalised_forces(seg, tloc, y, p, table, n, w):
     """The generalised forces Q (n,) into w[W_Q] at state y, time tloc into segment seg, with
     the per-body rows rhs needs after the mass solve; returns the root half-element's motion and
@@ -388,7 +438,13 @@ def generalised_forces(seg, tloc, y, p, table, n, w):
     width = p[P_WIDTH]
     nu = p[P_NU]
     dkind = int(p[P_DKIND])
-    cn0, cn1, ct0, ct1 = p[P_CN0], p[P_CN1], p[P_CT0], p[P_CT1]
+    re_per_speed = width / nu
+    cn0, ct0 = p[P_CN0], p[P_CT0]
+    if dkind == KIND_POWER_LAW:
+        cn1 = power_law_speed_coefficient(p[P_CN1], re_per_speed)
+        ct1 = power_law_speed_coefficient(p[P_CT1], re_per_speed)
+    else:
+        cn1, ct1 = p[P_CN1], p[P_CT1]
     phi, phid, phidd = root_motion(seg, tloc, y, p, n)
 
     for i in range(n):
@@ -408,7 +464,7 @@ def generalised_forces(seg, tloc, y, p, table, n, w):
     raz = 0.5 * lr * (phidd * nnz - phid * phid * enz)
     rfx, rfz, rtau = 0.0, -0.5 * p[P_WNET], 0.0
     if rho > 0.0:
-        dfx, dfz, rtau = element_drag(rvx, rvz, phid, enx, enz, nnx, nnz, lr, rho, width * lr, width, nu, dkind,
+        dfx, dfz, rtau = element_drag(rvx, rvz, phid, enx, enz, nnx, nnz, lr, rho, width * lr, re_per_speed, dkind,
                                 cn0, cn1, ct0, ct1, table)
         rfx += dfx
         rfz += dfz
@@ -436,7 +492,7 @@ def generalised_forces(seg, tloc, y, p, table, n, w):
         fz = -w[W_WN, i]
         tau = 0.0
         if rho > 0.0:
-            dfx, dfz, tau = element_drag(vx, vz, om, ex, ez, nx, nz, li, rho, width * li, width, nu, dkind,
+            dfx, dfz, tau = element_drag(vx, vz, om, ex, ez, nx, nz, li, rho, width * li, re_per_speed, dkind,
                                    cn0, cn1, ct0, ct1, table)
             fx += dfx
             fz += dfz

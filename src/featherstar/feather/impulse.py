@@ -16,9 +16,10 @@ import numba
 
 from featherstar.feather.chain import W_C, W_J, W_L, W_M, W_MA, W_Q, W_RX, W_RZ, W_S, mass_solve, project_forces
 from featherstar.feather.layout import P_LE, P_M, P_MA
+from featherstar.integrate.fastmath import FASTMATH
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, fastmath=FASTMATH)
 def momentum_energy(y, phi, phid, p, n, w):
     """(z momentum [N s], kinetic energy [J]) of the feather and its added mass at state y with
     the root half-element at angle phi [rad] turning at phid [rad/s]."""
@@ -49,7 +50,7 @@ def momentum_energy(y, phi, phid, p, n, w):
     return pz, energy
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, fastmath=FASTMATH)
 def corner_impulse(y, phi, rate_before, rate_after, p, n, w, wm):
     """Apply a jump of the root rate (a linear ramp's corner) to the chain, in place.
 

@@ -29,6 +29,7 @@ from featherstar.feather.layout import (
 )
 from featherstar.feather.rosenbrock import F0, w_prepare, w_step, w_trial
 from featherstar.feather.rosenbrock import N_WORK_ROWS as W_WORK_ROWS
+from featherstar.integrate.fastmath import FASTMATH
 from featherstar.integrate.rk4 import K1, N_WORK_ROWS, make_step
 from featherstar.stroke.compiled import segment_angle_rate_acc, stroke_segment
 from featherstar.stroke.shapes import SHAPES
@@ -59,7 +60,7 @@ ST_STEPS, ST_REJECTED, ST_MAX_STEP = range(3)
 N_STATS = 3
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True, fastmath=FASTMATH, inline="always")
 def _derivative(t, y, dy, args):
     """The chain's right-hand side in the integrator's form; args = (seg, p, table, n, out, w, wm)."""
     seg, p, table, n, out, w, wm = args
@@ -69,7 +70,7 @@ def _derivative(t, y, dy, args):
 _step = make_step(_derivative)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, fastmath=FASTMATH)
 def _corner(y, seg, prev_rate, p, n, w, wm):
     """At the start of segment seg: a linear ramp's corner impulse (if its rate jumps there, from
     prev_rate); returns the rate at the segment's end (the next corner's rate before)."""
@@ -81,7 +82,7 @@ def _corner(y, seg, prev_rate, p, n, w, wm):
     return segment_angle_rate_acc(seg, seg_end, p[P_RISE], p[P_FALL], p[P_AMP], _LINEAR)[1]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, fastmath=FASTMATH)
 def _integrate_one(p, table, n, y0, samples, cycle_thrust, cycle_power, shapes, method, stats):
     """``cycles`` periods from y0 with fixed steps of RK4 or ROS34PW2 (``method``); 0 on success,
     1 if it diverged.
@@ -158,7 +159,7 @@ def _integrate_one(p, table, n, y0, samples, cycle_thrust, cycle_power, shapes, 
     return 0
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, fastmath=FASTMATH)
 def _record(samples, shapes, si, k, last_cycle, out, time, y, n):
     """Sample si of the run (k of its cycle) at time [s]: the outputs out, and y's angles into
     shapes in the last cycle."""
@@ -170,7 +171,7 @@ def _record(samples, shapes, si, k, last_cycle, out, time, y, n):
             shapes[k, i] = y[i]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, fastmath=FASTMATH)
 def _integrate_adaptive(p, table, n, y0, samples, cycle_thrust, cycle_power, shapes, stats):
     """``cycles`` periods from y0 with ROS34PW2 under local error control (tolerance p[P_TOL]);
     0 on success, 1 if it diverged (or its step fell below MIN_STEP_FRACTION of the period).
@@ -305,26 +306,48 @@ def _integrate_adaptive(p, table, n, y0, samples, cycle_thrust, cycle_power, sha
     return 0
 
 
-@numba.njit(cache=True, parallel=True)
-def integrate_batch(params, tables, n, y0, samples, cycle_thrust, cycle_power, shapes, status, methods, stats):
+@numba.njit(cache=True, fastmath=FASTMATH, parallel=True)
+def integrate_batch(params, tables, n, y0, samples, cycle_thrust, cycle_power, shapes, status, methods, stats,
+                    order, lanes):
     """Integrate every design (leading axis) in parallel; see _integrate_one for the arrays.
 
     params: (designs, N_PARAMS) rows; tables: (designs, 2, TABLE_POINTS) drag tables;
     y0: (designs, nstate) initial states; status: (designs,) int64, 1 where a design diverged;
     methods: (designs,) int64, METHOD_RK4 or METHOD_ROSW per design (ROS34PW2 under error
     control where the row's tolerance is > 0, else at the row's fixed steps);
-    stats: (designs, N_STATS) float, the steps taken (ST_*).
+    stats: (designs, N_STATS) float, the steps taken (ST_*);
+    order: (designs,) int64, a permutation of the designs; lanes: (L + 1,) int64, lane l runs
+    designs order[lanes[l]:lanes[l + 1]] one after another, the lanes in parallel (one per
+    thread, of about equal cost: ``balanced_lanes``), so no thread waits on another.
     """
-    for d in numba.prange(params.shape[0]):
-        if methods[d] == METHOD_ROSW and params[d, P_TOL] > 0.0:
-            status[d] = _integrate_adaptive(params[d], tables[d], n, y0[d], samples[d], cycle_thrust[d],
-                                            cycle_power[d], shapes[d], stats[d])
-        else:
-            status[d] = _integrate_one(params[d], tables[d], n, y0[d], samples[d], cycle_thrust[d],
-                                       cycle_power[d], shapes[d], methods[d], stats[d])
+    for lane in numba.prange(lanes.shape[0] - 1):
+        for q in range(lanes[lane], lanes[lane + 1]):
+            d = order[q]
+            if methods[d] == METHOD_ROSW and params[d, P_TOL] > 0.0:
+                status[d] = _integrate_adaptive(params[d], tables[d], n, y0[d], samples[d], cycle_thrust[d],
+                                                cycle_power[d], shapes[d], stats[d])
+            else:
+                status[d] = _integrate_one(params[d], tables[d], n, y0[d], samples[d], cycle_thrust[d],
+                                           cycle_power[d], shapes[d], methods[d], stats[d])
 
 
-@numba.njit(cache=True)
+def balanced_lanes(costs: np.ndarray, count: int) -> tuple[np.ndarray, np.ndarray]:
+    """(order, lanes) for ``integrate_batch``: the designs of estimated costs ``costs`` (designs,)
+    dealt into ``count`` lanes of about equal total cost, the dearest first, each to the lane
+    with the least cost so far (longest-processing-time rule; within 4/3 of the best split)."""
+    count = max(1, min(int(count), costs.shape[0]))
+    members: list[list[int]] = [[] for _ in range(count)]
+    totals = np.zeros(count)
+    for d in np.argsort(-costs, kind="stable"):
+        lane = int(np.argmin(totals))
+        members[lane].append(int(d))
+        totals[lane] += costs[d]
+    order = np.array([d for m in members for d in m], dtype=np.int64)
+    lanes = np.concatenate([[0], np.cumsum([len(m) for m in members])]).astype(np.int64)
+    return order, lanes
+
+
+@numba.njit(cache=True, fastmath=FASTMATH)
 def evaluate(t, y, p, table, n):
     """(dy, out) at one state: the right-hand side and the output channels (for tests, baselines)."""
     dy = np.empty(y.shape[0])

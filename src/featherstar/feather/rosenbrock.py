@@ -29,7 +29,7 @@ matrix does not depend on time): the root's prescribed motion forces the stiff m
 and without f_t the method loses order there (stage order 1: p* at N = 40 was 30 % off in its
 first cycle and 0.37 % after ten at a 2 ms step; with f_t 0.06 % and 0.045 %).
 
-Per step: 4 right-hand sides (RK4: 4), one evaluation of the forces for f_t and O(n) solves.
+Per step: 4 right-hand sides (RK4: 4), one evaluation of the forces for f_t (in ramps only) and O(n) solves.
 ``w_trial`` also returns the error estimate of the embedded second-order solution (b-hat), for
 the optional step-size control (``featherstar.feather.kernel``). The method
 is written in the transformed form of Hairer & Wanner, Solving ODEs II, sec. IV.7 (eq. 7.25),
@@ -44,9 +44,11 @@ import numba
 import numpy as np
 
 from featherstar.feather.chain import (
-    W_C0, W_Q, W_QF, W_S0, W_SFAC, chain_apply, chain_factor, chain_solve, generalised_forces, mass_times, rhs,
+    W_C, W_C0, W_Q, W_QF, W_S, W_S0, W_SFAC, chain_apply, chain_factor, chain_solve, generalised_forces, mass_times,
+    rhs,
 )
 from featherstar.feather.layout import P_ERR_RATE, P_ETA, P_FALL, P_K, P_RISE
+from featherstar.integrate.fastmath import FASTMATH
 
 #: ROS34PW2 (Rang & Angermann 2005, table 4.1): gamma, alpha_ij, gamma_ij (i > j) and b.
 GAMMA = 0.435866521508459
@@ -92,7 +94,7 @@ N_WORK_ROWS = 8
 _U = (U1, U2, U3, U4)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, fastmath=FASTMATH)
 def _spring_times(n, k, v, out):
     """out (n,) = K v: the spring matrix in the absolute angles (root angle prescribed)."""
     for j in range(n):
@@ -102,7 +104,7 @@ def _spring_times(n, k, v, out):
         out[j] = k * val
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, fastmath=FASTMATH)
 def w_step(seg, tloc, h, y, p, table, n, kw, out, w, tmp):
     """Advance y (nstate,) in place by one ROS34PW2 step of h [s] from tloc [s] into segment seg.
 
@@ -124,7 +126,7 @@ def w_step(seg, tloc, h, y, p, table, n, kw, out, w, tmp):
     return finite
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, fastmath=FASTMATH)
 def w_prepare(seg, tloc, y, p, table, n, kw, w):
     """What a step from (tloc, y) needs whatever its length: M0 = M(theta) (as theta's cos and
     sin in w's rows W_C0, W_S0), and the time derivative f_t into kw's row FT. Call it right
@@ -133,15 +135,20 @@ def w_prepare(seg, tloc, y, p, table, n, kw, w):
     f_t is a forward difference of Q in time at fixed state, solved with M0 (the mass matrix
     does not depend on time): only the rates depend on time through the root's motion; the
     angles' f_t is 0 and the thrust and work quadratures get 0 (a W-method keeps its order for
-    any approximation of the Jacobian, f_t included, and these do not feed back).
+    any approximation of the Jacobian, f_t included, and these do not feed back). In a hold
+    (segments 1 and 3) the command is constant and f_t is exactly 0: no evaluation.
     """
     nstate = y.shape[0]
     delta = FT_DELTA * min(p[P_RISE], p[P_FALL])
     ft = kw[FT]
     for j in range(n):
-        w[W_C0, j] = math.cos(y[j])
-        w[W_S0, j] = math.sin(y[j])
+        w[W_C0, j] = w[W_C, j]  # rhs at (tloc, y) left cos, sin of these angles there
+        w[W_S0, j] = w[W_S, j]
         ft[n + j] = w[W_QF, j]
+    if seg == 1 or seg == 3:  # a hold: the root's command is constant, so f does not depend on t
+        for q in range(nstate):
+            ft[q] = 0.0
+        return
     generalised_forces(seg, tloc + delta, y, p, table, n, w)
     for j in range(n):
         ft[j] = (w[W_Q, j] - ft[n + j]) / delta
@@ -153,7 +160,7 @@ def w_prepare(seg, tloc, y, p, table, n, kw, w):
         ft[q] = 0.0
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, fastmath=FASTMATH)
 def w_trial(seg, tloc, h, y, ynew, p, table, n, kw, out, w, tmp, tol):
     """One ROS34PW2 step of h [s] from (tloc, y) into ynew (nstate,), y unchanged; returns the
     error norm of the step (``error_norm``; inf if ynew is not finite): accept it when <= 1.
@@ -177,7 +184,7 @@ def w_trial(seg, tloc, h, y, ynew, p, table, n, kw, out, w, tmp, tol):
     return error_norm(y, ynew, err, n, tol, p[P_ERR_RATE])
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, fastmath=FASTMATH)
 def error_norm(y, ynew, err, n, tol, rate_scale):
     """RMS over the angles, rates and a servo's angle (not the thrust and work integrals,
     quadratures that follow the state) of err_i / (tol (c_i + max(|y_i|, |ynew_i|))), c_i = 1 rad
@@ -193,7 +200,7 @@ def error_norm(y, ynew, err, n, tol, rate_scale):
     return math.sqrt(acc / count)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, fastmath=FASTMATH)
 def w_stages(seg, tloc, h, y, p, table, n, kw, out, w, tmp):
     """The four stage increments of a ROS34PW2 step into kw's rows U1..U4 (arrays as for
     w_trial): one rhs and one O(n) solve with S = s^2 M0 + (1 + eta s) K per later stage."""
@@ -223,7 +230,7 @@ def w_stages(seg, tloc, h, y, p, table, n, kw, out, w, tmp):
         w_solve(n, s, k, p[P_ETA], r, w, tmp)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, fastmath=FASTMATH)
 def w_solve(n, s, k, eta, r, w, tmp):
     """Solve W u = r in place (r (nstate,)), W = s I - J with J the stiff part (module docstring):
     S u_w = s M0 r_w - K r_th, u_th = (r_th + u_w) / s, u = r / s for the other states, with

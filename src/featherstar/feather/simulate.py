@@ -65,10 +65,20 @@ _NAMES = {code: name for name, code in INTEGRATORS.items()}
 #: ROS34PW2 steps per ramp at least, and the largest phase [rad] per step (h omega) of wet mode
 #: ROSW_RESOLVED_MODE (the modes above it are barely excited; its L-stability damps them): set
 #: by accuracy against RK4 at an eighth of its step over the paper grid, every design forced to
-#: ROS34PW2 (benchmarks/bench_feather.py): 50 / 0.2 gave 0.121 % at worst (40 / 0.15: 0.206 %).
-ROSW_STEPS_PER_RAMP = 50
+#: ROS34PW2 (benchmarks/bench_feather.py). The shorter ramp sets the error: its corners set the
+#: higher modes ringing for the rest of the period. Worst design at 50 steps per ramp: 0.121 %
+#: whatever the phase from 0.2 to 1.0 rad; at 45: 0.157 % (0.079 % under auto); at 40: 0.206 %.
+#: The phase bound guards long, smooth ramps and free ringing: 0.2 rad (31 steps per period of
+#: mode 2) in a gas or vacuum, where the chain rings for many periods (air, 16 grid designs:
+#: 0.056 % at worst at 0.2, 0.133 % at 0.5; vacuum: the mean root force, which momentum makes 0,
+#: 1.5e-5 of its peak at 0.2, 7.8e-5 at 0.5), ROSW_MODE_PHASE_LIQUID in a liquid (density >=
+#: LIQUID_DENSITY), whose drag and added mass damp the ringing within a few periods: on the paper
+#: grid in water the worst error is the same from 0.2 to 1.0 rad, and 0.5 takes 14 % fewer steps.
+ROSW_STEPS_PER_RAMP = 45
 ROSW_RESOLVED_MODE = 2
 ROSW_MODE_PHASE = 0.2
+ROSW_MODE_PHASE_LIQUID = 0.5
+LIQUID_DENSITY = 500.0
 #: Local error tolerance of ROS34PW2's optional step-size control (``featherstar.feather.
 #: rosenbrock.error_norm``; times dt_scale^3, so that dt_scale still refines the steps about in
 #: proportion); 0 (the default) gives the fixed accuracy steps of ``rosw_step``. Read at each
@@ -142,13 +152,19 @@ def time_step(feather: FeatherParams, stroke: Stroke, opts: SimulationOptions) -
 def design_integrator(feather: FeatherParams, stroke: Stroke, opts: SimulationOptions) -> str:
     """"rk4" or "rosw" for one design: opts.integrator, or with "auto" the cheaper of the two at
     its own step (ROS34PW2 where RK4's stability would force a step ROSW_COST_RATIO times smaller
-    than ROS34PW2's accuracy step); RK4 with a servo model."""
+    than ROS34PW2's accuracy step); RK4 with a servo model or linear ramps."""
     if opts.integrator != "auto":
         return opts.integrator
     if opts.servo is not None:
         # The servo's rate limit switches (non-smooth), which neither method resolves at its
         # order: p* with the servo is 5.4 % off at ROS34PW2's step, 1.6 % at RK4's (both against
         # RK4 at an eighth of its step). auto keeps RK4 there, as before.
+        return "rk4"
+    if stroke.shape == "linear":
+        # A linear ramp's corners give the chain an impulse, which sets every mode ringing; the
+        # L-stable method damps the unresolved ones, and that energy is missing from the root
+        # force: 16 paper-grid designs with linear ramps in water were up to 7.5 % off RK4 at an
+        # eighth of its step under ROS34PW2 (cosine ramps: 0.05 %). RK4 resolves every mode.
         return "rk4"
     cheaper = rk4_step(feather, stroke, opts) * ROSW_COST_RATIO < rosw_step(feather, stroke, opts)
     return "rosw" if cheaper else "rk4"
@@ -169,7 +185,9 @@ def rosw_step(feather: FeatherParams, stroke: Stroke, opts: SimulationOptions) -
     modes, so nothing here grows with N): each ramp in ROSW_STEPS_PER_RAMP steps at least, and
     at most ROSW_MODE_PHASE [rad] per step of wet mode ROSW_RESOLVED_MODE."""
     mode = min(ROSW_RESOLVED_MODE, feather.elements)
-    h = min(ROSW_MODE_PHASE / mode_frequency(feather, opts.medium, mode, opts.added_mass),
+    # The shorter ramp's resolution holds for the whole period (``_steps``).
+    phase = ROSW_MODE_PHASE_LIQUID if opts.medium.density >= LIQUID_DENSITY else ROSW_MODE_PHASE
+    h = min(phase / mode_frequency(feather, opts.medium, mode, opts.added_mass),
             min(stroke.rise, stroke.fall) / ROSW_STEPS_PER_RAMP)
     if opts.servo is not None:
         # The servo's position loop is in the explicit part: keep h * bandwidth well inside the
@@ -178,8 +196,17 @@ def rosw_step(feather: FeatherParams, stroke: Stroke, opts: SimulationOptions) -
     return h
 
 
+def period_steps(feather: FeatherParams, stroke: Stroke, opts: SimulationOptions) -> int:
+    """Time steps in one period of one design, with its integrator (the kernel's work per period)."""
+    counts = _steps(feather, stroke, opts)
+    return counts[0] + 2 * counts[1] + counts[2]
+
+
 def _steps(feather: FeatherParams, stroke: Stroke, opts: SimulationOptions) -> tuple[int, int, int]:
-    """Steps in the rise, in each hold and in the fall of one design's period."""
+    """Steps in the rise, in each hold and in the fall of one design's period. One step for the
+    whole period, the shorter ramp's: a fast ramp's corners set the chain ringing in its higher
+    modes, and a coarser step in the hold or the ramp after it (tried: each segment at its own
+    step) put ROS34PW2 up to 1.1 % off RK4 at an eighth of its step."""
     counts = rk4.segment_steps((stroke.rise, stroke.hold, stroke.fall), time_step(feather, stroke, opts))
     per_period = counts[0] + 2 * counts[1] + counts[2]
     if per_period < opts.samples_per_cycle:  # at least one step per output sample
@@ -253,6 +280,8 @@ def _broadcast(feathers, strokes) -> tuple[list[FeatherParams], list[Stroke], bo
 
 def run_kernel(feathers: Sequence[FeatherParams], strokes: Sequence[Stroke], opts: SimulationOptions) -> dict:
     """Run designs of equal element count through the kernel; return the raw arrays."""
+    import numba
+
     from featherstar.feather import kernel
     from featherstar.integrate.compile_notice import announce_compile
 
@@ -278,13 +307,17 @@ def run_kernel(feathers: Sequence[FeatherParams], strokes: Sequence[Stroke], opt
     shapes = np.zeros((count, opts.samples_per_cycle, n))
     status = np.zeros(count, dtype=np.int64)
     stats = np.zeros((count, kernel.N_STATS))
+    methods_array = np.asarray(methods, dtype=np.int64)
+    steps = params[:, layout.P_NRISE] + 2 * params[:, layout.P_NHOLD] + params[:, layout.P_NFALL]
+    costs = steps * np.where(methods_array == INTEGRATORS["rosw"], ROSW_COST_RATIO, 1.0)
+    order, lanes = kernel.balanced_lanes(costs, numba.get_num_threads())
     with announce_compile(kernel.integrate_batch, "the feather kernels"):
         kernel.integrate_batch(params, table_array, n, np.ascontiguousarray(y0), samples, cycle_thrust, cycle_power,
-                               shapes, status, np.asarray(methods, dtype=np.int64), stats)
+                               shapes, status, methods_array, stats, order, lanes)
     return dict(params=params, dts=stats[:, kernel.ST_MAX_STEP], steps=stats[:, kernel.ST_STEPS].astype(np.int64),
                 rejected=stats[:, kernel.ST_REJECTED].astype(np.int64), samples=samples,
                 cycle_thrust=cycle_thrust, cycle_power=cycle_power, shapes=shapes, status=status,
-                methods=np.asarray(methods))
+                methods=methods_array)
 
 
 def simulate(feathers: FeatherParams | Sequence[FeatherParams], strokes: Stroke | Sequence[Stroke],

@@ -20,15 +20,15 @@ import numba
 import numpy as np
 
 from featherstar.hydro.drag_codes import (  # noqa: F401  (re-exported: kinds, table grid)
-    KIND_POWER_LAW, KIND_TABLE, TABLE_LOG10_RE_MAX, TABLE_LOG10_RE_MIN, TABLE_LOG10_RE_STEP, TABLE_POINTS,
-    table_grid,
+    KIND_POWER_LAW, KIND_TABLE, TABLE_LOG10_RE_MAX, TABLE_LOG10_RE_MIN, TABLE_LOG10_RE_STEP, TABLE_POINTS, table_grid,
 )
+from featherstar.integrate.fastmath import FASTMATH
 
 #: Gauss points of the normal drag along an element, +-GAUSS x its length from its centre.
 GAUSS = 0.5 / math.sqrt(3.0)
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True, fastmath=FASTMATH, inline="always")
 def coefficient(re: float, kind: int, c0: float, c1: float, table: np.ndarray, row: int) -> float:
     """Drag coefficient at Reynolds number re >= 0: the power law (c0, c1) or row ``row`` of the
     (2, TABLE_POINTS) table (0 normal, 1 longitudinal), by ``kind``."""
@@ -49,30 +49,49 @@ def coefficient(re: float, kind: int, c0: float, c1: float, table: np.ndarray, r
     return table[row, i] * (1.0 - f) + table[row, i + 1] * f
 
 
-@numba.njit(cache=True, inline="always")
-def element_drag(vx, vz, om, ex, ez, nx, nz, length, rho, area, width, nu, kind, cn0, cn1, ct0, ct1, table):
+@numba.njit(cache=True, fastmath=FASTMATH, inline="always")
+def speed_times_coefficient(speed: float, re_per_speed: float, kind: int, c0: float, c1_speed: float,
+                            table: np.ndarray, row: int) -> float:
+    """C(Re) |U| [m/s] for a velocity component of magnitude ``speed`` [m/s], Re = speed *
+    re_per_speed (re_per_speed = w / nu [s/m]): the power law as c0 |U| + c1_speed sqrt(|U|)
+    (c1_speed = c1 / sqrt(re_per_speed), ``power_law_speed_coefficient``: one square root, no
+    division), or the table's coefficient times |U|."""
+    if kind == KIND_POWER_LAW:
+        if c1_speed == 0.0:
+            return c0 * speed
+        return c0 * speed + c1_speed * math.sqrt(speed)
+    return coefficient(speed * re_per_speed, kind, c0, c1_speed, table, row) * speed
+
+
+@numba.njit(cache=True, fastmath=FASTMATH, inline="always")
+def power_law_speed_coefficient(c1: float, re_per_speed: float) -> float:
+    """c1 / sqrt(re_per_speed): the power law's c1 in ``speed_times_coefficient``'s form."""
+    return c1 / math.sqrt(re_per_speed)
+
+
+@numba.njit(cache=True, fastmath=FASTMATH, inline="always")
+def element_drag(vx, vz, om, ex, ez, nx, nz, length, rho, area, re_per_speed, kind, cn0, cn1_speed, ct0, ct1_speed,
+                 table):
     """Quadratic drag on a rigid element in the (x, z) plane: (fx, fz) [N] and its moment [N m]
     about the centre, conjugate to the element's angle.
 
-    The element (length [m], area [m^2], width [m]) has centre velocity (vx, vz) [m/s], rate om
-    [rad/s], direction (ex, ez) and normal (nx, nz); fluid density rho [kg/m^3], viscosity nu
-    [m^2/s]. Longitudinal drag at the centre; normal drag at the two Gauss points, half the area
-    each, so that a turning element feels a drag moment.
+    The element (length [m], area [m^2]) has centre velocity (vx, vz) [m/s], rate om [rad/s],
+    direction (ex, ez) and normal (nx, nz); fluid density rho [kg/m^3]; re_per_speed = w / nu
+    [s/m] (feather width over kinematic viscosity); the power law's c1 in the form of
+    ``speed_times_coefficient`` (cn1_speed, ct1_speed; unused by a table). Longitudinal drag at
+    the centre; normal drag at the two Gauss points, half the area each, so that a turning
+    element feels a drag moment.
     """
     ut = vx * ex + vz * ez
     unc = vx * nx + vz * nz
-    aut = abs(ut)
-    ct = coefficient(aut * width / nu, kind, ct0, ct1, table, 1)
-    ft = -0.5 * ct * rho * area * aut * ut
+    ft = -0.5 * rho * area * speed_times_coefficient(abs(ut), re_per_speed, kind, ct0, ct1_speed, table, 1) * ut
     fx = ft * ex
     fz = ft * ez
     tau = 0.0
     for g in range(2):
         sg = (2 * g - 1) * GAUSS * length
         un = unc + sg * om
-        aun = abs(un)
-        cn = coefficient(aun * width / nu, kind, cn0, cn1, table, 0)
-        fn = -0.25 * cn * rho * area * aun * un
+        fn = -0.25 * rho * area * speed_times_coefficient(abs(un), re_per_speed, kind, cn0, cn1_speed, table, 0) * un
         fx += fn * nx
         fz += fn * nz
         tau += sg * fn

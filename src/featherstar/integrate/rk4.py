@@ -17,6 +17,8 @@ from __future__ import annotations
 import math
 from typing import Callable, Sequence
 
+from featherstar.integrate.fastmath import FASTMATH
+
 #: |h lambda| up to which RK4 is stable for an eigenvalue lambda on the imaginary axis (an
 #: undamped oscillation): 2 sqrt(2) = 2.828, taken as 2.83 (step rules keep a margin below it).
 IMAGINARY_AXIS_LIMIT = 2.83
@@ -40,7 +42,7 @@ def make_step(rhs: Callable) -> Callable:
     import numba  # here, so that the step rules above import without the compiler
 
 
-    @numba.njit(cache=True)
+    @numba.njit(cache=True, fastmath=FASTMATH)
     def step(t, h, y, k, args):
         nstate = y.shape[0]
         for i in range(nstate):

@@ -12,8 +12,10 @@ import math
 import numba
 import numpy as np
 
+from featherstar.integrate.fastmath import FASTMATH
 
-@numba.njit(cache=True)
+
+@numba.njit(cache=True, fastmath=FASTMATH)
 def _ramp(x: float, shape: int) -> tuple[float, float, float]:
     """Normalised ramp 0 -> 1 for x in [0, 1]: value and its first and second x-derivatives."""
     if shape == 0:
@@ -22,7 +24,7 @@ def _ramp(x: float, shape: int) -> tuple[float, float, float]:
     return x, 1.0, 0.0
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, fastmath=FASTMATH)
 def segment_angle_rate_acc(seg: int, tloc: float, rise: float, fall: float, amplitude: float,
                            shape: int) -> tuple[float, float, float]:
     """Angle [rad], rate [rad/s], acceleration [rad/s^2] at time tloc [s] into segment ``seg``
@@ -42,7 +44,7 @@ def segment_angle_rate_acc(seg: int, tloc: float, rise: float, fall: float, ampl
     return 0.0, 0.0, 0.0
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, fastmath=FASTMATH)
 def stroke_segment(t: float, rise: float, fall: float, hold: float) -> tuple[int, float]:
     """(segment, time into it [s]) of time t [s] in the periodic stroke."""
     period = rise + fall + 2.0 * hold
@@ -58,7 +60,7 @@ def stroke_segment(t: float, rise: float, fall: float, hold: float) -> tuple[int
     return 3, tau - fall
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, fastmath=FASTMATH)
 def angle_rate_acc_scalar(t: float, rise: float, fall: float, hold: float, amplitude: float,
                           shape: int) -> tuple[float, float, float]:
     """Commanded root angle [rad], rate [rad/s] and acceleration [rad/s^2] at time t [s] (periodic)."""
@@ -66,7 +68,7 @@ def angle_rate_acc_scalar(t: float, rise: float, fall: float, hold: float, ampli
     return segment_angle_rate_acc(seg, tloc, rise, fall, amplitude, shape)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, fastmath=FASTMATH)
 def angle_rate_scalar(t: float, rise: float, fall: float, hold: float, amplitude: float,
                       shape: int) -> tuple[float, float]:
     """Commanded root angle [rad] and its rate [rad/s] at time t [s] (any t, periodic)."""
@@ -74,7 +76,7 @@ def angle_rate_scalar(t: float, rise: float, fall: float, hold: float, amplitude
     return a, r
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, fastmath=FASTMATH)
 def _angle_rate_array(t: np.ndarray, rise: float, fall: float, hold: float, amplitude: float,
                       shape: int) -> tuple[np.ndarray, np.ndarray]:
     angle = np.empty(t.shape[0])

@@ -24,7 +24,7 @@ import time
 from typing import Any, Callable, Iterator, Sequence
 
 from featherstar.feather import SimulationOptions
-from featherstar.feather.simulate import time_step
+from featherstar.feather.simulate import period_steps
 from featherstar.sweep.config import SweepSpec
 from featherstar.sweep.defaults import DEFAULT_CHUNK_SIZE
 from featherstar.sweep.execute import Task, simulate_chunk
@@ -144,9 +144,9 @@ def missing_keys(spec: Specs, store: ResultStore) -> dict[str, int]:
 
 def task_cost(task: Task, options: SimulationOptions) -> float:
     """Relative cost of simulating ``task``: time steps x elements (the kernel's work), with the
-    simulator's own step (``featherstar.feather.simulate.time_step``)."""
+    simulator's own steps (``featherstar.feather.simulate.period_steps``)."""
     f, s = task.feather, task.stroke
-    return s.period / time_step(f, s, options) * options.cycles * f.elements
+    return period_steps(f, s, options) * options.cycles * f.elements
 
 
 def _balanced(tasks: list[Task], options: SimulationOptions, chunk_size: int) -> Iterator[list[Task]]:
