@@ -126,6 +126,38 @@ def test_o_n_solves_equal_the_dense_matrices():
         np.testing.assert_allclose(out, dense @ v, rtol=1e-12, atol=1e-15)
 
 
+def test_stage_solve_equals_the_dense_w_matrix():
+    # w_solve (three fused O(n) passes) against the dense W = s I - J, J = [[0, I], [-M0^-1 K,
+    # -eta M0^-1 K]] on (theta, theta'), and u = r / s on the other states, at random large
+    # deflections and a range of s = 1 / (h gamma): equal to round-off.
+    from featherstar.feather.chain import W_C, W_C0, W_S, W_S0, W_SFAC, chain_factor, mass_matrix
+    from featherstar.feather.layout import P_ETA, P_K
+    from featherstar.feather.linear import stiffness_matrix
+
+    rng = np.random.default_rng(9)
+    for n in (2, 3, 10, 40):
+        f = FeatherParams(0.04, 0.12, elements=n, damping_time=2e-3)
+        p, _ = kernel_inputs(f, Stroke.from_deg(0.1, 0.5, 0.0), SimulationOptions())
+        k, eta = p[P_K], p[P_ETA]
+        w = np.zeros((N_WORK, n))
+        body_constants(p, n, w)
+        theta = rng.uniform(-1.5, 1.5, n)
+        w[W_C0], w[W_S0] = np.cos(theta), np.sin(theta)
+        dense_m = np.zeros((n, n))
+        w[W_C], w[W_S] = w[W_C0], w[W_S0]  # mass_matrix reads these rows
+        mass_matrix(n, w, dense_m)
+        stiff = np.linalg.solve(dense_m, stiffness_matrix(f))
+        jac = np.block([[np.zeros((n, n)), np.eye(n)], [-stiff, -eta * stiff]])
+        for s in (10.0, 1e3, 1e5):
+            chain_factor(n, w, W_C0, W_S0, (1.0 + eta * s) * k / (s * s), W_SFAC)
+            r = rng.normal(size=2 * n + 2)
+            u = r.copy()
+            rosenbrock.w_solve(n, s, k, eta, u, w, np.zeros((2, n)))
+            want = np.linalg.solve(s * np.eye(2 * n) - jac, r[:2 * n])
+            np.testing.assert_allclose(u[:2 * n], want, rtol=0, atol=1e-10 * np.abs(want).max())
+            np.testing.assert_allclose(u[2 * n:], r[2 * n:] / s, rtol=1e-15)
+
+
 def _tolerance(monkeypatch, tol):
     """ROS34PW2 under error control at tolerance tol (0: the default fixed steps of rosw_step)."""
     monkeypatch.setattr(sys.modules["featherstar.feather.simulate"], "ROSW_TOLERANCE", tol)

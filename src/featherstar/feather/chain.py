@@ -155,8 +155,23 @@ def chain_solve(n, w, rc, rs, x, kappa):
 def _mass_solve(n, w, rc, rs, x):
     """``chain_solve`` at kappa = 0 (the mass matrix alone), in two passes: without springs psi,
     zeta, chi vanish, f_j = e_j and Phi stays symmetric, so the factor and beta are formed in one
-    inward pass and the accelerations in one outward pass (the right-hand side's solve, about
-    40 % of its cost before). w's rows W_FAC .. W_FAC + 3 keep e, 1 / D and r."""
+    inward pass (``_mass_inward``) and the accelerations in one outward pass (about 40 % of the
+    right-hand side's cost before)."""
+    _mass_inward(n, w, rc, rs, x)
+    apx = 0.0
+    apz = 0.0
+    for j in range(n):
+        acc = (w[W_FAC + 3, j] - (w[W_FAC, j] * apx + w[W_FAC + 1, j] * apz)) * w[W_FAC + 2, j]
+        x[j] = acc
+        lj = w[W_L, j]
+        apx -= lj * w[rs, j] * acc
+        apz -= lj * w[rc, j] * acc
+
+
+@numba.njit(cache=True, fastmath=FASTMATH)
+def _mass_inward(n, w, rc, rs, x):
+    """The inward pass of ``_mass_solve``: e_j, 1 / D_j and r_j into w's rows W_FAC .. W_FAC + 3;
+    then body j's acceleration is (r_j - e_j . p_j) / D_j, p_j its pin's (outwards from p_0 = 0)."""
     fxx = 0.0  # Phi, symmetric
     fxz = 0.0
     fzz = 0.0
@@ -187,14 +202,6 @@ def _mass_solve(n, w, rc, rs, x):
         ri = r * inv
         bx += ex * ri
         bz += ez * ri
-    apx = 0.0
-    apz = 0.0
-    for j in range(n):
-        acc = (w[W_FAC + 3, j] - (w[W_FAC, j] * apx + w[W_FAC + 1, j] * apz)) * w[W_FAC + 2, j]
-        x[j] = acc
-        lj = w[W_L, j]
-        apx -= lj * w[rs, j] * acc
-        apz -= lj * w[rc, j] * acc
 
 
 @numba.njit(cache=True, fastmath=FASTMATH)
@@ -337,51 +344,22 @@ def mass_matrix(n, w, wm):
 
 
 @numba.njit(cache=True, fastmath=FASTMATH)
-def cholesky(n, wm):
-    """Cholesky factor L (lower triangle, in place) of the symmetric positive definite wm (n, n)."""
-    for j in range(n):
-        d = wm[j, j]
-        for q in range(j):
-            d -= wm[j, q] * wm[j, q]
-        d = math.sqrt(d) if d > 0.0 else 1e-150
-        wm[j, j] = d
-        for r in range(j + 1, n):
-            v = wm[r, j]
-            for q in range(j):
-                v -= wm[r, q] * wm[j, q]
-            wm[r, j] = v / d
-
-
-@numba.njit(cache=True, fastmath=FASTMATH)
-def cholesky_solve(n, wm, x):
-    """Solve L L^T z = x in place (x (n,)), L the factor ``cholesky`` left in wm."""
-    for j in range(n):
-        v = x[j]
-        for q in range(j):
-            v -= wm[j, q] * x[q]
-        x[j] = v / wm[j, j]
-    for j in range(n - 1, -1, -1):
-        v = x[j]
-        for q in range(j + 1, n):
-            v -= wm[q, j] * x[q]
-        x[j] = v / wm[j, j]
-
-
-@numba.njit(cache=True, fastmath=FASTMATH)
 def rhs(seg, tloc, y, p, table, n, dy, out, w, wm):
     """Time derivative dy of state y at time tloc [s] into stroke segment seg (0 rise, 1 hold,
     2 fall, 3 hold) for parameter row p; fills out (N_OUT,).
 
-    w: (N_WORK, n) work array whose per-body rows were filled by body_constants; wm: (n, n).
-    On return wm holds the Cholesky factor of M(theta) and w[W_QF] the generalised forces.
+    w: (N_WORK, n) work array whose per-body rows were filled by body_constants; wm: (n, n),
+    not used (kept for the callers' signature). On return w[W_QF] holds the generalised forces
+    and w[W_Q] the angular accelerations.
     """
     (phi, phid, phidd, lr, mr, mar, enx, enz, nnx, nnz, rax, raz, rna, rfx, rfz,
      rtau) = generalised_forces(seg, tloc, y, p, table, n, w)
     for j in range(n):
         w[W_QF, j] = w[W_Q, j]
-    mass_solve(n, w, wm)
+    _mass_inward(n, w, W_C, W_S, w[W_Q])
 
-    # Root force sum (F - G a) and the pivot's angular-momentum balance, root half-element first.
+    # The mass solve's outward pass (``_mass_solve``), and with it the root force sum (F - G a)
+    # and the pivot's angular-momentum balance, root half-element first.
     gx = mr * rax + mar * rna * nnx - rfx
     gz = mr * raz + mar * rna * nnz - rfz
     fx_root = -gx
@@ -395,7 +373,8 @@ def rhs(seg, tloc, y, p, table, n, dy, out, w, wm):
         nx = -w[W_S, i]
         nz = -w[W_C, i]
         li = w[W_L, i]
-        acc = w[W_Q, i]
+        acc = (w[W_FAC + 3, i] - (w[W_FAC, i] * ax_acc + w[W_FAC + 1, i] * az_acc)) * w[W_FAC + 2, i]
+        w[W_Q, i] = acc
         ax = ax_acc + 0.5 * li * acc * nx + w[W_BX, i]
         az = az_acc + 0.5 * li * acc * nz + w[W_BZ, i]
         na = ax * nx + az * nz

@@ -20,8 +20,8 @@ one n x n symmetric positive definite solve with S = s^2 M0 + (1 + eta s) K, s =
 
 K couples neighbours only, so S / s^2 is the mass matrix plus joint springs, and the chain's
 O(n) articulated-inertia recursion solves it (``featherstar.feather.chain.chain_factor`` once per
-step, ``chain_apply`` per stage); M0 r_w is ``chain.mass_times``, O(n): nothing is formed or
-factored densely.
+step; per stage its two passes, fused with M0 r_w in ``w_solve``): nothing is formed or factored
+densely.
 
 The explicit time derivative f_t enters each stage (h gamma_i f_t, the non-autonomous form), by
 a forward difference of the generalised forces at the step's start (``w_prepare``; the mass
@@ -44,8 +44,8 @@ import numba
 import numpy as np
 
 from featherstar.feather.chain import (
-    W_C, W_C0, W_Q, W_QF, W_S, W_S0, W_SFAC, chain_apply, chain_factor, chain_solve, generalised_forces, mass_times,
-    rhs,
+    W_C, W_C0, W_FAC, W_J, W_L, W_M, W_MA, W_Q, W_QF, W_S, W_S0, W_SFAC, chain_factor, chain_solve,
+    generalised_forces, rhs,
 )
 from featherstar.feather.layout import P_ERR_RATE, P_ETA, P_FALL, P_K, P_RISE
 from featherstar.integrate.fastmath import FASTMATH
@@ -92,16 +92,6 @@ FT_DELTA = 1e-6
 F0, U1, U2, U3, U4, STAGE, FS, FT = range(8)
 N_WORK_ROWS = 8
 _U = (U1, U2, U3, U4)
-
-
-@numba.njit(cache=True, fastmath=FASTMATH)
-def _spring_times(n, k, v, out):
-    """out (n,) = K v: the spring matrix in the absolute angles (root angle prescribed)."""
-    for j in range(n):
-        val = v[j] - (v[j - 1] if j > 0 else 0.0)
-        if j < n - 1:
-            val -= v[j + 1] - v[j]
-        out[j] = k * val
 
 
 @numba.njit(cache=True, fastmath=FASTMATH)
@@ -236,17 +226,63 @@ def w_solve(n, s, k, eta, r, w, tmp):
     S u_w = s M0 r_w - K r_th, u_th = (r_th + u_w) / s, u = r / s for the other states, with
     S = s^2 (M0 + kappa K / k), kappa = (1 + eta s) k / s^2, solved in O(n) with the factor that
     ``featherstar.feather.chain.chain_factor`` left in w's rows W_SFAC.. (M0 from w's rows W_C0,
-    W_S0); tmp (2, n) scratch."""
+    W_S0); tmp (2, n) scratch.
+
+    Three passes: outwards the centre accelerations of M0 r_w (``chain.mass_times``); inwards
+    M0 r_w's rows, K r_th and ``chain.chain_apply``'s inward recursion together; outwards the
+    solution (``chain_apply``'s second pass) and u. Equal to mass_times + chain_apply to
+    round-off (tests/feather/test_rosenbrock.py)."""
     nstate = r.shape[0]
-    rhs_w = tmp[0]
-    _spring_times(n, k, r[:n], tmp[1])
-    mass_times(n, w, W_C0, W_S0, r[n:2 * n], rhs_w)
     inv_s2 = 1.0 / (s * s)
-    for i in range(n):
-        rhs_w[i] = (s * rhs_w[i] - tmp[1, i]) * inv_s2
-    chain_apply(n, w, W_C0, W_S0, rhs_w, (1.0 + eta * s) * k * inv_s2, W_SFAC)
-    for i in range(n):
-        r[i] = (r[i] + rhs_w[i]) / s
-        r[n + i] = rhs_w[i]
+    kappa = (1.0 + eta * s) * k * inv_s2
+    apx = 0.0
+    apz = 0.0
+    for j in range(n):  # centre accelerations of M0 r_w into the scratch rows
+        lj = w[W_L, j]
+        nx = -w[W_S0, j]
+        nz = -w[W_C0, j]
+        v = r[n + j]
+        w[W_FAC, j] = apx + 0.5 * lj * nx * v
+        w[W_FAC + 1, j] = apz + 0.5 * lj * nz * v
+        apx += lj * nx * v
+        apz += lj * nz * v
+    px = 0.0
+    pz = 0.0
+    bx = 0.0
+    bz = 0.0
+    gam = 0.0
+    for j in range(n - 1, -1, -1):
+        lj = w[W_L, j]
+        nx = -w[W_S0, j]
+        nz = -w[W_C0, j]
+        ax = w[W_FAC, j]
+        az = w[W_FAC + 1, j]
+        mj = w[W_M, j]
+        maj = w[W_MA, j]
+        na = nx * ax + nz * az
+        m_r = lj * (nx * px + nz * pz) + 0.5 * lj * (mj + maj) * na + w[W_J, j] * r[n + j]
+        px += mj * ax + maj * na * nx
+        pz += mj * az + maj * na * nz
+        spring = r[j] - (r[j - 1] if j > 0 else 0.0)
+        if j < n - 1:
+            spring -= r[j + 1] - r[j]
+        x = (s * m_r - k * spring) * inv_s2
+        rr = x - lj * (nx * bx + nz * bz) + gam
+        tmp[0, j] = rr
+        ri = rr * w[W_SFAC + 2, j]
+        bx += w[W_SFAC + 3, j] * ri
+        bz += w[W_SFAC + 4, j] * ri
+        gam = kappa * ri
+    apx = 0.0
+    apz = 0.0
+    prev = 0.0
+    for j in range(n):
+        acc = (tmp[0, j] - (w[W_SFAC, j] * apx + w[W_SFAC + 1, j] * apz) + kappa * prev) * w[W_SFAC + 2, j]
+        prev = acc
+        lj = w[W_L, j]
+        apx -= lj * w[W_S0, j] * acc
+        apz -= lj * w[W_C0, j] * acc
+        r[j] = (r[j] + acc) / s
+        r[n + j] = acc
     for q in range(2 * n, nstate):
         r[q] = r[q] / s

@@ -93,9 +93,10 @@ ADAPTIVE_TOLERANCE = 2e-5
 #: (on the grid mode 2 at 2e-5 beat mode 1 at 1e-4: 0.119 % in 2.34 M steps against 0.133 % in
 #: 2.27 M steps and 30 % more CPU time).
 ERROR_RATE_MODE = 2
-#: Cost of a ROS34PW2 step over an RK4 step (5 right-hand sides, one for f_t, against 4, plus
-#: one mass matrix and Cholesky factor; benchmarks/bench_feather.py prints it).
-ROSW_COST_RATIO = 1.6
+#: Cost of a ROS34PW2 step over an RK4 step (4 right-hand sides, the forces once more for f_t in
+#: ramps and 4 O(n) stage solves, against 4 right-hand sides; measured on the paper grid, CPU
+#: time per step: 4.5 us against 3.0 us; 1.4-1.6 change the grid's time by under 1 %).
+ROSW_COST_RATIO = 1.5
 #: Largest h * servo bandwidth with ROS34PW2 (the servo loop is in its explicit part).
 ROSW_SERVO_FRACTION = 0.5
 #: Estimated remaining drift of the cycle means (``featherstar.feather.periodic``) above which a
