@@ -53,7 +53,9 @@ if TYPE_CHECKING:
 log = logging.getLogger(__name__)
 
 #: Changes whenever a change to the model changes results (part of every stored design's key).
-MODEL_VERSION = "feather-chain-5"  # 4: linear ramps' corner impulses; 5: added mass on d(v.n)/dt
+# 4: linear ramps' corner impulses; 5: added mass on d(v.n)/dt; 6: auto takes RK4 for linear ramps
+# (ROS34PW2 was up to 7.5 % off there), and faster kernels move every number by up to 0.16 %.
+MODEL_VERSION = "feather-chain-6"
 
 #: Fraction of RK4's stability limits taken (``featherstar.integrate.rk4``); the margin covers
 #: large deflections, which change the mass matrix.
