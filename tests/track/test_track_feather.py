@@ -53,3 +53,32 @@ def test_feather_bad_root(feather_video, tmp_path, capsys):
     assert main(["track", "feather", str(feather_video[0]), "--root", "1", "--scale", "2000", "--out", str(out)]) == 2
     assert "--root needs two" in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_feather_design_flags_make_shape_nc_self_describing(feather_video, tmp_path, capsys):
+    # With --design and --stroke-start-s, calibrate feather reads the video's design and stroke
+    # start from shape.nc (no --shape-design, no fitted offset).
+    from featherstar.calibrate.shape_data import read_shape_nc
+
+    path, _, _ = feather_video
+    out = tmp_path / "d"
+    assert main(["track", "feather", str(path), "--root", "120,180", "--scale", str(PX_PER_M), "--out", str(out),
+                 "--design", "40,120,0.1,0.5,0", "--stroke-shape", "linear", "--stroke-start-s", "0.25"]) == 0
+    with xr.open_dataset(out / "shape.nc", engine="h5netcdf") as ds:
+        assert (ds.attrs["width_mm"], ds.attrs["length_mm"], ds.attrs["rise_s"]) == (40.0, 120.0, 0.1)
+        assert ds.attrs["shape"] == "linear" and ds.attrs["stroke_start_s"] == 0.25
+    series = read_shape_nc(out / "shape.nc")
+    assert (series.width_mm, series.length_mm) == (40.0, 120.0)
+    assert series.stroke.shape == "linear" and series.stroke.rise == pytest.approx(0.1)
+    assert series.offset_s == pytest.approx(0.25)
+
+
+def test_feather_bad_design_exits_2_before_tracking(feather_video, tmp_path, capsys):
+    out = tmp_path / "never"
+    for flags, message in ((["--design", "40,120,0.1"], "--design needs WIDTH_MM"),
+                           (["--design", "40,120,0.1,0.5,x"], "--design: every value must be a number"),
+                           (["--stroke-shape", "linear"], "give --design with it")):
+        assert main(["track", "feather", str(feather_video[0]), "--root", "120,180", "--scale", "2000",
+                     "--out", str(out), *flags]) == 2
+        assert message in capsys.readouterr().err
+    assert not out.exists()

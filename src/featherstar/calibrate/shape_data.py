@@ -99,19 +99,20 @@ class ShapeSeries:
         return f"{self.width_mm:g}x{self.length_mm:g} [{s.rise:g},{s.fall:g},{s.hold:g}]"
 
 
-def parse_design(text: str) -> dict[str, float]:
-    """``--shape-design 40,120,0.1,0.5,0[,40]`` -> {width_mm, length_mm, rise_s, fall_s, hold_s[, amplitude_deg]}."""
+def parse_design(text: str, flag: str = "--shape-design") -> dict[str, float]:
+    """``40,120,0.1,0.5,0[,40]`` (the value of ``flag``) -> {width_mm, length_mm, rise_s, fall_s,
+    hold_s[, amplitude_deg]}, checked against the model's validity ranges."""
     parts = [p.strip() for p in text.split(",")]
     if len(parts) not in (5, 6):
-        raise ValueError(f"--shape-design needs WIDTH_MM,LENGTH_MM,RISE_S,FALL_S,HOLD_S[,AMPLITUDE_DEG], got {text!r}")
+        raise ValueError(f"{flag} needs WIDTH_MM,LENGTH_MM,RISE_S,FALL_S,HOLD_S[,AMPLITUDE_DEG], got {text!r}")
     try:
         values = [float(p) for p in parts]
     except ValueError:
-        raise ValueError(f"--shape-design: every value must be a number, got {text!r}") from None
+        raise ValueError(f"{flag}: every value must be a number, got {text!r}") from None
     if not all(math.isfinite(v) for v in values):
-        raise ValueError(f"--shape-design: every value must be finite, got {text!r}")
+        raise ValueError(f"{flag}: every value must be finite, got {text!r}")
     out = dict(zip(DESIGN_KEYS + ("amplitude_deg",), values))
-    _check_design(out, "--shape-design")
+    _check_design(out, flag)
     return out
 
 

@@ -117,6 +117,22 @@ def _root(text: str) -> tuple[float, float]:
     return vals[0], vals[1]
 
 
+def _feather_design(args) -> dict:
+    """The attributes that let ``calibrate feather`` read shape.nc without ``--shape-design``:
+    the design (``--design``), its ramp shape and the stroke's start on shape.nc's clock."""
+    from featherstar.calibrate.shape_data import parse_design
+
+    attrs: dict = {}
+    if args.design is not None:
+        attrs.update(parse_design(args.design, "--design"))
+        attrs["shape"] = args.stroke_shape
+    elif args.stroke_shape != "cosine":
+        raise ValueError(f"--stroke-shape {args.stroke_shape} describes a design: give --design with it")
+    if args.stroke_start_s is not None:
+        attrs["stroke_start_s"] = float(args.stroke_start_s)
+    return attrs
+
+
 def cmd_track_feather(args) -> int:
     from featherstar.feather.simulate import MODEL_VERSION
     from featherstar.io import write_json_atomic
@@ -132,10 +148,12 @@ def cmd_track_feather(args) -> int:
     out = _out_dir(args.out)
     scale = _scale(args)
     root = _root(args.root)
+    design = _feather_design(args)
     opts = FeatherTrackOptions(nodes=args.nodes, direction=1 if args.direction == "right" else -1,
                                start_at=args.start_at)
     probe(args.video)
     ds = track_feather(args.video, scale, root, opts)
+    ds.attrs.update(design)
     out.mkdir(parents=True, exist_ok=True)
     write_netcdf(ds, out / "shape.nc", history=args.command_line, model_version=MODEL_VERSION)
     s = summary(ds)
@@ -253,6 +271,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     f.add_argument("--nodes", type=int_at_least(2, 1000), default=12, help="points along the centreline (default 12)")
     f.add_argument("--start-at", type=nonnegative_float, default=0.0, metavar="S",
                    help="video time that becomes t = 0 [s]")
+    f.add_argument("--design", type=nonempty_str, metavar="W_MM,L_MM,RISE_S,FALL_S,HOLD_S[,AMP_DEG]",
+                   help="the filmed feather and stroke, written into shape.nc so that calibrate feather needs "
+                        "no --shape-design")
+    f.add_argument("--stroke-shape", choices=("cosine", "linear"), default="cosine",
+                   help="the stroke's ramps, with --design (default cosine)")
+    f.add_argument("--stroke-start-s", type=nonnegative_float, metavar="S",
+                   help="time on shape.nc's clock (after --start-at) at which a stroke began its rise; without "
+                        "it calibrate feather fits the offset")
     f.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     f.set_defaults(func=_guard(cmd_track_feather))
     track.set_defaults(func=lambda a: (track.print_help(), EXIT_BAD_INPUT)[1])
