@@ -169,3 +169,66 @@ def test_a_diverged_best_is_not_called_feasible(monkeypatch, tmp_path):
     with ResultStore(tmp_path / "s.sqlite") as store:
         res = optimize(SearchSpace.default(), SweepOptions(servo=ServoModel()), store, evaluations=8, popsize=4)
     assert res.best["feasible"] is False and all(np.isnan(res.history))
+
+
+# Under a posterior -------------------------------------------------------------------------------
+
+def test_score_draws_is_the_expected_thrust_with_the_worst_violation():
+    from featherstar.optimize.objective import score_draws
+
+    ok = dict(status="ok", mean_thrust=0.02, reach=1.0, peak_torque=0.01)
+    servo = SweepOptions(servo=ServoModel())
+    c = Constraints(0.95)
+    rows = [ok, ok | {"mean_thrust": 0.04}, ok | {"mean_thrust": 0.03}]
+    assert score_draws(rows, [SweepOptions()] * 3, c) == pytest.approx(-0.03)
+    short = [ok, ok | {"reach": 0.90}, ok | {"reach": 0.85}]
+    assert score_draws(short, [servo] * 3, c) == pytest.approx(-0.02 + PENALTY_N * 0.10)  # the worst draw
+    assert score_draws(rows + [ok | {"status": "diverged", "mean_thrust": float("nan")}], [servo] * 4, c) == PENALTY_N
+
+
+def test_cma_es_under_draws_finds_the_optimum_of_the_expected_thrust(monkeypatch, tmp_path):
+    # Three draws whose own optima lie apart in width (25, 35, 45 mm): the expected thrust (a sum
+    # of equal quadratic bowls) peaks at their mean, 35 mm, which no single draw's search would
+    # report with its spread.
+    space = SearchSpace.default()
+    centre = {"width_mm": 35.0, "length_mm": 95.0, "rise_s": 0.3, "fall_s": 0.6, "hold_s": 0.2}
+    targets = [centre | {"width_mm": w} for w in (25.0, 35.0, 45.0)]
+
+    def fake(points, draws, store):
+        out = []
+        for p in points:
+            rows = []
+            for k in range(len(draws)):
+                d = space.encode(p) - space.encode(targets[k])
+                rows.append(dict(status="ok", mean_thrust=0.03 - float(d @ d) * 0.01, periodic=True, reach=1.0,
+                                 peak_torque=0.01))
+            out.append(rows)
+        return out, 0
+
+    monkeypatch.setattr(cmaes_mod, "evaluate_draws", fake)
+    with ResultStore(tmp_path / "s.sqlite") as store:
+        res = optimize(space, FAST, store, evaluations=800, popsize=10, seed=3, draws=[FAST] * 3)
+    assert abs(res.best["width_mm"] - 35.0) < 0.35 and res.best["draws"] == 3
+    # At the optimum the draws' thrusts differ by the bowls' offsets: std > 0, min below the mean.
+    assert res.best["thrust_std_N"] > 0 and res.best["thrust_min_N"] < res.best["mean_thrust_N"]
+
+
+def test_cli_under_a_posterior_of_equal_rows_is_the_plain_search(tmp_path, capsys):
+    # Two posterior rows equal to the default modulus: every (candidate, draw) is the plain
+    # search's design (same store key), so the posterior search after a plain one simulates
+    # nothing and finds the same best with zero spread.
+    model = tmp_path / "model.toml"
+    model.write_text('schema = "featherstar-model-1"\n[posterior]\nnames = ["modulus_gpa"]\n'
+                     'samples = [[1.3], [1.3]]\n', encoding="utf-8")
+    store = tmp_path / "s.sqlite"
+    base = ["optimize", "--cycles", "1", "--elements", "2", "--evaluations", "16", "--popsize", "8",
+            "--compare", "none", "--store", str(store), "--json", "--quiet"]
+    assert main(base) == 0
+    plain = json.loads(capsys.readouterr().out)
+    assert main([*base, "--model-file", str(model)]) == 0
+    post = json.loads(capsys.readouterr().out)
+    assert post["computed"] == 0 and post["posterior"]["draws"] == 2 and post["posterior"]["rows"] == 2
+    assert post["best"]["mean_thrust_N"] == plain["best"]["mean_thrust_N"]
+    assert post["best"]["thrust_std_N"] == 0.0 and post["best"]["draws"] == 2
+    assert main([*base, "--posterior-draws", "4"]) == 2
+    assert "--posterior-draws needs a --model-file with a [posterior]" in capsys.readouterr().err

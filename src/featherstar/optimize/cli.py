@@ -15,13 +15,14 @@ import math
 import sys
 import tomllib
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Sequence
 
 from featherstar.model.arguments import add_model_file_argument, model_from_args
 from featherstar.cli_types import (finite_float, input_file, int_at_least, nonempty_str, output_file, positive_float,
-                                   quantity)
+                                   positive_int, quantity)
 from featherstar.optimize.defaults import (DEFAULT_BOUNDS, DEFAULT_EVALUATIONS, DEFAULT_POPSIZE, DEFAULT_SIGMA0,
                                            OPTIONAL_VARIABLES)
+from featherstar.sweep.defaults import DEFAULT_DRAWS, DEFAULT_SEED
 
 if TYPE_CHECKING:
     from featherstar.optimize.objective import Constraints
@@ -66,8 +67,11 @@ def load_optimize_config(path: str) -> tuple[SweepOptions, dict[str, tuple[float
     return parse_options(doc.get("options", {}), doc.get("drag", {}), p.parent), bounds
 
 
-def grid_best(options: SweepOptions, store: ResultStore, constraints: Constraints, quiet: bool) -> dict[str, Any]:
-    """The paper grid's best (feasible) design at ``options``, computing what the store lacks."""
+def grid_best(options: SweepOptions, store: ResultStore, constraints: Constraints, quiet: bool,
+              posterior: tuple[int, int] | None = None) -> dict[str, Any]:
+    """The paper grid's best (feasible) design at ``options``, computing what the store lacks;
+    with ``posterior`` = (draws, seed) and a model holding one, the best of the posterior mean
+    (feasible under every draw), as ``sweep --model-file`` ranks it."""
     from featherstar.optimize.objective import feasible
     from featherstar.sweep.config import SweepSpec
     from featherstar.sweep.dataset import build_dataset
@@ -75,10 +79,19 @@ def grid_best(options: SweepOptions, store: ResultStore, constraints: Constraint
     from featherstar.sweep.runner import run_sweep
 
     spec = SweepSpec(paper_grid(), options, name="paper")
-    run = run_sweep(spec, store)
-    ds = build_dataset(spec, store, run.keys)
+    if posterior is not None:
+        from featherstar.sweep.posterior import build_posterior_dataset, run_posterior_sweep
+
+        prun = run_posterior_sweep(spec, store, *posterior)
+        run = prun.run
+        ds = build_posterior_dataset(prun, store)
+    else:
+        run = run_sweep(spec, store)
+        ds = build_dataset(spec, store, run.keys)
     if options.servo is not None:  # the optimiser's own feasibility test: reach and stall torque
         ok = feasible(ds, options, constraints)
+        if "draw" in ok.dims:
+            ok = ok.all("draw")
         if not bool(ok.any()):
             raise ValueError(f"no design of the paper grid meets the servo constraints (reach >= "
                              f"{constraints.min_reach:g} of the amplitude, torque <= stall); try --min-reach lower "
@@ -89,6 +102,29 @@ def grid_best(options: SweepOptions, store: ResultStore, constraints: Constraint
     best = best_design(ds)
     best["computed"] = run.computed
     return best
+
+
+def _posterior_draws(args: argparse.Namespace, options: SweepOptions,
+                     names: Sequence[str]) -> tuple[list[SweepOptions] | None, tuple[int, int] | None]:
+    """(one SweepOptions per posterior draw, (draws, seed)) when the model file holds a posterior,
+    else (None, None); refuses the posterior flags without one, and a posterior over a searched
+    parameter, before anything runs."""
+    from featherstar.sweep.defaults import DEFAULT_DRAWS, DEFAULT_SEED
+
+    model = options.model
+    if model is None or model.posterior is None:
+        if args.posterior_draws is not None or args.posterior_seed is not None:
+            flag = "--posterior-draws" if args.posterior_draws is not None else "--posterior-seed"
+            raise ValueError(f"{flag} needs a --model-file with a [posterior] table (samples to draw from)")
+        return None, None
+    from featherstar.sweep.posterior import check_posterior, draw_model, select_draws
+
+    check_posterior(model, names)
+    count = args.posterior_draws or DEFAULT_DRAWS
+    seed = DEFAULT_SEED if args.posterior_seed is None else args.posterior_seed
+    rows = select_draws(len(model.posterior), count, seed)
+    draws = [dataclasses.replace(options, model=draw_model(model, int(r))) for r in rows]
+    return draws, (count, seed)
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -108,12 +144,13 @@ def _run(args: argparse.Namespace) -> int:
 
         check_against_grid(model, space.names)
         options = dataclasses.replace(options, model=model)
+    draws, posterior = _posterior_draws(args, options, space.names)
     constraints = Constraints(args.min_reach)
     check_settings(args.evaluations, args.popsize, args.seed, args.sigma0)  # before any simulation
     if args.start == "grid" and args.compare != "paper":
         raise ValueError("--start grid needs --compare paper (the grid's best is the start)")
     with ResultStore(args.store) as store:
-        reference = grid_best(options, store, constraints, args.quiet) if args.compare == "paper" else None
+        reference = grid_best(options, store, constraints, args.quiet, posterior) if args.compare == "paper" else None
         x0 = None
         if args.start == "grid":
             if reference is None:
@@ -127,7 +164,8 @@ def _run(args: argparse.Namespace) -> int:
         try:
             result = optimize(space, options, store, evaluations=args.evaluations, popsize=args.popsize,
                               seed=args.seed, x0=x0, sigma0=args.sigma0, constraints=constraints,
-                              progress=(lambda done, total: bar.update(min(done, total) - bar.n)) if bar else None)
+                              progress=(lambda done, total: bar.update(min(done, total) - bar.n)) if bar else None,
+                              draws=draws)
         finally:
             if bar:
                 bar.close()
@@ -144,6 +182,10 @@ def _run(args: argparse.Namespace) -> int:
                     "servo": options.servo is not None, "min_reach": constraints.min_reach},
         "seed": args.seed, "popsize": args.popsize,
     }
+    if posterior is not None:
+        total = options.model.posterior if options.model is not None else None
+        out["posterior"] = {"draws": len(draws or ()), "seed": posterior[1],
+                            "rows": 0 if total is None else len(total), "objective": "thrust averaged over the draws"}
     if reference is not None:
         out["grid_best"] = reference
         g, b = reference["mean_thrust_N"], result.best.get("mean_thrust_N", math.nan)
@@ -156,8 +198,10 @@ def _run(args: argparse.Namespace) -> int:
     best = result.best
     print(f"CMA-ES: {result.evaluations} designs in {result.generations} generations, {result.computed} simulated "
           f"({result.elapsed_s:.1f} s); stop: {result.stop}")
+    spread = (f" +- {best['thrust_std_N'] * 1e3:.2f} over {best['draws']} posterior draws"
+              if "thrust_std_N" in best else "")
     print("best: " + ", ".join(f"{n}={best[n]:g}" for n in space.names) +
-          f": {best['mean_thrust_N'] * 1e3:.2f} mN{'' if best['feasible'] else ' (infeasible)'}")
+          f": {best['mean_thrust_N'] * 1e3:.2f} mN{spread}{'' if best['feasible'] else ' (infeasible)'}")
     if reference is not None:
         print("paper grid best: " + ", ".join(f"{n}={reference[n]:g}" for n in ("width_mm", "length_mm", "rise_s",
                                                                               "fall_s", "hold_s")) +
@@ -194,5 +238,10 @@ def register(subparsers) -> None:
                    help=f"result store (default {DEFAULT_STORE}, the sweep's)")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     add_model_file_argument(p)
+    p.add_argument("--posterior-draws", type=positive_int, metavar="K",
+                   help=f"with a model file holding a [posterior]: score each candidate by its thrust averaged over "
+                        f"K of the posterior's rows (as sweep; default {DEFAULT_DRAWS}; K simulations per candidate)")
+    p.add_argument("--posterior-seed", type=positive_int, metavar="N",
+                   help=f"seed of the choice of posterior rows (default {DEFAULT_SEED})")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_run)

@@ -10,13 +10,18 @@ servo model is on: the root must reach at least ``min_reach`` of the commanded a
 servo keeps up with the stroke), and the largest root torque must stay within the servo's stall
 torque. Violation is the relative shortfall (``min_reach - reach``) plus the relative torque
 excess; a diverged design scores PENALTY_N (worse than any feasible design).
+
+Under a posterior (``evaluate_draws``, ``score_draws``) each candidate runs once per draw (the
+options of each draw's model), all draws of a generation in one batch: the score is minus the
+thrust averaged over the draws (the expected thrust) plus the penalty of the worst draw's
+violation, and a design that diverges under any draw scores PENALTY_N.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Any
+from typing import Any, Sequence
 
 from featherstar.feather import SimulationOptions
 from featherstar.sweep.execute import Task, simulate_chunk
@@ -71,9 +76,24 @@ def evaluate(points: list[dict[str, Any]], options: SweepOptions, store: ResultS
 
     Returns (rows in the order of ``points``, how many were simulated).
     """
+    return _evaluate_pairs([(values, options) for values in points], store)
+
+
+def evaluate_draws(points: list[dict[str, Any]], draws: Sequence[SweepOptions],
+                   store: ResultStore) -> tuple[list[list[dict]], int]:
+    """``evaluate`` under each of ``draws`` (one SweepOptions per posterior draw), all in one batch
+    per options: (for each point, its rows in the order of ``draws``; how many were simulated)."""
+    pairs = [(values, opts) for values in points for opts in draws]
+    rows, computed = _evaluate_pairs(pairs, store)
+    k = len(draws)
+    return [rows[i * k:(i + 1) * k] for i in range(len(points))], computed
+
+
+def _evaluate_pairs(pairs: list[tuple[dict[str, Any], SweepOptions]], store: ResultStore) -> tuple[list[dict], int]:
+    """Stored rows of (edge-unit values, options) pairs, computing the missing ones; see evaluate."""
     tasks: list[Task] = []
     opts_of: list[SimulationOptions] = []
-    for values in points:
+    for values, options in pairs:
         feather, stroke, opts = design_objects(values, options)
         tasks.append(Task(row_key(feather, stroke, opts), values, feather, stroke))
         opts_of.append(opts)
@@ -96,3 +116,12 @@ def score(row: dict[str, Any], options: SweepOptions, constraints: Constraints) 
     if row["status"] != "ok" or not math.isfinite(row["mean_thrust"]):
         return PENALTY_N
     return -row["mean_thrust"] + PENALTY_N * constraints.violation(row, options)
+
+
+def score_draws(rows: Sequence[dict[str, Any]], draws: Sequence[SweepOptions], constraints: Constraints) -> float:
+    """The value CMA-ES minimises under a posterior: minus the mean thrust over the draws' ``rows``
+    plus PENALTY_N times the worst draw's violation; PENALTY_N if any draw diverged [N]."""
+    if any(r["status"] != "ok" or not math.isfinite(r["mean_thrust"]) for r in rows):
+        return PENALTY_N
+    worst = max(constraints.violation(r, o) for r, o in zip(rows, draws))
+    return -sum(r["mean_thrust"] for r in rows) / len(rows) + PENALTY_N * worst
