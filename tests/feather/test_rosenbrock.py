@@ -97,10 +97,10 @@ def test_embedded_solution_is_second_order_with_a_wrong_jacobian():
 
 def test_o_n_solves_equal_the_dense_matrices():
     # chain_solve (the articulated-inertia recursion, with and without the Rosenbrock springs)
-    # and mass_times against the dense O(n^2) mass matrix (chain.mass_matrix, itself checked
+    # against the dense O(n^2) mass matrix (chain.mass_matrix, itself checked
     # against the NumPy model through the right-hand side) and linear.stiffness_matrix, at random
     # large deflections: equal to round-off (measured 6e-14 relative at N = 40).
-    from featherstar.feather.chain import W_C, W_S, chain_solve, mass_matrix, mass_times
+    from featherstar.feather.chain import W_C, W_S, chain_solve, mass_matrix
     from featherstar.feather.layout import P_K
     from featherstar.feather.linear import stiffness_matrix
 
@@ -120,10 +120,6 @@ def test_o_n_solves_equal_the_dense_matrices():
             a = x.copy()
             chain_solve(n, w, W_C, W_S, a, kappa)
             np.testing.assert_allclose((dense + kappa * pattern) @ a, x, rtol=0, atol=1e-12 * np.abs(x).max())
-        v = rng.normal(size=n)
-        out = np.zeros(n)
-        mass_times(n, w, W_C, W_S, v, out)
-        np.testing.assert_allclose(out, dense @ v, rtol=1e-12, atol=1e-15)
 
 
 def test_stage_solve_equals_the_dense_w_matrix():

@@ -282,37 +282,6 @@ def chain_apply(n, w, rc, rs, x, kappa, fac):
 
 
 @numba.njit(cache=True, fastmath=FASTMATH)
-def mass_times(n, w, rc, rs, v, out):
-    """out (n,) = M(theta) v in O(n) (theta's cos, sin in rows rc, rs of w): the bodies'
-    centre accelerations a_i = sum_k B_ik n_k v_k outwards, then the rows of ``chain_solve``'s
-    equation (without springs) inwards."""
-    apx = 0.0
-    apz = 0.0
-    for j in range(n):  # centre accelerations into the scratch rows
-        lj = w[W_L, j]
-        nx = -w[rs, j]
-        nz = -w[rc, j]
-        w[W_FAC, j] = apx + 0.5 * lj * nx * v[j]
-        w[W_FAC + 1, j] = apz + 0.5 * lj * nz * v[j]
-        apx += lj * nx * v[j]
-        apz += lj * nz * v[j]
-    px = 0.0
-    pz = 0.0
-    for j in range(n - 1, -1, -1):
-        lj = w[W_L, j]
-        nx = -w[rs, j]
-        nz = -w[rc, j]
-        ax = w[W_FAC, j]
-        az = w[W_FAC + 1, j]
-        mj = w[W_M, j]
-        maj = w[W_MA, j]
-        na = nx * ax + nz * az
-        out[j] = lj * (nx * px + nz * pz) + 0.5 * lj * (mj + maj) * na + w[W_J, j] * v[j]
-        px += mj * ax + maj * na * nx
-        pz += mj * az + maj * na * nz
-
-
-@numba.njit(cache=True, fastmath=FASTMATH)
 def mass_matrix(n, w, wm):
     """wm (n, n) = M(theta) [kg m^2] (w[W_C], w[W_S] hold cos, sin of the body angles)."""
     # Mass matrix in O(n^2) from suffix sums over the outer bodies i > k.

@@ -228,10 +228,11 @@ def w_solve(n, s, k, eta, r, w, tmp):
     ``featherstar.feather.chain.chain_factor`` left in w's rows W_SFAC.. (M0 from w's rows W_C0,
     W_S0); tmp (2, n) scratch.
 
-    Three passes: outwards the centre accelerations of M0 r_w (``chain.mass_times``); inwards
-    M0 r_w's rows, K r_th and ``chain.chain_apply``'s inward recursion together; outwards the
-    solution (``chain_apply``'s second pass) and u. Equal to mass_times + chain_apply to
-    round-off (tests/feather/test_rosenbrock.py)."""
+    Three O(n) passes: outwards the centre accelerations a_j = sum_k B_jk n_k v_k of v = r_w;
+    inwards the rows of M0 v (L_j n_j . P_j + (L_j / 2)(m_j + ma_j) n_j . a_j + J_j v_j, P_j the
+    inertial force of the bodies beyond j), K r_th and ``chain.chain_apply``'s inward recursion
+    together; outwards the solution (``chain_apply``'s second pass) and u. Equal to the dense W
+    to round-off (tests/feather/test_rosenbrock.py)."""
     nstate = r.shape[0]
     inv_s2 = 1.0 / (s * s)
     kappa = (1.0 + eta * s) * k * inv_s2
