@@ -151,6 +151,13 @@ def chain_solve(n, w, rc, rs, x, kappa):
     chain_apply(n, w, rc, rs, x, kappa, W_FAC)
 
 
+@numba.njit(cache=True, fastmath=FASTMATH, inline="always")
+def body_frame(w, rc, rs, j):
+    """Body j's length [m], unit normal (x, z) (cos, sin of its angle in w's rows rc, rs) and its
+    plastic and added masses [kg]: what each pass of the chain's recursions reads per body."""
+    return w[W_L, j], -w[rs, j], -w[rc, j], w[W_M, j], w[W_MA, j]
+
+
 @numba.njit(cache=True, fastmath=FASTMATH)
 def _mass_solve(n, w, rc, rs, x):
     """``chain_solve`` at kappa = 0 (the mass matrix alone), in two passes: without springs psi,
@@ -178,11 +185,7 @@ def _mass_inward(n, w, rc, rs, x):
     bx = 0.0
     bz = 0.0
     for j in range(n - 1, -1, -1):
-        lj = w[W_L, j]
-        nx = -w[rs, j]
-        nz = -w[rc, j]
-        mj = w[W_M, j]
-        maj = w[W_MA, j]
+        lj, nx, nz, mj, maj = body_frame(w, rc, rs, j)
         half = 0.5 * lj * (mj + maj)
         phnx = fxx * nx + fxz * nz  # Phi n
         phnz = fxz * nx + fzz * nz
@@ -218,11 +221,7 @@ def chain_factor(n, w, rc, rs, kappa, fac):
     zz = 0.0
     chi = 0.0
     for j in range(n - 1, -1, -1):
-        lj = w[W_L, j]
-        nx = -w[rs, j]
-        nz = -w[rc, j]
-        mj = w[W_M, j]
-        maj = w[W_MA, j]
+        lj, nx, nz, mj, maj = body_frame(w, rc, rs, j)
         half = 0.5 * lj * (mj + maj)
         phnx = fxx * nx + fxz * nz  # Phi n
         phnz = fzx * nx + fzz * nz

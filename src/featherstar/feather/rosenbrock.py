@@ -44,7 +44,7 @@ import numba
 import numpy as np
 
 from featherstar.feather.chain import (
-    W_C, W_C0, W_FAC, W_J, W_L, W_M, W_MA, W_Q, W_QF, W_S, W_S0, W_SFAC, chain_factor, chain_solve,
+    W_C, W_C0, W_FAC, W_J, W_L, W_Q, W_QF, W_S, W_S0, W_SFAC, body_frame, chain_factor, chain_solve,
     generalised_forces, rhs,
 )
 from featherstar.feather.layout import P_ERR_RATE, P_ETA, P_FALL, P_K, P_RISE
@@ -253,13 +253,9 @@ def w_solve(n, s, k, eta, r, w, tmp):
     bz = 0.0
     gam = 0.0
     for j in range(n - 1, -1, -1):
-        lj = w[W_L, j]
-        nx = -w[W_S0, j]
-        nz = -w[W_C0, j]
+        lj, nx, nz, mj, maj = body_frame(w, W_C0, W_S0, j)
         ax = w[W_FAC, j]
         az = w[W_FAC + 1, j]
-        mj = w[W_M, j]
-        maj = w[W_MA, j]
         na = nx * ax + nz * az
         m_r = lj * (nx * px + nz * pz) + 0.5 * lj * (mj + maj) * na + w[W_J, j] * r[n + j]
         px += mj * ax + maj * na * nx
