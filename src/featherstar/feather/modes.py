@@ -5,9 +5,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import scipy.linalg
 
-from featherstar.feather.linear import stiffness_matrix, straight_mass_matrix
+from featherstar.feather.linear import straight_frequencies
 from featherstar.feather.params import FeatherParams
 from featherstar.hydro.medium import WATER, Medium
 
@@ -18,6 +17,4 @@ def natural_frequencies(feather: FeatherParams, medium: Medium = WATER, added_ma
     In a fluid the strip-theory added mass (normal motion and its rotary part) is included unless
     ``added_mass`` is False; gravity's small geometric stiffness is left out.
     """
-    omega2 = scipy.linalg.eigh(stiffness_matrix(feather), straight_mass_matrix(feather, medium, added_mass),
-                               eigvals_only=True)
-    return np.sqrt(np.maximum(omega2, 0.0)) / (2.0 * math.pi)
+    return np.array(straight_frequencies(feather, medium, added_mass)) / (2.0 * math.pi)
