@@ -69,7 +69,7 @@ _NAMES = {code: name for name, code in INTEGRATORS.items()}
 #: by accuracy against RK4 at an eighth of its step over the paper grid, every design forced to
 #: ROS34PW2 (benchmarks/bench_feather.py). The shorter ramp sets the error: its corners set the
 #: higher modes ringing for the rest of the period. Worst design at 50 steps per ramp: 0.121 %
-#: whatever the phase from 0.2 to 1.0 rad; at 45: 0.157 % (0.079 % under auto); at 40: 0.206 %.
+#: whatever the phase from 0.2 to 1.0 rad; at 45: 0.157 % (0.065 % under auto); at 40: 0.206 %.
 #: The phase bound guards long, smooth ramps and free ringing: 0.2 rad (31 steps per period of
 #: mode 2) in a gas or vacuum, where the chain rings for many periods (air, 16 grid designs:
 #: 0.056 % at worst at 0.2, 0.133 % at 0.5; vacuum: the mean root force, which momentum makes 0,
