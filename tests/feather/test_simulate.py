@@ -175,3 +175,25 @@ def test_long_runs_stay_periodic_without_phase_glitches():
     ds = simulate(FeatherParams(0.05, 0.14), Stroke.from_deg(0.1, 1.0, 0.0), cycles=32)
     tail = ds.cycle_mean_thrust.values[-8:]
     np.testing.assert_allclose(tail, tail[-1], rtol=1e-6)
+
+
+def test_balanced_lanes_deal_every_design_once_in_lanes_of_about_equal_cost():
+    # The longest-processing-time rule: a permutation of the designs, cut into lanes whose totals
+    # lie within 4/3 of the best possible split (here the mean lane total bounds it from below).
+    from featherstar.feather.kernel import balanced_lanes
+
+    rng = np.random.default_rng(3)
+    costs = rng.uniform(1.0, 10.0, 97)
+    for count in (1, 2, 3, 16):
+        order, lanes = balanced_lanes(costs, count)
+        assert sorted(order.tolist()) == list(range(costs.size))
+        assert lanes[0] == 0 and lanes[-1] == costs.size and len(lanes) == count + 1
+        totals = [costs[order[a:b]].sum() for a, b in zip(lanes[:-1], lanes[1:])]
+        assert max(totals) <= 4 / 3 * max(costs.sum() / count, costs.max())
+    # The grid's ordering (widths outer) gave a static split 55 / 45; dealt lanes are within 1 %.
+    grid = np.repeat([3.0, 2.0], 50)
+    order, lanes = balanced_lanes(grid, 2)
+    a, b = grid[order[:lanes[1]]].sum(), grid[order[lanes[1]:]].sum()
+    assert abs(a - b) / (a + b) < 0.01
+    order, lanes = balanced_lanes(costs[:2], 8)  # more threads than designs: one lane per design
+    assert len(lanes) == 3

@@ -200,9 +200,17 @@ def rosw_step(feather: FeatherParams, stroke: Stroke, opts: SimulationOptions) -
 
 
 def period_steps(feather: FeatherParams, stroke: Stroke, opts: SimulationOptions) -> int:
-    """Time steps in one period of one design, with its integrator (the kernel's work per period)."""
+    """Time steps in one period of one design, with its integrator."""
     counts = _steps(feather, stroke, opts)
     return counts[0] + 2 * counts[1] + counts[2]
+
+
+def design_cost(feather: FeatherParams, stroke: Stroke, opts: SimulationOptions) -> float:
+    """The kernel's work for one design of ``feather.elements`` elements, in RK4 steps: steps per
+    period x cycles, a ROS34PW2 step counted ROSW_COST_RATIO RK4 steps. What balances the
+    kernel's threads (``run_kernel``) and a sweep's chunks (``featherstar.sweep.runner``)."""
+    ratio = ROSW_COST_RATIO if design_integrator(feather, stroke, opts) == "rosw" else 1.0
+    return period_steps(feather, stroke, opts) * opts.cycles * ratio
 
 
 def _steps(feather: FeatherParams, stroke: Stroke, opts: SimulationOptions) -> tuple[int, int, int]:
@@ -311,8 +319,7 @@ def run_kernel(feathers: Sequence[FeatherParams], strokes: Sequence[Stroke], opt
     status = np.zeros(count, dtype=np.int64)
     stats = np.zeros((count, kernel.N_STATS))
     methods_array = np.asarray(methods, dtype=np.int64)
-    steps = params[:, layout.P_NRISE] + 2 * params[:, layout.P_NHOLD] + params[:, layout.P_NFALL]
-    costs = steps * np.where(methods_array == INTEGRATORS["rosw"], ROSW_COST_RATIO, 1.0)
+    costs = np.array([design_cost(f, s, opts) for f, s in zip(feathers, strokes)])
     order, lanes = kernel.balanced_lanes(costs, numba.get_num_threads())
     with announce_compile(kernel.integrate_batch, "the feather kernels"):
         kernel.integrate_batch(params, table_array, n, np.ascontiguousarray(y0), samples, cycle_thrust, cycle_power,

@@ -149,9 +149,9 @@ class ResultStore:
         """Rows of a read query; a damaged file reads as ValueError naming the store."""
         try:
             return self._retry_busy(lambda: self._db.execute(query, args).fetchall(), "reading it")
+        except sqlite3.OperationalError:
+            raise
         except sqlite3.DatabaseError as exc:
-            if isinstance(exc, sqlite3.OperationalError):
-                raise
             raise ValueError(f"result store {self.path} is damaged ({exc}); move it away to start a new one") from None
 
     def existing(self, keys: Iterable[str]) -> set[str]:
