@@ -3,8 +3,6 @@
 # to ./report (or the folder given as the first argument). `bash scripts/reproduce.sh [DIR]`.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-[ -x .venv/bin/python ] || python3 -m venv .venv
-.venv/bin/python -m pip install -q --upgrade pip
-.venv/bin/python -m pip install -q -e ".[plot,video]"   # figures; the tracking section renders and tracks a video
+bash scripts/install.sh main   # core, plot, video pinned from requirements/main.lock (figures; the tracking section renders a video)
 .venv/bin/featherstar warmup   # compile the kernels once, with a message (about 30 s)
 exec .venv/bin/featherstar reproduce --out "${1:-report}"

@@ -5,7 +5,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-apt_packages=(gcc-avr avr-libc binutils-avr arduino-core-avr simavr libsimavr-dev libsimavrparts1 libelf-dev pkg-config make gcc g++ chromium)
+mapfile -t apt_packages < <(grep -vE '^\s*(#|$)' requirements/apt-packages.txt)
 missing=()
 for p in "${apt_packages[@]}"; do
   dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p")
@@ -17,10 +17,9 @@ if [ "${#missing[@]}" -gt 0 ]; then
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq "${missing[@]}"
 fi
 
-[ -x .venv/bin/python ] || python3 -m venv .venv
-.venv/bin/python -m pip install -q --upgrade pip
-.venv/bin/python -m pip install -q -e ".[test]"
+bash scripts/install.sh test   # every Python package pinned with hashes from requirements/test.lock
 .venv/bin/ruff check src tests benchmarks firmware   # pyflakes and pycodestyle (settings in pyproject.toml)
 .venv/bin/mypy                                        # types on src/featherstar (the package ships py.typed)
+NO_MKDOCS_2_WARNING=1 .venv/bin/mkdocs build --strict --quiet --site-dir build/site   # the docs site: a broken link or reference fails
 .venv/bin/featherstar warmup   # compile the kernels once, with a message (about 30 s)
 exec .venv/bin/python -m pytest "$@"

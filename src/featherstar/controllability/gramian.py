@@ -28,7 +28,7 @@ def _van_loan(A: np.ndarray, Q: np.ndarray, horizon: float) -> np.ndarray:
 
 
 def finite_horizon_gramian(A, B, horizon: float = 1.0) -> np.ndarray:
-    """(n, n) Gramian W(T) of (A (n, n), B (n, m)) over [0, horizon] [s]."""
+    """(n, n) Gramian W(T) of (A (n, n), B (n, m)) over the times 0 to horizon [s]."""
     A = np.asarray(A, dtype=float)
     B = np.asarray(B, dtype=float)
     if A.ndim != 2 or A.shape[0] != A.shape[1] or B.ndim != 2 or B.shape[0] != A.shape[0]:

@@ -6,6 +6,7 @@ import itertools
 import time
 from collections import Counter
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -40,7 +41,9 @@ def _motion(w: dict) -> str:
 
 def _fig9(out_dir: Path) -> tuple[str, dict]:
     ring = single_ring(paper_robot(), 1)
-    rows, configs, titles = [], [], []
+    rows: list[dict[str, Any]] = []
+    configs: list[Configuration] = []
+    titles: list[str] = []
     sets = ({f"source {k}": w for k, w in SOURCE_FIG9_WEIGHTS.items()}
             | {f"ours: {k}": w for k, w in FIG9_WEIGHTS.items()})
     for start in ("111111", "011111"):

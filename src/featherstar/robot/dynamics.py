@@ -2,7 +2,7 @@
 
 State x = [x y z phi theta psi u v w p q r] (..., 12): position [m], Z-Y-X Euler angles [rad],
 body linear velocity [m/s], body angular velocity [rad/s]. Input: the body wrench
-(..., 6) [Fx Fy Fz Mx My Mz] [N, N m] from :mod:`featherstar.robot.wrench`.
+(..., 6) = (Fx, Fy, Fz, Mx, My, Mz) [N, N m] from :mod:`featherstar.robot.wrench`.
 
 ``paper``: eq. 6 exactly as printed in the source (its rows 7-12, with g and not (m - m_w) g /
 m; position and angle rates equal to the body velocities; "- q p" in u' where the standard form

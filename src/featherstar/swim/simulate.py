@@ -248,7 +248,7 @@ def heading(q: np.ndarray) -> np.ndarray:
 
 
 def yaw_turn(t: np.ndarray, q: np.ndarray, omega_body: np.ndarray) -> np.ndarray:
-    """(n,) rotation about the world vertical since t[0] [rad]: the time integral (trapezoid over
+    """(n,) rotation [rad] about the world vertical since t[0]: the time integral (trapezoid over
     the samples) of the world-z component of the angular velocity, for times t (n,) [s],
     quaternions q (n, 4) and body angular velocities omega_body (n, 3) [rad/s].
 

@@ -42,10 +42,11 @@ class LayerThrust:
     Attributes:
         axial: (S,) force along the feather's thrust direction [N], S = 1 for a constant.
         radial: (S,) force along the feather, outwards [N].
-        period: stroke period [s]; mean: the last-cycle mean axial thrust [N];
-        periodic: whether the feather simulation had settled (remaining drift <= 0.5 %);
-        remaining_drift: the estimated remaining drift of its cycle means (relative,
-        ``featherstar.feather.periodic``; 0 for the robot file's thrust).
+        period: stroke period [s].
+        mean: the last-cycle mean axial thrust [N].
+        periodic: whether the feather simulation had settled (remaining drift <= 0.5 %).
+        remaining_drift: the estimated remaining drift of its cycle means, relative (see
+            ``featherstar.feather.periodic``); 0 for the robot file's thrust.
     """
 
     axial: np.ndarray
