@@ -14,7 +14,6 @@ from calibrate_helpers import CONTROLLERS, CYCLES, GEOMETRIES, TRUTH, truth_mode
 from featherstar.calibrate.data import load_data
 from featherstar.calibrate.fit import fit
 from featherstar.device import Device
-from featherstar.device.errors import DeviceError
 from featherstar.device.twin import FeatherThrust
 from featherstar.feather import SimulationOptions
 from featherstar.rig import measure
@@ -27,38 +26,26 @@ RECOVERY_TOL = 0.03
 DRAG_STD_TOL = 0.04
 #: Reported standard deviations the slow test's errors must lie within (99.7 % for a right std).
 SIGMAS = 3.0
-#: The slow test's twin speed: its 0.33 s of wall time per 1 s watchdog left a 0.08 s margin over the
-#: 0.25 s keep-alive at SPEED 3, and a loaded machine stalled it once (WATCHDOG in repeat 1).
-SLOW_SPEED = 2
 #: CI's bound on E from 4 designs with the drag scale known (their standard errors, ~0.25 mN of
 #: 4-11 mN, give E to ~1-2 %; seen 1.8 % off in the worst of our runs).
 CI_TOL = 0.05
-#: Board clock x wall clock. The measurement keeps the link alive every 0.25 s of wall time and
-#: the board's watchdog fires after 1 s of its own time, so the twin can run at most 4x faster.
-SPEED = 3
 #: CI's share: 2 geometries x 2 short controllers (rise, fall, hold [s]); the issue's 5 x 3 is `slow`.
 CI_GEOMETRIES = [GEOMETRIES[0], GEOMETRIES[4]]
 CI_CONTROLLERS = [CONTROLLERS[0], Stroke(0.2, 0.3, 0.1)]
 
 
-def _measure_all(folder, geometries, controllers, seed=0, cycles=2, speed=SPEED):
+def _measure_all(folder, geometries, controllers, seed=0, cycles=2):
     paths = []
     for g, geometry in enumerate(geometries):
-        try:
-            paths += _measure_geometry(folder, g, geometry, controllers, seed, cycles, speed)
-        except DeviceError as exc:
-            # the twin's watchdog fires when a loaded machine delays the link's keep-alive (~0.1 s
-            # of margin at speed 3): a stall says nothing about the fit, so measure that geometry again
-            if "WATCHDOG" not in str(exc):
-                raise
-            paths += _measure_geometry(folder, g, geometry, controllers, seed, cycles, speed)
+        paths += _measure_geometry(folder, g, geometry, controllers, seed, cycles)
     return paths
 
 
-def _measure_geometry(folder, g, geometry, controllers, seed, cycles, speed):
+def _measure_geometry(folder, g, geometry, controllers, seed, cycles):
     w, l = geometry
     paths = []
-    with Device(f"sim://?rig=1&seed={seed + g}&speed={speed}&width_mm={w}&length_mm={l}") as dev:
+    # the virtual clock: no wall-clock watchdog to miss on a loaded machine, the same samples every run
+    with Device(f"sim://?rig=1&seed={seed + g}&clock=virtual&eeprom=off&width_mm={w}&length_mm={l}") as dev:
         # the hidden truth, set on the twin's load cell (the fit sees only the files)
         dev._port.board.thrust = FeatherThrust(w * 1e-3, l * 1e-3, cycles=CYCLES, model=truth_model())
         for c, stroke in enumerate(controllers):
@@ -106,7 +93,7 @@ def test_fit_recovers_the_twin_truth_5_geometries_3_controllers(tmp_path):
     # checked against the scatter in test_fit_std.py; its reduced chi-square ~0.4 says the rig files'
     # standard errors are if anything too large, so this is conservative), E within issue 9's 3 %
     # (~5 std), and the drag's std below DRAG_STD_TOL (the data must still determine it that well).
-    files = _measure_all(tmp_path, GEOMETRIES, CONTROLLERS, seed=10, cycles=3, speed=SLOW_SPEED)
+    files = _measure_all(tmp_path, GEOMETRIES, CONTROLLERS, seed=10, cycles=3)
     res = fit(load_data(files), ("modulus_gpa", "drag_scale"), options=SimulationOptions(cycles=CYCLES))
     assert res.identifiable.all(), res.unidentifiable_reason
     got = {n: (float(v), float(s)) for n, v, s in zip(res.names, res.best, res.std)}

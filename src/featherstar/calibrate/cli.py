@@ -21,6 +21,10 @@ from featherstar.model.arguments import add_model_file_argument, model_from_args
 
 log = logging.getLogger(__name__)
 
+#: The chain's default elements (featherstar.feather.params.DEFAULT_ELEMENTS; not imported, so that
+#: `calibrate --help` loads no numerical module).
+DEFAULT_ELEMENTS = 10
+
 #: The findings search's store in --out.
 STORE_NAME = "findings_store.sqlite"
 #: --quick's stroke periods: on the quick grid 4 periods give 10's answers at the defaults and the
@@ -71,16 +75,22 @@ def _calibrate_feather(args) -> int:
     log.info("calibrate: fitting %s to %d measurements and series from %d files (%s)", ", ".join(names), len(data),
              len(args.data), ",".join(use))
     res = fit(data, names, model=model, options=opts, start=start, scan=not args.no_scan,
-              cache=out / "evaluations.jsonl", progress=log.info, use=use)
+              cache=out / "evaluations.jsonl", progress=log.info, use=use, elements=args.elements)
+    check = None
+    if args.check_discretisation:
+        from featherstar.calibrate.discretisation import check_discretisation
+
+        check = check_discretisation(data, res, model=model, options=opts, cache=out / "evaluations.jsonl",
+                                     progress=log.info)
     thrust, thrust_pred = observations_cli.thrust_part(data, res, use)
     from featherstar.calibrate.predict import series_fits
 
-    fits = series_fits(data, names, res.best, model, opts, use)
+    fits = series_fits(data, names, res.best, model, opts, use, res.elements)
     post, post_files = (posterior_cli.run(post_settings, data, names, res, model, opts, out, not args.no_figures)
                         if post_settings is not None else (None, []))
     model_path = out / "model.toml"
-    save_model(fitted_model(res, args.data, model, note=f"featherstar calibrate feather --fit {','.join(names)}",
-                            posterior=post), model_path)
+    save_model(fitted_model(res, args.data, model, note=f"featherstar calibrate feather --fit {','.join(names)} "
+                            f"--elements {res.elements}", posterior=post, discretisation=check), model_path)
     files = [str(model_path), *post_files]
     if not args.no_figures:
         from featherstar.calibrate.figures import grouped_bars
@@ -88,7 +98,7 @@ def _calibrate_feather(args) -> int:
         if thrust:
             files.append(str(grouped_bars(thrust, thrust_pred, out / "fit_bars.png", "measured vs fitted thrust")))
         files += observations_cli.figures(data, res, names, model, opts, out, fits)
-    summary = fit_summary(res, thrust, str(model_path), posterior=post)
+    summary = fit_summary(res, thrust, str(model_path), posterior=post, discretisation=check)
     summary.update(observations_cli.summary_part(res, fits))
     summary["files"] = files
     from featherstar.io import write_json_atomic
@@ -99,7 +109,7 @@ def _calibrate_feather(args) -> int:
         return 0
     from featherstar.calibrate.result import print_fitted
 
-    print_fitted(summary, names, res.unidentifiable_reason)
+    print_fitted(summary, names, res.unidentifiable_reason)  # (fit has logged its warnings on stderr)
     for line in posterior_cli.text_lines(post) if post is not None else []:
         print(line)
     print(f"cost {res.cost:.4g}, converged {res.converged}, {res.simulations} simulations; model file {model_path}")
@@ -202,6 +212,11 @@ def register(subparsers) -> None:
     p.add_argument("--start", type=nonempty_str, metavar="V1,V2,...",
                    help="start values instead of the coarse scan (edge units)")
     p.add_argument("--no-scan", action="store_true", help="start from the defaults without the coarse scan")
+    p.add_argument("--elements", type=quantity("elements"), default=DEFAULT_ELEMENTS, metavar="N",
+                   help=f"rigid elements of the simulated chain (default {DEFAULT_ELEMENTS}, as the source)")
+    p.add_argument("--check-discretisation", action="store_true",
+                   help="refit at 2N elements and report the shift of each value as a model error (added to "
+                        "the std in quadrature: std_total)")
     observations_cli.add_arguments(p)
     posterior_cli.add_arguments(p)
     p.set_defaults(func=_calibrate_feather)

@@ -15,10 +15,14 @@ and tip angles over time (each series' stroke start profiled out, ``predict``). 
    +-COV_HALF_WIDTH of each parameter's scale (``stencil_jacobian``: the simulation's prediction
    jumps by ~0.2 % where its step count changes with a parameter, so a 1e-4 forward difference
    straddling a jump inflated that derivative 16x and the std 60x too small), with the data's standard errors taken as
-   absolute (scipy's curve_fit ``absolute_sigma=True``; lmfit instead scales by the reduced
-   chi-square, which with few designs widens or narrows intervals at random: with 6 designs and 2
-   parameters the scaled 95 % interval covers ~88 %); the reduced chi-square is reported to check
-   the standard errors. Correlations from the covariance. Unidentifiable: the Jacobian's rank (singular
+   absolute (scipy's curve_fit ``absolute_sigma=True``): ``std``. When the reduced chi-square is
+   above 1 the residuals are larger than the standard errors explain (a model that cannot fit the
+   data, or standard errors that are too small), and ``std_scaled`` = std x sqrt(reduced
+   chi-square) (lmfit's default, curve_fit's ``absolute_sigma=False``) is given beside it; it is
+   never scaled down (with few designs a small chi-square is luck, and scaling by it would narrow
+   intervals at random). A chi-square whose p-value under the data's own standard errors is below
+   MISFIT_P_VALUE adds a warning (``FitResult.warnings``) saying the model does not fit.
+   Correlations from the covariance. Unidentifiable: the Jacobian's rank (singular
    values above RANK_TOLERANCE of the largest, on parameters scaled to their typical size) is below
    the parameter count, or a correlation exceeds CORRELATION_LIMIT in magnitude; those parameters are
    reported without values.
@@ -43,6 +47,7 @@ from featherstar.calibrate.observations import DEFAULT_USE, UNITS, Item, item_ke
 from featherstar.calibrate.parameters import FIT_PARAMETERS
 from featherstar.calibrate.predict import predict
 from featherstar.feather import MODEL_VERSION, SimulationOptions
+from featherstar.feather.params import DEFAULT_ELEMENTS
 
 log = logging.getLogger(__name__)
 
@@ -75,6 +80,10 @@ COV_STENCIL = (-1.0, -0.5, 0.5, 1.0)
 #: designs show ~0.1 (their std then varies ~10 % with the point the fit stops at), below the std's
 #: own uncertainty from the data's estimated standard errors, so that is not warned about.
 COV_NOISE_WARN = 0.25
+#: Warn that the model does not fit when the chi-square's upper-tail probability (its degrees of
+#: freedom, the data's standard errors taken as right) is below this: noise alone would give so large
+#: a chi-square once in 100 fits.
+MISFIT_P_VALUE = 0.01
 #: Local fits started from the best scan points.
 MULTISTART = 2
 #: A second local fit starts only from a scan point whose cost is within this factor of the best's.
@@ -102,6 +111,8 @@ class FitResult:
             the standard errors are right.
         blocks: (R,) the block name of each entry ("thrust", "profile", "shape", "tip_angle").
         use: the blocks the fit used (a sampler of the same fit passes it to Objective and Evaluator).
+        dof: degrees of freedom of the chi-square (observations - parameters - nuisance offsets).
+        elements: the chain's N in every simulation of the fit.
     """
 
     names: tuple[str, ...]
@@ -122,6 +133,30 @@ class FitResult:
     reduced_chi_square: float
     blocks: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0, dtype=object))
     use: tuple[str, ...] = DEFAULT_USE
+    dof: int = 1
+    elements: int = DEFAULT_ELEMENTS
+
+    @property
+    def std_scaled(self) -> np.ndarray:
+        """(P,) ``std`` x sqrt(reduced chi-square) where that is above 1, else ``std`` [edge units]."""
+        return self.std * math.sqrt(max(1.0, self.reduced_chi_square))
+
+    @property
+    def chi_square_p(self) -> float:
+        """Probability that noise of the data's standard errors gives a chi-square at least this large."""
+        from scipy.stats import chi2
+
+        return float(chi2.sf(self.reduced_chi_square * self.dof, self.dof))
+
+    @property
+    def warnings(self) -> list[str]:
+        """What the user must know before trusting ``std`` (empty when nothing)."""
+        if self.reduced_chi_square <= 1.0 or self.chi_square_p >= MISFIT_P_VALUE:
+            return []
+        return [f"the model does not fit the data: reduced chi-square {self.reduced_chi_square:.3g} over {self.dof} "
+                f"degrees of freedom (p = {self.chi_square_p:.2g}); the residuals are "
+                f"{math.sqrt(self.reduced_chi_square):.2g}x the standard errors, so std understates the "
+                "uncertainty: use std_scaled (std x sqrt(reduced chi-square)), or find what the model misses"]
 
     def fitted(self) -> dict[str, float | None]:
         return {n: (float(v) if ok else None) for n, v, ok in zip(self.names, self.best, self.identifiable)}
@@ -152,15 +187,18 @@ class Evaluator:
     use)``) with a memo (and an optional JSON-lines cache file for resuming)."""
 
     def __init__(self, measurements: Sequence[Item], names: Sequence[str], model, options: SimulationOptions,
-                 cache: Path | None = None, use: Sequence[str] | None = None):
+                 cache: Path | None = None, use: Sequence[str] | None = None, elements: int = DEFAULT_ELEMENTS):
         self.measurements, self.names, self.model, self.options = list(measurements), tuple(names), model, options
+        self.elements = int(elements)
         self.use = layout(self.measurements, use).use
         self.memo: dict[tuple, np.ndarray] = {}
         self.simulations = 0
         self.cache = cache
-        ident = json.dumps([MODEL_VERSION, repr(options), repr(model.to_dict() if model else None), self.names,
-                            [item_key(m) for m in self.measurements], list(self.use)])
-        self.ident = hashlib.sha256(ident.encode()).hexdigest()
+        key: list = [MODEL_VERSION, repr(options), repr(model.to_dict() if model else None), self.names,
+                     [item_key(m) for m in self.measurements], list(self.use)]
+        if self.elements != DEFAULT_ELEMENTS:  # the default keeps the key it had, so old caches still resume
+            key.append(self.elements)
+        self.ident = hashlib.sha256(json.dumps(key).encode()).hexdigest()
         if cache is not None and cache.is_file():
             for line in cache.read_text(encoding="utf-8").splitlines():
                 try:
@@ -176,7 +214,8 @@ class Evaluator:
         keys = [tuple(float(v) for v in t) for t in thetas]
         todo = [i for i, k in enumerate(keys) if k not in self.memo]
         if todo:
-            pred = predict(self.measurements, self.names, thetas[todo], self.model, self.options, self.use)
+            pred = predict(self.measurements, self.names, thetas[todo], self.model, self.options, self.use,
+                           self.elements)
             self.simulations += len(todo) * len(self.measurements)
             lines = []
             for i, p in zip(todo, pred):
@@ -356,7 +395,8 @@ def _scan_points(names: Sequence[str]) -> np.ndarray:
 def fit(measurements: Sequence[Item], names: Sequence[str], *, model=None,
         options: SimulationOptions | None = None, start: Sequence[float] | None = None, scan: bool = True,
         cache: Path | None = None, max_nfev: int = 40,
-        progress: Callable[[str], None] | None = None, use: Sequence[str] | None = None) -> FitResult:
+        progress: Callable[[str], None] | None = None, use: Sequence[str] | None = None,
+        elements: int = DEFAULT_ELEMENTS) -> FitResult:
     """Fit ``names`` to ``measurements`` (see the module docstring).
 
     Args:
@@ -365,6 +405,7 @@ def fit(measurements: Sequence[Item], names: Sequence[str], *, model=None,
         start: a start point instead of the scan's (edge units).
         cache: JSON-lines file of evaluated points (resume).
         use: the observation blocks (``observations.parse_use``; None: DEFAULT_USE).
+        elements: the chain's N in every simulation (``check_discretisation`` refits at 2N).
     """
 
     names = tuple(names)
@@ -378,7 +419,7 @@ def fit(measurements: Sequence[Item], names: Sequence[str], *, model=None,
         raise ValueError(f"calibrate: the blocks {', '.join(objective.use)} hold no observation of the data")
     measured = objective.measured
     residuals = objective.residuals
-    ev = Evaluator(measurements, names, model, opts, cache, use)
+    ev = Evaluator(measurements, names, model, opts, cache, use, elements)
 
     if start is not None:
         starts = [np.clip(np.asarray(start, float), low, high)]
@@ -425,7 +466,10 @@ def fit(measurements: Sequence[Item], names: Sequence[str], *, model=None,
     std, corr, identifiable, reason, sv = (ident.std, ident.correlation, ident.identifiable, ident.reason,
                                            ident.singular_values)
     pred = ev(best.x[None])[0]
-    return FitResult(names, best.x, std, corr, identifiable, reason, r, pred, measured, float(best.cost),
-                     bool(best.success), str(best.message), ev.simulations, scan_table, sv,
-                     float(np.sum(r**2)) / max(1, len(measured) - len(names) - objective.nuisance), objective.blocks,
-                     objective.use)
+    dof = max(1, len(measured) - len(names) - objective.nuisance)
+    result = FitResult(names, best.x, std, corr, identifiable, reason, r, pred, measured, float(best.cost),
+                       bool(best.success), str(best.message), ev.simulations, scan_table, sv,
+                       float(np.sum(r**2)) / dof, objective.blocks, objective.use, dof, ev.elements)
+    for w in result.warnings:
+        log.warning("calibrate: %s", w)
+    return result

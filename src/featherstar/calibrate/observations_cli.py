@@ -77,7 +77,7 @@ def figures(items, res, names, model, opts, out: Path, fits) -> list[str]:
     files: list[str] = []
     rig = [m for m in items if isinstance(m, Measurement) and m.profile_N is not None]
     if rig:
-        prof = profiles(rig, last_cycles(rig, names, res.best, model, opts), out / "fit_profiles.png")
+        prof = profiles(rig, last_cycles(rig, names, res.best, model, opts, res.elements), out / "fit_profiles.png")
         if prof:
             files.append(str(prof))
     if any(f.kind == "shape" for f in fits):

@@ -320,7 +320,8 @@ def posterior(measurements: Sequence[Item], names: Sequence[str], fit_result: Fi
     check_settings(len(names), walkers, samples, steps)
     # the observation blocks the fit weighed (thrust, profile, shape, tip angle): the likelihood weighs the same
     objective = Objective(measurements, fit_result.use)
-    ev = Evaluator(measurements, names, model, options or SimulationOptions(), cache, fit_result.use)
+    ev = Evaluator(measurements, names, model, options or SimulationOptions(), cache, fit_result.use,
+                   fit_result.elements)
     before = ev.simulations
 
     def log_likelihood(thetas: np.ndarray) -> np.ndarray:

@@ -34,6 +34,7 @@ from featherstar.calibrate.parameters import FIT_PARAMETERS
 from featherstar.calibrate.shape_data import ShapeSeries
 from featherstar.errors import SimulationDiverged
 from featherstar.feather import FeatherParams, SimulationOptions, simulate
+from featherstar.feather.params import DEFAULT_ELEMENTS
 
 log = logging.getLogger(__name__)
 
@@ -43,11 +44,12 @@ OFFSET_GRID = 96
 OFFSET_ITERATIONS = 25
 
 
-def _designs(measurements: Sequence[Item], names: Sequence[str], thetas: np.ndarray, model):
+def _designs(measurements: Sequence[Item], names: Sequence[str], thetas: np.ndarray, model,
+             elements: int = DEFAULT_ELEMENTS):
     feathers, strokes = [], []
     for theta in thetas:
         for m in measurements:
-            f = FeatherParams.from_mm(m.width_mm, m.length_mm)
+            f = FeatherParams.from_mm(m.width_mm, m.length_mm, elements=elements)
             if model is not None:
                 f = model.apply_feather(f)
             # Field names chosen at run time (FIT_PARAMETERS, float fields of FeatherParams): no static
@@ -251,43 +253,46 @@ def _reduce(ds, measurements: Sequence[Item], count: int, opts: SimulationOption
 
 
 def predict(measurements: Sequence[Item], names: Sequence[str], thetas, model=None,
-            options: SimulationOptions | None = None, use: Sequence[str] | None = None) -> np.ndarray:
+            options: SimulationOptions | None = None, use: Sequence[str] | None = None,
+            elements: int = DEFAULT_ELEMENTS) -> np.ndarray:
     """Predicted observations (len(thetas), R) for parameter sets ``thetas`` (rows of values of
     ``names`` in their edge units), on top of ``model`` (a Model or None); R and the order of the
     entries as ``observations.layout(measurements, use)`` (a list of thrust measurements alone:
     one thrust [N] per measurement, as before shapes were accepted).
 
     One simulate batch for all; a set whose simulation diverges gets NaN (the others are rerun).
+    ``elements``: the chain's N for every design.
     """
     thetas = np.atleast_2d(np.asarray(thetas, float))
     opts = options or SimulationOptions()
     if model is not None:
         opts = model.apply_options(opts)
     lay = layout(measurements, use)
-    feathers, strokes = _designs(measurements, names, thetas, model)
+    feathers, strokes = _designs(measurements, names, thetas, model, elements)
     try:
         return _reduce(simulate(feathers, strokes, opts), measurements, len(thetas), opts, lay, feathers)
     except SimulationDiverged as exc:
         if len(thetas) == 1:
             log.warning("calibrate: parameters %s diverged (%s)", dict(zip(names, thetas[0])), exc)
             return np.full((1, lay.measured.size), np.nan)
-        return np.vstack([predict(measurements, names, t[None], model, options, use) for t in thetas])
+        return np.vstack([predict(measurements, names, t[None], model, options, use, elements) for t in thetas])
 
 
 def model_cycles(measurements: Sequence[Item], names: Sequence[str], theta, model=None,
-                 options: SimulationOptions | None = None) -> list[Cycle]:
+                 options: SimulationOptions | None = None, elements: int = DEFAULT_ELEMENTS) -> list[Cycle]:
     """Per item, the model's last cycle at ``theta`` (edge units)."""
     opts = options or SimulationOptions()
     if model is not None:
         opts = model.apply_options(opts)
-    feathers, strokes = _designs(measurements, names, np.atleast_2d(np.asarray(theta, float)), model)
+    feathers, strokes = _designs(measurements, names, np.atleast_2d(np.asarray(theta, float)), model, elements)
     return _cycles(simulate(feathers, strokes, opts), feathers, opts)
 
 
 def last_cycles(measurements: Sequence[Item], names: Sequence[str], theta, model=None,
-                options: SimulationOptions | None = None) -> list[tuple[np.ndarray, np.ndarray]]:
+                options: SimulationOptions | None = None,
+                elements: int = DEFAULT_ELEMENTS) -> list[tuple[np.ndarray, np.ndarray]]:
     """Per measurement, the model's last cycle at ``theta``: (phase fraction ascending, thrust [N])."""
-    return [(c.frac, c.thrust) for c in model_cycles(measurements, names, theta, model, options)]
+    return [(c.frac, c.thrust) for c in model_cycles(measurements, names, theta, model, options, elements)]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -304,14 +309,15 @@ class SeriesFit:
 
 
 def series_fits(measurements: Sequence[Item], names: Sequence[str], theta, model=None,
-                options: SimulationOptions | None = None, use: Sequence[str] | None = None) -> list[SeriesFit]:
+                options: SimulationOptions | None = None, use: Sequence[str] | None = None,
+                elements: int = DEFAULT_ELEMENTS) -> list[SeriesFit]:
     """Every shape series of ``measurements`` at ``theta`` with its stroke start (for figures and the summary)."""
     lay = layout(measurements, use)
     chosen: list[tuple[ShapeSeries, dict[str, slice]]] = [(m, sl) for m, sl in zip(measurements, lay.slices)
               if isinstance(m, ShapeSeries) and series_kind(m, lay.use) in sl]
     if not chosen:
         return []
-    cycles = model_cycles([m for m, _ in chosen], names, theta, model, options)
+    cycles = model_cycles([m for m, _ in chosen], names, theta, model, options, elements)
     out = []
     for (m, sl), c in zip(chosen, cycles):
         kind = series_kind(m, lay.use)

@@ -93,6 +93,13 @@ class Device:
     def __exit__(self, *exc) -> None:
         self.close()
 
+    def now(self) -> float:
+        """The time [s] this session measures its timeouts and durations in: the port's own clock
+        when it has one (``sim://?clock=virtual``: the board's time, which moves only while the
+        host waits), else the wall clock (``time.monotonic``)."""
+        clock = getattr(self._port, "host_clock", None)
+        return float(clock()) if clock is not None else time.monotonic()
+
     @property
     def port(self) -> serial.SerialBase:
         if self._port is None:
@@ -110,9 +117,9 @@ class Device:
         self._decoder = codec.FrameDecoder()
 
     def _handshake(self, within: float) -> P.HelloInfo:
-        deadline = time.monotonic() + within
+        deadline = self.now() + within
         last: Exception | None = None
-        while time.monotonic() < deadline:
+        while self.now() < deadline:
             try:
                 body = self._transact(P.Cmd.HELLO, (L.PROTO_MAJOR, L.PROTO_MINOR),
                                       timeout=min(0.5, self.timeout), retries=0, reconnect=False)
@@ -145,7 +152,7 @@ class Device:
         """Read what arrives within ``wait`` s (at least one read); return replies, file the rest."""
         port = self.port
         out = []
-        deadline = time.monotonic() + wait
+        deadline = self.now() + wait
         while True:
             n = port.in_waiting
             chunk = port.read(n if n else 1)
@@ -168,14 +175,14 @@ class Device:
                         code = P.Event(code)
                     except ValueError:
                         pass
-                    self.events.append((time.monotonic(), code, arg))
+                    self.events.append((self.now(), code, arg))
                     if code == P.Event.BOOT and self.info is not None:
                         log.warning("board %s restarted (reset flags 0x%02x)", self.url, arg)
                     else:
                         log.info("board event %s %d", getattr(code, "name", code), arg)
                 else:
                     out.append(msg)
-            if out or time.monotonic() >= deadline:
+            if out or self.now() >= deadline:
                 return out
 
     def _transact(self, cmd: P.Cmd, fields: Iterable[int] = (), *, timeout: float | None = None,
@@ -224,9 +231,9 @@ class Device:
 
     def _exchange(self, cmd: P.Cmd, seq: int, data: bytes, timeout: float) -> bytes:
         self._write(data)
-        deadline = time.monotonic() + timeout
+        deadline = self.now() + timeout
         while True:
-            left = deadline - time.monotonic()
+            left = deadline - self.now()
             if left <= 0:
                 raise DeviceTimeout(f"no reply to {cmd.name} from {self.url} within {timeout:g} s")
             for msg in self._poll(min(left, 0.05)):
@@ -353,15 +360,15 @@ class Device:
     def keepalive(self, duration: float, interval: float = 0.2,
                   on_tick: Callable[[float], None] | None = None) -> None:
         """Send heartbeats every ``interval`` s for ``duration`` s, collecting samples between."""
-        end = time.monotonic() + duration
+        end = self.now() + duration
         while True:
-            now = time.monotonic()
+            now = self.now()
             if now >= end:
                 return
             self.heartbeat()
             if on_tick:
                 on_tick(now)
-            wait = min(interval, end - time.monotonic())
+            wait = min(interval, end - self.now())
             if wait > 0:
                 self._poll(wait)
 

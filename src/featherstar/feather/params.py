@@ -7,6 +7,9 @@ import dataclasses
 from featherstar import constants
 from featherstar.errors import require_int_at_least, require_nonnegative, require_positive
 
+#: The chain's elements unless told otherwise: the source's 10.
+DEFAULT_ELEMENTS = 10
+
 
 @dataclasses.dataclass(frozen=True)
 class FeatherParams:
@@ -32,7 +35,7 @@ class FeatherParams:
     thickness: float = constants.FEATHER_THICKNESS
     youngs_modulus: float = constants.POLYPROPYLENE_YOUNGS_MODULUS
     density: float = constants.POLYPROPYLENE_DENSITY
-    elements: int = 10
+    elements: int = DEFAULT_ELEMENTS
     damping_time: float = 0.0
     added_mass_coefficient: float = 1.0
     drag_scale: float = 1.0

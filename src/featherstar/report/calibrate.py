@@ -27,9 +27,10 @@ log = logging.getLogger(__name__)
 TRUTH = {"modulus_gpa": 1.9, "drag_scale": 1.3}
 #: Issue 9's bound on a recovered parameter (from 5 x 3 designs); the quick run's is looser (4 designs).
 RECOVERY_TOL = {"quick": 0.05, "full": 0.03}
-#: Board clock / wall clock: the link's keep-alive every 0.25 s of wall time must reach the
-#: board's 1 s watchdog, so the twin runs at most 4x faster than real time.
-SPEED = 3
+#: The twin runs on its virtual clock (``sim://?clock=virtual``): board time advances with the
+#: simulated samples, not the host's wall clock, so its noise (from the seed) and every number of
+#: this section are the same on any machine, under any load, run after run.
+CLOCK = "virtual"
 #: The twin's feather simulation (FeatherThrust's default) and so the fit's: 10 stroke periods.
 CYCLES = 10
 
@@ -59,7 +60,7 @@ def measure_twin(folder: Path, truth_file: Path, geometries, strokes, seed: int 
 
     paths = []
     for g, (w, l) in enumerate(geometries):
-        url = f"sim://?rig=1&seed={seed + g}&speed={SPEED}&width_mm={w:g}&length_mm={l:g}&model={truth_file}"
+        url = f"sim://?rig=1&seed={seed + g}&clock={CLOCK}&eeprom=off&width_mm={w:g}&length_mm={l:g}&model={truth_file}"
         with Device(url) as dev:
             for c, stroke in enumerate(strokes):
                 ds = measure(dev, stroke, cycles=2, repeats=3, tare_samples=64, geometry_mm=(w, l))
@@ -100,6 +101,8 @@ def identification(out_dir: Path, plan: dict[str, Any], model=None) -> dict[str,
                        "rig twin (hidden truth) vs simulation with the fitted parameters")
     errors = {n: float(v / TRUTH[n] - 1) for n, v in zip(res.names, res.best)}
     return {"truth": TRUTH, "fitted": res.fitted(), "std": dict(zip(res.names, map(float, res.std))),
+            "std_scaled": dict(zip(res.names, map(float, res.std_scaled))), "warnings": list(res.warnings),
+            "elements": res.elements,
             "known": known, "relative_error": errors, "designs": len(data), "simulations": res.simulations,
             "reduced_chi_square": res.reduced_chi_square, "converged": res.converged,
             "ratio_median_defaults": at_defaults["ratio_median"], "ratio_median_fitted": at_fit["ratio_median"],
@@ -152,23 +155,30 @@ def reproduce_section(out_dir: Path, quick: bool, model=None) -> Section:
     tol = RECOVERY_TOL["quick" if quick else "full"]
     ident["tolerance"] = tol
     ident["within_tolerance"] = all(abs(e) <= tol for e in ident["relative_error"].values())
-    # the truth inside each fitted value's 95 % interval (1.96 std of the Jacobian's covariance)
-    ident["truth_in_95_interval"] = {n: bool(abs(ident["fitted"][n] - TRUTH[n]) <= 1.96 * ident["std"][n])
-                                     if ident["fitted"][n] is not None else False for n in ident["relative_error"]}
+    # the truth inside each fitted value's 95 % interval (1.96 std of the Jacobian's covariance; the
+    # scaled std where the reduced chi-square is above 1)
+    for key, std in (("truth_in_95_interval", "std"), ("truth_in_95_interval_scaled", "std_scaled")):
+        ident[key] = {n: bool(abs(ident["fitted"][n] - TRUTH[n]) <= 1.96 * ident[std][n])
+                      if ident["fitted"][n] is not None else False for n in ident["relative_error"]}
     lines = [
-        "The rig twin (`sim://?rig=1&model=FILE`) measured "
+        "The rig twin (`sim://?rig=1&clock=virtual&model=FILE`: board time advances with the simulated samples, "
+        "so its noise and these numbers are the same on every run and machine) measured "
         f"{ident['designs']} designs ({len(plan['geometries'])} geometries x {len(plan['strokes'])} strokes, "
         "3 repeats of 2 periods, load-cell noise) of a feather with a hidden truth "
         + ", ".join(f"{k} = {v:g}" for k, v in TRUTH.items())
         + "; the fit saw only the files" + (f" (held known: {', '.join(ident['known'])})" if ident["known"] else "")
         + ".", "",
-        "| parameter | truth | fitted | std | error | truth in 95 % interval |", "|---|---|---|---|---|---|"]
+        "| parameter | truth | fitted | std | std x sqrt(chi2_red) | error | truth in 95 % interval (std / scaled) |",
+        "|---|---|---|---|---|---|---|"]
     for n, e in ident["relative_error"].items():
         v = ident["fitted"][n]
         lines.append(f"| {n} | {TRUTH[n]:g} | {'not identifiable' if v is None else f'{v:.4g}'} | "
-                     f"{ident['std'][n]:.2g} | {100 * e:+.2f} % | {_yes(ident['truth_in_95_interval'][n])} |")
+                     f"{ident['std'][n]:.2g} | {ident['std_scaled'][n]:.2g} | {100 * e:+.2f} % | "
+                     f"{_yes(ident['truth_in_95_interval'][n])} / {_yes(ident['truth_in_95_interval_scaled'][n])} |")
     lines += ["", f"Within {100 * tol:g} % of the truth: {_yes(ident['within_tolerance'])}; "
-              f"{ident['simulations']} simulations; reduced chi-square {ident['reduced_chi_square']:.2f}. "
+              f"{ident['simulations']} simulations at N = {ident['elements']} elements; reduced chi-square "
+              f"{ident['reduced_chi_square']:.2f} (the scaled std is std x sqrt(max(1, reduced chi-square))). "
+              + "".join(f"Warning: {w}. " for w in ident["warnings"]) +
               f"Median simulated / twin thrust: {ident['ratio_median_defaults']:.3f} with the "
               f"{'model file' if model is not None else 'defaults'}, "
               f"{ident['ratio_median_fitted']:.3f} with the fitted values.", "",

@@ -249,9 +249,10 @@ in brackets.
 
 {t_find}
 
-Criteria for "holds" are in the result column where the source's wording is loose. The
-calibration issue's findings search (parameter sets under which a finding holds) is not in the
-tree yet, so none is cited; no default was tuned to match.
+Criteria for "holds" are in the result column where the source's wording is loose. No default
+was tuned to match. Where a finding holds under other plausible feather parameters, the
+calibration section's findings search says so (parameter sets under which each finding holds,
+rod swims included).
 
 ### Rod (Figure 8): optimised vs baseline feathers, controllers 1-3
 

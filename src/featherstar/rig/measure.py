@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import logging
 import math
-import time
 import warnings
 from typing import Callable
 
@@ -85,8 +84,9 @@ def measure(device: Device, stroke: Stroke, cycles: int, repeats: int = 5, *,
         device.telemetry(True)
         events_before = len(device.events)
         device.start([layer])
-        # Run until the board reports the last wanted cycle finished (its clock, not ours).
-        deadline = time.monotonic() + total * period * 3 + 5.0
+        # Run until the board reports the last wanted cycle finished (its clock, not ours); the
+        # deadline is on the session's clock (the board's own for sim://?clock=virtual).
+        deadline = device.now() + total * period * 3 + 5.0
         samples = []
         while True:
             device.keepalive(min(0.25, period))
@@ -97,7 +97,7 @@ def measure(device: Device, stroke: Stroke, cycles: int, repeats: int = 5, *,
                 raise DeviceError(f"the board's watchdog stopped the stroke in repeat {r + 1} (board event WATCHDOG: "
                                   f"no valid frame from the host within its watchdog time, 1 s by default) after "
                                   f"{len(samples)} samples; the host or the link to {device.url} stalled")
-            if time.monotonic() > deadline:
+            if device.now() > deadline:
                 raise DeviceError(f"rig at {device.url} sent no samples past cycle {total} "
                                   f"({len(samples)} samples in all)")
         device.stop()

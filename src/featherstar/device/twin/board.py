@@ -106,11 +106,20 @@ class TwinBoard:
         if spent > TWIN_BUDGET_S:
             self.off_clock_s += spent - TWIN_BUDGET_S
 
+    def _due(self) -> tuple[float, float, float]:
+        """Times [s] of the next watchdog trip, solenoid release and periodic job (inf: none)."""
+        wd_time = self.last_valid + self.watchdog_ms / 1000 if self.wd_armed else math.inf
+        sol_time = self.sol_end if self.sol_index >= 0 else math.inf
+        return wd_time, sol_time, self.clock.next_time()
+
+    def next_time(self) -> float:
+        """Board time [s] of the next thing the board does by itself (a servo frame, a conversion,
+        a pulse's end, the watchdog): where a virtual clock steps to."""
+        return min(self._due())
+
     def _advance(self, t: float) -> bytes:
         while True:
-            wd_time = self.last_valid + self.watchdog_ms / 1000 if self.wd_armed else math.inf
-            sol_time = self.sol_end if self.sol_index >= 0 else math.inf
-            job_time = self.clock.next_time()
+            wd_time, sol_time, job_time = self._due()
             nxt = min(wd_time, sol_time, job_time)
             if nxt > t:
                 break

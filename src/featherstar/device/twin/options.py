@@ -1,6 +1,6 @@
 """The ``sim://`` URL's options, each checked when the port opens (a bad one names itself).
 
-``sim://[?rig=0|1][&seed=N][&speed=X][&log=PATH][&hx711=model|pattern][&width_mm=W][&length_mm=L]
+``sim://[?rig=0|1][&seed=N][&clock=real|virtual][&speed=X][&log=PATH][&hx711=model|pattern][&width_mm=W][&length_mm=L]
 [&noise_n=N][&counts_per_newton=C][&eeprom=FILE|off][&model=FILE]``; see featherstar.device.twin.
 ``model``: a model file (featherstar.model, loaded and checked when the port opens) for the
 feather behind the rig's load cell.
@@ -23,6 +23,12 @@ MAX_SPEED = 100.0
 #: Load-cell noise [N] (1 s.d.): above 10 N the rig's 1 kg cell would be reading noise only.
 MAX_NOISE_N = 10.0
 TRUE, FALSE = ("1", "true", "yes", "on"), ("0", "false", "no", "off")
+#: The board's time base: "real" follows the host's wall clock (times ``speed``), for the live
+#: console and a person at the keyboard; "virtual" advances only as the host waits on the port
+#: (each read moves board time to the next thing the board does, or to the read's timeout), so
+#: the samples, and with them the noise drawn from ``seed``, are the same on any machine, under
+#: any load, run after run.
+CLOCKS = ("real", "virtual")
 
 
 class SimOptionError(ValueError):
@@ -35,6 +41,7 @@ class TwinOptions:
 
     rig: bool = False
     seed: int = 0
+    clock: str = "real"
     speed: float = 1.0
     log: str | None = None
     hx711: str = "model"
@@ -81,6 +88,10 @@ def parse_url(url: str) -> TwinOptions:
             if not text.isdigit() or int(text) >= 2**32:
                 raise SimOptionError(f"sim:// option seed must be an integer in [0, 2^32), got {text!r}")
             opts["seed"] = int(text)
+        elif key == "clock":
+            if text not in CLOCKS:
+                raise SimOptionError(f"sim:// option clock must be one of {', '.join(CLOCKS)}, got {text!r}")
+            opts["clock"] = text
         elif key == "speed":
             opts["speed"] = _number(key, text, 0.0, MAX_SPEED, "x real time", low_open=True)
         elif key in ("log", "eeprom", "model"):
@@ -103,4 +114,7 @@ def parse_url(url: str) -> TwinOptions:
             opts["noise_n"] = _number(key, text, 0.0, MAX_NOISE_N, "N")
         else:  # counts_per_newton
             opts["counts_per_newton"] = _number(key, text, 0.0, math.inf, "counts/N", low_open=True)
+    if opts.get("clock") == "virtual" and "speed" in opts:
+        raise SimOptionError(f"sim:// option speed ({raw['speed']}) applies to clock=real only: a virtual clock "
+                             "runs as fast as the host asks")
     return TwinOptions(**opts)

@@ -7,6 +7,7 @@ p* (featherstar.design.presets.P_STAR) unless width_mm / length_mm say otherwise
 
 from __future__ import annotations
 
+import math
 import threading
 import time
 from typing import TypedDict
@@ -47,7 +48,15 @@ class _BoardOptions(TypedDict):
 
 
 class Serial(SerialBase):
-    """A port onto a TwinBoard whose clock follows the wall clock (times ``speed``).
+    """A port onto a TwinBoard whose clock follows the wall clock (times ``speed``), or, with
+    ``clock=virtual``, advances only while the host waits on the port.
+
+    ``host_clock()`` [s] is the time the host should measure its own timeouts and durations in
+    (``featherstar.device.Device`` does): the wall clock for ``clock=real``; the board's time for
+    ``clock=virtual``, where a blocking ``read`` moves the board to its next job (servo frame,
+    conversion, pulse end, watchdog) until the bytes asked for have arrived or the read's timeout
+    has passed on the board's clock, without sleeping. Nothing the host computes meanwhile costs
+    board time, so a run is the same on any machine and load.
 
     Thread-safe as a serial port is: a reader and a writer thread may share it (one lock between
     the board and its receive buffer; a blocking ``read`` lets go of it while it waits). The
@@ -83,14 +92,22 @@ class Serial(SerialBase):
                 self._log.close()
             raise SimPortError(str(exc)) from exc
         self._speed = opts.speed
+        self._virtual = opts.clock == "virtual"
         self._lock = threading.RLock()
         self._t0 = time.monotonic()
         self._buf = bytearray()
         self.is_open = True
         self.reset_input_buffer()
 
+    def host_clock(self) -> float:
+        """The host's time [s] for this port: the wall clock, or the board's own (``clock=virtual``)."""
+        return self.board.now if self._virtual else time.monotonic()
+
     def _board_time(self) -> float:
-        """Board time [s]: wall time since the open less the board's own off-clock work, times speed."""
+        """Board time [s]: wall time since the open less the board's own off-clock work, times
+        speed; with a virtual clock, where the board already is (only ``read`` moves it)."""
+        if self._virtual:
+            return self.board.now
         return (time.monotonic() - self._t0 - self.board.off_clock_s) * self._speed
 
     def _pump(self) -> None:
@@ -118,6 +135,8 @@ class Serial(SerialBase):
     def read(self, size: int = 1) -> bytes:
         if not self.is_open:
             raise PortNotOpenError()
+        if self._virtual:
+            return self._read_virtual(size)
         deadline = None if self._timeout is None else time.monotonic() + self._timeout
         while True:
             with self._lock:
@@ -129,6 +148,19 @@ class Serial(SerialBase):
                     del self._buf[:size]
                     return out
             time.sleep(0.001)
+
+    def _read_virtual(self, size: int) -> bytes:
+        """``read`` on the virtual clock: step the board from job to job until ``size`` bytes are
+        in or the timeout has passed in board time (a timeout of None waits as long as it takes)."""
+        with self._lock:
+            deadline = math.inf if self._timeout is None else self.board.now + self._timeout
+            while True:
+                self._buf += self.board.advance(self.board.now)
+                if len(self._buf) >= size or self.board.now >= deadline:
+                    out = bytes(self._buf[:size])
+                    del self._buf[:size]
+                    return out
+                self._buf += self.board.advance(min(deadline, self.board.next_time()))
 
     def write(self, data) -> int:
         if not self.is_open:
