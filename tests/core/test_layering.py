@@ -1,8 +1,11 @@
-"""The package's floors: no module imports one on a higher floor (issue 12).
+"""The package's floors: no module imports one on a higher floor (issue 12), and no two modules
+import each other, directly or round a longer circle (issue 20).
 
 A concept package may import the concepts below it, never one above: physics never reaches for a
 command line, a report or a design study. Command-line modules (``*/cli.py``, ``*/*_cli.py``) and the report
-sit on the top floor. A new package must be given a floor here before it can land.
+sit on the top floor. A new package must be given a floor here before it can land. Circles count
+imports inside functions too (a lazy import is still a dependency); only imports under
+``if TYPE_CHECKING:`` (annotations, never run) are left out.
 """
 
 from __future__ import annotations
@@ -50,6 +53,64 @@ def _imports(path: Path) -> list[str]:
     return names
 
 
+def _runtime_imports(path: Path, known: set[str]) -> set[str]:
+    """The featherstar modules ``path`` imports at run time (``from pkg import mod`` names the
+    submodule), leaving out ``if TYPE_CHECKING:`` blocks."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    skip = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test):
+            skip |= {id(n) for child in node.body for n in ast.walk(child)}
+    out = set()
+    for node in ast.walk(tree):
+        if id(node) in skip:
+            continue
+        if isinstance(node, ast.ImportFrom) and node.module and node.module.startswith("featherstar"):
+            for alias in node.names:
+                sub = f"{node.module}.{alias.name}"
+                out.add(sub if sub in known else node.module)
+        elif isinstance(node, ast.Import):
+            out |= {a.name for a in node.names if a.name.startswith("featherstar")}
+    return out & known
+
+
+def import_circles(paths: dict[str, Path]) -> list[list[str]]:
+    """The strongly connected components of more than one module of the import graph (Tarjan)."""
+    known = set(paths)
+    graph = {m: sorted(_runtime_imports(p, known) - {m}) for m, p in paths.items()}
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on_stack: set[str] = set()
+    circles = []
+
+    def visit(v: str) -> None:  # recursion depth is bounded by the package's module count (~250)
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on_stack.add(v)
+        for w in graph[v]:
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on_stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while True:
+                w = stack.pop()
+                on_stack.discard(w)
+                comp.append(w)
+                if w == v:
+                    break
+            if len(comp) > 1:
+                circles.append(sorted(comp))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return circles
+
+
 def _module(path: Path) -> str:
     return ".".join(("featherstar",) + path.relative_to(PACKAGE).with_suffix("").parts).removesuffix(".__init__")
 
@@ -77,3 +138,21 @@ def test_the_checker_sees_an_upward_import(tmp_path):
     bad = tmp_path / "m.py"
     bad.write_text("from featherstar.report.section import Section\n")
     assert any(_floor(t) > _floor("featherstar.feather.kernel") for t in _imports(bad))
+
+
+def test_no_two_modules_import_each_other():
+    paths = {_module(p): p for p in sorted(PACKAGE.rglob("*.py"))}
+    assert import_circles(paths) == []
+
+
+def test_the_circle_checker_sees_a_lazy_circle_and_skips_type_checking(tmp_path):
+    pkg = tmp_path / "featherstar"
+    pkg.mkdir()
+    (pkg / "a.py").write_text("def f():\n    from featherstar.b import g\n")
+    (pkg / "b.py").write_text("from featherstar import a\n")
+    (pkg / "c.py").write_text("from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    from featherstar.a import f\n")
+    (pkg / "d.py").write_text("from featherstar.c import x\n")
+    paths = {f"featherstar.{n}": pkg / f"{n}.py" for n in "abcd"}
+    assert import_circles(paths) == [["featherstar.a", "featherstar.b"]]
+    (pkg / "a.py").write_text("from featherstar.d import y\n")  # a -> d -> c, c -> a only for types
+    assert import_circles(paths) == []

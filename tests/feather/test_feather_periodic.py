@@ -60,7 +60,7 @@ def test_cycles_needed_predicts_from_the_ratio():
 
 def test_simulated_feather_auto_cycles_reach_the_tolerance():
     from featherstar.feather import FeatherParams, simulate
-    from featherstar.feather.periodic import simulate_until_periodic
+    from featherstar.feather.until_periodic import simulate_until_periodic
     from featherstar.stroke import Stroke
 
     f, s = FeatherParams(width=0.025, length=0.192), Stroke.from_deg(0.1, 0.5, 0.0)

@@ -84,6 +84,11 @@ COV_NOISE_WARN = 0.25
 #: freedom, the data's standard errors taken as right) is below this: noise alone would give so large
 #: a chi-square once in 100 fits.
 MISFIT_P_VALUE = 0.01
+#: least_squares' stopping tolerances: a step below LSQ_XTOL of the parameters (relative; about 1e-6
+#: of a rig fit's std) or a cost change below LSQ_FTOL (relative). At 1e-12 each local fit spent
+#: half its simulations moving E by less than 1e-9 GPa.
+LSQ_XTOL = 1e-8
+LSQ_FTOL = 1e-10
 #: Local fits started from the best scan points.
 MULTISTART = 2
 #: A second local fit starts only from a scan point whose cost is within this factor of the best's.
@@ -376,7 +381,7 @@ def multistart(fun: Callable[[np.ndarray], np.ndarray], jac: Callable[[np.ndarra
     best = None
     for x0 in starts:
         res = least_squares(fun, x0, jac=jac, bounds=(low, high), x_scale=scale, method="trf",
-                            xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=max_nfev)
+                            xtol=LSQ_XTOL, ftol=LSQ_FTOL, gtol=1e-12, max_nfev=max_nfev)
         if progress:
             progress(f"local fit from {np.array2string(np.asarray(x0), precision=4)}: cost {res.cost:.6g}, "
                      f"{res.message}")

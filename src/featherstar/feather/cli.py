@@ -131,7 +131,7 @@ def _run(args):
     check_work(feather_steps(_feather(args), _stroke(args), opts)
                * (args.max_cycles / opts.cycles if args.cycles == "auto" else 1.0), args.max_steps, "this feather run")
     if args.cycles == "auto":
-        from featherstar.feather.periodic import simulate_until_periodic
+        from featherstar.feather.until_periodic import simulate_until_periodic
 
         return simulate_until_periodic(_feather(args), _stroke(args), opts, tolerance=args.periodic_tolerance,
                                        max_cycles=args.max_cycles)

@@ -16,22 +16,19 @@ the limit, relative to the limit:
 - Exactly equal means: drift 0. Two cycles only: the last relative change, no extrapolation;
   one cycle: infinite.
 
-:func:`simulate_until_periodic` (``--cycles auto``) reruns the simulation with more cycles until
-every design's remaining drift is under a tolerance (default 0.5 %), predicting the cycles needed
-from r (k more cycles shrink the drift by |r|^k) and capped at ``max_cycles``.
+``featherstar.feather.until_periodic.simulate_until_periodic`` (``--cycles auto``) reruns the
+simulation with more cycles until every design's remaining drift is under a tolerance (default
+0.5 %), predicting the cycles needed from r (``cycles_needed``: k more cycles shrink the drift by
+|r|^k), capped at ``max_cycles``. This module only judges cycle means, so the simulation can
+import it without a circle.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import logging
 import math
 
 import numpy as np
-
-from featherstar.errors import require_int_at_least, require_positive
-
-log = logging.getLogger(__name__)
 
 #: Default tolerance of ``--cycles auto`` and of the ``periodic`` flag: remaining drift 0.5 %.
 DRIFT_TOLERANCE = 0.005
@@ -102,36 +99,3 @@ def cycles_needed(est: DriftEstimate, cycles: int, tolerance: float, max_cycles:
     else:
         more = cycles                      # no usable ratio: double
     return min(max_cycles, cycles + max(more, 1))
-
-
-def simulate_until_periodic(feathers, strokes, options=None, tolerance: float = DRIFT_TOLERANCE,
-                            max_cycles: int = MAX_AUTO_CYCLES, **kwargs):
-    """``featherstar.feather.simulate`` with cycles chosen until every design's remaining drift is
-    at most ``tolerance``; starts from the options' ``cycles`` (at least 3).
-
-    Returns the last Dataset; its ``remaining_drift`` says how far each design got (a design still
-    above ``tolerance`` at ``max_cycles`` is logged and flagged not periodic, not refused).
-
-    Raises:
-        ValueError: tolerance not > 0 or max_cycles < 3 (naming the value).
-    """
-    from featherstar.feather.simulate import SimulationOptions, simulate
-
-    require_positive("periodic drift tolerance", tolerance)
-    max_cycles = require_int_at_least("max cycles", max_cycles, 3)
-    opts = dataclasses.replace(options or SimulationOptions(), **kwargs)
-    cycles = min(max(opts.cycles, 3), max_cycles)
-    while True:
-        ds = simulate(feathers, strokes, dataclasses.replace(opts, cycles=cycles))
-        means = np.atleast_2d(ds["cycle_mean_thrust"].values)
-        ests = [estimate_drift(row) for row in means]
-        nxt = max(cycles_needed(e, cycles, tolerance, max_cycles) for e in ests)
-        if nxt <= cycles:
-            worst = max(e.remaining_drift for e in ests)
-            if worst > tolerance:
-                log.warning("after %d cycles the remaining drift is still %.3g (tolerance %.3g)", cycles, worst,
-                            tolerance)
-            return ds
-        log.info("remaining drift %.3g after %d cycles: running %d", max(e.remaining_drift for e in ests), cycles,
-                 nxt)
-        cycles = nxt

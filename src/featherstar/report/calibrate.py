@@ -35,7 +35,13 @@ CLOCK = "virtual"
 CYCLES = 10
 
 
-def _plan(quick: bool) -> dict[str, Any]:
+def _plan(quick: bool, full_findings: bool = False) -> dict[str, Any]:
+    """The section's work: twin designs, fitted names, the findings grid and its rod-swim mode.
+
+    By default the findings search is coarse: the E x drag-scale grid (``findings_search.QUICK_GRID``,
+    12 points, the two parameters the twin identifies) at 10 periods, rod swims on its axes; its
+    full grid (``findings_search.GRID``: 72 points, every rod swim, about 100 s more on 2 cores) runs
+    with ``featherstar reproduce --full-findings``."""
     from featherstar.calibrate import findings_search
     from featherstar.stroke import Stroke
 
@@ -47,8 +53,9 @@ def _plan(quick: bool) -> dict[str, Any]:
                 "rod": "axes"}
     return {"geometries": [(25.0, 120.0), (32.5, 130.0), (40.0, 140.0)],
             "strokes": [Stroke(0.1, 0.5, 0.0), Stroke(0.1, 1.0, 1.0), Stroke(0.5, 0.5, 0.5)],
-            "fit": ("modulus_gpa", "drag_scale"), "grid": findings_search.GRID, "findings_cycles": 10,
-            "rod": "all"}
+            "fit": ("modulus_gpa", "drag_scale"),
+            "grid": findings_search.GRID if full_findings else findings_search.QUICK_GRID, "findings_cycles": 10,
+            "rod": "all" if full_findings else "axes", "full_findings": full_findings}
 
 
 def measure_twin(folder: Path, truth_file: Path, geometries, strokes, seed: int = 0) -> list[Path]:
@@ -146,10 +153,11 @@ def _yes(v) -> str:
     return "not evaluated" if v is None else "yes" if v else "no"
 
 
-def reproduce_section(out_dir: Path, quick: bool, model=None) -> Section:
+def reproduce_section(out_dir: Path, quick: bool, model=None, full_findings: bool = False) -> Section:
     """The calibration section (see the module docstring); ``model`` (featherstar.model.Model or
-    None): the simulations set beside the twin and the findings search run on it."""
-    plan = _plan(quick)
+    None): the simulations set beside the twin and the findings search run on it;
+    ``full_findings``: the findings search over its whole grid (``_plan``)."""
+    plan = _plan(quick, full_findings)
     ident = identification(out_dir, plan, model)
     found = findings(out_dir, plan, model)
     tol = RECOVERY_TOL["quick" if quick else "full"]
@@ -202,7 +210,11 @@ def reproduce_section(out_dir: Path, quick: bool, model=None) -> Section:
     if quick:
         lines += ["", "_Quick run: E only on the findings grid; the full report searches the whole plausible "
                   "grid (E, drag scale, added mass, damping)._"]
-    data = {"identification": ident,
+    elif not full_findings:
+        lines += ["", f"_Coarse findings search: E x drag scale ({found['points']} points, rod swims on the grid's "
+                  "axes). `featherstar reproduce --full-findings` searches the whole plausible grid (E, drag "
+                  "scale, added mass, damping: 72 points, every rod swim)._"]
+    data = {"identification": ident, "full_findings": bool(full_findings),
             "findings": {k: found[k] for k in ("grid", "points", "cycles", "best", "together", "all_hold_together",
                                                "verdict")}
             | {"rod": found["rod"],

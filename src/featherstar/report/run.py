@@ -101,7 +101,8 @@ def _previous(out_dir: Path, only: list[str] | None, force: bool,
 
 def run_report(out_dir: Path, quick: bool = False, only: list[str] | None = None,
                force: bool = False, progress: Callable[[int, int, str], None] | None = None,
-               history: str = "featherstar.report.run_report (Python API)", model=None) -> dict[str, Any]:
+               history: str = "featherstar.report.run_report (Python API)", model=None,
+               full_findings: bool = False) -> dict[str, Any]:
     """Run every section (or those in ``only``) into ``out_dir``; return the report's numbers
     (also in report.json).
 
@@ -109,7 +110,8 @@ def run_report(out_dir: Path, quick: bool = False, only: list[str] | None = None
     numbers and text (from report.json and sections.json); ``force`` replaces the report with
     only the sections run. ``progress(done, total, section)`` is called before and after each
     section run; ``history`` (the command line) goes into the netCDF files the sections write;
-    ``model`` (featherstar.model.Model or None) goes to every section that takes it.
+    ``model`` (featherstar.model.Model or None) goes to every section that takes it;
+    ``full_findings`` to the calibration section (its findings search over the whole grid).
     """
     from featherstar.model.arguments import model_record
 
@@ -143,6 +145,8 @@ def run_report(out_dir: Path, quick: bool = False, only: list[str] | None = None
         # A section that writes netCDF takes the command line for its history.
         accepts = inspect.signature(reproduce).parameters
         extra: dict[str, Any] = {"history": history} if "history" in accepts else {}
+        if full_findings and "full_findings" in accepts:
+            extra["full_findings"] = True
         if model is not None and "model" in accepts:    # the robot section simulates nothing
             extra["model"] = model
         elif model is not None:
@@ -169,7 +173,7 @@ def _run(args: argparse.Namespace) -> int:
     model = model_from_args(args)  # checked before any section runs (a bad file: exit 2)
     with ProgressBar("reproduce", "section", args.quiet) as bar:
         run_report(out, quick=args.quick, only=args.only, force=args.force, progress=bar, history=args.command_line,
-                   model=model)
+                   model=model, full_findings=args.full_findings)
     print(f"report written to {out / 'README.md'}", file=sys.stderr)
     return 0
 
@@ -183,6 +187,9 @@ def register(subparsers) -> None:
     p.add_argument("--only", nargs="+", choices=section_keys(), metavar="SECTION",
                    help="run only these sections (" + ", ".join(section_keys()) + "); merged into an existing "
                         "report in --out")
+    p.add_argument("--full-findings", action="store_true",
+                   help="the calibration section's findings search over its whole plausible grid (72 points, "
+                        "every rod swim; about 100 s more) instead of the coarse E x drag-scale grid")
     p.add_argument("--force", action="store_true",
                    help="with --only: replace an existing report by only these sections instead of merging")
     from featherstar.model.arguments import add_model_file_argument

@@ -11,8 +11,10 @@ without it the section says so and reports nothing else.
 
 from __future__ import annotations
 
+import concurrent.futures
 import logging
 import math
+import os
 import tempfile
 from pathlib import Path
 from typing import TypedDict
@@ -169,8 +171,14 @@ def reproduce_section(out_dir: Path, quick: bool, model=None) -> Section:
     rates = (30.0,) if quick else (30.0, 60.0)
     sim = simulate_run(duration, model)
     with tempfile.TemporaryDirectory(prefix="featherstar-track-") as tmp:
-        cases = [track_case(sim, fps, Path(tmp), out_dir if k == 0 else None, seed=k)
-                 for k, fps in enumerate(rates)]
+        # The cases are independent (own seed, own video) and their work is OpenCV's and numpy's,
+        # which let go of the GIL: one thread each runs them side by side on the cores, with the
+        # same numbers as one after the other. Only the first case draws figures (pyplot is not
+        # thread-safe; the other thread draws nothing).
+        with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, min(len(rates), os.cpu_count() or 1))) as pool:
+            futures = [pool.submit(track_case, sim, fps, Path(tmp), out_dir if k == 0 else None, seed=k)
+                       for k, fps in enumerate(rates)]
+            cases = [f.result() for f in futures]
     ok = all(c["within_targets"] for c in cases)
     md = f"""
 The tracker (`featherstar track swim`, `docs/track.md`) measured on a video with known truth: a

@@ -219,7 +219,8 @@ def render_swim(path, t, x, y, heading, speed, *, fps, width=1280, height=720, p
                                        borderMode=cv2.BORDER_REPLICATE)).astype(np.int16)
         j, du, dv = rng.integers(len(bank)), rng.integers(pad), rng.integers(pad)
         frame += bank[j, dv:dv + height, du:du + width, None]
-        w.send(np.clip(frame, 0, 255).astype(np.uint8))
+        np.clip(frame, 0, 255, out=frame)
+        w.send(frame.astype(np.uint8))
     w.close()
     return SwimTruth(np.asarray(t), np.asarray(x), np.asarray(y), np.asarray(heading), np.asarray(speed),
                      visible, px_per_m, width, height, lens)
