@@ -3,7 +3,7 @@
 Each type turns one command-line string into a checked value or raises
 ``argparse.ArgumentTypeError``; argparse then prints ``argument --width-mm: ...`` (the option
 named) and exits 2 before any work starts. A quantity's physical range comes from
-``featherstar.design.ranges`` (``quantity("width_mm")``), so a CLI flag, a config file and the
+``featherstar.design.quantities`` (``quantity("width_mm")``), so a CLI flag, a config file and the
 library refuse the same values with the same reason.
 
 The lowest floor beside ``errors`` and ``io``: imports nothing heavy (``--help`` stays fast).
@@ -15,7 +15,7 @@ import argparse
 import math
 from typing import Callable
 
-from featherstar.design.ranges import RANGES, Range
+from featherstar.design.quantities import RANGES, Range
 
 def _number(text: str) -> float:
     try:
@@ -92,7 +92,7 @@ def nonempty_str(text: str) -> str:
 
 
 def quantity(name: str) -> Callable[[str], float | int]:
-    """The argparse type of the physical quantity ``name`` of ``featherstar.design.ranges.RANGES``:
+    """The argparse type of the physical quantity ``name`` of ``featherstar.design.quantities.RANGES``:
     a finite number in its range, refused with the range's reason."""
     rng: Range = RANGES[name]
 

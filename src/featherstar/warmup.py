@@ -1,8 +1,11 @@
 """``featherstar warmup``: compile the numba kernels once (the README's set-up step), so that no
 first simulation waits silently for the compiler. scripts/reproduce.sh and scripts/test.sh run it.
 
-It simulates one short design of the feather with each integrator (the kernel is one compiled
-function, whatever the design) and reports what was compiled and how long it took.
+It runs each compiled family once: one short design of the feather with each integrator (the
+feather kernel is one compiled function, whatever the design) and a short swim (the 6-DOF swim
+kernel), and reports how long each took. numba compiles while holding the GIL, so the families
+compile in separate processes side by side (one per core); each writes numba's on-disk cache,
+which every later process loads in well under a second.
 """
 
 from __future__ import annotations
@@ -30,21 +33,59 @@ def warm_feather() -> dict[str, float]:
     return took
 
 
+def warm_swim() -> dict[str, float]:
+    """Compile (or load) the swim kernel: a 0.2 s swim of the single ring on the robot file's
+    thrust (no feather simulation, so this family compiles nothing of the feather's)."""
+    from featherstar.robot.configuration import Configuration
+    from featherstar.robot.description import paper_robot, single_ring
+    from featherstar.swim.simulate import SwimOptions, swim
+
+    t0 = time.perf_counter()
+    swim(Configuration.parse(single_ring(paper_robot(), 1), "111111"),
+         SwimOptions(duration=0.2, thrust_source="robot"))
+    return {"swim": time.perf_counter() - t0}
+
+
+#: The compiled families and what compiles each (functions of this module, so a spawned process
+#: can run them by name).
+FAMILIES = {"feather": warm_feather, "swim": warm_swim}
+
+
+def warm_all(parallel: bool = True) -> dict[str, dict[str, float]]:
+    """Every family's times {family: {part: s}}; in parallel processes unless ``parallel`` is False
+    or the machine has one core."""
+    import os
+
+    workers = min(len(FAMILIES), os.cpu_count() or 1)
+    if not parallel or workers < 2:
+        return {name: fn() for name, fn in FAMILIES.items()}
+    import concurrent.futures
+    import multiprocessing
+
+    # spawn: a fresh interpreter per family (fork after numpy/numba imports is not safe)
+    with concurrent.futures.ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+        futures = {name: pool.submit(fn) for name, fn in FAMILIES.items()}
+        return {name: f.result() for name, f in futures.items()}
+
+
 def _warmup(args: argparse.Namespace) -> int:
     from featherstar.output import print_json
 
     t0 = time.perf_counter()
-    took = warm_feather()
+    took = warm_all(parallel=not args.serial)
     total = time.perf_counter() - t0
     if args.json:
-        print_json({"feather_kernel_s": took, "total_s": total})
+        print_json({"feather_kernel_s": took["feather"], "swim_kernel_s": took["swim"]["swim"], "total_s": total})
     else:
-        print(f"kernels ready in {total:.1f} s (" + ", ".join(f"feather {k}: {v:.1f} s" for k, v in took.items())
-              + ")")
+        parts = [f"feather {k}: {v:.1f} s" for k, v in took["feather"].items()]
+        parts.append(f"swim: {took['swim']['swim']:.1f} s")
+        print(f"kernels ready in {total:.1f} s ({', '.join(parts)}"
+              f"{'' if args.serial else '; families compiled side by side'})")
     return 0
 
 
 def register(subparsers) -> None:
     p = subparsers.add_parser("warmup", help="compile the simulation kernels once (after install)")
     p.add_argument("--json", action="store_true", help="print the times as one JSON object")
+    p.add_argument("--serial", action="store_true", help="compile the families one after the other in this process")
     p.set_defaults(func=_warmup)

@@ -26,8 +26,21 @@ def test_calibrate_section_small(tmp_path, monkeypatch):
     from featherstar.report import calibrate
 
     original = calibrate._plan
-    monkeypatch.setattr(calibrate, "_plan", lambda quick: _small_plan(original, quick))
+    monkeypatch.setattr(calibrate, "_plan", lambda quick, full_findings=False: _small_plan(original, quick))
     _check_section(tmp_path, points=2, designs=2)
+
+
+def test_calibrate_section_gives_the_same_numbers_twice(tmp_path, monkeypatch):
+    # The twin runs on its virtual clock: its samples, its noise and so every fitted number are the
+    # same on every run, whatever the machine's load (issue 19: the wall clock moved drag_scale by 5 %).
+    from featherstar.report import calibrate
+
+    original = calibrate._plan
+    monkeypatch.setattr(calibrate, "_plan", lambda quick, full_findings=False: _small_plan(original, quick))
+    first = reproduce_section(tmp_path / "a", quick=True).data
+    second = reproduce_section(tmp_path / "b", quick=True).data
+    assert json.dumps(first, sort_keys=True) == json.dumps(second, sort_keys=True)
+    assert first["identification"]["fitted"]["modulus_gpa"] is not None
 
 
 @pytest.mark.slow

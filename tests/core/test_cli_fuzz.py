@@ -107,7 +107,7 @@ def _legit(action: argparse.Action, cls: str) -> bool:
     if cls in ("nan", "inf", "word", "empty"):
         return False
     v = float(value)
-    if hasattr(t, "bounds"):  # a range (design.ranges) or int_at_least: inside it is legitimate
+    if hasattr(t, "bounds"):  # a range (design.quantities) or int_at_least: inside it is legitimate
         low, high, integer, low_open = t.bounds
         return (low < v if low_open else low <= v) and v <= high
     if t is cli_types.finite_float:  # any finite number means something (an angle, an offset, a host time)

@@ -1,18 +1,16 @@
-"""What a fit can determine: each parameter with its model-file key, plausible bounds, the
-coarse scan's values and its default (the handbook or textbook value).
+"""What a fit can determine: each parameter with its model-file key, bounds, the coarse scan's
+values and its default (the handbook or textbook value).
 
-Bounds are the plausible physical ranges of issue 9: E 0.3-5 GPa (polypropylene's handbook
-1.1-1.55 GPa, the issue's search range 0.8-3 GPa, with room beyond for other sheets); drag and
-added-mass multipliers 0.2-5 and 0.2-3 around the textbook models; Kelvin-Voigt damping times
-0-0.5 s (plastics' loss factors of a few per cent give ~1e-3 s at the feather's 1 Hz).
-The scan covers the range coarsely because thrust is not monotone in E (issue 9: p* gives 10.7
-mN at 1.3 GPa and 5.4 at 1.6): a local fit from the default can land in the wrong basin.
+The bounds, scans and defaults are the quantities' own (``featherstar.design.quantities``, with
+their reasons there): E 0.3-5 GPa, drag and added-mass multipliers 0.2-5 and 0.2-3, Kelvin-Voigt
+damping times 0-0.5 s.
 """
 
 from __future__ import annotations
 
 import dataclasses
 
+from featherstar.design.quantities import QUANTITIES
 from featherstar.model.schema import FEATHER_KEYS
 
 
@@ -38,12 +36,11 @@ class FitParameter:
         return FEATHER_KEYS[self.name].field
 
 
-FIT_PARAMETERS: dict[str, FitParameter] = {p.name: p for p in (
-    FitParameter("modulus_gpa", 0.3, 5.0, (0.8, 1.0, 1.2, 1.45, 1.7, 2.0, 2.4, 3.0), 1.3, 1.0),
-    FitParameter("drag_scale", 0.2, 5.0, (0.6, 1.0, 1.6), 1.0, 1.0),
-    FitParameter("added_mass_coefficient", 0.2, 3.0, (0.6, 1.0, 1.4), 1.0, 1.0),
-    FitParameter("damping_time_s", 0.0, 0.5, (0.0, 0.005, 0.02), 0.0, 0.01),
-)}
+#: Every quantity with fit bounds (``featherstar.design.quantities``), in the table's order.
+FIT_PARAMETERS: dict[str, FitParameter] = {
+    q.name: FitParameter(q.name, q.fit.low, q.fit.high, q.fit.scan, q.default, q.fit.scale)
+    for q in QUANTITIES.values() if q.fit is not None
+}
 
 #: Short names accepted by ``--fit``.
 ALIASES = {"modulus": "modulus_gpa", "E": "modulus_gpa", "drag": "drag_scale", "added_mass": "added_mass_coefficient",

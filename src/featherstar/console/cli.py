@@ -73,7 +73,7 @@ def _console(args) -> int:
 
 
 def _mission(args) -> int:
-    from featherstar.console.mission import run_mission_cli
+    from featherstar.console.mission_cli import run_mission_cli
 
     return run_mission_cli(args)
 
@@ -109,7 +109,7 @@ def register(subparsers) -> None:
     if sub is None:
         raise RuntimeError("featherstar.console.cli registers 'device mission' and must come after "
                            "featherstar.device.cli")
-    from featherstar.console.mission import add_mission_flags
+    from featherstar.console.mission_cli import add_mission_flags
 
     m = sub.add_parser("mission", help="run an events file (as `featherstar swim --events` takes) on the board")
     add_mission_flags(m)

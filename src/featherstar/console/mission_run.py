@@ -21,7 +21,7 @@ from typing import Any, Callable
 from featherstar.console import commands as C
 from featherstar.console.mission import (MISSION, Mission, MissionAborted, check_events, load_mission, predict,
                                          run_mission)
-from featherstar.console.session import Refused
+from featherstar.console.refusals import Refused
 
 log = logging.getLogger(__name__)
 
@@ -87,7 +87,7 @@ class MissionControl:
             raise MissionAborted(self._abort)
         if not self._pause:
             return
-        with session._state:
+        with session.state_lock:
             running = tuple(session.status.running_layers) if session.status else ()
         session.stop(MISSION)
         with self._lock:
@@ -95,7 +95,7 @@ class MissionControl:
             self.paused, self.paused_layers = True, running
         if session.recorder is not None:
             session.recorder.write("mission", phase="pause", mission_s=self.clock(), layers_running=list(running))
-        session._note("info", f"mission paused at {self.clock():.2f} s: every layer stopped", source=MISSION)
+        session.note("info", f"mission paused at {self.clock():.2f} s: every layer stopped", source=MISSION)
         while self._pause and self._abort is None:
             self.sleep(0.1)
         if self._abort is not None:
@@ -107,7 +107,7 @@ class MissionControl:
             self.paused = False
         if session.recorder is not None:
             session.recorder.write("mission", phase="resume", mission_s=self.clock(), layers_running=list(running))
-        session._note("info", f"mission resumed at {self.clock():.2f} s" +
+        session.note("info", f"mission resumed at {self.clock():.2f} s" +
                       (f": layers {list(running)} started again" if running else ""), source=MISSION)
 
 
@@ -143,7 +143,7 @@ class ConsoleMissions:
         if not isinstance(name, str) or not name.strip():
             raise ValueError(f"mission name must be a file name, got {name!r:.60}")
         name = Path(name).name or "mission.toml"
-        with self.session._state:
+        with self.session.state_lock:
             presets = dict(self.session.presets)
             st = self.session.status
         stroke = C.stroke_request(_dict("mission stroke", msg.get("stroke", {"preset": 1})), presets)
@@ -165,7 +165,7 @@ class ConsoleMissions:
             self.mission, self.name, self.state, self.error = mission, name, "loaded", None
             self.preview_state, self.preview, self.preview_error = "idle", None, None
             self.executed, self.result = [], None
-        self.session._note("info", f"mission {name} loaded: {len(mission.events)} events over "
+        self.session.note("info", f"mission {name} loaded: {len(mission.events)} events over "
                                    f"{mission.duration:g} s, layers {list(mission.layers_on)} from t = 0",
                            source=client)
         return {"ok": True, "mission": self.snapshot()}
@@ -192,7 +192,7 @@ class ConsoleMissions:
                     self.preview_state, self.preview = "done", pred
 
         threading.Thread(target=work, name="console-mission-preview", daemon=True).start()
-        self.session._note("info", f"mission {self.name}: computing the predicted path (featherstar swim)",
+        self.session.note("info", f"mission {self.name}: computing the predicted path (featherstar swim)",
                            source=client)
         return {"ok": True, "preview": "running"}
 
@@ -201,7 +201,7 @@ class ConsoleMissions:
             mission = self._loaded()
             if self.state in ("running", "paused"):
                 raise Refused("the mission is already running")
-            with self.session._state:
+            with self.session.state_lock:
                 if self.session.estop:
                     raise Refused("emergency stop is engaged: clear it first")
             if self.session.device is None:
@@ -220,14 +220,14 @@ class ConsoleMissions:
                 result = run_mission(self.session, mission, on_event=on_event, control=control)
             except Exception as exc:  # noqa: BLE001 - the layers were stopped; the page shows why
                 log.warning("mission failed: %s", exc)
-                self.session._note("error", f"mission {self.name} failed: {exc}", source=MISSION)
+                self.session.note("error", f"mission {self.name} failed: {exc}", source=MISSION)
                 with self._lock:
                     if gen == self._generation:
                         self.state, self.error = "error", str(exc)
                 return
             with self._lock:
                 self.result, self.state = result, "done"
-            self.session._note("info", f"mission {self.name} ended ({result['stopped']}"
+            self.session.note("info", f"mission {self.name} ended ({result['stopped']}"
                                + (f": {result['abort_reason']}" if result.get("abort_reason") else "")
                                + f"); {len(result['events'])} events executed", source=MISSION)
 
@@ -238,7 +238,7 @@ class ConsoleMissions:
     def pause(self, client: str) -> dict:
         control = self._running()
         control.pause()
-        self.session._note("command", "mission pause requested", source=client)
+        self.session.note("command", "mission pause requested", source=client)
         return {"ok": True}
 
     def resume(self, client: str) -> dict:
@@ -246,7 +246,7 @@ class ConsoleMissions:
         if not control.pause_requested:
             raise Refused("the mission is not paused")
         control.resume()
-        self.session._note("command", "mission resume requested", source=client)
+        self.session.note("command", "mission resume requested", source=client)
         return {"ok": True}
 
     def abort(self, reason: str) -> bool:

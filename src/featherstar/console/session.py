@@ -28,23 +28,14 @@ from typing import Any
 
 from featherstar.console import commands as C
 from featherstar.console.recorder import Recorder
+from featherstar.console.refusals import Refused, board_reason
 from featherstar.device import protocol as P
 from featherstar.device.config import SafetyConfig
 from featherstar.device.driver import Device
-from featherstar.device.errors import (
-    BadState,
-    Busy,
-    DeviceError,
-    DeviceRejected,
-    NotArmed,
-    OutOfRange,
-)
+from featherstar.device.errors import DeviceError, DeviceRejected
 
 log = logging.getLogger(__name__)
 
-#: What a FIRE / ARM refused by the board means, in the operator's words.
-BOARD_REASONS = {NotArmed: "not armed", BadState: "slot already detached",
-                 Busy: "busy (a solenoid pulse or its cool-down is under way)"}
 #: Record the board's STATUS at most this often [s] (and whenever its flags or slots change).
 STATUS_RECORD_INTERVAL = 0.2
 #: Seconds of load-cell history kept for the page's plot.
@@ -52,19 +43,6 @@ PLOT_HISTORY_S = 20.0
 #: Longest wait of a mission for the background presets [s] (a few feather simulations; a cold
 #: kernel cache compiles first, about 30 s).
 PRESETS_WAIT_S = 60.0
-
-
-class Refused(ValueError):
-    """The host refused a page's request before sending anything (the reason is the message)."""
-
-
-def board_reason(exc: DeviceRejected) -> str:
-    for cls, words in BOARD_REASONS.items():
-        if isinstance(exc, cls):
-            return words
-    if isinstance(exc, OutOfRange):
-        return f"value out of range{': ' + exc.field if exc.field else ''}"
-    return str(exc)
 
 
 def drain(device: Device) -> None:
@@ -122,7 +100,7 @@ class ConsoleSession:
         self.counts_per_newton = float(counts_per_newton or DEFAULT_COUNTS_PER_NEWTON)
         self._factory = device_factory
         self._io = threading.RLock()
-        self._state = threading.RLock()
+        self.state_lock = threading.RLock()
         self.device: Device | None = None
         self.layout = _layout(robot)
         self.robot = robot
@@ -197,13 +175,13 @@ class ConsoleSession:
                 try:
                     if self.status is None or self.status.running:
                         self.device.stop()
-                        self._note("command", "STOP (console closing)", source="console")
+                        self.note("command", "STOP (console closing)", source="console")
                 except DeviceError as exc:
-                    self._note("error", f"STOP at close failed: {exc}")
+                    self.note("error", f"STOP at close failed: {exc}")
                 self._drain_events()
                 self.device.close()
                 self.device = None
-        with self._state:
+        with self.state_lock:
             self.link = "closed"
         if self.recorder is not None:
             self.recorder.close()
@@ -235,11 +213,11 @@ class ConsoleSession:
                 d.tare(16)
                 d.telemetry(True)
         now = time.monotonic()
-        with self._state:
+        with self.state_lock:
             self.info, self.status, self.link, self.last_contact = info, st, "connected", now
             self.uptime_ms, self._uptime_at = up, now
             self._t_us_last = None
-        self._note("link", f"connected to {self.url}: protocol {info.protocol[0]}.{info.protocol[1]}, firmware "
+        self.note("link", f"connected to {self.url}: protocol {info.protocol[0]}.{info.protocol[1]}, firmware "
                            f"{'.'.join(map(str, info.firmware))}{' (rig build)' if info.rig else ''}",
                    firmware=list(info.firmware), rig=info.rig)
 
@@ -258,60 +236,60 @@ class ConsoleSession:
             from featherstar.swim.experiments import controller3
 
             c3 = _stroke_preset(float(v) for v in controller3(False))
-            with self._state:
+            with self.state_lock:
                 self.presets[3] = c3
         except Exception as exc:  # noqa: BLE001 - the console still runs with custom strokes; the page says why
             log.warning("controller presets unavailable: %s", exc)
-            with self._state:
+            with self.state_lock:
                 self.preset_error = f"controller presets unavailable: {exc}"
 
     # ---- pages -----------------------------------------------------------------------
     def connect(self, client: str) -> str:
         """A page opened; it controls the session if nobody does. Returns its role."""
         now = time.monotonic()
-        with self._state:
+        with self.state_lock:
             self.clients[client] = _Client(client, now, now)
             if self.controller is None:
                 self.controller = client
         role = self.role(client)
-        self._note("info", f"page {client} connected ({role})", source=client)
+        self.note("info", f"page {client} connected ({role})", source=client)
         return role
 
     def disconnect(self, client: str) -> None:
         """A page closed. If it controlled the session, its heartbeats stop with it."""
-        with self._state:
+        with self.state_lock:
             self.clients.pop(client, None)
             was = self.controller == client
             if was:
                 self.controller = None
                 self._arming = None
         if was and self.missions.abort(f"the controlling page {client} left"):
-            self._note("link", f"controlling page {client} left: its mission is aborted (every layer stopped)",
+            self.note("link", f"controlling page {client} left: its mission is aborted (every layer stopped)",
                        source=client)
         if was:
-            self._note("link", f"controlling page {client} left: the host stops feeding the board, whose "
+            self.note("link", f"controlling page {client} left: the host stops feeding the board, whose "
                                f"watchdog stops a running stroke within {self._watchdog_ms} ms", source=client)
         else:
-            self._note("info", f"page {client} left", source=client)
+            self.note("info", f"page {client} left", source=client)
 
     def role(self, client: str) -> str:
-        with self._state:
+        with self.state_lock:
             return "controller" if self.controller == client else "viewer"
 
     def page_heartbeat(self, client: str) -> None:
-        with self._state:
+        with self.state_lock:
             c = self.clients.get(client)
             if c is not None:
                 c.heartbeat = time.monotonic()
 
     def hold(self, holder: str, on: bool) -> None:
         """A program (a mission) keeps the link fed without a page while ``on``."""
-        with self._state:
+        with self.state_lock:
             (self.holders.add if on else self.holders.discard)(holder)
 
     def fed(self) -> bool:
         """Whether the host keeps the board's watchdog fed now."""
-        with self._state:
+        with self.state_lock:
             if self.holders:
                 return True
             c = self.clients.get(self.controller) if self.controller else None
@@ -331,7 +309,7 @@ class ConsoleSession:
                             self._connect()
                             self._board_reset("the link was reopened")
                         except (DeviceError, OSError) as exc:
-                            with self._state:
+                            with self.state_lock:
                                 self.link = "down"
                             log.debug("reconnect to %s failed: %s", self.url, exc)
                 else:
@@ -339,27 +317,27 @@ class ConsoleSession:
                     if t0 >= next_hb:
                         next_hb = t0 + 1.0
             except DeviceError as exc:
-                self._note("error", f"link to {self.url} lost: {exc}")
+                self.note("error", f"link to {self.url} lost: {exc}")
                 with self._io:
                     if self.device is not None:
                         self.device.close()
                         self.device = None
-                with self._state:
+                with self.state_lock:
                     self.link, self._arming = "down", None
             self._stop.wait(max(0.0, self.poll_interval - (time.monotonic() - t0)))
 
     def _tick(self, now: float, uptime: bool) -> None:
-        with self._state:
+        with self.state_lock:
             running = self.status is not None and self.status.running
             since = self.silent_since
         if running and not self.fed():
             # Silence: nothing goes to the board, so its watchdog takes over. Check once per
             # watchdog period (a poll is a frame, so it would feed the watchdog if sent more often).
             if since is None:
-                with self._state:
+                with self.state_lock:
                     self.silent_since = since = now
                     self.link = "silent"
-                self._note("link", "no page feeds the link: sending nothing, the board's watchdog will stop the stroke")
+                self.note("link", "no page feeds the link: sending nothing, the board's watchdog will stop the stroke")
             with self._io:
                 if self.device is None:
                     return
@@ -367,7 +345,7 @@ class ConsoleSession:
                 tripped = self._drain_events()
                 if tripped or now - since > self._watchdog_ms / 1000 + 0.5:
                     self._poll_status(uptime=False)
-                    with self._state:
+                    with self.state_lock:
                         st = self.status
                         if st is None:
                             raise RuntimeError("the board's status is unknown right after polling it")
@@ -377,7 +355,7 @@ class ConsoleSession:
             if self.device is None:
                 return
             self._poll_status(uptime)
-        with self._state:
+        with self.state_lock:
             if self.silent_since is not None:
                 self.silent_since = None
             self.link = "connected"
@@ -392,7 +370,7 @@ class ConsoleSession:
         now = time.monotonic()
         samples = d.take_samples()
         reset = self._drain_events()
-        with self._state:
+        with self.state_lock:
             old, self.status, self.last_contact = self.status, st, now
             if info is not self.info and self.info is not None:
                 reset = True
@@ -432,9 +410,9 @@ class ConsoleSession:
                                     f"{arg % P.N_SLOTS + 1}) off",
                 P.Event.BOOT: f"BOOT: the board started (reset flags 0x{arg:02x})"}
             text = texts.get(code, f"{name} {arg}")
-            self._note("event", text, mono=when, event=name, arg=arg)
+            self.note("event", text, mono=when, event=name, arg=arg)
             if code == P.Event.WATCHDOG:
-                with self._state:
+                with self.state_lock:
                     self.watchdog_events += 1
                     self._arming = None
                 hit = True
@@ -443,12 +421,12 @@ class ConsoleSession:
         return hit
 
     def _board_reset(self, why: str) -> None:
-        with self._state:
+        with self.state_lock:
             self.resets += 1
             self._arming = None
             self.strokes = {k: (dict(v, on_board=False) if v else None) for k, v in self.strokes.items()}
             self.uptime_ms = None
-        self._note("link", f"{why}: its session, strokes and arming are gone (the driver handshook again); "
+        self.note("link", f"{why}: its session, strokes and arming are gone (the driver handshook again); "
                            "set the strokes again")
         d = self.device
         try:
@@ -457,13 +435,13 @@ class ConsoleSession:
                 if d.info is not None and d.info.rig:
                     d.telemetry(True)
         except DeviceError as exc:
-            self._note("error", f"setting the board up again after the reset failed: {exc}")
+            self.note("error", f"setting the board up again after the reset failed: {exc}")
 
     def _add_samples(self, samples: list[P.Sample], now: float) -> None:
         if not samples:
             return
         cpn = self.counts_per_newton
-        with self._state:
+        with self.state_lock:
             for s in samples:
                 if self._t_us_last is not None and s.t_us < self._t_us_last:
                     self._t_us_base += 1 << 32
@@ -488,9 +466,9 @@ class ConsoleSession:
                                     thrust_N=s.value / cpn, cycle=s.cycle, phase_ms=s.phase_ms, running=s.running)
 
     # ---- the log ---------------------------------------------------------------------
-    def _note(self, kind: str, text: str, *, mono: float | None = None, record: bool = True, **fields: Any) -> dict:
+    def note(self, kind: str, text: str, *, mono: float | None = None, record: bool = True, **fields: Any) -> dict:
         mono = time.monotonic() if mono is None else mono
-        with self._state:
+        with self.state_lock:
             self._log_id += 1
             board_ms = None
             if self.uptime_ms is not None:
@@ -508,18 +486,18 @@ class ConsoleSession:
         return entry
 
     def log_since(self, cursor: int) -> list[dict]:
-        with self._state:
+        with self.state_lock:
             return [e for e in self._log if e["id"] > cursor]
 
     def samples_since(self, cursor: int) -> list[tuple[int, float, float, int]]:
-        with self._state:
+        with self.state_lock:
             return [s for s in self._samples if s[0] > cursor]
 
     # ---- the view --------------------------------------------------------------------
     def snapshot(self, client: str | None = None) -> dict:
         """The state pages show (no secrets: the board's arming token never leaves the host)."""
         now = time.monotonic()
-        with self._state:
+        with self.state_lock:
             st, info, arming = self.status, self.info, self._arming
             detached = set(st.detached) if st else set()
             slots = []
@@ -603,14 +581,14 @@ class ConsoleSession:
             return handler(client, msg)
         except DeviceRejected as exc:
             reason = board_reason(exc)
-            self._note("reply", f"board refused {exc.command}: {reason}", source=client, status=exc.status.name,
+            self.note("reply", f"board refused {exc.command}: {reason}", source=client, status=exc.status.name,
                        command=_safe(msg))
             return {"ok": False, "error": reason, "by": "board", "status": exc.status.name}
         except (Refused, ValueError) as exc:
-            self._note("refused", f"{kind or 'command'} refused: {exc}", source=client, command=_safe(msg))
+            self.note("refused", f"{kind or 'command'} refused: {exc}", source=client, command=_safe(msg))
             return {"ok": False, "error": str(exc), "by": "host"}
         except DeviceError as exc:
-            self._note("error", f"{kind} failed: {exc}", source=client)
+            self.note("error", f"{kind} failed: {exc}", source=client)
             return {"ok": False, "error": f"device error: {exc}", "by": "link"}
 
     def _device(self) -> Device:
@@ -619,11 +597,11 @@ class ConsoleSession:
         return self.device
 
     def _sent(self, client: str, text: str, **fields: Any) -> None:
-        self._note("command", text, source=client, **fields)
+        self.note("command", text, source=client, **fields)
 
     def _cmd_set_stroke(self, client: str, msg: dict) -> dict:
         layer = C.layer(msg.get("layer"))
-        with self._state:
+        with self.state_lock:
             presets = dict(self.presets)
         req = C.stroke_request(msg, presets)
         return self.set_stroke(client, layer, req)
@@ -633,9 +611,9 @@ class ConsoleSession:
             d = self._device()
             self._sent(client, f"SET_STROKE layer {layer}: {_stroke_text(req)}", layer=layer, stroke=req.as_dict())
             d.set_stroke(layer, req.stroke, offset_deg=req.offset_deg, direction=req.direction)
-        with self._state:
+        with self.state_lock:
             self.strokes[layer] = dict(req.as_dict(), on_board=True)
-        self._note("reply", f"SET_STROKE layer {layer}: OK", source=client)
+        self.note("reply", f"SET_STROKE layer {layer}: OK", source=client)
         return {"ok": True, "layer": layer, "stroke": req.as_dict()}
 
     def _cmd_start(self, client: str, msg: dict) -> dict:
@@ -644,7 +622,7 @@ class ConsoleSession:
     def start(self, client: str, layers: tuple[int, ...]) -> dict:
         """Start ``layers`` (with those already running: the protocol's START takes a mask and is
         BUSY while running, so a running stroke is stopped and restarted with them, in phase)."""
-        with self._state:
+        with self.state_lock:
             if self.estop:
                 raise Refused("emergency stop is engaged: clear it first")
             missing = [k for k in layers if not ((stroke := self.strokes[k]) and stroke["on_board"])]
@@ -660,7 +638,7 @@ class ConsoleSession:
             self._sent(client, f"START layers {list(mask)}", layers=list(mask))
             d.start(mask)
             self._poll_status(uptime=False)
-        self._note("reply", f"START layers {list(mask)}: OK", source=client)
+        self.note("reply", f"START layers {list(mask)}: OK", source=client)
         return {"ok": True, "running": list(mask)}
 
     def _cmd_stop(self, client: str, msg: dict) -> dict:
@@ -669,7 +647,7 @@ class ConsoleSession:
 
     def stop(self, client: str, layers: tuple[int, ...] | None = None) -> dict:
         """Stop ``layers`` (None: all). STOP stops every layer; the others are started again."""
-        with self._state:
+        with self.state_lock:
             running = set(self.status.running_layers) if self.status else set()
         keep = tuple(sorted(running - set(layers))) if layers is not None else ()
         with self._io:
@@ -680,7 +658,7 @@ class ConsoleSession:
                 self._sent(client, f"START layers {list(keep)} (still running)")
                 d.start(keep)
             self._poll_status(uptime=False)
-        self._note("reply", "STOP: OK" + (f"; layers {list(keep)} restarted" if keep else ""), source=client)
+        self.note("reply", "STOP: OK" + (f"; layers {list(keep)} restarted" if keep else ""), source=client)
         return {"ok": True, "running": list(keep)}
 
     def _cmd_arm(self, client: str, msg: dict) -> dict:
@@ -689,7 +667,7 @@ class ConsoleSession:
     def arm(self, client: str, layer: int, slot: int) -> dict:
         """ARM ``layer:slot``; returns the window and a one-time confirmation code that only this
         page receives and FIRE must carry (the board's token never leaves the host)."""
-        with self._state:
+        with self.state_lock:
             if self.estop:
                 raise Refused("emergency stop is engaged: clear it first")
             self._arming = None
@@ -699,9 +677,9 @@ class ConsoleSession:
             at = time.monotonic()
             token, window_ms = d.arm(layer, slot)
         code = secrets.token_hex(8)
-        with self._state:
+        with self.state_lock:
             self._arming = _Arming(layer, slot, token, window_ms / 1000.0, at, code, client)
-        self._note("reply", f"ARM {layer}:{slot}: OK, FIRE within {window_ms} ms", source=client, window_ms=window_ms)
+        self.note("reply", f"ARM {layer}:{slot}: OK, FIRE within {window_ms} ms", source=client, window_ms=window_ms)
         return {"ok": True, "layer": layer, "slot": slot, "window_ms": window_ms, "confirm_code": code}
 
     def _cmd_fire(self, client: str, msg: dict) -> dict:
@@ -713,7 +691,7 @@ class ConsoleSession:
 
     def fire(self, client: str, layer: int, slot: int, code: str, pulse_ms: int | None = None) -> dict:
         """FIRE the slot this page armed, inside the board's window, with the code ARM gave it."""
-        with self._state:
+        with self.state_lock:
             if self.estop:
                 raise Refused("emergency stop is engaged: clear it first")
             a, self._arming = self._arming, None  # one FIRE per arming, right or wrong (as the board)
@@ -729,7 +707,7 @@ class ConsoleSession:
                        layer=layer, slot=slot, pulse_ms=pulse_ms)
             used = d.fire(layer, slot, a.token, pulse_ms)
             self._poll_status(uptime=False)
-        self._note("reply", f"FIRE {layer}:{slot}: OK, solenoid pulse {used} ms", source=client, pulse_ms=used)
+        self.note("reply", f"FIRE {layer}:{slot}: OK, solenoid pulse {used} ms", source=client, pulse_ms=used)
         return {"ok": True, "layer": layer, "slot": slot, "pulse_ms": used}
 
     def detach(self, client: str, layer: int, slot: int, pulse_ms: int | None = None) -> dict:
@@ -741,48 +719,48 @@ class ConsoleSession:
         """Stop both layers (servos to neutral), drop any arming, and lock START/ARM/FIRE until the
         controlling page clears it. The protocol has no command that cuts a solenoid pulse under
         way: that ends by the board's timer within its pulse time (200 ms default, 500 ms at most)."""
-        with self._state:
+        with self.state_lock:
             self.estop = True
             self._arming = None
         self.missions.abort("emergency stop")
-        self._note("command", "EMERGENCY STOP: STOP both layers, arming dropped, START/ARM/FIRE locked", source=client)
+        self.note("command", "EMERGENCY STOP: STOP both layers, arming dropped, START/ARM/FIRE locked", source=client)
         with self._io:
             d = self._device()
             d.stop()
             self._poll_status(uptime=False)
-        with self._state:
+        with self.state_lock:
             sol = self.status is not None and self.status.solenoid_on
-        self._note("reply", "EMERGENCY STOP: servos at neutral" + (
+        self.note("reply", "EMERGENCY STOP: servos at neutral" + (
             "; a solenoid pulse under way ends by the board's timer" if sol else "; no solenoid on"), source=client)
         return {"ok": True, "solenoid_on": sol}
 
     def _cmd_mission_abort(self, client: str, msg: dict) -> dict:
         if not self.missions.abort(f"aborted by page {client}"):
             raise Refused("no mission is running")
-        self._note("command", "mission abort: every layer stops", source=client)
+        self.note("command", "mission abort: every layer stops", source=client)
         return {"ok": True}
 
     def _cmd_clear_estop(self, client: str, msg: dict) -> dict:
-        with self._state:
+        with self.state_lock:
             self.estop = False
-        self._note("info", "emergency stop cleared", source=client)
+        self.note("info", "emergency stop cleared", source=client)
         return {"ok": True}
 
     def take_control(self, client: str) -> dict:
-        with self._state:
+        with self.state_lock:
             if client not in self.clients:
                 raise Refused("unknown page")
             old, self.controller = self.controller, client
             self.clients[client].heartbeat = time.monotonic()
             self._arming = None
-        self._note("info", f"page {client} took control" + (f" from {old}" if old and old != client else ""),
+        self.note("info", f"page {client} took control" + (f" from {old}" if old and old != client else ""),
                    source=client)
         return {"ok": True, "role": "controller"}
 
     def _cmd_release(self, client: str, msg: dict) -> dict:
-        with self._state:
+        with self.state_lock:
             self.controller, self._arming = None, None
-        self._note("info", f"page {client} released control", source=client)
+        self.note("info", f"page {client} released control", source=client)
         return {"ok": True, "role": "viewer"}
 
 

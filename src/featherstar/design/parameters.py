@@ -4,10 +4,10 @@ Every parameter has an edge name that carries its unit (``width_mm``, ``rise_s``
 ``amplitude_deg``, ``modulus_gpa``), the SI field it sets (``FeatherParams.width``,
 ``Stroke.rise``, ...), one factor from the edge unit to SI, a default (edge units) and a check that
 refuses bad values with a message naming the key and the value, and outside the quantity's physical
-range (``featherstar.design.ranges``, with its reason). ``feather_and_stroke`` is the one
-edge -> SI conversion of a design and ``edge_values`` the one SI -> edge conversion. Bare names
-(``width``, ``rise``, ...) are accepted in config files as aliases of the edge names, in the same
-units.
+range (``featherstar.design.quantities``, with its reason; unit, factor and default come from there
+too). ``feather_and_stroke`` is the one edge -> SI conversion of a design and ``edge_values`` the
+one SI -> edge conversion. Bare names (``width``, ``rise``, ...) are accepted in config files as
+aliases of the edge names, in the same units.
 """
 
 from __future__ import annotations
@@ -16,9 +16,8 @@ import dataclasses
 import math
 from typing import Any
 
-from featherstar import constants
-from featherstar.design.presets import FeatherDesign, P_STAR
-from featherstar.design.ranges import RANGES
+from featherstar.design.presets import FeatherDesign
+from featherstar.design.quantities import QUANTITIES, RANGES
 from featherstar.feather import FeatherParams
 from featherstar.stroke import Stroke
 
@@ -98,32 +97,29 @@ class Parameter:
         return self.in_range(v, where)
 
     def in_range(self, value: Any, where: str) -> Any:
-        """``value`` checked against the parameter's physical range (``design.ranges``), if it has one."""
+        """``value`` checked against the parameter's physical range (``design.quantities``), if it has one."""
         rng = RANGES.get(self.name)
         return value if rng is None else rng.check(value, where)
 
 
-#: Factors from the edge units to SI: mm -> m, GPa -> Pa, deg -> rad.
-MM, GPA, DEG = 1e-3, 1e9, math.pi / 180.0
-
 #: Every design parameter, in the order dataset dimensions are laid out (geometry first, then
-#: the controller, then the model). Defaults: the source's p* (``presets.P_STAR``), its material
-#: and the mechanism's full amplitude.
-PARAMETERS: dict[str, Parameter] = {p.name: p for p in (
-    Parameter("width_mm", "mm", MM, P_STAR.width / MM, "positive", "feather", "width", "width"),
-    Parameter("length_mm", "mm", MM, P_STAR.length / MM, "positive", "feather", "length", "length"),
-    Parameter("thickness_mm", "mm", MM, constants.FEATHER_THICKNESS / MM, "positive", "feather", "thickness",
-              "thickness"),
-    Parameter("modulus_gpa", "GPa", GPA, constants.POLYPROPYLENE_YOUNGS_MODULUS / GPA, "positive", "feather",
-              "youngs_modulus", "Young's modulus"),
-    Parameter("elements", "", 1.0, None, "elements", "feather", "elements", "elements"),
-    Parameter("rise_s", "s", 1.0, P_STAR.rise, "positive", "stroke", "rise", "rise time"),
-    Parameter("fall_s", "s", 1.0, P_STAR.fall, "positive", "stroke", "fall", "fall time"),
-    Parameter("hold_s", "s", 1.0, P_STAR.hold, "nonnegative", "stroke", "hold", "hold time"),
-    Parameter("amplitude_deg", "deg", DEG, constants.MAX_STROKE_AMPLITUDE_DEG, "amplitude", "stroke", "amplitude",
-              "amplitude"),
-    Parameter("drag", "", 1.0, None, "name", "options", "drag", "drag model"),
-)}
+#: the controller, then the model), with how its values are checked. Unit, factor to SI, default
+#: (the source's p*, its material and the mechanism's full amplitude), target, field and
+#: description are the quantity's (``featherstar.design.quantities``); ``drag`` names a drag model.
+_CHECKED = (("width_mm", "positive"), ("length_mm", "positive"), ("thickness_mm", "positive"),
+            ("modulus_gpa", "positive"), ("elements", "elements"), ("rise_s", "positive"), ("fall_s", "positive"),
+            ("hold_s", "nonnegative"), ("amplitude_deg", "amplitude"))
+
+
+def _parameter(name: str, check: str) -> Parameter:
+    q = QUANTITIES[name]
+    return Parameter(name, q.unit, q.to_si, q.default, check, str(q.target), str(q.field), q.description)
+
+
+PARAMETERS: dict[str, Parameter] = {
+    **{name: _parameter(name, check) for name, check in _CHECKED},
+    "drag": Parameter("drag", "", 1.0, None, "name", "options", "drag", "drag model"),
+}
 
 #: Bare names accepted in config files, in the edge units above.
 ALIASES = {

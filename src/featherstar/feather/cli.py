@@ -9,6 +9,7 @@ import sys
 from typing import TYPE_CHECKING
 
 from featherstar import constants
+from featherstar.design.quantities import QUANTITIES
 from featherstar.feather.params import FeatherParams
 from featherstar.feather.choices import DEFAULT_INTEGRATOR, INTEGRATOR_CHOICES
 from featherstar.model.arguments import add_model_file_argument, model_from_args
@@ -31,15 +32,14 @@ log = logging.getLogger(__name__)
 def _add_feather_flags(p: argparse.ArgumentParser, media=tuple(MEDIA)) -> None:
     p.add_argument("--width-mm", type=quantity("width_mm"), required=True, help="feather width w [mm]")
     p.add_argument("--length-mm", type=quantity("length_mm"), required=True, help="feather length l [mm]")
-    p.add_argument("--thickness-mm", type=quantity("thickness_mm"), default=constants.FEATHER_THICKNESS * 1e3,
-                   help="sheet thickness [mm] (default 0.4)")
+    p.add_argument("--thickness-mm", type=quantity("thickness_mm"), default=QUANTITIES["thickness_mm"].default,
+                   help=f"sheet thickness [mm] (default {QUANTITIES['thickness_mm'].default:g})")
     p.add_argument("--modulus-gpa", type=quantity("modulus_gpa"),
-                   help=f"Young's modulus E [GPa] (default {constants.POLYPROPYLENE_YOUNGS_MODULUS / 1e9:g}, "
-                        f"polypropylene)")
+                   help=f"Young's modulus E [GPa] (default {QUANTITIES['modulus_gpa'].default:g}, polypropylene)")
     p.add_argument("--youngs-modulus", type=positive_float, metavar="PA",
                    help="deprecated alias of --modulus-gpa, in Pa")
-    p.add_argument("--density", type=quantity("density_kg_m3"), default=constants.POLYPROPYLENE_DENSITY,
-                   help="feather density [kg/m^3] (default 905, polypropylene)")
+    p.add_argument("--density", type=quantity("density_kg_m3"), default=QUANTITIES["density_kg_m3"].default,
+                   help=f"feather density [kg/m^3] (default {QUANTITIES['density_kg_m3'].default:g}, polypropylene)")
     p.add_argument("--elements", type=quantity("elements"), default=10, help="rigid elements N >= 2 (default 10)")
     p.add_argument("--medium", choices=media, default="water", help="surrounding fluid (default water)")
     p.add_argument("--fluid-density", type=quantity("fluid_density_kg_m3"),
@@ -60,13 +60,13 @@ def _feather(args) -> FeatherParams:
 def _youngs_modulus(args) -> float:
     """E [Pa] from --modulus-gpa [GPa], or from the deprecated --youngs-modulus [Pa] with a warning."""
     if args.youngs_modulus is None:
-        return constants.POLYPROPYLENE_YOUNGS_MODULUS if args.modulus_gpa is None else args.modulus_gpa * 1e9
+        modulus = QUANTITIES["modulus_gpa"]
+        return modulus.si(modulus.default if args.modulus_gpa is None else args.modulus_gpa)
     if args.modulus_gpa is not None:
         raise ValueError("give either --modulus-gpa or the deprecated --youngs-modulus, not both")
-    log.warning("--youngs-modulus [Pa] is deprecated; use --modulus-gpa %g", args.youngs_modulus / 1e9)
-    from featherstar.design.ranges import RANGES
-
-    RANGES["modulus_gpa"].check(args.youngs_modulus / 1e9, "--youngs-modulus (in GPa)")
+    gpa = args.youngs_modulus / QUANTITIES["modulus_gpa"].to_si
+    log.warning("--youngs-modulus [Pa] is deprecated; use --modulus-gpa %g", gpa)
+    QUANTITIES["modulus_gpa"].range.check(gpa, "--youngs-modulus (in GPa)")
     return args.youngs_modulus
 
 

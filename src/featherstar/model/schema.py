@@ -1,14 +1,16 @@
 """The keys of a model file, with their units, SI targets and physically plausible ranges.
 
-Ranges are wide on purpose (they refuse values that cannot be right, e.g. a modulus in Pa
-written where GPa is expected, not values that are merely unusual): polymers' tensile moduli
-lie within 0.01-100 GPa, solid densities 100-20,000 kg/m^3; the added-mass and drag
-multipliers are factors on textbook models, where 0-5 and 0-10 already allow gross departures.
+Each ``[feather]`` key is a quantity of ``featherstar.design.quantities`` (its unit, factor to SI,
+field and plausible range are defined there, once). Ranges are wide on purpose (they refuse values
+that cannot be right, e.g. a modulus in Pa written where GPa is expected, not values that are
+merely unusual).
 """
 
 from __future__ import annotations
 
 import dataclasses
+
+from featherstar.design.quantities import MODEL_FILE_KEYS, QUANTITIES
 
 
 @dataclasses.dataclass(frozen=True)
@@ -31,14 +33,12 @@ class Key:
     description: str
 
 
-FEATHER_KEYS: dict[str, Key] = {k.name: k for k in (
-    Key("modulus_gpa", "youngs_modulus", 1e9, 0.01, 100.0, "Young's modulus [GPa]"),
-    Key("density_kg_m3", "density", 1.0, 100.0, 20000.0, "density [kg/m^3]"),
-    Key("thickness_mm", "thickness", 1e-3, 0.01, 10.0, "thickness [mm]"),
-    Key("added_mass_coefficient", "added_mass_coefficient", 1.0, 0.0, 5.0, "added-mass coefficient"),
-    Key("drag_scale", "drag_scale", 1.0, 0.0, 10.0, "drag scale"),
-    Key("damping_time_s", "damping_time", 1.0, 0.0, 1.0, "structural damping time [s]"),
-)}
+#: The ``[feather]`` keys, from the one table of quantities (``featherstar.design.quantities``): each
+#: key's unit, SI field and plausible range are that quantity's.
+FEATHER_KEYS: dict[str, Key] = {
+    name: Key(name, str(q.field), q.to_si, *q.plausible_range, q.label)
+    for name, q in ((n, QUANTITIES[n]) for n in MODEL_FILE_KEYS)
+}
 
 #: ``[body]`` vectors: 6 values (surge, sway, heave [SI linear], roll, pitch, yaw [SI angular]), >= 0,
 #: each the BodyParams field of the same name.

@@ -32,7 +32,7 @@ import math
 from pathlib import Path
 from typing import Any
 
-from featherstar.design.ranges import RANGES
+from featherstar.design.quantities import RANGES
 from featherstar.design.parameters import PARAMETERS, canonical_name
 from featherstar.hydro import ConstantDrag, MEDIA, TableDrag
 from featherstar.hydro.drag import DragModel

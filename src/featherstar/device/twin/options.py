@@ -13,7 +13,7 @@ import math
 import urllib.parse
 
 from featherstar.design.presets import P_STAR
-from featherstar.design.ranges import RANGES
+from featherstar.design.quantities import RANGES
 from featherstar.device.hx711 import DEFAULT_COUNTS_PER_NEWTON
 
 #: Fastest board clock against the wall clock: the twin runs each 20 ms servo frame and each
@@ -103,7 +103,7 @@ def parse_url(url: str) -> TwinOptions:
             if text not in ("model", "pattern"):
                 raise SimOptionError(f"sim:// option hx711 must be 'model' or 'pattern', got {text!r}")
             opts["hx711"] = text
-        elif key in ("width_mm", "length_mm"):  # the feather's own ranges (featherstar.design.ranges)
+        elif key in ("width_mm", "length_mm"):  # the feather's own ranges (featherstar.design.quantities)
             try:
                 mm = RANGES[key].check(float(text), "sim:// option")
             except ValueError as exc:
