@@ -25,7 +25,7 @@ from calibrate_helpers import CONTROLLERS, GEOMETRIES, TRUTH, simulator_csv_rows
 
 from featherstar.calibrate.data import load_data  # noqa: E402
 from featherstar.calibrate.fit import fit  # noqa: E402
-from featherstar.calibrate.posterior import posterior  # noqa: E402
+from featherstar.calibrate.posterior.sampler import posterior  # noqa: E402
 from featherstar.calibrate.predict import predict  # noqa: E402
 from featherstar.feather import SimulationOptions  # noqa: E402
 

@@ -77,7 +77,7 @@ def _check_section(tmp_path, points: int, designs: int):
 
 
 def test_findings_rerun_simulates_nothing(tmp_path, monkeypatch):
-    from featherstar.calibrate import findings_search
+    from featherstar.calibrate.findings import search as findings_search
     from featherstar.report import calibrate
 
     plan = calibrate._plan(True)

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-from featherstar.calibrate.findings import load_findings
+from featherstar.calibrate.findings.table import load_findings
 
 FINDINGS = {f.id: f for f in load_findings()}
 FIVE = [(25.0, 120.0), (25.0, 140.0), (32.5, 130.0), (40.0, 120.0), (40.0, 140.0)]

@@ -24,9 +24,9 @@ import json
 import numpy as np
 import pytest
 
-from featherstar.calibrate import findings_search
-from featherstar.calibrate.findings import load_findings
-from featherstar.calibrate.findings_report import summarize
+from featherstar.calibrate.findings import search as findings_search
+from featherstar.calibrate.findings.table import load_findings
+from featherstar.calibrate.findings.report import summarize
 from featherstar.feather import MODEL_VERSION
 from featherstar.stroke import Stroke
 from featherstar.sweep.store import SCALARS

@@ -84,7 +84,7 @@ def test_stencil_stays_within_the_bounds_and_keeps_the_slope_at_x():
     np.testing.assert_allclose(J, [[2 * x[0], 0.0], [0.0, np.cos(x[1])]], atol=2e-4)
 
 
-def _fake_predict(measurements, names, thetas, model=None, options=None, use=None):
+def _fake_predict(measurements, names, thetas, model=None, options=None, use=None, elements=10):
     return _jumpy(np.asarray(thetas, float)[:, 0])
 
 

@@ -11,7 +11,7 @@ import pytest
 from scipy import stats
 
 from calibrate_helpers import CONTROLLERS, GEOMETRIES, TRUTH, simulator_csv_rows, write_csv
-from featherstar.calibrate.posterior import sample
+from featherstar.calibrate.posterior.sampler import sample
 from featherstar.cli import main
 
 #: Mean and std are compared within this many Monte-Carlo standard errors (sigma sqrt(tau / n) for
@@ -202,7 +202,7 @@ def test_posterior_of_the_simulator_matches_quadrature_on_a_grid(tmp_path, e2e_r
     # ~2.2 % (1 sigma), the mean to ~0.03 std; checked within MC_SIGMAS of those.
     from featherstar.calibrate.data import load_data
     from featherstar.calibrate.fit import Evaluator, Objective, fit
-    from featherstar.calibrate.posterior import posterior
+    from featherstar.calibrate.posterior.sampler import posterior
     from featherstar.feather import SimulationOptions
     from featherstar.model.modelfile import model_from_dict
 

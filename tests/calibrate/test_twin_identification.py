@@ -72,9 +72,8 @@ def test_rig_file_keeps_raw_samples(twin_files):
 
 
 def test_fit_recovers_the_twin_modulus(twin_files):
-    # CI: 4 designs separate E and the drag scale only loosely (and the twin's sampling phase
-    # follows the wall clock, so runs differ), so CI fits E with the drag scale known, from the
-    # files alone; the two-parameter recovery of the issue is the slow 5 x 3 test below.
+    # CI: 4 designs separate E and the drag scale only loosely, so CI fits E with the drag scale
+    # known, from the files alone; the two-parameter recovery of the issue is the slow 5 x 3 test below.
     from featherstar.model.modelfile import model_from_dict
 
     known = model_from_dict({"feather": {"drag_scale": TRUTH["drag_scale"]}}, None)
@@ -87,8 +86,8 @@ def test_fit_recovers_the_twin_truth_5_geometries_3_controllers(tmp_path):
     # Why these bounds. From these 15 designs (3 repeats x 3 periods each) the fit reports E 1.882
     # +- 0.011 GPa and drag scale 1.265 +- 0.038 (seed 10; correlation +0.55): the drag's std is 2.9 %,
     # so issue 9's 3 % on it is ~1 std and failed about one run in three or four (once 1.249, -3.9 %);
-    # 3 % at 3 std would need ~9x the samples (~30 min of twin). The twin's noise follows the wall
-    # clock (its sampling phase), so no seed fixes a run. Asserted instead, stable and still able to
+    # 3 % at 3 std would need ~9x the samples (~30 min of twin). (The twin now runs on its virtual
+    # clock, so a seed fixes the run; the bounds stay statistical, so that they hold for any seed.) Asserted instead, stable and still able to
     # fail: each parameter within SIGMAS of its reported std (the reported std is the covariance's,
     # checked against the scatter in test_fit_std.py; its reduced chi-square ~0.4 says the rig files'
     # standard errors are if anything too large, so this is conservative), E within issue 9's 3 %

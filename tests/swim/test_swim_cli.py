@@ -139,7 +139,7 @@ def test_swim_section_quick(tmp_path):
 def test_animation_and_speed_plot(tmp_path):
     from featherstar.robot import Configuration, paper_robot
     from featherstar.swim import Event, SwimOptions, swim
-    from featherstar.swim.plots import animate, plot_speed
+    from featherstar.swim.figures import animate, plot_speed
 
     ds = swim(Configuration.full(paper_robot()), SwimOptions(duration=2, thrust_source="robot"),
               [Event(1.0, "detach", 1, 1)])

@@ -13,7 +13,7 @@ from matplotlib.text import Text  # noqa: E402
 
 from featherstar.robot import Configuration, paper_robot  # noqa: E402
 from featherstar.swim import Event, SwimOptions, swim  # noqa: E402
-from featherstar.swim.plots import _events  # noqa: E402
+from featherstar.swim.figures import _events  # noqa: E402
 
 
 def test_event_labels_do_not_overlap():

@@ -19,7 +19,7 @@ from track_helpers import refused
 
 from featherstar.cli import main
 from featherstar.track import render
-from featherstar.track.calibrate import (
+from featherstar.track.camera import (
     Board,
     find_board,
     from_calibration,

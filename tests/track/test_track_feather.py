@@ -51,14 +51,14 @@ def test_feather_bad_root(feather_video, tmp_path, capsys):
                  "--out", str(out)]) == 2
     assert "outside the 640 x 360 frame" in capsys.readouterr().err
     assert main(["track", "feather", str(feather_video[0]), "--root", "1", "--scale", "2000", "--out", str(out)]) == 2
-    assert "--root needs two" in capsys.readouterr().err
+    assert "--root needs 2 finite" in capsys.readouterr().err
     assert not out.exists()
 
 
 def test_feather_design_flags_make_shape_nc_self_describing(feather_video, tmp_path, capsys):
     # With --design and --stroke-start-s, calibrate feather reads the video's design and stroke
     # start from shape.nc (no --shape-design, no fitted offset).
-    from featherstar.calibrate.shape_data import read_shape_nc
+    from featherstar.calibrate.shape.data import read_shape_nc
 
     path, _, _ = feather_video
     out = tmp_path / "d"

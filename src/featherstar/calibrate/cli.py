@@ -2,7 +2,7 @@
 
     featherstar calibrate feather --data FILE [FILE...] --fit modulus[,drag_scale,...] --out DIR [--json]
     featherstar calibrate findings [--json] [--out DIR] [--store FILE] [--quick] [--cycles N] [--model-file F]
-    featherstar calibrate swim --data FILE [FILE...] --fit axial_drag[,...] --out DIR [--json]  (calibrate/swim_cli.py)
+    featherstar calibrate swim --data FILE [FILE...] --fit axial_drag[,...] --out DIR [--json]  (calibrate/swim/cli.py)
     featherstar compare thrust --data FILE [FILE...] [--model-file F] --out DIR [--json]
 
 Everything is checked (data files, --fit names, the model file, the output folder) before any
@@ -62,10 +62,10 @@ def _calibrate_feather(args) -> int:
         check_against_grid(model, names)
     start = None
     if args.start:
-        start = [float(v) for v in args.start.split(",")]
-        if len(start) != len(names):
-            raise ValueError(f"--start needs {len(names)} values ({', '.join(names)}), got {args.start!r}")
-    from featherstar.calibrate import posterior_cli
+        from featherstar.cli_types import numbers
+
+        start = list(numbers(args.start, "--start", len(names), f"({', '.join(names)})"))
+    from featherstar.calibrate.posterior import cli as posterior_cli
 
     post_settings = posterior_cli.settings(args, len(names), figures=not args.no_figures)
     from featherstar.calibrate import observations_cli
@@ -138,9 +138,9 @@ def _compare_thrust(args) -> int:
 
 
 def _calibrate_findings(args) -> int:
-    from featherstar.calibrate import findings_search
-    from featherstar.calibrate.findings import load_findings
-    from featherstar.calibrate.findings_report import summarize
+    from featherstar.calibrate.findings import search as findings_search
+    from featherstar.calibrate.findings.table import load_findings
+    from featherstar.calibrate.findings.report import summarize
     from featherstar.output import print_json
 
     out = _out_dir(args.out) if args.out else None
@@ -204,7 +204,8 @@ def register(subparsers) -> None:
     cal = subparsers.add_parser("calibrate", help="fit the model's physical parameters to measurements")
     sub = cal.add_subparsers(dest="calibrate_command", metavar="SUBCOMMAND", required=True)
     p = sub.add_parser("feather", help="fit modulus, drag scale, added mass, damping to thrust measurements")
-    from featherstar.calibrate import observations_cli, posterior_cli
+    from featherstar.calibrate import observations_cli
+    from featherstar.calibrate.posterior import cli as posterior_cli
 
     _data_flags(p, observations_cli.DATA_HELP)
     p.add_argument("--fit", type=nonempty_str, required=True, metavar="NAMES",
@@ -235,7 +236,7 @@ def register(subparsers) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     add_model_file_argument(p)
     p.set_defaults(func=_calibrate_findings)
-    from featherstar.calibrate.swim_cli import add_swim_parser
+    from featherstar.calibrate.swim.cli import add_swim_parser
 
     add_swim_parser(sub)  # calibrate swim: the body's drag from tracked swims
 

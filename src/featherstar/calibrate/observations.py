@@ -30,7 +30,7 @@ from typing import Sequence, Union
 import numpy as np
 
 from featherstar.calibrate.data import Measurement, read_csv, read_rig
-from featherstar.calibrate.shape_data import ShapeSeries, read_shape_csv, read_shape_nc, read_tip_csv
+from featherstar.calibrate.shape.data import ShapeSeries, read_shape_csv, read_shape_nc, read_tip_csv
 
 Item = Union[Measurement, ShapeSeries]
 BLOCKS = ("thrust", "profile", "shape", "tip_angle")

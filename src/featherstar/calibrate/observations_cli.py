@@ -32,7 +32,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def load(args) -> tuple[list, tuple[str, ...]]:
     """The items of ``--data`` and the blocks of ``--use``, checked (ValueError naming the value)."""
     from featherstar.calibrate.observations import check_use, load_observations, parse_use
-    from featherstar.calibrate.shape_data import parse_design
+    from featherstar.calibrate.shape.data import parse_design
 
     use = parse_use(getattr(args, "use", None))
     design = parse_design(args.shape_design) if getattr(args, "shape_design", None) else None
@@ -71,7 +71,7 @@ def figures(items, res, names, model, opts, out: Path, fits) -> list[str]:
     """The fit's figures beyond the bars: rig profiles, shapes overlaid, tip angle over a cycle."""
     from featherstar.calibrate.data import Measurement
     from featherstar.calibrate.figures import profiles
-    from featherstar.calibrate.shape_figures import shapes_overlaid, tip_angle_cycle
+    from featherstar.calibrate.shape.figures import shapes_overlaid, tip_angle_cycle
     from featherstar.calibrate.predict import last_cycles
 
     files: list[str] = []

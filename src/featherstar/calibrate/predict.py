@@ -31,7 +31,7 @@ import numpy as np
 from featherstar.calibrate.data import Measurement
 from featherstar.calibrate.observations import Item, Layout, layout, profile_mask, series_kind, shape_mask, tip_mask
 from featherstar.calibrate.parameters import FIT_PARAMETERS
-from featherstar.calibrate.shape_data import ShapeSeries
+from featherstar.calibrate.shape.data import ShapeSeries
 from featherstar.errors import SimulationDiverged
 from featherstar.feather import FeatherParams, SimulationOptions, simulate
 from featherstar.feather.params import DEFAULT_ELEMENTS

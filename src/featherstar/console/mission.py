@@ -17,11 +17,15 @@ import logging
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from featherstar.console import commands as C
 from featherstar.console.refusals import Refused, board_reason
 from featherstar.device.errors import DeviceRejected
 from featherstar.device.limits import N_LAYERS, N_SLOTS
+
+if TYPE_CHECKING:  # the swim package is imported where an event is made, not for --help
+    from featherstar.swim.events import Event
 
 log = logging.getLogger(__name__)
 
@@ -33,31 +37,23 @@ class MissionAborted(Exception):
 
 
 @dataclasses.dataclass(frozen=True)
-class MissionEvent:
-    """One planned event: time [s] after the start, kind (detach / layer_on / layer_off), layer
-    and slot (1-based; slot 0 for a layer switch)."""
-
-    time: float
-    kind: str
-    layer: int
-    slot: int = 0
-
-
-@dataclasses.dataclass(frozen=True)
 class Mission:
-    """A checked plan: the events in order, the stroke, the layers on at t = 0 and the duration [s]."""
+    """A checked plan: the events in order (``featherstar.swim.events.Event``, as a swim takes them),
+    the stroke, the layers on at t = 0 and the duration [s]."""
 
-    events: tuple[MissionEvent, ...]
+    events: tuple[Event, ...]
     stroke: C.StrokeRequest
     layers_on: tuple[int, ...]
     duration: float
 
 
 def check_events(events, duration: float, layers_on: tuple[int, ...] = (1, 2),
-                 detached: tuple[tuple[int, int], ...] = ()) -> tuple[MissionEvent, ...]:
+                 detached: tuple[tuple[int, int], ...] = ()) -> tuple[Event, ...]:
     """Check a mission's events as given (not sorted): times increasing and inside (0, duration),
     layers and slots on the board, no slot shed twice (nor one the board reports detached).
     ValueError naming the event otherwise."""
+    from featherstar.swim.events import Event
+
     out = []
     shed = set(detached)
     last = 0.0
@@ -78,7 +74,7 @@ def check_events(events, duration: float, layers_on: tuple[int, ...] = (1, 2),
                 raise ValueError(f"{where}: slot {e.layer}:{e.slot} is already detached"
                                  + (" (by the board)" if (e.layer, e.slot) in detached else " earlier in the mission"))
             shed.add((e.layer, e.slot))
-        out.append(MissionEvent(float(e.time), e.kind, int(e.layer), int(e.slot)))
+        out.append(Event(float(e.time), e.kind, int(e.layer), int(e.slot)))
     for k in layers_on:
         C.layer(k)
     return tuple(out)

@@ -210,7 +210,7 @@ def _sag(args) -> int:
 
 
 def _animate(args) -> int:
-    from featherstar.feather.plots import animate_stroke, check_animation_path
+    from featherstar.feather.figures import animate_stroke, check_animation_path
 
     check_animation_path(args.out)
     ds = _run(args)

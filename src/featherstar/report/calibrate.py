@@ -42,7 +42,7 @@ def _plan(quick: bool, full_findings: bool = False) -> dict[str, Any]:
     12 points, the two parameters the twin identifies) at 10 periods, rod swims on its axes; its
     full grid (``findings_search.GRID``: 72 points, every rod swim, about 100 s more on 2 cores) runs
     with ``featherstar reproduce --full-findings``."""
-    from featherstar.calibrate import findings_search
+    from featherstar.calibrate.findings import search as findings_search
     from featherstar.stroke import Stroke
 
     if quick:
@@ -125,9 +125,9 @@ def findings(out_dir: Path, plan: dict[str, Any], model=None) -> dict[str, Any]:
 
     With ``model`` (a model file) the search runs on it: a grid key the model sets is held at the
     model's value instead of searched (the file's value would otherwise be overwritten)."""
-    from featherstar.calibrate import findings_search
-    from featherstar.calibrate.findings import load_findings
-    from featherstar.calibrate.findings_report import summarize
+    from featherstar.calibrate.findings import search as findings_search
+    from featherstar.calibrate.findings.table import load_findings
+    from featherstar.calibrate.findings.report import summarize
 
     fs = load_findings()
     grid = dict(plan["grid"])

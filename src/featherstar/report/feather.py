@@ -11,7 +11,7 @@ import numpy as np
 from featherstar import constants
 from featherstar.feather.modes import natural_frequencies
 from featherstar.feather.params import FeatherParams
-from featherstar.feather.plots import animate_stroke, plot_shape_strip, plot_thrust
+from featherstar.feather.figures import animate_stroke, plot_shape_strip, plot_thrust
 from featherstar.feather.simulate import simulate
 from featherstar.feather.statics import static_equilibrium
 from featherstar.hydro import VACUUM, WATER

@@ -10,7 +10,7 @@ from featherstar.report.section import Section
 from featherstar.swim.experiments import (CONTROLLERS, FEATHERS, FIG9_STARTS, ROD_TANK, SPREAD_RUNS, UNCERTAIN,
                                           controller3, options_experiment, ring_experiment, rod_experiment,
                                           rod_spread)
-from featherstar.swim.plots import plot_3d, plot_bars, plot_paths, plot_speed
+from featherstar.swim.figures import plot_3d, plot_bars, plot_paths, plot_speed
 from featherstar.swim.simulate import summary
 
 

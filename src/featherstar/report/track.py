@@ -75,7 +75,7 @@ def track_case(sim: xr.Dataset, fps: float, work: Path, out_dir: Path | None = N
     """Render ``sim`` at ``fps``, track it and return the errors (and figures in ``out_dir``)."""
     from featherstar.track import render
     from featherstar.track.compare import compare_swim, plot_compare
-    from featherstar.track.plots import plot_path_on_frame
+    from featherstar.track.figures import plot_path_on_frame
     from featherstar.track.scale import from_scale
     from featherstar.track.swim import summary, track_swim
     from featherstar.track.video import probe

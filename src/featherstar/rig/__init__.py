@@ -13,11 +13,11 @@ from featherstar.lazy import lazy_package
 
 if TYPE_CHECKING:
     from featherstar.rig.measure import measure, summary
-    from featherstar.rig.plots import plot_comparison, plot_measurement
+    from featherstar.rig.figures import plot_comparison, plot_measurement
 
 lazy_package(__name__, {
     "featherstar.rig.measure": ("measure", "summary"),
-    "featherstar.rig.plots": ("plot_comparison", "plot_measurement"),
+    "featherstar.rig.figures": ("plot_comparison", "plot_measurement"),
 })
 
 __all__ = ["measure", "plot_comparison", "plot_measurement", "summary"]

@@ -16,7 +16,7 @@ from featherstar.model.arguments import add_model_file_argument, model_from_args
 def _measure(args) -> int:
     from featherstar.output import print_json
     from featherstar.rig.measure import measure, summary  # xarray and matplotlib: only when measuring
-    from featherstar.rig.plots import plot_measurement
+    from featherstar.rig.figures import plot_measurement
 
     stroke = stroke_from_args(args)
     out = Path(args.out)
@@ -57,7 +57,7 @@ def _plot(args) -> int:
     import xarray as xr
 
     from featherstar.output import print_json
-    from featherstar.rig.plots import plot_comparison
+    from featherstar.rig.figures import plot_comparison
 
     datasets = []
     for d in args.measurements:

@@ -3,10 +3,9 @@
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 
-from featherstar.cli_types import int_at_least, nonempty_str, nonnegative_int, output_file, quantity
+from featherstar.cli_types import int_at_least, nonempty_str, nonnegative_int, numbers, output_file, quantity
 from featherstar.output import print_json
 
 
@@ -16,19 +15,10 @@ def _load(args):
 
     robot = load_robot(args.robot)
     if getattr(args, "thrust", None):
-        robot = robot.with_layer_thrusts(_floats(args.thrust, "--thrust", robot.n_layers))
+        thrusts = numbers(args.thrust, "--thrust", robot.n_layers, "(thrust per layer [N])")
+        robot = robot.with_layer_thrusts(list(thrusts))
     config = Configuration.parse(robot, args.attached) if args.attached is not None else Configuration.full(robot)
     return robot, config
-
-
-def _floats(text: str, flag: str, n: int) -> list[float]:
-    try:
-        vals = [float(v) for v in text.split(",")]
-    except ValueError:
-        vals = []
-    if len(vals) != n or not all(math.isfinite(v) for v in vals):
-        raise ValueError(f"{flag} needs {n} comma-separated numbers, got {text!r}")
-    return vals
 
 
 def _analyze(args) -> int:

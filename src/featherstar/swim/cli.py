@@ -64,7 +64,7 @@ def _check_work(args, config, opts) -> None:
 def _write(ds, out: Path, animate: bool, goal=None, *, history: str) -> list[str]:
     from featherstar.feather.simulate import MODEL_VERSION
     from featherstar.netcdf import write_netcdf
-    from featherstar.swim.plots import animate as make_gif, plot_paths, plot_speed
+    from featherstar.swim.figures import animate as make_gif, plot_paths, plot_speed
 
     out.mkdir(parents=True, exist_ok=True)
     files = []

@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import argparse
 import logging
-import math
 import os
 from pathlib import Path
 
-from featherstar.cli_types import (finite_float, input_file, int_at_least, nonempty_str, nonnegative_float,
+from featherstar.cli_types import (numbers, finite_float, input_file, int_at_least, nonempty_str, nonnegative_float,
                                    nonnegative_int, output_dir, output_file, positive_float)
 from featherstar.output import EXIT_BAD_INPUT, print_json
 
@@ -51,7 +50,7 @@ def _scale(args):
         return from_scale(args.scale)
     if args.ruler is not None:
         return parse_ruler(args.ruler)
-    from featherstar.track.calibrate import from_calibration
+    from featherstar.track.camera import from_calibration
 
     return from_calibration(args.calibration, args.board)
 
@@ -70,7 +69,7 @@ def cmd_track_swim(args) -> int:
     from featherstar.feather.simulate import MODEL_VERSION
     from featherstar.io import write_json_atomic
     from featherstar.netcdf import write_netcdf
-    from featherstar.track.plots import annotate, plot_path_on_frame, plot_speed
+    from featherstar.track.figures import annotate, plot_path_on_frame, plot_speed
     from featherstar.track.swim import SwimTrackOptions, summary, track_swim
     from featherstar.track.video import probe
 
@@ -108,19 +107,14 @@ def cmd_track_swim(args) -> int:
 
 
 def _root(text: str) -> tuple[float, float]:
-    try:
-        vals = [float(v) for v in text.split(",")]
-    except ValueError:
-        vals = []
-    if len(vals) != 2 or not all(math.isfinite(v) for v in vals):
-        raise ValueError(f"--root needs two finite numbers U,V (the root's pixel), got {text!r}")
-    return vals[0], vals[1]
+    u, v = numbers(text, "--root", 2, "U,V (the root's pixel)")
+    return u, v
 
 
 def _feather_design(args) -> dict:
     """The attributes that let ``calibrate feather`` read shape.nc without ``--shape-design``:
     the design (``--design``), its ramp shape and the stroke's start on shape.nc's clock."""
-    from featherstar.calibrate.shape_data import parse_design
+    from featherstar.calibrate.shape.data import parse_design
 
     attrs: dict = {}
     if args.design is not None:

@@ -95,13 +95,9 @@ def from_scale(px_per_m) -> PlaneScale:
 
 def parse_ruler(text: str) -> PlaneScale:
     """``X1,Y1,X2,Y2,METRES``: two pixels and the distance between them on the plane."""
-    try:
-        vals = [float(v) for v in text.split(",")]
-    except ValueError:
-        vals = []
-    if len(vals) != 5 or not all(math.isfinite(v) for v in vals):
-        raise ValueError(f"--ruler needs five finite numbers X1,Y1,X2,Y2,METRES, got {text!r}")
-    return from_ruler(*vals)
+    from featherstar.cli_types import numbers
+
+    return from_ruler(*numbers(text, "--ruler", 5, "X1,Y1,X2,Y2,METRES"))
 
 
 def from_ruler(x1: float, y1: float, x2: float, y2: float, metres: float) -> PlaneScale:

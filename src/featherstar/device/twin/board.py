@@ -203,6 +203,15 @@ class TwinBoard:
         """Stroke time [ms] at the start of frame ``frame`` (0 before the start)."""
         return 0 if frame < self.start_frame else (frame - self.start_frame) * (L.SERVO_FRAME_US // 1000)
 
+    def _now_us(self) -> int:
+        """Board time [us] as the firmware's micros() counts it: the float clock rounded, so that a
+        sample due at k x 12.5 ms is stamped k x 12500 us however its float sum rounded."""
+        return round(self.now * 1e6)
+
+    def _stroke_time_ms(self) -> int:
+        """Stroke time [ms] now, in whole milliseconds of the board's microsecond clock."""
+        return max(0, self._now_us() - self.start_frame * L.SERVO_FRAME_US) // 1000
+
     def _stroke_time_s(self) -> float:
         """Stroke time now [s], between frames too (frame k began at k * 20 ms)."""
         return max(0.0, self.now - self.start_frame * FRAME_S)
@@ -258,14 +267,14 @@ class TwinBoard:
         n, raw = self.cell.convert(self._force)
         self.pins.hx711(self.now, n, raw)
         self.sample_no = (self.sample_no + 1) & 0xFFFF
-        t_us = int(self.now * 1e6) & 0xFFFFFFFF
+        t_us = self._now_us() & 0xFFFFFFFF
         if self.tare.add(raw):
             self.wire.reply(self.tare.seq, P.Cmd.TARE, P.Status.OK, struct.pack(P.REPLY[P.Cmd.TARE], self.tare.offset))
         if not self.telemetry:
             return
         cycle = phase = 0
         if self.running_mask & 1:
-            t = int(self._stroke_time_s() * 1000)
+            t = self._stroke_time_ms()
             period = self.strokes[0].period_ms
             cycle, phase = (t // period) & 0xFFFF, t % period
         body = struct.pack(P.SAMPLE, self.sample_no, t_us, raw - self.tare.offset, cycle, phase,

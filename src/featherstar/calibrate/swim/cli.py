@@ -26,8 +26,8 @@ CACHE_DIR = "swim_evaluations"
 def _calibrate_swim(args) -> int:
     import dataclasses
 
-    from featherstar.calibrate.swim_data import load_trajectories
-    from featherstar.calibrate.swim_fit import (
+    from featherstar.calibrate.swim.data import load_trajectories
+    from featherstar.calibrate.swim.fit import (
         SwimFitOptions,
         fit_swim,
         fitted_swim_model,
@@ -73,7 +73,7 @@ def _calibrate_swim(args) -> int:
                                  note=f"featherstar calibrate swim --fit {','.join(names)}"), model_path)
     files = [str(model_path)]
     if not args.no_figures:
-        from featherstar.calibrate.swim_figures import speed_figure, trajectories_figure
+        from featherstar.calibrate.swim.figures import speed_figure, trajectories_figure
 
         files.append(str(trajectories_figure(trajs, res.alignments, out / "fit_trajectories.png")))
         files.append(str(speed_figure(trajs, res.alignments, out / "fit_speed.png")))
@@ -101,7 +101,7 @@ def _calibrate_swim(args) -> int:
 
 def add_swim_parser(sub) -> None:
     """Add ``calibrate swim`` to the ``calibrate`` subparsers ``sub``."""
-    from featherstar.calibrate.swim_parameters import ALIGNS, PLANES, SWIM_PARAMETERS, TIME_ORIGINS
+    from featherstar.calibrate.swim.parameters import ALIGNS, PLANES, SWIM_PARAMETERS, TIME_ORIGINS
 
     p = sub.add_parser("swim", help="fit the body's drag (and added mass) to tracked swim trajectories, "
                                     "the feather model held fixed")

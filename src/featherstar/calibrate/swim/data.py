@@ -35,7 +35,7 @@ from typing import Sequence
 import numpy as np
 
 from featherstar.calibrate.data import VALIDITY
-from featherstar.calibrate.swim_parameters import PLANES
+from featherstar.calibrate.swim.parameters import PLANES
 
 log = logging.getLogger(__name__)
 

@@ -32,7 +32,7 @@ class PosteriorSettings:
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """The ``--posterior`` flags of ``calibrate feather``."""
-    from featherstar.calibrate.posterior_settings import DEFAULT_SAMPLES, MIN_DEFAULT_WALKERS, WALKERS_PER_PARAMETER
+    from featherstar.calibrate.posterior.settings import DEFAULT_SAMPLES, MIN_DEFAULT_WALKERS, WALKERS_PER_PARAMETER
 
     g = p.add_argument_group("posterior (emcee; the calibrate extra)")
     g.add_argument("--posterior", action="store_true",
@@ -55,7 +55,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def settings(args, n_params: int, figures: bool) -> PosteriorSettings | None:
     """The checked settings, or None without ``--posterior``; ValueError naming a bad value (and a
     missing emcee or corner as ModuleNotFoundError naming the extra), all before any simulation."""
-    from featherstar.calibrate.posterior_settings import DEFAULT_SAMPLES, check_settings
+    from featherstar.calibrate.posterior.settings import DEFAULT_SAMPLES, check_settings
     from featherstar.errors import require_int_at_least
 
     if not args.posterior:
@@ -76,7 +76,7 @@ def settings(args, n_params: int, figures: bool) -> PosteriorSettings | None:
 
 def run(s: PosteriorSettings, data, names, fit_result, model, options, out: Path, figures: bool):
     """The posterior (PosteriorResult) and the files drawn ([] or [corner plot path])."""
-    from featherstar.calibrate.posterior import posterior
+    from featherstar.calibrate.posterior.sampler import posterior
 
     log.info("calibrate: posterior of %s with %d walkers, %s", ", ".join(names), s.walkers,
              f"{s.samples} samples" if s.samples is not None else f"{s.steps} steps")

@@ -101,7 +101,7 @@ def load_findings(text: str | None = None) -> list[Finding]:
     import tomllib
 
     if text is None:
-        text = resources.files("featherstar.calibrate").joinpath("findings.toml").read_text(encoding="utf-8")
+        text = resources.files("featherstar.calibrate.findings").joinpath("findings.toml").read_text(encoding="utf-8")
     doc = tomllib.loads(text)
     if doc.get("schema") != SCHEMA:
         raise ValueError(f"findings file: schema must be {SCHEMA!r}, got {doc.get('schema')!r}")

@@ -1,4 +1,4 @@
-"""Simulated results for the findings (featherstar.calibrate.findings): the thrust of every
+"""Simulated results for the findings (featherstar.calibrate.findings.table): the thrust of every
 design the thrust findings name, in one batch of the feather simulator.
 
 Controller 3 is ``featherstar.swim.experiments.controller3`` (the design study's weakest
@@ -27,7 +27,7 @@ import math
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Callable, Mapping, Sequence
 
-from featherstar.calibrate.findings import Finding, Results
+from featherstar.calibrate.findings.table import Finding, Results
 from featherstar.sweep.execute import Task, simulate_chunk
 
 if TYPE_CHECKING:

@@ -52,7 +52,7 @@ import numpy as np
 from featherstar.calibrate.fit import Evaluator, FitResult, Objective
 from featherstar.calibrate.observations import Item
 from featherstar.calibrate.parameters import FIT_PARAMETERS
-from featherstar.calibrate.posterior_settings import DEFAULT_SAMPLES, check_settings
+from featherstar.calibrate.posterior.settings import DEFAULT_SAMPLES, check_settings
 from featherstar.feather import SimulationOptions
 
 log = logging.getLogger(__name__)

@@ -51,8 +51,8 @@ import numpy as np
 
 from featherstar.calibrate.fit import SECOND_START_COST, identifiability, multistart
 from featherstar.calibrate.parameters import parse_names
-from featherstar.calibrate.swim_data import SwimTrajectory
-from featherstar.calibrate.swim_parameters import ALIASES, ALIGNS, SWIM_PARAMETERS, TIME_ORIGINS
+from featherstar.calibrate.swim.data import SwimTrajectory
+from featherstar.calibrate.swim.parameters import ALIASES, ALIGNS, SWIM_PARAMETERS, TIME_ORIGINS
 
 log = logging.getLogger(__name__)
 

@@ -25,8 +25,8 @@ from __future__ import annotations
 import collections
 from typing import Any
 
-from featherstar.calibrate.findings import Finding
-from featherstar.calibrate.findings_search import DEFAULTS, ROD_DURATION_S, Point, Search
+from featherstar.calibrate.findings.table import Finding
+from featherstar.calibrate.findings.search import DEFAULTS, ROD_DURATION_S, Point, Search
 
 
 def _design(d) -> str:

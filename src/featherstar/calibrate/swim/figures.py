@@ -7,8 +7,8 @@ from typing import Sequence
 
 import numpy as np
 
-from featherstar.calibrate.swim_data import SwimTrajectory
-from featherstar.calibrate.swim_fit import Alignment
+from featherstar.calibrate.swim.data import SwimTrajectory
+from featherstar.calibrate.swim.fit import Alignment
 from featherstar.figures import pyplot, save_figure
 
 

@@ -1,0 +1,2 @@
+"""Feather shapes from video as calibration data: the series files (``data``) and their figures
+(``figures``)."""
