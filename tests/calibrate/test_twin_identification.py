@@ -87,7 +87,8 @@ def test_fit_recovers_the_twin_truth_5_geometries_3_controllers(tmp_path):
     # +- 0.011 GPa and drag scale 1.265 +- 0.038 (seed 10; correlation +0.55): the drag's std is 2.9 %,
     # so issue 9's 3 % on it is ~1 std and failed about one run in three or four (once 1.249, -3.9 %);
     # 3 % at 3 std would need ~9x the samples (~30 min of twin). (The twin now runs on its virtual
-    # clock, so a seed fixes the run; the bounds stay statistical, so that they hold for any seed.) Asserted instead, stable and still able to
+    # clock, so a seed fixes the run; the bounds stay statistical, so that they hold for any seed.)
+    # Asserted instead, stable and still able to
     # fail: each parameter within SIGMAS of its reported std (the reported std is the covariance's,
     # checked against the scatter in test_fit_std.py; its reduced chi-square ~0.4 says the rig files'
     # standard errors are if anything too large, so this is conservative), E within issue 9's 3 %

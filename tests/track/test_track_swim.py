@@ -155,7 +155,8 @@ def test_bad_scale(small_video, tmp_path, capsys, value):
 
 
 @pytest.mark.parametrize("ruler, match", [("10,10,10,10,0.5", "zero length"), ("1,2,3,4,0", "ruler length"),
-                                          ("1,2,3", "5 finite comma-separated numbers"), ("1,2,3,4,nan", "5 finite comma-separated numbers")])
+                                          ("1,2,3", "5 finite comma-separated numbers"),
+                                          ("1,2,3,4,nan", "5 finite comma-separated numbers")])
 def test_bad_ruler(small_video, tmp_path, capsys, ruler, match):
     refused(tmp_path, capsys, [str(small_video[0]), "--ruler", ruler], match)
 
