@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from featherstar.calibrate import fit as fit_module
-from featherstar.calibrate.data import load_data
+from featherstar.calibrate.readers import load_data
 from featherstar.device.errors import DeviceError
 from featherstar.feather import SimulationOptions
 from featherstar.model import save_model

@@ -23,7 +23,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "calibrat
 import numpy as np  # noqa: E402
 from calibrate_helpers import CONTROLLERS, GEOMETRIES, TRUTH, simulator_csv_rows, write_csv  # noqa: E402
 
-from featherstar.calibrate.data import load_data  # noqa: E402
+from featherstar.calibrate.readers import load_data  # noqa: E402
 from featherstar.calibrate.fit import fit  # noqa: E402
 from featherstar.calibrate.posterior.sampler import posterior  # noqa: E402
 from featherstar.calibrate.predict import predict  # noqa: E402

@@ -57,8 +57,10 @@ def _check_section(tmp_path, points: int, designs: int):
     err = ident["relative_error"]["modulus_gpa"]
     assert abs(err) <= RECOVERY_TOL["quick"], ident["fitted"]
     assert ident["within_tolerance"] and ident["known"] == {"drag_scale": TRUTH["drag_scale"]}
-    # the fitted model brings the simulation to the twin: median ratio within 5 % (2 mN noise)
-    assert abs(ident["ratio_median_fitted"] - 1) < 0.05
+    # the fitted model brings the simulation to the twin: every design within 3 of its standard
+    # errors (a median ratio within 5 % held only by luck: the slow stroke's mean has a 6 % error)
+    for d in ident["designs_table"]:
+        assert abs(d["fitted_N"] - d["measured_N"]) <= 3 * d["sigma_N"], d
     assert (tmp_path / "calibrate_twin_bars.png").stat().st_size > 0
     from featherstar.model import load_model
 

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from calibrate_helpers import CYCLES, GEOMETRIES, CONTROLLERS, TRUTH, simulator_csv_rows, write_csv
-from featherstar.calibrate.data import load_data
+from featherstar.calibrate.readers import load_data
 from featherstar.calibrate.fit import fit
 from featherstar.cli import main
 from featherstar.feather import SimulationOptions

@@ -13,7 +13,8 @@ import profile_truth
 import shape_truth as st
 from calibrate_helpers import simulator_csv_rows, write_csv
 from featherstar.calibrate.fit import Evaluator, Objective, fit
-from featherstar.calibrate.observations import layout, load_observations
+from featherstar.calibrate.observations import layout
+from featherstar.calibrate.readers import load_observations
 from featherstar.cli import main
 from featherstar.feather import SimulationOptions
 from featherstar.stroke import Stroke

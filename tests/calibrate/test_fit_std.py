@@ -19,7 +19,7 @@ import pytest
 
 from calibrate_helpers import TRUTH, write_csv
 from featherstar.calibrate import fit as fit_module
-from featherstar.calibrate.data import load_data
+from featherstar.calibrate.readers import load_data
 from featherstar.stroke import Stroke
 
 #: The injected jumps: size [N] and spacing [GPa] as measured on the 40 x 140 mm rig design.

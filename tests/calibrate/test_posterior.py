@@ -200,7 +200,7 @@ def test_posterior_of_the_simulator_matches_quadrature_on_a_grid(tmp_path, e2e_r
     # of E (+-6 Jacobian std, 241 points, uniform prior), an independent truth for the sampler on
     # the real likelihood. Tolerance: 2000 samples at tau ~2 steps, n_eff ~1000: the std to
     # ~2.2 % (1 sigma), the mean to ~0.03 std; checked within MC_SIGMAS of those.
-    from featherstar.calibrate.data import load_data
+    from featherstar.calibrate.readers import load_data
     from featherstar.calibrate.fit import Evaluator, Objective, fit
     from featherstar.calibrate.posterior.sampler import posterior
     from featherstar.feather import SimulationOptions

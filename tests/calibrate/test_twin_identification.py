@@ -11,7 +11,7 @@ import pytest
 import xarray as xr
 
 from calibrate_helpers import CONTROLLERS, CYCLES, GEOMETRIES, TRUTH, truth_model
-from featherstar.calibrate.data import load_data
+from featherstar.calibrate.readers import load_data
 from featherstar.calibrate.fit import fit
 from featherstar.device import Device
 from featherstar.device.twin import FeatherThrust

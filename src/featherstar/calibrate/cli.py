@@ -118,7 +118,7 @@ def _calibrate_feather(args) -> int:
 
 def _compare_thrust(args) -> int:
     from featherstar.calibrate.compare import compare_thrust
-    from featherstar.calibrate.data import load_data
+    from featherstar.calibrate.readers import load_data
     from featherstar.output import print_json
 
     out = _out_dir(args.out)

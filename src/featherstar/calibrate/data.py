@@ -30,7 +30,6 @@ import csv
 import dataclasses
 import math
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 
@@ -229,23 +228,6 @@ def profile_errors(force: np.ndarray, bins: np.ndarray, n_bins: int, noise: floa
         sig = noise * np.sqrt(np.clip(1.0 / n_b - 1.0 / force.size, 0.0, None))
     ok = (n_b > 0) & (sig > 0)
     return np.where(ok, dev, np.nan), np.where(ok, sig, np.nan)
-
-
-def load_data(paths: Sequence[str | Path]) -> list[Measurement]:
-    """Every measurement of ``paths`` (.csv or .nc), checked; ValueError naming the file and value."""
-    if not paths:
-        raise ValueError("calibration needs at least one --data file")
-    out: list[Measurement] = []
-    for p in map(Path, paths):
-        if not p.is_file():
-            raise ValueError(f"data file {str(p)!r} does not exist")
-        if p.suffix.lower() == ".csv":
-            out += read_csv(p)
-        elif p.suffix.lower() in (".nc", ".h5", ".netcdf"):
-            out += read_rig(p)
-        else:
-            raise ValueError(f"data file {str(p)!r}: expected .csv (mean thrust per design) or .nc (rig measure)")
-    return out
 
 
 def write_csv(path: str | Path, measurements: list[Measurement], repeats: int = 1) -> None:

@@ -24,13 +24,12 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
-from pathlib import Path
 from typing import Sequence, Union
 
 import numpy as np
 
-from featherstar.calibrate.data import Measurement, read_csv, read_rig
-from featherstar.calibrate.shape.data import ShapeSeries, read_shape_csv, read_shape_nc, read_tip_csv
+from featherstar.calibrate.data import Measurement
+from featherstar.calibrate.shape.data import ShapeSeries
 
 Item = Union[Measurement, ShapeSeries]
 BLOCKS = ("thrust", "profile", "shape", "tip_angle")
@@ -155,71 +154,6 @@ def item_key(item: Item) -> list:
     for a in (item.time_s, item.s_m, item.points, item.tip_angle_rad, item.tip_s_m):
         h.update(b"-" if a is None else np.ascontiguousarray(a, float).tobytes())
     return ["series", item.width_mm, item.length_mm, repr(item.stroke), item.offset_s, h.hexdigest()]
-
-
-def _kind_of_csv(path: Path) -> str:
-    with open(path, encoding="utf-8") as f:
-        header = {h.strip() for h in f.readline().split(",")}
-    if "thrust_N" in header:
-        return "thrust"
-    if "x_m" in header or "z_m" in header:
-        return "shape"
-    if "tip_angle_rad" in header:
-        return "tip"
-    raise ValueError(f"data file {str(path)!r}: its columns fit no known kind: mean thrust (thrust_N, ...), "
-                     f"shape (time_s, s_m or node, x_m, z_m) or tip angle (time_s, tip_angle_rad)")
-
-
-def _kind_of_nc(path: Path) -> str:
-    import xarray as xr
-
-    try:
-        with xr.open_dataset(path, engine="h5netcdf") as ds:
-            names = set(ds.variables)
-    except (OSError, ValueError) as exc:
-        raise ValueError(f"data file {str(path)!r} is not a netCDF file: {exc}") from None
-    if "raw_force" in names or "repeat_thrust" in names:
-        return "rig"
-    if "shape" in names or "frame_time" in names:
-        return "shape"
-    raise ValueError(f"data file {str(path)!r}: neither a rig file (raw_force, repeat_thrust) nor a shape file "
-                     f"(shape, frame_time)")
-
-
-def load_observations(paths: Sequence[str | Path], design: dict[str, float] | None = None,
-                      shape_sigma_m: float | None = None, tip_sigma_rad: float | None = None) -> list[Item]:
-    """Every measurement and series of ``paths``, recognised by content and checked.
-
-    ``design`` (``shape_data.parse_design``) is the design of shape files that record none;
-    ``shape_sigma_m`` [m] / ``tip_sigma_rad`` [rad] replace the series' standard errors.
-    ValueError naming the file and the value."""
-    if not paths:
-        raise ValueError("calibration needs at least one --data file")
-    for v, name in ((shape_sigma_m, "--shape-sigma-m"), (tip_sigma_rad, "--tip-angle-sigma-deg")):
-        if v is not None and not (np.isfinite(v) and v > 0):
-            raise ValueError(f"{name} must be a finite number > 0, got {v!r}")
-    out: list[Item] = []
-    for p in map(Path, paths):
-        if not p.is_file():
-            raise ValueError(f"data file {str(p)!r} does not exist")
-        suffix = p.suffix.lower()
-        if suffix == ".csv":
-            kind = _kind_of_csv(p)
-            if kind == "thrust":
-                out += read_csv(p)
-            elif kind == "shape":
-                out.append(read_shape_csv(p, design, shape_sigma_m))
-            else:
-                out.append(read_tip_csv(p, design, tip_sigma_rad))
-        elif suffix in (".nc", ".h5", ".netcdf"):
-            if _kind_of_nc(p) == "rig":
-                out += read_rig(p)
-            else:
-                out.append(read_shape_nc(p, design, shape_sigma_m, tip_sigma_rad))
-        else:
-            raise ValueError(f"data file {str(p)!r}: expected .csv (mean thrust, shape or tip angle) or .nc "
-                             f"(rig measure or track feather)")
-    return out
 
 
 def check_use(items: Sequence[Item], use: Sequence[str]) -> None:

@@ -31,7 +31,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def load(args) -> tuple[list, tuple[str, ...]]:
     """The items of ``--data`` and the blocks of ``--use``, checked (ValueError naming the value)."""
-    from featherstar.calibrate.observations import check_use, load_observations, parse_use
+    from featherstar.calibrate.observations import check_use, parse_use
+    from featherstar.calibrate.readers import load_observations
     from featherstar.calibrate.shape.data import parse_design
 
     use = parse_use(getattr(args, "use", None))

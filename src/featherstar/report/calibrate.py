@@ -85,7 +85,7 @@ def identification(out_dir: Path, plan: dict[str, Any], model=None) -> dict[str,
     The simulation beside the twin's measurements is the defaults', or ``model``'s (a model file)
     when given; the fit itself starts from the defaults and sees only the files."""
     from featherstar.calibrate.compare import compare_thrust
-    from featherstar.calibrate.data import load_data
+    from featherstar.calibrate.readers import load_data
     from featherstar.calibrate.figures import grouped_bars
     from featherstar.calibrate.fit import fit
     from featherstar.feather import SimulationOptions

@@ -1,7 +1,7 @@
 """Feather shapes and tip angles over time (side-view video of a feather on the rig), read and
 checked before any simulation.
 
-Three sources, recognised by content (``calibrate.observations.load_observations``):
+Three sources, recognised by content (``calibrate.readers.load_observations``):
 
 - ``shape.nc`` of ``featherstar track feather``: ``shape`` (frame, node, axis=[x, z]) [m] in the
   root frame (x along the rest direction, z up), ``tip_angle`` (frame) [rad], ``length`` (frame)
