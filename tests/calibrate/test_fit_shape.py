@@ -129,7 +129,7 @@ def test_profile_block_weights_are_honest(tmp_path, capsys):
     # truncated millisecond stamps it is ~1.9 (measured): on the flanks of a 0.1 s rise (~20 N/s) the
     # unknown place within the millisecond scatters a sample by ~6 mN, more than the noise, and
     # the weights do not include it (docs/calibrate.md); E stays unbiased (middle of the millisecond).
-    opts = SimulationOptions(cycles=CYCLES, samples_per_cycle=400)  # observations_cli.PROFILE_SAMPLES_PER_CYCLE
+    opts = SimulationOptions(cycles=CYCLES, samples_per_cycle=400)  # pipeline.PROFILE_SAMPLES_PER_CYCLE
     for ms_stamps, rms_high in ((False, 1.4), (True, 2.5)):
         path = tmp_path / f"rig{ms_stamps}.nc"
         profile_truth.rig_file(path, modulus_gpa=TRUE_E, cycles=CYCLES, repeats=3, noise_N=2e-3, seed=5,

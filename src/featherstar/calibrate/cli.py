@@ -47,72 +47,34 @@ def _options(args):
 
 
 def _calibrate_feather(args) -> int:
-    from featherstar.calibrate.fit import fit
+    from featherstar.calibrate import observations_cli
     from featherstar.calibrate.parameters import parse_fit
-    from featherstar.calibrate.result import fit_summary, fitted_model
-    from featherstar.model import save_model
+    from featherstar.calibrate.pipeline import calibrate_feather
+    from featherstar.calibrate.posterior import cli as posterior_cli
+    from featherstar.calibrate.result import print_fitted
     from featherstar.output import print_json
 
     names = parse_fit(args.fit)
     out = _out_dir(args.out)
-    model = model_from_args(args)
-    if model is not None:
-        from featherstar.model.modelfile import check_against_grid
-
-        check_against_grid(model, names)
     start = None
     if args.start:
         from featherstar.cli_types import numbers
 
         start = list(numbers(args.start, "--start", len(names), f"({', '.join(names)})"))
-    from featherstar.calibrate.posterior import cli as posterior_cli
-
     post_settings = posterior_cli.settings(args, len(names), figures=not args.no_figures)
-    from featherstar.calibrate import observations_cli
-
-    data, use = observations_cli.load(args)
-    opts = observations_cli.options_for(use, _options(args))
-    log.info("calibrate: fitting %s to %d measurements and series from %d files (%s)", ", ".join(names), len(data),
-             len(args.data), ",".join(use))
-    res = fit(data, names, model=model, options=opts, start=start, scan=not args.no_scan,
-              cache=out / "evaluations.jsonl", progress=log.info, use=use, elements=args.elements)
-    check = None
-    if args.check_discretisation:
-        from featherstar.calibrate.discretisation import check_discretisation
-
-        check = check_discretisation(data, res, model=model, options=opts, cache=out / "evaluations.jsonl",
-                                     progress=log.info)
-    thrust, thrust_pred = observations_cli.thrust_part(data, res, use)
-    from featherstar.calibrate.predict import series_fits
-
-    fits = series_fits(data, names, res.best, model, opts, use, res.elements)
-    post, post_files = (posterior_cli.run(post_settings, data, names, res, model, opts, out, not args.no_figures)
-                        if post_settings is not None else (None, []))
-    model_path = out / "model.toml"
-    save_model(fitted_model(res, args.data, model, note=f"featherstar calibrate feather --fit {','.join(names)} "
-                            f"--elements {res.elements}", posterior=post, discretisation=check), model_path)
-    files = [str(model_path), *post_files]
-    if not args.no_figures:
-        from featherstar.calibrate.figures import grouped_bars
-
-        if thrust:
-            files.append(str(grouped_bars(thrust, thrust_pred, out / "fit_bars.png", "measured vs fitted thrust")))
-        files += observations_cli.figures(data, res, names, model, opts, out, fits)
-    summary = fit_summary(res, thrust, str(model_path), posterior=post, discretisation=check)
-    summary.update(observations_cli.summary_part(res, fits))
-    summary["files"] = files
-    from featherstar.io import write_json_atomic
-
-    write_json_atomic(out / "fit.json", summary)
+    cal = calibrate_feather(args.data, names, out, model=model_from_args(args),
+                            selection=observations_cli.selection(args), cycles=args.cycles, elements=args.elements,
+                            discretisation=args.check_discretisation, start=start, scan=not args.no_scan,
+                            posterior=post_settings, figures=not args.no_figures)
     if args.json:
-        print_json(summary)
+        print_json(cal.summary)
         return 0
-    from featherstar.calibrate.result import print_fitted
-
-    print_fitted(summary, names, res.unidentifiable_reason)  # (fit has logged its warnings on stderr)
-    for line in posterior_cli.text_lines(post) if post is not None else []:
+    res = cal.fit
+    print_fitted(cal.summary, names, res.unidentifiable_reason)  # (fit has logged its warnings on stderr)
+    for line in posterior_cli.text_lines(cal.posterior) if cal.posterior is not None else []:
         print(line)
-    print(f"cost {res.cost:.4g}, converged {res.converged}, {res.simulations} simulations; model file {model_path}")
+    print(f"cost {res.cost:.4g}, converged {res.converged}, {res.simulations} simulations; model file "
+          f"{cal.files[0]}")
     return 0
 
 

@@ -85,22 +85,27 @@ def identification(out_dir: Path, plan: dict[str, Any], model=None) -> dict[str,
     The simulation beside the twin's measurements is the defaults', or ``model``'s (a model file)
     when given; the fit itself starts from the defaults and sees only the files."""
     from featherstar.calibrate.compare import compare_thrust
-    from featherstar.calibrate.readers import load_data
+    from featherstar.calibrate.data import Measurement
     from featherstar.calibrate.figures import grouped_bars
-    from featherstar.calibrate.fit import fit
+    from featherstar.calibrate.pipeline import calibrate_feather
     from featherstar.feather import SimulationOptions
     from featherstar.model import save_model
     from featherstar.model.modelfile import model_from_dict
 
     opts = SimulationOptions(cycles=CYCLES)
+    known = {k: v for k, v in TRUTH.items() if k not in plan["fit"]}
+    base = model_from_dict({"feather": known}, None) if known else None
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         truth_file = save_model(model_from_dict({"feather": dict(TRUTH)}, None), folder / "truth.toml")
-        data = load_data(measure_twin(folder, truth_file, plan["geometries"], plan["strokes"]))
-    known = {k: v for k, v in TRUTH.items() if k not in plan["fit"]}
-    base = model_from_dict({"feather": known}, None) if known else None
-    res = fit(data, plan["fit"], model=base, options=opts)
-    fitted = model_from_dict({"feather": {**known, **dict(zip(res.names, map(float, res.best)))}}, None)
+        paths = measure_twin(folder, truth_file, plan["geometries"], plan["strokes"])
+        # the same call as `featherstar calibrate feather --data FILES --fit ...`: the model file it
+        # makes (values with their std, the files' SHA-256 and this note) is the one kept
+        cal = calibrate_feather(paths, plan["fit"], folder / "fit", model=base, cycles=CYCLES, figures=False,
+                                note="featherstar reproduce, calibration section: the rig twin's files",
+                                progress=None)
+    data = [m for m in cal.data if isinstance(m, Measurement)]  # the rig files hold thrust only
+    res, fitted = cal.fit, cal.model
     save_model(fitted, out_dir / "calibrate_twin_model.toml")
     at_defaults = compare_thrust(data, model, opts)
     at_fit = compare_thrust(data, fitted, opts)
