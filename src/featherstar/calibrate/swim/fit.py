@@ -49,7 +49,7 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from featherstar.calibrate.fit import SECOND_START_COST, identifiability, multistart
+from featherstar.calibrate.least_squares import LeastSquaresResult, identifiability, multistart, pick_starts
 from featherstar.calibrate.parameters import parse_names
 from featherstar.calibrate.swim.data import SwimTrajectory
 from featherstar.calibrate.swim.parameters import ALIASES, ALIGNS, SWIM_PARAMETERS, TIME_ORIGINS
@@ -310,43 +310,23 @@ def offset_bounds(traj: SwimTrajectory, options: SwimFitOptions) -> tuple[float,
 
 
 @dataclasses.dataclass
-class SwimFitResult:
-    """What the fit found and what it could not tell.
+class SwimFitResult(LeastSquaresResult):
+    """What the swim fit found and what it could not tell: ``LeastSquaresResult``'s fields (names:
+    the physics parameters, scales; best, std, correlation over all_names; simulations: swims
+    simulated; reduced_chi_square: sum r^2 / (R - Q - profiled)) and
 
     Attributes:
-        names: physics parameters (scales); offset_names: one ``start_offset_s`` per file (``fit``)
-            or none; all_names: names + offset_names, the order of ``best``, ``std``, ``correlation``.
-        best: (Q,) least-squares point; std: (Q,) one standard deviation (NaN where unidentifiable).
-        correlation: (Q, Q); identifiable: (Q,) bool; unidentifiable_reason: text or "".
-        residuals: (R,) weighted residuals at ``best``; cost: 1/2 sum r^2; converged, message: least_squares'.
-        simulations: swims simulated (the cache's not counted); scan: (S, P+1) points and costs.
-        singular_values: of the scaled Jacobian; reduced_chi_square: sum r^2 / (R - Q - profiled).
+        offset_names: one ``start_offset_s`` per file (``fit``) or none; all_names: names +
+            offset_names, the order of ``best``, ``std``, ``correlation``.
         alignments: per trajectory the Alignment at ``best``.
     """
 
-    names: tuple[str, ...]
     offset_names: tuple[str, ...]
-    best: np.ndarray
-    std: np.ndarray
-    correlation: np.ndarray
-    identifiable: np.ndarray
-    unidentifiable_reason: str
-    residuals: np.ndarray
-    cost: float
-    converged: bool
-    message: str
-    simulations: int
-    scan: np.ndarray
-    singular_values: np.ndarray
-    reduced_chi_square: float
     alignments: list[Alignment]
 
     @property
     def all_names(self) -> tuple[str, ...]:
         return self.names + self.offset_names
-
-    def fitted(self) -> dict[str, float | None]:
-        return {n: (float(v) if ok else None) for n, v, ok in zip(self.names, self.best, self.identifiable)}
 
 
 def _best_offsets(trajs, sims, options, lo_hi) -> tuple[np.ndarray, float]:
@@ -418,15 +398,10 @@ def fit_swim(trajectories: Sequence[SwimTrajectory], names: Sequence[str], robot
                 costs.append(0.5 * float(np.sum(residuals(pt) ** 2)))
         costs_a = np.array(costs)
         scan_table = np.column_stack([pts, costs_a])
-        order = np.argsort(costs_a)
-        starts = [pts[order[0]]]
-        for i in order[1:]:
-            if len(starts) >= 2 or costs_a[i] > SECOND_START_COST * costs_a[order[0]]:
-                break
-            if all(np.max(np.abs(np.log(pts[i] / s))) > 0.7 for s in starts):
-                starts.append(pts[i])
+        # scales: a competing basin is a factor of 2 (|log| > 0.7) away in some parameter
+        starts = pick_starts(pts, costs_a, lambda a, b: bool(np.max(np.abs(np.log(a / b))) > 0.7))
         if progress:
-            progress(f"scan: {len(pts)} points, best cost {costs_a[order[0]]:.4g} at "
+            progress(f"scan: {len(pts)} points, best cost {float(np.min(costs_a)):.4g} at "
                      + ", ".join(f"{n}={v:g}" for n, v in zip(names, starts[0])))
     else:
         starts = [np.array([p.default for p in params])]
@@ -465,10 +440,12 @@ def fit_swim(trajectories: Sequence[SwimTrajectory], names: Sequence[str], robot
     taus = x[P:] if fit_offsets else np.zeros(F)
     sims = sim(x[:P])
     alignments = [align(tr, s, tau, opts) for tr, s, tau in zip(trajs, sims, taus)]
-    dof = len(r) - Q - sum(translations(tr, opts) for tr in trajs)
-    return SwimFitResult(names, offset_names, x, std, corr, identifiable, "; ".join(reasons), r, float(best.cost),
-                         bool(best.success), str(best.message), sim.simulations, scan_table, sv,
-                         float(np.sum(r**2)) / max(1, dof), alignments)
+    dof = max(1, len(r) - Q - sum(translations(tr, opts) for tr in trajs))
+    return SwimFitResult(names=names, best=x, std=std, correlation=corr, identifiable=identifiable,
+                         unidentifiable_reason="; ".join(reasons), residuals=r, cost=float(best.cost),
+                         converged=bool(best.success), message=str(best.message), simulations=sim.simulations,
+                         scan=scan_table, singular_values=sv, reduced_chi_square=float(np.sum(r**2)) / dof, dof=dof,
+                         offset_names=offset_names, alignments=alignments)
 
 
 def _num(v: float) -> float | None:
@@ -512,6 +489,7 @@ def swim_fit_summary(res: SwimFitResult, trajectories: Sequence[SwimTrajectory],
     return {
         "fitted": res.fitted(),
         "std": {k: _num(s) for k, s in zip(res.names, res.std[:P])},
+        "std_scaled": {k: _num(s) for k, s in zip(res.names, res.std_scaled[:P])},
         "best_point": {k: float(v) for k, v in zip(names, res.best)},
         "identifiable": {k: bool(v) for k, v in zip(names, res.identifiable)},
         "unidentifiable": res.unidentifiable_reason or None,
@@ -523,6 +501,9 @@ def swim_fit_summary(res: SwimFitResult, trajectories: Sequence[SwimTrajectory],
         "trajectories": trajs,
         "cost": res.cost,
         "reduced_chi_square": res.reduced_chi_square,
+        "degrees_of_freedom": res.dof,
+        "chi_square_p": res.chi_square_p,
+        "warnings": list(res.warnings),
         "converged": res.converged,
         "message": res.message,
         "simulations": res.simulations,
