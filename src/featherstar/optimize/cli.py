@@ -28,6 +28,7 @@ if TYPE_CHECKING:
     from featherstar.optimize.objective import Constraints
     from featherstar.sweep.options import SweepOptions
     from featherstar.sweep.store import ResultStore
+    from featherstar.sweep.study import PosteriorChoice
 
 # The search, the sweep's modules (numpy) and the kernels are imported by the functions that run
 # the command, so that `featherstar optimize --help` answers at once (issue 14).
@@ -68,26 +69,18 @@ def load_optimize_config(path: str) -> tuple[SweepOptions, dict[str, tuple[float
 
 
 def grid_best(options: SweepOptions, store: ResultStore, constraints: Constraints, quiet: bool,
-              posterior: tuple[int, int] | None = None) -> dict[str, Any]:
+              posterior: PosteriorChoice | None = None) -> dict[str, Any]:
     """The paper grid's best (feasible) design at ``options``, computing what the store lacks;
-    with ``posterior`` = (draws, seed) and a model holding one, the best of the posterior mean
+    with ``posterior`` (the draws of the model's posterior), the best of the posterior mean
     (feasible under every draw), as ``sweep --model-file`` ranks it."""
     from featherstar.optimize.objective import feasible
     from featherstar.sweep.config import SweepSpec
-    from featherstar.sweep.dataset import build_dataset
     from featherstar.sweep.grid import paper_grid
-    from featherstar.sweep.runner import run_sweep
+    from featherstar.sweep.study import run_study
 
     spec = SweepSpec(paper_grid(), options, name="paper")
-    if posterior is not None:
-        from featherstar.sweep.posterior import build_posterior_dataset, run_posterior_sweep
-
-        prun = run_posterior_sweep(spec, store, *posterior)
-        run = prun.run
-        ds = build_posterior_dataset(prun, store)
-    else:
-        run = run_sweep(spec, store)
-        ds = build_dataset(spec, store, run.keys)
+    study = run_study(spec, store, posterior)
+    run, ds = study.run, study.dataset(store)
     if options.servo is not None:  # the optimiser's own feasibility test: reach and stall torque
         ok = feasible(ds, options, constraints)
         if "draw" in ok.dims:
@@ -105,26 +98,20 @@ def grid_best(options: SweepOptions, store: ResultStore, constraints: Constraint
 
 
 def _posterior_draws(args: argparse.Namespace, options: SweepOptions,
-                     names: Sequence[str]) -> tuple[list[SweepOptions] | None, tuple[int, int] | None]:
-    """(one SweepOptions per posterior draw, (draws, seed)) when the model file holds a posterior,
-    else (None, None); refuses the posterior flags without one, and a posterior over a searched
-    parameter, before anything runs."""
-    from featherstar.sweep.defaults import DEFAULT_DRAWS, DEFAULT_SEED
+                     names: Sequence[str]) -> tuple[list[SweepOptions] | None, PosteriorChoice | None]:
+    """(one SweepOptions per posterior draw, the draws) when the model file holds a posterior,
+    else (None, None); the flags are checked by ``sweep.study.posterior_choice`` (refused without
+    a posterior; a posterior over a searched parameter refused), before anything runs."""
+    from featherstar.sweep.study import posterior_choice
 
     model = options.model
-    if model is None or model.posterior is None:
-        if args.posterior_draws is not None or args.posterior_seed is not None:
-            flag = "--posterior-draws" if args.posterior_draws is not None else "--posterior-seed"
-            raise ValueError(f"{flag} needs a --model-file with a [posterior] table (samples to draw from)")
+    choice = posterior_choice(model, names, (), args.posterior_draws, args.posterior_seed)
+    if choice is None:
         return None, None
-    from featherstar.sweep.posterior import check_posterior, draw_model, select_draws
+    from featherstar.sweep.posterior import draw_model
 
-    check_posterior(model, names)
-    count = args.posterior_draws or DEFAULT_DRAWS
-    seed = DEFAULT_SEED if args.posterior_seed is None else args.posterior_seed
-    rows = select_draws(len(model.posterior), count, seed)
-    draws = [dataclasses.replace(options, model=draw_model(model, int(r))) for r in rows]
-    return draws, (count, seed)
+    draws = [dataclasses.replace(options, model=draw_model(model, r)) for r in choice.rows]
+    return draws, choice
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -184,7 +171,7 @@ def _run(args: argparse.Namespace) -> int:
     }
     if posterior is not None:
         total = options.model.posterior if options.model is not None else None
-        out["posterior"] = {"draws": len(draws or ()), "seed": posterior[1],
+        out["posterior"] = {"draws": len(draws or ()), "seed": posterior.seed,
                             "rows": 0 if total is None else len(total), "objective": "thrust averaged over the draws"}
     if reference is not None:
         out["grid_best"] = reference

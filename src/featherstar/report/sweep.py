@@ -32,13 +32,13 @@ from featherstar.report.section import Section
 from featherstar.stroke import ServoModel
 from featherstar.sweep.analysis import best_design, controller_stats, design_view
 from featherstar.sweep.config import SweepSpec, paper_spec
-from featherstar.sweep.dataset import build_dataset, save_dataset
+from featherstar.sweep.dataset import save_dataset
 from featherstar.sweep.figures import controllers, heatmap, parameters
 from featherstar.sweep.grid import Axis, Grid
 from featherstar.sweep.options import SweepOptions, design_objects
-from featherstar.sweep.posterior import build_posterior_dataset, run_posterior_sweep, uncertain_ranking
-from featherstar.sweep.runner import run_sweep
+from featherstar.sweep.posterior import uncertain_ranking
 from featherstar.sweep.store import ResultStore
+from featherstar.sweep.study import posterior_choice, run_study
 from featherstar.sweep.suggest import suggest
 
 #: The source's experimental best design p* (SPEC part A) in edge units, as the Dataset's coordinates.
@@ -107,22 +107,18 @@ def reproduce_section(out_dir: Path, quick: bool,
     out_dir = Path(out_dir)
     folder = out_dir / "sweep"
     spec = quick_spec() if quick else paper_spec()
-    posterior = model is not None and model.posterior is not None
+    choice = None
     if model is not None:
         from featherstar.model.modelfile import check_against_grid
-        from featherstar.sweep.posterior import check_posterior
 
         check_against_grid(model, spec.grid.names)
-        check_posterior(model, spec.grid.names, [n for n, _ in spec.grid.fixed])
+        choice = posterior_choice(model, spec.grid.names, [n for n, _ in spec.grid.fixed],
+                                  REPORT_DRAWS[quick] if model.posterior is not None else None)
         spec = dataclasses.replace(spec, options=dataclasses.replace(spec.options, model=model))
     with ResultStore(folder / "store.sqlite") as store:
-        if posterior:
-            prun = run_posterior_sweep(spec, store, draws=REPORT_DRAWS[quick])
-            run = prun.run
-            ds = build_posterior_dataset(prun, store)
-        else:
-            run = run_sweep(spec, store)
-            ds = build_dataset(spec, store, run.keys)
+        study = run_study(spec, store, choice)
+        run, prun = study.run, study.posterior
+        ds = study.dataset(store)
         # The search runs at the model file's point values (its [feather] table), not over draws.
         search = optimize(SearchSpace.default(), spec.options, store, evaluations=16 if quick else 192,
                           popsize=8 if quick else 16, seed=1)
@@ -141,13 +137,14 @@ def reproduce_section(out_dir: Path, quick: bool,
     rel = lambda p: p.relative_to(out_dir).as_posix()  # noqa: E731
     swept = ("width_mm", "length_mm", "rise_s", "fall_s", "hold_s")
     fmt = lambda d: "[" + ", ".join(f"{d[k]:g}" for k in swept) + "]"  # noqa: E731
-    draws = f" x {prun.draws} posterior draws" if posterior else ""
+    draws = f" x {prun.draws} posterior draws" if prun is not None else ""
+    every_draw = " in every draw" if prun is not None else ""
     lines = [
         ("Quick run: a 48-design sub-grid at 3 cycles. " if quick
          else "The paper grid: 384 designs, 10 cycles each. ") +
         f"{spec.grid.size} designs{draws}, {run.computed} simulated in this run ({run.stored} from the store, "
-        f"{int(view.periodic.sum())} periodic within 1 % by the last cycle{' in every draw' if posterior else ''}), "
-        f"{run.elapsed_s:.1f} s." + (" Thrusts below are posterior means." if posterior else ""),
+        f"{int(view.periodic.sum())} periodic within 1 % by the last cycle{every_draw}), "
+        f"{run.elapsed_s:.1f} s." + (" Thrusts below are posterior means." if prun is not None else ""),
         "",
         "| | design [w mm, l mm, rise s, fall s, hold s] | mean thrust [mN] |",
         "|---|---|---|",
@@ -185,8 +182,8 @@ def reproduce_section(out_dir: Path, quick: bool,
         "",
         f"Thrust against each parameter: [{rel(figs[4])}]({rel(figs[4])}). Dataset: `{rel(folder / 'sweep.nc')}`.",
     ]
-    summary = uncertain_ranking(ds) if posterior else None
-    if summary is not None:
+    summary = uncertain_ranking(ds) if prun is not None else None
+    if summary is not None and prun is not None:
         lines += ["", *uncertainty_lines(summary, list(prun.names), prun.total_rows)]
     data: dict[str, Any] = {
         "designs": spec.grid.size, "computed": run.computed, "periodic": int(view.periodic.sum()),
@@ -199,7 +196,7 @@ def reproduce_section(out_dir: Path, quick: bool,
         "servo_p_star": servo,
         "grid_cycles": spec.options.cycles,
     }
-    if summary is not None:
+    if summary is not None and prun is not None:
         data["posterior"] = {"names": list(prun.names), "rows": prun.total_rows, "draws": prun.draws,
                              "draw_rows": [r + 1 for r in prun.rows], "simulations": run.designs} | summary
     if not math.isfinite(p_star_thrust):

@@ -19,74 +19,46 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import hashlib
-import json
 import logging
 import sys
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Iterable
+from typing import TYPE_CHECKING, Any
 
 from featherstar.cli_types import (add_max_steps, input_file, nonempty_str, output_dir, output_file, positive_float,
                                    positive_int, quantity)
-from featherstar.io import write_json_atomic
 from featherstar.model.arguments import add_model_file_argument, model_from_args
 from featherstar.sweep.defaults import DEFAULT_CHUNK_SIZE, DEFAULT_CONTROLLERS, DEFAULT_DRAWS, DEFAULT_SEED
 
 if TYPE_CHECKING:
     from featherstar.sweep.config import SweepSpec
-    from featherstar.sweep.posterior import PosteriorRun
-    from featherstar.sweep.runner import SweepRun
-    from featherstar.sweep.store import ResultStore
+    from featherstar.sweep.study import PosteriorChoice
 
 # The sweep's modules (numpy), the kernels and xarray are imported by the functions that run the
 # command, so that `featherstar sweep --help` answers at once (issue 14).
 
 log = logging.getLogger(__name__)
 
-#: Bump when the dataset or figure layout changes (part of the manifest fingerprint).
-OUTPUT_VERSION = "sweep-output-1"
-DATASET_NAME = "sweep.nc"
 STORE_NAME = "store.sqlite"
 
 
-def spec_from_args(args: argparse.Namespace) -> SweepSpec:
-    """The sweep the command line asks for (config checked before anything runs)."""
+def spec_from_args(args: argparse.Namespace) -> tuple[SweepSpec, PosteriorChoice | None]:
+    """The sweep the command line asks for and its posterior draws (None: no posterior), all
+    checked before anything runs."""
     from featherstar.sweep.config import load_config, paper_spec
     from featherstar.sweep.options import with_cli_overrides
+    from featherstar.sweep.study import posterior_choice
 
     spec = paper_spec() if args.grid == "paper" else load_config(args.config)
     options = with_cli_overrides(spec.options, args.cycles, args.elements, args.servo)
     model = model_from_args(args)
     if model is not None:
         from featherstar.model.modelfile import check_against_grid
-        from featherstar.sweep.posterior import check_posterior
 
         check_against_grid(model, spec.grid.names)
-        check_posterior(model, spec.grid.names, [n for n, _ in spec.grid.fixed])
         options = dataclasses.replace(options, model=model)
-    if (args.posterior_draws is not None or args.posterior_seed is not None) and (
-            model is None or model.posterior is None):
-        flag = "--posterior-draws" if args.posterior_draws is not None else "--posterior-seed"
-        raise ValueError(f"{flag} needs a --model-file with a [posterior] table (samples to draw from), got "
-                         f"{'no --model-file' if model is None else 'model file ' + repr(model.path) + ' without one'}")
-    return spec if options is spec.options else dataclasses.replace(spec, options=options)
-
-
-def fingerprint(spec: SweepSpec, keys: Iterable[str]) -> str:
-    """SHA-256 over the grid's row keys in order (``SweepRun.keys``), the whole spec and the output
-    version.
-
-    The spec's text (``repr``: axes with their values, fixed values, drag-model names, options,
-    the sweep's name) is in it besides the keys, because the outputs show more than the keys
-    decide: two grids of the same designs under other drag-model names or another config name
-    give other coordinate labels and titles.
-    """
-    from featherstar.feather.simulate import MODEL_VERSION
-
-    h = hashlib.sha256(f"{OUTPUT_VERSION}|{MODEL_VERSION}|{spec!r}".encode())
-    for key in keys:
-        h.update(key.encode())
-    return h.hexdigest()
+    choice = posterior_choice(model, spec.grid.names, [n for n, _ in spec.grid.fixed], args.posterior_draws,
+                              args.posterior_seed)
+    return (spec if options is spec.options else dataclasses.replace(spec, options=options)), choice
 
 
 class _Bar:
@@ -110,72 +82,6 @@ class _Bar:
             self.bar.close()
 
 
-def write_outputs(spec: SweepSpec, store: ResultStore, out: Path, run: SweepRun, figures: bool,
-                  history: str = "featherstar.sweep.cli.write_outputs (Python API)",
-                  posterior: PosteriorRun | None = None):
-    """(dataset, written files, whether reused); skip rewriting when ``run`` computed nothing and
-    the outputs are unchanged. ``posterior``: the run was a posterior sweep (its Dataset has draws)."""
-    from featherstar.sweep.dataset import build_dataset, save_dataset
-
-    def build():
-        if posterior is None:
-            return build_dataset(spec, store, run.keys)
-        from featherstar.sweep.posterior import build_posterior_dataset
-
-        return build_posterior_dataset(posterior, store)
-
-    tag = [] if posterior is None else [f"posterior|{posterior.seed}|{posterior.total_rows}|{list(posterior.rows)}"]
-    fp = fingerprint(spec, [*run.keys, *tag])
-    manifest_path = out / "manifest.json"
-    ds_path = out / DATASET_NAME
-    if run.computed == 0 and manifest_path.is_file():
-        try:
-            manifest = json.loads(manifest_path.read_text())
-            files = [out / entry["name"] for entry in manifest["files"]]
-            fresh = (manifest.get("fingerprint") == fp and manifest.get("figures") == figures
-                     and ds_path in files and all(_stat(out / e["name"]) == [e["size"], e["mtime_ns"]]
-                                                  and _digest(out / e["name"]) == e["sha256"]
-                                                  for e in manifest["files"]))
-        except (OSError, ValueError, KeyError, TypeError):  # unreadable or an older layout: rewrite
-            fresh = False
-        if fresh:
-            log.info("outputs in %s are up to date; nothing rewritten", out)
-            # Rebuilt from the store rather than read back: no netCDF library to import (faster).
-            return build(), files, True
-    ds = build()
-    files = [save_dataset(ds, ds_path, history=history)]
-    if figures:
-        from featherstar.sweep.figures import all_figures
-
-        files += all_figures(ds, out / "figures")
-    entries = [dict(zip(("name", "size", "mtime_ns"), [f.relative_to(out).as_posix(), *(_stat(f) or ())]))
-               | {"sha256": _digest(f)} for f in files]
-    write_json_atomic(manifest_path, {"fingerprint": fp, "figures": figures, "files": entries})
-    return ds, files, False
-
-
-def _digest(path: Path) -> str | None:
-    """SHA-256 of a file's bytes (None when unreadable): a file damaged in place, even with its
-    size and modification time restored, no longer matches the manifest."""
-    h = hashlib.sha256()
-    try:
-        with open(path, "rb") as f:
-            for block in iter(lambda: f.read(1 << 20), b""):
-                h.update(block)
-    except OSError:
-        return None
-    return h.hexdigest()
-
-
-def _stat(path: Path) -> list[int] | None:
-    """[size, mtime_ns] of a file, None when it is missing (a changed file does not count as ours)."""
-    try:
-        st = path.stat()
-    except OSError:
-        return None
-    return [st.st_size, st.st_mtime_ns]
-
-
 def check_sweep_work(spec: SweepSpec, limit: int, draws: int = 1) -> None:
     """Refuse a grid whose estimated steps (times ``draws`` posterior draws) exceed ``limit``
     (--max-steps) before anything runs.
@@ -194,11 +100,12 @@ def check_sweep_work(spec: SweepSpec, limit: int, draws: int = 1) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from featherstar.sweep.runner import run_sweep
+    from featherstar.sweep.outputs import DATASET_NAME, write_outputs
     from featherstar.sweep.store import ResultStore
+    from featherstar.sweep.study import run_study
     from featherstar.sweep.suggest import format_suggestion, suggest
 
-    spec = spec_from_args(args)
+    spec, choice = spec_from_args(args)
     if args.suggest is not None and args.suggest < 1:
         raise ValueError(f"--suggest K must be >= 1, got {args.suggest}")
     if args.controllers < 1:
@@ -209,14 +116,7 @@ def _run(args: argparse.Namespace) -> int:
     if out.exists() and not out.is_dir():
         raise ValueError(f"--out {str(out)!r} is a file, not a folder")
     store_path = Path(args.store) if args.store else out / STORE_NAME
-    model = spec.options.model
-    draws = 0
-    if model is not None and model.posterior is not None:
-        from featherstar.sweep.posterior import select_draws
-
-        seed = DEFAULT_SEED if args.posterior_seed is None else args.posterior_seed
-        draws = len(select_draws(len(model.posterior), args.posterior_draws or DEFAULT_DRAWS, seed))
-    check_sweep_work(spec, args.max_steps, max(draws, 1))
+    check_sweep_work(spec, args.max_steps, len(choice.rows) if choice is not None else 1)
     if args.scheduler:
         from featherstar.sweep.distributed import check_scheduler
 
@@ -224,22 +124,13 @@ def _run(args: argparse.Namespace) -> int:
     bar = _Bar(args.quiet)
     try:
         with ResultStore(store_path) as store:
-            prun = None
             try:
-                if draws:
-                    from featherstar.sweep.posterior import run_posterior_sweep
-
-                    prun = run_posterior_sweep(spec, store, args.posterior_draws or DEFAULT_DRAWS, seed,
-                                               chunk_size=args.chunk_size, scheduler=args.scheduler, progress=bar,
-                                               scheduler_timeout=args.scheduler_timeout)
-                    run = prun.run
-                else:
-                    run = run_sweep(spec, store, chunk_size=args.chunk_size, scheduler=args.scheduler,
-                                    progress=bar, scheduler_timeout=args.scheduler_timeout)
+                study = run_study(spec, store, choice, chunk_size=args.chunk_size, scheduler=args.scheduler,
+                                  progress=bar, scheduler_timeout=args.scheduler_timeout)
             finally:
                 bar.close()
-            ds, files, reused = write_outputs(spec, store, out, run, not args.no_figures, history=args.command_line,
-                                              posterior=prun)
+            ds, files, reused = write_outputs(study, store, out, not args.no_figures, history=args.command_line)
+            run, prun = study.run, study.posterior
     except TimeoutError as exc:  # the store stayed locked by another process
         print(f"featherstar: error: {exc}", file=sys.stderr)
         return 1
