@@ -18,19 +18,16 @@ from typing import Iterable
 #: about 5 minutes on one core. The source's p* at 10 cycles is about 3e3 steps, its 384-design
 #: grid about 3e6.
 DEFAULT_MAX_STEPS = 20_000_000
-#: The chain size whose step counts as one unit.
-REFERENCE_ELEMENTS = 10
 #: Designs whose time steps are computed one by one; beyond, a sample of this many is scaled up.
 SAMPLE_DESIGNS = 2000
 
 
 def feather_steps(feather, stroke, opts) -> float:
-    """Estimated steps of one feather design (``simulate``'s own step count, cost-weighted by N)."""
-    from featherstar.feather.simulate import period_steps
+    """Estimated steps of one feather design: its plan's (``featherstar.feather.plan``, the same the
+    simulation runs), in steps of a REFERENCE_ELEMENTS chain."""
+    from featherstar.feather.plan import plan_design
 
-    per_period = period_steps(feather, stroke, opts)
-    weight = max(1.0, (feather.elements / REFERENCE_ELEMENTS) ** 2)
-    return float(per_period) * opts.cycles * weight
+    return plan_design(feather, stroke, opts).work
 
 
 def batch_steps(designs: Iterable[tuple], count: int | None = None) -> float:

@@ -15,9 +15,8 @@ from featherstar.feather import FeatherParams, SimulationOptions, simulate
 from featherstar.feather import kernel, rosenbrock
 from featherstar.feather.chain import N_WORK, body_constants, rhs
 from featherstar.feather.layout import N_OUT
-from featherstar.feather.simulate import (
-    ADAPTIVE_TOLERANCE, INTEGRATORS, design_integrator, kernel_inputs, rosw_step, time_step,
-)
+from featherstar.feather.plan import design_integrator, rosw_step, time_step
+from featherstar.feather.simulate import ADAPTIVE_TOLERANCE, INTEGRATORS, kernel_inputs
 from featherstar.hydro import VACUUM, WATER, ConstantDrag
 from featherstar.stroke import ServoModel, Stroke
 

@@ -121,8 +121,8 @@ def test_bad_options_are_refused():
 
 
 def test_divergence_is_reported_not_returned_as_nan(monkeypatch):
-    # Ten times past RK4's stability limit the state blows up; the caller gets an exception.
-    module = importlib.import_module("featherstar.feather.simulate")
+    # Ten times past RK4's stability limit (the plan's step rule) the state blows up; the caller gets an exception.
+    module = importlib.import_module("featherstar.feather.plan")
     monkeypatch.setattr(module, "STABILITY_FRACTION", 10.0)
     monkeypatch.setattr(module, "STEPS_PER_RAMP", 1)
     with pytest.raises(SimulationDiverged, match="diverged"):

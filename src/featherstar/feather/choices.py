@@ -5,7 +5,7 @@ The command-line parsers need the choices and the default at build time (``feath
 """
 
 #: Integrator names -> kernel codes (``featherstar.feather.kernel.METHOD_*``); "auto" picks one
-#: per design (``featherstar.feather.simulate.design_integrator``).
+#: per design (``featherstar.feather.plan.design_integrator``).
 INTEGRATORS = {"rk4": 0, "rosw": 1}
 INTEGRATOR_CHOICES = ("auto", *INTEGRATORS)
 DEFAULT_INTEGRATOR = "auto"

@@ -49,11 +49,11 @@ def _add_feather_flags(p: argparse.ArgumentParser, media=tuple(MEDIA)) -> None:
     add_model_file_argument(p)
 
 
-def _feather(args) -> FeatherParams:
+def _feather(args, model) -> FeatherParams:
+    """The flags' feather; ``model`` (the --model-file's Model, or None): its values replace the flags'."""
     feather = FeatherParams.from_mm(args.width_mm, args.length_mm, args.thickness_mm,
                                     youngs_modulus=_youngs_modulus(args), density=args.density,
                                     elements=args.elements, damping_time=getattr(args, "damping_time", 0.0))
-    model = model_from_args(args)  # --model-file: its values replace the flags' (featherstar.model)
     return model.apply_feather(feather) if model else feather
 
 
@@ -77,7 +77,7 @@ def _medium(args):
     return medium
 
 
-def _drag(args):
+def _drag(args, model):
     from featherstar.hydro.drag import ConstantDrag, FlatPlateDrag, TableDrag
 
     if args.drag_table and (args.cn is not None or args.ct is not None):
@@ -87,8 +87,7 @@ def _drag(args):
         return TableDrag.from_csv(args.drag_table, nu)
     if args.cn is not None or args.ct is not None:
         return ConstantDrag(cn=2.0 if args.cn is None else args.cn, ct=0.0 if args.ct is None else args.ct)
-    model = model_from_args(args)  # --model-file's drag law, when it has one (flags above win)
-    if model is not None and model.drag is not None:
+    if model is not None and model.drag is not None:  # --model-file's drag law (the flags above win)
         return model.drag
     return FlatPlateDrag()
 
@@ -111,31 +110,36 @@ def _cycles(text: str):
     return quantity("cycles")(str(value))
 
 
-def _options(args) -> SimulationOptions:
+def _options(args, model) -> SimulationOptions:
     from featherstar.feather.simulate import SimulationOptions
 
     servo = ServoModel(math.radians(60.0) / args.servo_s_per_60deg, args.servo_stall_torque) if args.servo else None
     cycles = 10 if args.cycles == "auto" else args.cycles   # auto starts from the source's 10
-    return SimulationOptions(medium=_medium(args), drag=_drag(args), cycles=cycles, servo=servo,
+    return SimulationOptions(medium=_medium(args), drag=_drag(args, model), cycles=cycles, servo=servo,
                              added_mass=not args.no_added_mass, integrator=args.integrator)
+
+
+def _design(args) -> tuple[FeatherParams, Stroke, SimulationOptions]:
+    """The command's design, built once: the model file read once, its values applied once."""
+    model = model_from_args(args)
+    return _feather(args, model), _stroke(args), _options(args, model)
 
 
 def _run(args):
     """Simulate the command's design, with ``--cycles auto`` until the remaining drift is small."""
     from featherstar.feather.simulate import simulate
-
-    opts = _options(args)
     from featherstar.work import check_work, feather_steps
 
+    feather, stroke, opts = _design(args)
     # The work estimate before anything runs (--max-steps); auto counts its most cycles.
-    check_work(feather_steps(_feather(args), _stroke(args), opts)
-               * (args.max_cycles / opts.cycles if args.cycles == "auto" else 1.0), args.max_steps, "this feather run")
+    check_work(feather_steps(feather, stroke, opts) * (args.max_cycles / opts.cycles if args.cycles == "auto" else 1.0),
+               args.max_steps, "this feather run")
     if args.cycles == "auto":
         from featherstar.feather.until_periodic import simulate_until_periodic
 
-        return simulate_until_periodic(_feather(args), _stroke(args), opts, tolerance=args.periodic_tolerance,
+        return simulate_until_periodic(feather, stroke, opts, tolerance=args.periodic_tolerance,
                                        max_cycles=args.max_cycles)
-    return simulate(_feather(args), _stroke(args), opts)
+    return simulate(feather, stroke, opts)
 
 
 def thrust_summary(ds) -> dict:
@@ -183,7 +187,7 @@ def _thrust(args) -> int:
 def _modes(args) -> int:
     from featherstar.feather.modes import natural_frequencies
 
-    freqs = natural_frequencies(_feather(args), _medium(args), added_mass=not args.no_added_mass)
+    freqs = natural_frequencies(_feather(args, model_from_args(args)), _medium(args), added_mass=not args.no_added_mass)
     count = min(args.count, len(freqs))
     if args.json:
         from featherstar.output import print_json
@@ -198,7 +202,7 @@ def _modes(args) -> int:
 def _sag(args) -> int:
     from featherstar.feather.statics import static_equilibrium
 
-    shape = static_equilibrium(_feather(args), _medium(args))
+    shape = static_equilibrium(_feather(args, model_from_args(args)), _medium(args))
     if args.json:
         from featherstar.output import print_json
 

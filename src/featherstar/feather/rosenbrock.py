@@ -13,7 +13,7 @@ dampers seen through the mass matrix at the step's start,
 with K the constant spring matrix in the absolute angles (k on the diagonal, 2k for the inner
 bodies, -k beside it) and M0 = M(theta at the step start) including the added mass. Then the
 high modes are damped (L-stable) instead of limiting the step, which accuracy alone sets
-(``featherstar.feather.simulate.time_step``). Eliminating theta' turns each stage's solve into
+(``featherstar.feather.plan.time_step``). Eliminating theta' turns each stage's solve into
 one n x n symmetric positive definite solve with S = s^2 M0 + (1 + eta s) K, s = 1 / (h gamma):
 
     S u_w = s M0 r_w - K r_th,    u_th = (r_th + u_w) / s,    u = r / s for the other states.

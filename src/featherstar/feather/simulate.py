@@ -7,23 +7,14 @@ root force, thrust, torque and shape over time with per-cycle means. Lists of fe
 strokes (broadcast against each other) run as one parallel batch with a leading ``design`` axis;
 a batched result equals the one-at-a-time result.
 
-Time step (``time_step``; ROS34PW2's, set by accuracy alone, is ``rosw_step``, see
-docs/feather.md): the largest of the chain's natural frequencies, omega_max, bounds RK4's stable
-step (|h omega| < rk4.IMAGINARY_AXIS_LIMIT = 2.83); we take
-h <= STABILITY_FRACTION * 2.83 / omega_max (a margin for large deflections, which change the mass
-matrix), h <= min(rise, fall) / STEPS_PER_RAMP so every ramp is resolved, and with structural
-damping also h <= STABILITY_FRACTION * 2.78 / (damping_time omega_max^2), the real-axis limit
-(rk4.REAL_AXIS_LIMIT) of its overdamped modes. ``dt_scale`` shrinks h further for convergence
-studies. Each of the stroke's four segments then gets a whole number of steps
-(``rk4.segment_steps``), so that every jump of the root acceleration falls on a step boundary
-(RK4 keeps its order) and cycle means are exact quadratures.
+Each design is planned once (``featherstar.feather.plan.plan_design``: integrator, step, whole
+steps per segment, cost), and the kernel's inputs and thread lanes read the plan.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import logging
-import math
 from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
@@ -33,12 +24,12 @@ from featherstar.errors import SimulationDiverged, require_choice, require_int_a
 from featherstar.feather import layout
 from featherstar.feather.choices import DEFAULT_INTEGRATOR, INTEGRATOR_CHOICES, INTEGRATORS
 from featherstar.feather.linear import (
-    element_added_mass, element_mass, element_net_weight, highest_frequency, joint_stiffness, mode_frequency,
+    element_added_mass, element_mass, element_net_weight, joint_stiffness, mode_frequency,
 )
 from featherstar.feather.params import FeatherParams
 from featherstar.feather.periodic import DRIFT_TOLERANCE, remaining_drift
+from featherstar.feather.plan import DesignPlan, plan_design
 from featherstar.feather.statics import node_positions, static_equilibrium
-from featherstar.integrate import rk4
 from featherstar.hydro.medium import WATER, Medium
 from featherstar.stroke import ServoModel, Stroke, stroke_angle
 
@@ -57,30 +48,7 @@ log = logging.getLogger(__name__)
 # (ROS34PW2 was up to 7.5 % off there), and faster kernels move every number by up to 0.16 %.
 MODEL_VERSION = "feather-chain-6"
 
-#: Fraction of RK4's stability limits taken (``featherstar.integrate.rk4``); the margin covers
-#: large deflections, which change the mass matrix.
-STABILITY_FRACTION = 0.6
-#: RK4 time steps per ramp (rise, fall) at least.
-STEPS_PER_RAMP = 40
-
 _NAMES = {code: name for name, code in INTEGRATORS.items()}
-#: ROS34PW2 steps per ramp at least, and the largest phase [rad] per step (h omega) of wet mode
-#: ROSW_RESOLVED_MODE (the modes above it are barely excited; its L-stability damps them): set
-#: by accuracy against RK4 at an eighth of its step over the paper grid, every design forced to
-#: ROS34PW2 (benchmarks/bench_feather.py). The shorter ramp sets the error: its corners set the
-#: higher modes ringing for the rest of the period. Worst design at 50 steps per ramp: 0.121 %
-#: whatever the phase from 0.2 to 1.0 rad; at 45: 0.157 % (0.065 % under auto); at 40: 0.206 %.
-#: The phase bound guards long, smooth ramps and free ringing: 0.2 rad (31 steps per period of
-#: mode 2) in a gas or vacuum, where the chain rings for many periods (air, 16 grid designs:
-#: 0.056 % at worst at 0.2, 0.133 % at 0.5; vacuum: the mean root force, which momentum makes 0,
-#: 1.5e-5 of its peak at 0.2, 7.8e-5 at 0.5), ROSW_MODE_PHASE_LIQUID in a liquid (density >=
-#: LIQUID_DENSITY), whose drag and added mass damp the ringing within a few periods: on the paper
-#: grid in water the worst error is the same from 0.2 to 1.0 rad, and 0.5 takes 14 % fewer steps.
-ROSW_STEPS_PER_RAMP = 45
-ROSW_RESOLVED_MODE = 2
-ROSW_MODE_PHASE = 0.2
-ROSW_MODE_PHASE_LIQUID = 0.5
-LIQUID_DENSITY = 500.0
 #: Local error tolerance of ROS34PW2's optional step-size control (``featherstar.feather.
 #: rosenbrock.error_norm``; times dt_scale^3, so that dt_scale still refines the steps about in
 #: proportion); 0 (the default) gives the fixed accuracy steps of ``rosw_step``. Read at each
@@ -95,12 +63,6 @@ ADAPTIVE_TOLERANCE = 2e-5
 #: (on the grid mode 2 at 2e-5 beat mode 1 at 1e-4: 0.119 % in 2.34 M steps against 0.133 % in
 #: 2.27 M steps and 30 % more CPU time).
 ERROR_RATE_MODE = 2
-#: Cost of a ROS34PW2 step over an RK4 step (4 right-hand sides, the forces once more for f_t in
-#: ramps and 4 O(n) stage solves, against 4 right-hand sides; measured on the paper grid, CPU
-#: time per step: 4.5 us against 3.0 us; 1.4-1.6 change the grid's time by under 1 %).
-ROSW_COST_RATIO = 1.5
-#: Largest h * servo bandwidth with ROS34PW2 (the servo loop is in its explicit part).
-ROSW_SERVO_FRACTION = 0.5
 #: Estimated remaining drift of the cycle means (``featherstar.feather.periodic``) above which a
 #: run is flagged not yet periodic.
 PERIODIC_TOLERANCE = DRIFT_TOLERANCE
@@ -122,7 +84,7 @@ class SimulationOptions:
         integrator: "rosw" (the linearly implicit Rosenbrock-W method ROS34PW2, step set by
             accuracy; ``featherstar.feather.rosenbrock``), "rk4" (classical RK4, step set by
             the stability of the chain's highest mode), or "auto" (default: per design, the
-            cheaper of the two at its own step, ``design_integrator``).
+            cheaper of the two at its own step, ``plan.design_integrator``).
     """
 
     medium: Medium = WATER
@@ -144,98 +106,18 @@ class SimulationOptions:
             raise ValueError(f"time-step scale must be in (0, 1], got {self.dt_scale!r}")
 
 
-def time_step(feather: FeatherParams, stroke: Stroke, opts: SimulationOptions) -> float:
-    """The largest step [s] of one design with its integrator (``design_integrator``), before
-    whole steps per segment (module docstring)."""
-    if design_integrator(feather, stroke, opts) != "rk4":
-        return rosw_step(feather, stroke, opts) * opts.dt_scale
-    return rk4_step(feather, stroke, opts) * opts.dt_scale
-
-
-def design_integrator(feather: FeatherParams, stroke: Stroke, opts: SimulationOptions) -> str:
-    """"rk4" or "rosw" for one design: opts.integrator, or with "auto" the cheaper of the two at
-    its own step (ROS34PW2 where RK4's stability would force a step ROSW_COST_RATIO times smaller
-    than ROS34PW2's accuracy step); RK4 with a servo model or linear ramps."""
-    if opts.integrator != "auto":
-        return opts.integrator
-    if opts.servo is not None:
-        # The servo's rate limit switches (non-smooth), which neither method resolves at its
-        # order: p* with the servo is 5.4 % off at ROS34PW2's step, 1.6 % at RK4's (both against
-        # RK4 at an eighth of its step). auto keeps RK4 there, as before.
-        return "rk4"
-    if stroke.shape == "linear":
-        # A linear ramp's corners give the chain an impulse, which sets every mode ringing; the
-        # L-stable method damps the unresolved ones, and that energy is missing from the root
-        # force: 16 paper-grid designs with linear ramps in water were up to 7.5 % off RK4 at an
-        # eighth of its step under ROS34PW2 (cosine ramps: 0.05 %). RK4 resolves every mode.
-        return "rk4"
-    cheaper = rk4_step(feather, stroke, opts) * ROSW_COST_RATIO < rosw_step(feather, stroke, opts)
-    return "rosw" if cheaper else "rk4"
-
-
-def rk4_step(feather: FeatherParams, stroke: Stroke, opts: SimulationOptions) -> float:
-    """RK4's step [s]: its stability on the chain's highest mode, and the ramps' resolution."""
-    omega = highest_frequency(feather, opts.medium, opts.added_mass)
-    h = min(STABILITY_FRACTION * rk4.IMAGINARY_AXIS_LIMIT / omega, min(stroke.rise, stroke.fall) / STEPS_PER_RAMP)
-    if feather.damping_time > 0:
-        # Overdamped high modes have real eigenvalues near -damping_time * omega^2.
-        h = min(h, STABILITY_FRACTION * rk4.REAL_AXIS_LIMIT / (feather.damping_time * omega**2))
-    return h
-
-
-def rosw_step(feather: FeatherParams, stroke: Stroke, opts: SimulationOptions) -> float:
-    """ROS34PW2's step [s], set by accuracy alone (its L-stability damps the unresolved high
-    modes, so nothing here grows with N): each ramp in ROSW_STEPS_PER_RAMP steps at least, and
-    at most ROSW_MODE_PHASE [rad] per step of wet mode ROSW_RESOLVED_MODE."""
-    mode = min(ROSW_RESOLVED_MODE, feather.elements)
-    # The shorter ramp's resolution holds for the whole period (``_steps``).
-    phase = ROSW_MODE_PHASE_LIQUID if opts.medium.density >= LIQUID_DENSITY else ROSW_MODE_PHASE
-    h = min(phase / mode_frequency(feather, opts.medium, mode, opts.added_mass),
-            min(stroke.rise, stroke.fall) / ROSW_STEPS_PER_RAMP)
-    if opts.servo is not None:
-        # The servo's position loop is in the explicit part: keep h * bandwidth well inside the
-        # explicit stages' stability.
-        h = min(h, ROSW_SERVO_FRACTION / opts.servo.bandwidth)
-    return h
-
-
-def period_steps(feather: FeatherParams, stroke: Stroke, opts: SimulationOptions) -> int:
-    """Time steps in one period of one design, with its integrator."""
-    counts = _steps(feather, stroke, opts)
-    return counts[0] + 2 * counts[1] + counts[2]
-
-
-def design_cost(feather: FeatherParams, stroke: Stroke, opts: SimulationOptions) -> float:
-    """The kernel's work for one design of ``feather.elements`` elements, in RK4 steps: steps per
-    period x cycles, a ROS34PW2 step counted ROSW_COST_RATIO RK4 steps. What balances the
-    kernel's threads (``run_kernel``) and a sweep's chunks (``featherstar.sweep.runner``)."""
-    ratio = ROSW_COST_RATIO if design_integrator(feather, stroke, opts) == "rosw" else 1.0
-    return period_steps(feather, stroke, opts) * opts.cycles * ratio
-
-
-def _steps(feather: FeatherParams, stroke: Stroke, opts: SimulationOptions) -> tuple[int, int, int]:
-    """Steps in the rise, in each hold and in the fall of one design's period. One step for the
-    whole period, the shorter ramp's: a fast ramp's corners set the chain ringing in its higher
-    modes, and a coarser step in the hold or the ramp after it (tried: each segment at its own
-    step) put ROS34PW2 up to 1.1 % off RK4 at an eighth of its step."""
-    counts = rk4.segment_steps((stroke.rise, stroke.hold, stroke.fall), time_step(feather, stroke, opts))
-    per_period = counts[0] + 2 * counts[1] + counts[2]
-    if per_period < opts.samples_per_cycle:  # at least one step per output sample
-        scale = math.ceil(opts.samples_per_cycle / per_period)
-        counts = [c * scale for c in counts]
-    return counts[0], counts[1], counts[2]
-
-
-def kernel_inputs(feather: FeatherParams, stroke: Stroke, opts: SimulationOptions) -> tuple[np.ndarray, np.ndarray]:
+def kernel_inputs(feather: FeatherParams, stroke: Stroke, opts: SimulationOptions,
+                  plan: DesignPlan | None = None) -> tuple[np.ndarray, np.ndarray]:
     """One design's kernel row (N_PARAMS,) (``featherstar.feather.layout``) and its drag table
-    (2, TABLE_POINTS) (zeros unless the drag model is a table)."""
+    (2, TABLE_POINTS) (zeros unless the drag model is a table); ``plan``: the design's plan
+    (``plan.plan_design``), made here when not given."""
     from featherstar.hydro.drag import default_drag
     from featherstar.hydro.drag_kernel import KIND_TABLE, TABLE_POINTS
 
     medium = opts.medium
     drag_model = opts.drag or default_drag()
     drag = drag_model.kernel_form(feather.width, feather.length)
-    n_rise, n_hold, n_fall = _steps(feather, stroke, opts)
+    n_rise, n_hold, n_fall = (plan or plan_design(feather, stroke, opts)).segment_steps
     servo = opts.servo
     p = layout.pack(
         element_length=feather.element_length,
@@ -299,9 +181,10 @@ def run_kernel(feathers: Sequence[FeatherParams], strokes: Sequence[Stroke], opt
     n = feathers[0].elements
     rows, tables, y0, methods = [], [], [], []
     servo = opts.servo is not None
-    for f, s in zip(feathers, strokes):
-        p, table = kernel_inputs(f, s, opts)
-        methods.append(INTEGRATORS[design_integrator(f, s, opts)])
+    plans = [plan_design(f, s, opts) for f, s in zip(feathers, strokes)]
+    for f, s, plan in zip(feathers, strokes, plans):
+        p, table = kernel_inputs(f, s, opts, plan)
+        methods.append(INTEGRATORS[plan.integrator])
         rows.append(p)
         tables.append(table)
         shape = static_equilibrium(f, opts.medium, 0.0, opts.gravity)
@@ -319,7 +202,7 @@ def run_kernel(feathers: Sequence[FeatherParams], strokes: Sequence[Stroke], opt
     status = np.zeros(count, dtype=np.int64)
     stats = np.zeros((count, kernel.N_STATS))
     methods_array = np.asarray(methods, dtype=np.int64)
-    costs = np.array([design_cost(f, s, opts) for f, s in zip(feathers, strokes)])
+    costs = np.array([plan.cost for plan in plans])
     order, lanes = kernel.balanced_lanes(costs, numba.get_num_threads())
     with announce_compile(kernel.integrate_batch, "the feather kernels"):
         kernel.integrate_batch(params, table_array, n, np.ascontiguousarray(y0), samples, cycle_thrust, cycle_power,

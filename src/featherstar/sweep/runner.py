@@ -24,7 +24,7 @@ import time
 from typing import Any, Callable, Iterator, Sequence
 
 from featherstar.feather import SimulationOptions
-from featherstar.feather.simulate import design_cost
+from featherstar.feather.plan import plan_design
 from featherstar.sweep.config import SweepSpec
 from featherstar.sweep.defaults import DEFAULT_CHUNK_SIZE
 from featherstar.sweep.execute import Task, simulate_chunk
@@ -143,9 +143,9 @@ def missing_keys(spec: Specs, store: ResultStore) -> dict[str, int]:
 
 
 def task_cost(task: Task, options: SimulationOptions) -> float:
-    """Relative cost of simulating ``task``: the kernel's work in RK4 steps
-    (``featherstar.feather.simulate.design_cost``) x elements."""
-    return design_cost(task.feather, task.stroke, options) * task.feather.elements
+    """Relative cost of simulating ``task``: its plan's ``sweep_cost`` (the kernel's work in RK4
+    steps x elements, ``featherstar.feather.plan``)."""
+    return plan_design(task.feather, task.stroke, options).sweep_cost
 
 
 def _balanced(tasks: list[Task], options: SimulationOptions, chunk_size: int) -> Iterator[list[Task]]:
