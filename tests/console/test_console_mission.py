@@ -156,7 +156,7 @@ def test_a_slot_the_board_reports_detached_is_refused_before_anything_runs(make_
     f.write_text("[[event]]\ntime_s = 0.2\ndetach = [1, 1]\n")
     s = make_session()
     s.detach("console", 1, 1)
-    s._poll_status(uptime=False)
+    s.link_loop.poll_status(uptime=False)
     n = len(s.device.actions())
     with pytest.raises(ValueError, match="1:1 is already detached .by the board."):
         run_mission(s, load_mission(f, _stroke(), duration=1.0))
