@@ -19,10 +19,9 @@ from typing import TYPE_CHECKING, Any, Sequence
 
 from featherstar.model.arguments import add_model_file_argument, model_from_args
 from featherstar.cli_types import (finite_float, input_file, int_at_least, nonempty_str, output_file, positive_float,
-                                   positive_int, quantity)
+                                   quantity)
 from featherstar.optimize.defaults import (DEFAULT_BOUNDS, DEFAULT_EVALUATIONS, DEFAULT_POPSIZE, DEFAULT_SIGMA0,
                                            OPTIONAL_VARIABLES)
-from featherstar.sweep.defaults import DEFAULT_DRAWS, DEFAULT_SEED
 
 if TYPE_CHECKING:
     from featherstar.optimize.objective import Constraints
@@ -225,10 +224,9 @@ def register(subparsers) -> None:
                    help=f"result store (default {DEFAULT_STORE}, the sweep's)")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     add_model_file_argument(p)
-    p.add_argument("--posterior-draws", type=positive_int, metavar="K",
-                   help=f"with a model file holding a [posterior]: score each candidate by its thrust averaged over "
-                        f"K of the posterior's rows (as sweep; default {DEFAULT_DRAWS}; K simulations per candidate)")
-    p.add_argument("--posterior-seed", type=positive_int, metavar="N",
-                   help=f"seed of the choice of posterior rows (default {DEFAULT_SEED})")
+    from featherstar.sweep.arguments import add_posterior_arguments
+
+    add_posterior_arguments(p, "score each candidate by its thrust averaged over K of the posterior's rows "
+                               "(as sweep; K simulations per candidate)")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_run)

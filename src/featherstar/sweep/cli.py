@@ -27,7 +27,7 @@ from typing import TYPE_CHECKING, Any
 from featherstar.cli_types import (add_max_steps, input_file, nonempty_str, output_dir, output_file, positive_float,
                                    positive_int, quantity)
 from featherstar.model.arguments import add_model_file_argument, model_from_args
-from featherstar.sweep.defaults import DEFAULT_CHUNK_SIZE, DEFAULT_CONTROLLERS, DEFAULT_DRAWS, DEFAULT_SEED
+from featherstar.sweep.defaults import DEFAULT_CHUNK_SIZE, DEFAULT_CONTROLLERS
 
 if TYPE_CHECKING:
     from featherstar.sweep.config import SweepSpec
@@ -194,11 +194,9 @@ def register(subparsers) -> None:
     p.add_argument("--store", type=output_file(), metavar="PATH", help="result store (default: DIR/store.sqlite)")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     add_model_file_argument(p)
-    p.add_argument("--posterior-draws", type=positive_int, metavar="K",
-                   help=f"with a model file holding a [posterior]: run the grid under K of its rows (evenly spread, "
-                        f"seeded; all when fewer; default {DEFAULT_DRAWS})")
-    p.add_argument("--posterior-seed", type=positive_int, metavar="N",
-                   help=f"seed of the choice of posterior rows (default {DEFAULT_SEED})")
+    from featherstar.sweep.arguments import add_posterior_arguments
+
+    add_posterior_arguments(p, "run the grid under K of its rows (evenly spread, seeded; all when fewer)")
     p.add_argument("--scheduler", type=nonempty_str, metavar="ADDRESS",
                    help="run chunks on a Dask cluster (tcp://host:8786)")
     p.add_argument("--scheduler-timeout", type=positive_float, default=10.0, metavar="S",
