@@ -24,6 +24,8 @@ edges (command line, files, wire protocol), e.g. ``width_mm``.
 
 __version__ = "0.1.0"
 
-from featherstar.numba_cache import ensure_cache_dir as _ensure_cache_dir  # noqa: E402  (before numba loads)
+from featherstar.numba_cache import drop_stale_kernels as _drop_stale_kernels  # noqa: E402  (before numba loads)
+from featherstar.numba_cache import ensure_cache_dir as _ensure_cache_dir  # noqa: E402
 
 _ensure_cache_dir()
+_drop_stale_kernels()

@@ -26,3 +26,6 @@ FEATHER_THICKNESS = 0.4e-3
 
 #: The mechanism's maximum stroke amplitude [rad] (SPEC part A: 40 deg).
 MAX_STROKE_AMPLITUDE_DEG = 40.0
+#: Largest stream speed |U| [m/s] a feather run takes: the robot swims at mm/s to cm/s, and the
+#: feather's time step is set by its stroke, not by a fast stream's drag.
+MAX_INFLOW_M_S = 1.0

@@ -47,6 +47,9 @@ def _plain(obj: Any) -> Any:
 #: ``featherstar.model``): keyed only when they differ from their default, so that keys of designs
 #: that do not use them stay what they were (and stored results stay valid).
 KEYED_WHEN_SET = {"added_mass_coefficient": 1.0, "drag_scale": 1.0}
+#: SimulationOptions fields added after stores existed, keyed the same way (the stream speed:
+#: still-water designs keep their keys).
+OPTIONS_KEYED_WHEN_SET = {"inflow": 0.0}
 
 
 def canonical_design(feather: FeatherParams, stroke: Stroke, options: SimulationOptions) -> str:
@@ -56,8 +59,12 @@ def canonical_design(feather: FeatherParams, stroke: Stroke, options: Simulation
     for name, default in KEYED_WHEN_SET.items():
         if plain_feather.get(name) == default:
             del plain_feather[name]
+    plain_options = _plain(opts)
+    for name, default in OPTIONS_KEYED_WHEN_SET.items():
+        if plain_options.get(name) == default:
+            del plain_options[name]
     doc = {"model_version": MODEL_VERSION, "feather": plain_feather, "stroke": _plain(stroke),
-           "options": _plain(opts)}
+           "options": plain_options}
     return json.dumps(doc, sort_keys=True, separators=(",", ":"), allow_nan=False)
 
 

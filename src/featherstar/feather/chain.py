@@ -15,7 +15,9 @@ acceleration only, with its rotary part m_a,i L_i^2/12, both in the mass matrix;
 acceleration is that of the body-frame normal velocity, d(v.n)/dt = a.n - theta' (v.e), whose
 second part is a velocity force (the fluid's force then does work -d/dt(m_a V_n^2/2)); net weight
 (rho_s - rho_f) V_i g; quadratic drag, normal at two Gauss points along the body (so a rotating
-body feels a drag moment) and longitudinal at its centre.
+body feels a drag moment) and longitudinal at its centre. In a stream (row field ``inflow``, U:
+the water moves at -U along z, against the thrust) drag and added mass act on the velocity
+relative to the water; the stream being uniform and steady, nothing else changes.
 
 Equations: M(theta) theta'' = Q with M_jk = sum_i B_ij B_ik n_j^T G_i n_k + delta_jk J_j,
 G_i = m_i I + m_a,i n_i n_i^T, B_ij = L_j (j < i), L_i / 2 (j = i); solved in O(N) by the
@@ -36,8 +38,8 @@ import numba
 
 from featherstar.feather.layout import (
     OUT_ANGLE, OUT_FX, OUT_FZ, OUT_RATE, OUT_THRUST, OUT_TORQUE, P_AMP, P_BW, P_CN0, P_CN1, P_CT0, P_CT1, P_DKIND,
-    P_ETA, P_FALL, P_K, P_LE, P_M, P_MA, P_NU, P_RHO, P_RISE, P_SERVO, P_SHAPE, P_TSTALL, P_W0, P_WIDTH, P_WNET,
-    SERVO_ON,
+    P_ETA, P_FALL, P_INFLOW, P_K, P_LE, P_M, P_MA, P_NU, P_RHO, P_RISE, P_SERVO, P_SHAPE, P_TSTALL, P_W0, P_WIDTH,
+    P_WNET, SERVO_ON,
 )
 from featherstar.hydro.drag_kernel import KIND_POWER_LAW, element_drag, power_law_speed_coefficient
 from featherstar.integrate.fastmath import FASTMATH
@@ -393,6 +395,8 @@ def generalised_forces(seg, tloc, y, p, table, n, w):
     else:
         cn1, ct1 = p[P_CN1], p[P_CT1]
     phi, phid, phidd = root_motion(seg, tloc, y, p, n)
+    # The water's velocity is (0, -inflow): loads see v + (0, inflow).
+    inflow = p[P_INFLOW]
 
     for i in range(n):
         w[W_C, i] = math.cos(y[i])
@@ -411,10 +415,15 @@ def generalised_forces(seg, tloc, y, p, table, n, w):
     raz = 0.5 * lr * (phidd * nnz - phid * phid * enz)
     rfx, rfz, rtau = 0.0, -0.5 * p[P_WNET], 0.0
     if rho > 0.0:
-        dfx, dfz, rtau = element_drag(rvx, rvz, phid, enx, enz, nnx, nnz, lr, rho, width * lr, re_per_speed, dkind,
-                                cn0, cn1, ct0, ct1, table)
+        dfx, dfz, rtau = element_drag(rvx, rvz + inflow, phid, enx, enz, nnx, nnz, lr, rho, width * lr, re_per_speed,
+                                      dkind, cn0, cn1, ct0, ct1, table)
         rfx += dfx
         rfz += dfz
+    # The added mass's velocity force m_a om V_t n (see the bodies below): a body turning about
+    # the pivot has no tangential velocity of its own, so in still water only the stream's is left.
+    rvt = inflow * enz
+    rfx += mar * phid * rvt * nnx
+    rfz += mar * phid * rvt * nnz
     rna = rax * nnx + raz * nnz
     # Running sums start at the first spring, the tip of the root half-element.
     vx_acc = lr * phid * nnx
@@ -439,8 +448,8 @@ def generalised_forces(seg, tloc, y, p, table, n, w):
         fz = -w[W_WN, i]
         tau = 0.0
         if rho > 0.0:
-            dfx, dfz, tau = element_drag(vx, vz, om, ex, ez, nx, nz, li, rho, width * li, re_per_speed, dkind,
-                                   cn0, cn1, ct0, ct1, table)
+            dfx, dfz, tau = element_drag(vx, vz + inflow, om, ex, ez, nx, nz, li, rho, width * li, re_per_speed,
+                                         dkind, cn0, cn1, ct0, ct1, table)
             fx += dfx
             fz += dfz
         mi = w[W_M, i]
@@ -448,8 +457,11 @@ def generalised_forces(seg, tloc, y, p, table, n, w):
         # Added-mass force -m_a (dV_n/dt) n: the normal velocity's rate in the body's frame is
         # a.n + v.(dn/dt) = a.n - om V_t; the a.n part is in the mass matrix, this is the rest.
         # With it the fluid's force does work -d/dt(m_a V_n^2 / 2), so the chain conserves energy.
-        fx += mai * om * (vx * ex + vz * ez) * nx
-        fz += mai * om * (vx * ex + vz * ez) * nz
+        # In a stream V is the velocity relative to the water (uniform and steady: the water's
+        # own acceleration, and with it any Froude-Krylov force, is 0).
+        vt = vx * ex + (vz + inflow) * ez
+        fx += mai * om * vt * nx
+        fz += mai * om * vt * nz
         nb = bx * nx + bz * nz
         w[W_RX, i] = fx - (mi * bx + mai * nb * nx)
         w[W_RZ, i] = fz - (mi * bz + mai * nb * nz)

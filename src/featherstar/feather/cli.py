@@ -1,4 +1,4 @@
-"""``featherstar feather thrust | modes | sag | animate``: the single-feather model from the shell."""
+"""``featherstar feather thrust | curve | modes | sag | animate``: the single-feather model from the shell."""
 
 from __future__ import annotations
 
@@ -16,8 +16,8 @@ from featherstar.model.arguments import add_model_file_argument, model_from_args
 from featherstar.hydro.medium import MEDIA, medium_by_name
 from featherstar.stroke.servo import ServoModel
 from featherstar.stroke.shapes import SHAPES
-from featherstar.cli_types import (add_max_steps, input_file, output_file, positive_float, quantity,
-                                   int_at_least)
+from featherstar.cli_types import (add_max_steps, input_file, int_at_least, output_dir, output_file, positive_float,
+                                   quantity)
 
 if TYPE_CHECKING:
     from featherstar.feather.simulate import SimulationOptions
@@ -116,7 +116,8 @@ def _options(args, model) -> SimulationOptions:
     servo = ServoModel(math.radians(60.0) / args.servo_s_per_60deg, args.servo_stall_torque) if args.servo else None
     cycles = 10 if args.cycles == "auto" else args.cycles   # auto starts from the source's 10
     return SimulationOptions(medium=_medium(args), drag=_drag(args, model), cycles=cycles, servo=servo,
-                             added_mass=not args.no_added_mass, integrator=args.integrator)
+                             added_mass=not args.no_added_mass, integrator=args.integrator,
+                             inflow=getattr(args, "inflow_m_s", 0.0))
 
 
 def _design(args) -> tuple[FeatherParams, Stroke, SimulationOptions]:
@@ -159,7 +160,15 @@ def thrust_summary(ds) -> dict:
         "period_s": float(ds.period),
         "time_step_s": float(ds.time_step),
         "integrator": str(ds.integrator.values) if "integrator" in ds else "rk4",
+        "inflow_m_s": float(ds.inflow) if "inflow" in ds.coords else 0.0,
+        "mean_power_W": float(ds.mean_servo_power),
+        "efficiency": _finite_or_none(ds.efficiency) if "efficiency" in ds else None,
     }
+
+
+def _finite_or_none(value) -> float | None:
+    v = float(value)
+    return v if math.isfinite(v) else None
 
 
 def _thrust(args) -> int:
@@ -178,6 +187,11 @@ def _thrust(args) -> int:
         print(f"mean thrust (last cycle): {summary['mean_thrust_N'] * 1e3:.3f} mN "
               f"(remaining drift {100 * summary['remaining_drift']:.2f} %, {summary['cycles']} cycles)")
         print("cycle means [mN]: " + " ".join(f"{v * 1e3:.3f}" for v in summary["cycle_mean_thrust_N"]))
+        if summary["inflow_m_s"] != 0.0:
+            eff = summary["efficiency"]
+            print(f"in a stream of {summary['inflow_m_s'] * 1e3:g} mm/s: actuator power "
+                  f"{summary['mean_power_W'] * 1e3:.3f} mW, efficiency T U / P "
+                  f"{'n/a' if eff is None else f'{eff:.4f}'}")
         if not summary["periodic"]:
             print(f"warning: not yet periodic (estimated remaining drift {100 * summary['remaining_drift']:.2f} % "
                   f"> 0.5 %); run more --cycles or --cycles auto", file=sys.stderr)
@@ -258,6 +272,69 @@ def _add_stroke_flags(p: argparse.ArgumentParser) -> None:
     add_max_steps(p)
 
 
+def _add_inflow_flag(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--inflow-m-s", type=quantity("inflow_m_s"), default=0.0, metavar="U",
+                   help="speed [m/s] of a stream along the thrust axis, against the thrust, as the robot's "
+                        "forward motion makes it (default 0: still water; negative: moving backwards)")
+
+
+def _speeds(text: str) -> tuple[float, ...]:
+    """``--inflow-m-s START:STOP:COUNT`` of ``feather curve``: the speeds, each in the quantity's range."""
+    from featherstar.design.quantities import RANGES
+    from featherstar.feather.curve import speed_range
+
+    try:
+        speeds = speed_range(text)
+        for u in (speeds[0], speeds[-1]):
+            RANGES["inflow_m_s"].check(u)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return speeds
+
+
+def _curve(args) -> int:
+    from pathlib import Path
+
+    from featherstar.feather.curve import plot_curve, thrust_speed_curve
+    from featherstar.feather.simulate import MODEL_VERSION
+    from featherstar.netcdf import write_netcdf
+    from featherstar.work import check_work, feather_steps
+
+    if args.cycles == "auto":
+        raise ValueError("feather curve takes a whole --cycles (every speed runs as long), not 'auto'")
+    feather, stroke, opts = _design(args)
+    speeds = args.speeds
+    check_work(feather_steps(feather, stroke, opts) * len(speeds), args.max_steps,
+               f"this curve of {len(speeds)} speeds")
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    curve = thrust_speed_curve(feather, stroke, opts, speeds)
+    data = write_netcdf(curve, out / "curve.nc", history=args.command_line, model_version=MODEL_VERSION)
+    figure = plot_curve(curve, out / "curve.png")
+    zero = curve.attrs["zero_thrust_speed_m_s"]
+    summary = {
+        "inflow_m_s": curve.inflow.values.tolist(),
+        "mean_thrust_N": curve.mean_thrust.values.tolist(),
+        "mean_power_W": curve.mean_power.values.tolist(),
+        "efficiency": [_finite_or_none(v) for v in curve.efficiency.values],
+        "periodic": [bool(v) for v in curve.periodic.values],
+        "zero_thrust_speed_m_s": zero if math.isfinite(zero) else None,
+        "files": [str(data), str(figure)],
+    }
+    if args.json:
+        from featherstar.output import print_json
+
+        print_json(summary)
+        return 0
+    for u, t, pw in zip(summary["inflow_m_s"], summary["mean_thrust_N"], summary["mean_power_W"]):
+        print(f"U {u * 1e3:8.2f} mm/s: thrust {t * 1e3:8.3f} mN, power {pw * 1e3:7.3f} mW")
+    print("zero thrust at " + (f"{zero * 1e3:.2f} mm/s" if math.isfinite(zero) else "no speed of the curve"))
+    print(f"written: {data}, {figure}")
+    if not all(summary["periodic"]):
+        print("warning: some speeds are not yet periodic; run more --cycles", file=sys.stderr)
+    return 0
+
+
 def register(subparsers) -> None:
     feather = subparsers.add_parser("feather", help="simulate one flexible feather")
     sub = feather.add_subparsers(dest="feather_command", metavar="SUBCOMMAND", required=True)
@@ -265,8 +342,20 @@ def register(subparsers) -> None:
     p = sub.add_parser("thrust", help="flap a feather and report its thrust")
     _add_feather_flags(p)
     _add_stroke_flags(p)
+    _add_inflow_flag(p)
     p.add_argument("--out", type=output_file(".nc"), metavar="FILE.nc", help="also save the whole time series (netCDF)")
     p.set_defaults(func=_thrust)
+
+    p = sub.add_parser("curve", help="the thrust-speed curve: mean thrust, power and efficiency against a stream",
+                       description="Flap the feather in streams of speeds START..STOP against its thrust (one "
+                                   "batch) and write DIR/curve.nc, DIR/curve.png and the speed of zero thrust.")
+    _add_feather_flags(p)
+    _add_stroke_flags(p)
+    p.add_argument("--inflow-m-s", type=_speeds, required=True, metavar="START:STOP:COUNT", dest="speeds",
+                   help="COUNT stream speeds [m/s] from START to STOP, both included (e.g. 0:0.03:21; a "
+                        "negative START as --inflow-m-s=-0.01:0.03:21)")
+    p.add_argument("--out", type=output_dir, required=True, metavar="DIR", help="output folder")
+    p.set_defaults(func=_curve)
 
     p = sub.add_parser("modes", help="natural frequencies of the clamped feather (drag off)")
     _add_feather_flags(p)
@@ -282,5 +371,6 @@ def register(subparsers) -> None:
     _add_stroke_flags(p)
     p.add_argument("--out", type=output_file(".gif", ".mp4", ".png"), required=True,
                    help="output file (.gif; .mp4 with ffmpeg; .png for a strip of frames)")
+    _add_inflow_flag(p)
     p.add_argument("--fps", type=quantity("fps"), default=25, help="frames per second of the animation")
     p.set_defaults(func=_animate)

@@ -51,6 +51,9 @@ class ChainRow(NamedTuple):
             1 rad and 1 rad/s; ``featherstar.feather.rosenbrock.error_norm``); the step counts
             then give only its first step. Unused by the fixed-step methods.
         error_rate_scale: the absolute scale of the rates in that error norm [rad/s].
+        inflow: speed U [m/s] of a uniform stream along the thrust axis (z), flowing against the
+            thrust (the water moves at -U z relative to the root, as the robot's forward motion
+            makes it); 0 in still water. Drag and added mass see the velocity relative to it.
     """
 
     element_length: float
@@ -82,6 +85,7 @@ class ChainRow(NamedTuple):
     cycles: int
     tolerance: float
     error_rate_scale: float
+    inflow: float
 
 
 # Row indices, in ChainRow's field order.
@@ -89,7 +93,7 @@ P_LE, P_M, P_MA, P_WNET, P_K, P_ETA, P_RHO, P_WIDTH, P_NU = range(9)
 P_DKIND, P_CN0, P_CN1, P_CT0, P_CT1 = range(9, 14)
 P_RISE, P_FALL, P_HOLD, P_AMP, P_SHAPE = range(14, 19)
 P_SERVO, P_W0, P_TSTALL, P_BW = range(19, 23)
-P_NRISE, P_NHOLD, P_NFALL, P_CYCLES, P_TOL, P_ERR_RATE = range(23, 29)
+P_NRISE, P_NHOLD, P_NFALL, P_CYCLES, P_TOL, P_ERR_RATE, P_INFLOW = range(23, 30)
 N_PARAMS = len(ChainRow._fields)
 
 OUT_FX, OUT_FZ, OUT_THRUST, OUT_TORQUE, OUT_ANGLE, OUT_RATE, OUT_TIME = range(7)

@@ -20,7 +20,9 @@ from typing import TYPE_CHECKING, Sequence
 import numpy as np
 
 from featherstar import constants
-from featherstar.errors import SimulationDiverged, require_choice, require_int_at_least, require_positive
+from featherstar.errors import (
+    SimulationDiverged, require_choice, require_in_range, require_int_at_least, require_positive,
+)
 from featherstar.feather import layout
 from featherstar.feather.choices import DEFAULT_INTEGRATOR, INTEGRATOR_CHOICES, INTEGRATORS
 from featherstar.feather.linear import (
@@ -66,6 +68,7 @@ ERROR_RATE_MODE = 2
 #: Estimated remaining drift of the cycle means (``featherstar.feather.periodic``) above which a
 #: run is flagged not yet periodic.
 PERIODIC_TOLERANCE = DRIFT_TOLERANCE
+MAX_INFLOW = constants.MAX_INFLOW_M_S
 
 
 @dataclasses.dataclass(frozen=True)
@@ -85,6 +88,9 @@ class SimulationOptions:
             accuracy; ``featherstar.feather.rosenbrock``), "rk4" (classical RK4, step set by
             the stability of the chain's highest mode), or "auto" (default: per design, the
             cheaper of the two at its own step, ``plan.design_integrator``).
+        inflow: speed U [m/s] of a uniform stream along the thrust axis, flowing against the
+            thrust as the robot's forward motion makes it (negative: the robot moving backwards);
+            0 (default): still water. Drag and added mass see the velocity relative to the water.
     """
 
     medium: Medium = WATER
@@ -96,9 +102,11 @@ class SimulationOptions:
     dt_scale: float = 1.0
     gravity: float = constants.GRAVITY
     integrator: str = DEFAULT_INTEGRATOR
+    inflow: float = 0.0
 
     def __post_init__(self) -> None:
         require_choice("integrator", self.integrator, INTEGRATOR_CHOICES)
+        require_in_range("inflow speed", self.inflow, -MAX_INFLOW, MAX_INFLOW, "m/s")
         require_int_at_least("cycles", self.cycles, 1)
         require_int_at_least("samples per cycle", self.samples_per_cycle, 4)
         require_positive("time-step scale", self.dt_scale)
@@ -140,6 +148,7 @@ def kernel_inputs(feather: FeatherParams, stroke: Stroke, opts: SimulationOption
         cycles=opts.cycles,
         tolerance=ROSW_TOLERANCE * opts.dt_scale**3,
         error_rate_scale=mode_frequency(feather, medium, ERROR_RATE_MODE, opts.added_mass),
+        inflow=opts.inflow,
     )
     if drag.kind == KIND_TABLE:
         if drag.table is None:
@@ -171,8 +180,10 @@ def _broadcast(feathers, strokes) -> tuple[list[FeatherParams], list[Stroke], bo
     return fl, sl, single
 
 
-def run_kernel(feathers: Sequence[FeatherParams], strokes: Sequence[Stroke], opts: SimulationOptions) -> dict:
-    """Run designs of equal element count through the kernel; return the raw arrays."""
+def run_kernel(feathers: Sequence[FeatherParams], strokes: Sequence[Stroke], opts: SimulationOptions,
+               inflows: Sequence[float] | None = None) -> dict:
+    """Run designs of equal element count through the kernel; return the raw arrays.
+    ``inflows``: each design's stream speed [m/s] (default: every design at ``opts.inflow``)."""
     import numba
 
     from featherstar.feather import kernel
@@ -182,8 +193,9 @@ def run_kernel(feathers: Sequence[FeatherParams], strokes: Sequence[Stroke], opt
     rows, tables, y0, methods = [], [], [], []
     servo = opts.servo is not None
     plans = [plan_design(f, s, opts) for f, s in zip(feathers, strokes)]
-    for f, s, plan in zip(feathers, strokes, plans):
-        p, table = kernel_inputs(f, s, opts, plan)
+    speeds = [opts.inflow] * len(feathers) if inflows is None else list(inflows)
+    for f, s, plan, u in zip(feathers, strokes, plans, speeds):
+        p, table = kernel_inputs(f, s, opts if u == opts.inflow else dataclasses.replace(opts, inflow=u), plan)
         methods.append(INTEGRATORS[plan.integrator])
         rows.append(p)
         tables.append(table)
@@ -214,14 +226,17 @@ def run_kernel(feathers: Sequence[FeatherParams], strokes: Sequence[Stroke], opt
 
 
 def simulate(feathers: FeatherParams | Sequence[FeatherParams], strokes: Stroke | Sequence[Stroke],
-             options: SimulationOptions | None = None, **kwargs) -> xr.Dataset:
+             options: SimulationOptions | None = None, *, inflows: Sequence[float] | None = None,
+             **kwargs) -> xr.Dataset:
     """Simulate one design, or a batch, and return an xarray Dataset.
 
     Args:
         feathers: a FeatherParams or a sequence of them.
         strokes: a Stroke or a sequence (broadcast against ``feathers``).
         options: SimulationOptions; keyword arguments override its fields
-            (e.g. ``cycles=10, medium=AIR, servo=ServoModel()``).
+            (e.g. ``cycles=10, medium=AIR, servo=ServoModel()``, ``inflow=0.01``).
+        inflows: per-design stream speeds [m/s], broadcast against the designs like ``strokes``
+            (a thrust-speed curve is one design at many speeds); default: ``options.inflow``.
 
     Returns:
         Dataset; for a batch every variable has a leading ``design`` axis. Variables:
@@ -233,9 +248,11 @@ def simulate(feathers: FeatherParams | Sequence[FeatherParams], strokes: Stroke 
         cycle mean from the periodic limit, ``featherstar.feather.periodic``); periodic (bool:
         remaining drift <= PERIODIC_TOLERANCE, 0.5 %);
         peak_force [N] (largest |dynamic root force| in the last cycle); peak_thrust [N];
-        mean_servo_power [W] (mean torque x rate over the last cycle); shape (frame, node, axis) [m]
+        mean_servo_power [W] (mean torque x rate over the last cycle: the actuator's power);
+        efficiency (T U / P, the stream's propulsive efficiency over the last cycle; NaN at U = 0);
+        shape (frame, node, axis) [m]
         node positions over the last cycle. Coordinates: time (sample) [s], phase (sample)
-        [cycles], frame_time (frame) [s], cycle_phase (sample) [cycles] the nominal phase
+        [cycles], frame_time (frame) [s], inflow (design) [m/s], cycle_phase (sample) [cycles] the nominal phase
         sample / samples_per_cycle, common to all designs. One design's ``time`` is indexed
         (``ds.sel(time=t, method="nearest")``); a batch's ``cycle_phase`` is
         (``ds.sel(cycle_phase=2.5, method="nearest")``: the same point of the stroke in every design).
@@ -247,12 +264,15 @@ def simulate(feathers: FeatherParams | Sequence[FeatherParams], strokes: Stroke 
 
     opts = dataclasses.replace(options or SimulationOptions(), **kwargs)
     fl, sl, single = _broadcast(feathers, strokes)
+    speeds = _inflows(inflows, len(fl), opts)
+    if len(speeds) > len(fl):  # one design at several speeds
+        fl, sl, single = fl * len(speeds), sl * len(speeds), False
     groups: dict[int, list[int]] = {}
     for i, f in enumerate(fl):
         groups.setdefault(f.elements, []).append(i)
     raw: dict[int, dict] = {}  # design index -> its raw arrays; the groups cover every index
     for n, idx in groups.items():
-        res = run_kernel([fl[i] for i in idx], [sl[i] for i in idx], opts)
+        res = run_kernel([fl[i] for i in idx], [sl[i] for i in idx], opts, [speeds[i] for i in idx])
         bad = np.flatnonzero(res["status"])
         if bad.size:
             i = idx[int(bad[0])]
@@ -262,13 +282,29 @@ def simulate(feathers: FeatherParams | Sequence[FeatherParams], strokes: Stroke 
             )
         for j, i in enumerate(idx):
             raw[i] = {key: val[j] for key, val in res.items()}
-    ds = _to_dataset(fl, sl, opts, [raw[i] for i in range(len(fl))])
+    ds = _to_dataset(fl, sl, opts, [raw[i] for i in range(len(fl))], speeds)
     # A 1-D index for selecting by time: one design's time itself; a batch's nominal cycle_phase
     # (each design has its own time axis). Indexes are not stored in netCDF (docs/feather.md).
     return ds.isel(design=0).set_xindex("time") if single else ds.set_xindex("cycle_phase")
 
 
-def _to_dataset(fl: list[FeatherParams], sl: list[Stroke], opts: SimulationOptions, raw: list[dict]) -> xr.Dataset:
+def _inflows(inflows: Sequence[float] | None, count: int, opts: SimulationOptions) -> list[float]:
+    """Each design's stream speed [m/s]: ``inflows`` broadcast against ``count`` designs, each
+    checked as SimulationOptions checks its own."""
+    if inflows is None:
+        return [opts.inflow] * count
+    speeds = [dataclasses.replace(opts, inflow=u).inflow for u in inflows]
+    if not speeds:
+        raise ValueError("inflows must hold at least one speed, got an empty list")
+    if len(speeds) == 1:
+        return speeds * count
+    if count not in (1, len(speeds)):
+        raise ValueError(f"inflows must have one speed per design ({count}) or one design, got {len(speeds)}")
+    return speeds
+
+
+def _to_dataset(fl: list[FeatherParams], sl: list[Stroke], opts: SimulationOptions, raw: list[dict],
+                inflows: list[float]) -> xr.Dataset:
     import xarray as xr
 
     from featherstar.hydro.drag import default_drag
@@ -293,6 +329,9 @@ def _to_dataset(fl: list[FeatherParams], sl: list[Stroke], opts: SimulationOptio
     static_fz = np.array([-f.elements * element_net_weight(f, opts.medium, opts.gravity) for f in fl])
     dyn = samples[:, last, layout.OUT_FX] ** 2 + (samples[:, last, layout.OUT_FZ] - static_fz[:, None]) ** 2
     mean_thrust = cycle_thrust[:, -1]
+    speed = np.asarray(inflows, dtype=float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        efficiency = np.where(speed != 0.0, mean_thrust * speed / cycle_power[:, -1], np.nan)
     drift = remaining_drift(cycle_thrust)
     periodic = drift <= PERIODIC_TOLERANCE
     design = np.arange(count)
@@ -323,6 +362,8 @@ def _to_dataset(fl: list[FeatherParams], sl: list[Stroke], opts: SimulationOptio
                          {"units": "N", "long_name": "largest thrust, last cycle"}),
             mean_servo_power=(("design",), cycle_power[:, -1],
                               {"units": "W", "long_name": "mean servo power, last cycle"}),
+            efficiency=(("design",), efficiency,
+                        {"units": "1", "long_name": "propulsive efficiency T U / P, last cycle (NaN at U = 0)"}),
             shape=(("design", "frame", "node", "axis"), shape,
                    {"units": "m", "long_name": "node positions, last cycle"}),
             time_step=(("design",), np.array([r["dts"] for r in raw]),
@@ -359,6 +400,8 @@ def _to_dataset(fl: list[FeatherParams], sl: list[Stroke], opts: SimulationOptio
             hold=(("design",), [s.hold for s in sl], {"units": "s", "long_name": "stroke hold time"}),
             amplitude=(("design",), [s.amplitude for s in sl], {"units": "rad", "long_name": "stroke amplitude"}),
             period=(("design",), periods, {"units": "s", "long_name": "stroke period"}),
+            inflow=(("design",), speed, {"units": "m s-1", "long_name": "speed of the stream against the thrust "
+                                                                     "(the swimming speed it stands for)"}),
         ),
         attrs=dict(
             model_version=MODEL_VERSION,
