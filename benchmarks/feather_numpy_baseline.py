@@ -25,6 +25,8 @@ class NumpyFeather:
     medium: Medium = WATER
     drag: DragModel = dataclasses.field(default_factory=FlatPlateDrag)
     gravity: float = 9.80665
+    #: Speed U [m/s] of a stream against the thrust: the water moves at (0, -U).
+    inflow: float = 0.0
 
     def __post_init__(self):
         f = self.feather
@@ -83,9 +85,11 @@ class NumpyFeather:
         v = self.lr * phid * nr + before(vel_steps) + 0.5 * vel_steps
         acc_steps = -(L * om**2)[:, None] * e
         b = self.lr * (phidd * nr - phid**2 * er) + before(acc_steps) + 0.5 * acc_steps
-        fd, tau = self._drag(v, om, e, nrm, L)
-        # Added-mass force -m_a (dV_n/dt) n, dV_n/dt = a.n - om V_t: the om V_t part.
-        fd = fd + (self.added * om * np.sum(v * e, axis=1))[:, None] * nrm
+        water = np.array([0.0, -self.inflow])
+        fd, tau = self._drag(v - water, om, e, nrm, L)
+        # Added-mass force -m_a (dV_n/dt) n on the velocity relative to the water, dV_n/dt =
+        # a.n - om V_t: the om V_t part.
+        fd = fd + (self.added * om * np.sum((v - water) * e, axis=1))[:, None] * nrm
         force = fd + np.stack([np.zeros(n), -self.weight], 1)
         nb = np.sum(nrm * b, axis=1)
         gb = self.mass[:, None] * b + (self.added * nb)[:, None] * nrm
@@ -106,7 +110,8 @@ class NumpyFeather:
         # Root half-element, rotating with the actuator.
         ar = 0.5 * self.lr * (phidd * nr - phid**2 * er)
         vr = 0.5 * self.lr * phid * nr
-        fr, _ = self._drag(vr[None], np.array([phid]), er[None], nr[None], np.array([self.lr]))
+        fr, _ = self._drag((vr - water)[None], np.array([phid]), er[None], nr[None], np.array([self.lr]))
+        fr = fr + self.root_added * phid * ((vr - water) @ er) * nr
         gr = self.root_mass * ar + self.root_added * (ar @ nr) * nr
         fz = np.sum(force[:, 1] - ga[:, 1]) + fr[0, 1] - self.root_weight - gr[1]
         thrust = fz + np.sum(self.weight) + self.root_weight

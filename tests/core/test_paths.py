@@ -91,3 +91,29 @@ def test_numba_cache_falls_back_to_a_temp_folder(tmp_path, monkeypatch):
     monkeypatch.delenv("NUMBA_CACHE_DIR")
     monkeypatch.setattr(numba_cache.os, "access", real_access)
     assert numba_cache.ensure_cache_dir(tmp_path / "pkg") is None and "NUMBA_CACHE_DIR" not in os.environ
+
+
+def test_stale_kernels_are_dropped_when_a_compiled_module_changes(tmp_path, monkeypatch):
+    """numba checks a cached kernel against its own file only; a change to a module it inlines
+    (another file) must still drop the cache, and an unchanged tree must keep it."""
+    monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "home-cache"))
+    pkg = tmp_path / "pkg"
+    (pkg / "sub" / "__pycache__").mkdir(parents=True)
+    (pkg / "sub" / "kernel.py").write_text("@numba.njit\ndef step(): return helper()\n")
+    (pkg / "sub" / "helper.py").write_text("@numba.njit\ndef helper(): return 1.0\n")
+    (pkg / "plain.py").write_text("x = 1\n")
+    cached = [pkg / "sub" / "__pycache__" / name for name in ("kernel.step-1.py311.nbi", "kernel.step-1.py311.1.nbc")]
+
+    def cache():
+        for path in cached:
+            path.write_bytes(b"compiled")
+
+    cache()
+    assert numba_cache.drop_stale_kernels(pkg) == 2  # no stamp yet: nothing cached can be trusted
+    cache()
+    assert numba_cache.drop_stale_kernels(pkg) == 0 and all(p.exists() for p in cached)
+    (pkg / "plain.py").write_text("x = 2\n")  # not compiled: the kernels stay
+    assert numba_cache.drop_stale_kernels(pkg) == 0 and all(p.exists() for p in cached)
+    (pkg / "sub" / "helper.py").write_text("@numba.njit\ndef helper(): return 2.0\n")  # the inlined callee
+    assert numba_cache.drop_stale_kernels(pkg) == 2 and not any(p.exists() for p in cached)

@@ -27,11 +27,12 @@ _spec.loader.exec_module(baseline)
 @pytest.mark.parametrize("medium", [WATER, AIR, VACUUM], ids=lambda m: m.name)
 @pytest.mark.parametrize("drag", [FlatPlateDrag(), ConstantDrag(1.7, 0.03)], ids=["flat-plate", "constant"])
 @pytest.mark.parametrize("n", [2, 5, 10])
-def test_kernel_matches_numpy_right_hand_side(medium, drag, n):
+@pytest.mark.parametrize("inflow", [0.0, 0.03, -0.2], ids=lambda u: f"U{u:g}")
+def test_kernel_matches_numpy_right_hand_side(medium, drag, n, inflow):
     f = FeatherParams(0.03, 0.11, elements=n)
     s = Stroke.from_deg(0.2, 0.4, 0.1)
-    model = baseline.NumpyFeather(f, s, medium=medium, drag=drag)
-    p, table = kernel_inputs(f, s, SimulationOptions(medium=medium, drag=drag))
+    model = baseline.NumpyFeather(f, s, medium=medium, drag=drag, inflow=inflow)
+    p, table = kernel_inputs(f, s, SimulationOptions(medium=medium, drag=drag, inflow=inflow))
     rng = np.random.default_rng(1234 + n)
     for _ in range(5):
         y = np.concatenate([rng.normal(0, 0.5, n), rng.normal(0, 4, n), [0.0, 0.0]])
