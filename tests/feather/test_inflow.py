@@ -142,3 +142,28 @@ def test_thrust_refuses_a_bad_inflow_flag(flag, fragment, capsys):
     code = main(["feather", "thrust", "--width-mm", "30", "--length-mm", "90", "--rise", "0.15", "--fall", "0.3",
                  "--hold", "0.05", "--inflow-m-s", flag])
     assert code == 2 and "--inflow-m-s" in (err := capsys.readouterr().err) and fragment in err
+
+
+def test_sweep_ranks_designs_in_a_stream_and_never_reuses_still_water_rows(tmp_path, capsys):
+    """sweep --inflow-m-s (and options.inflow_m_s in a config): every design at that speed; the
+    store keeps still-water and stream rows apart (the speed is in the design's key)."""
+    config = tmp_path / "small.toml"
+    config.write_text("[grid]\nwidth_mm = [20, 40]\nlength_mm = 90\n[options]\ncycles = 3\nelements = 6\n")
+    store = str(tmp_path / "store.sqlite")
+    runs = {}
+    for speed in ("0", "0.01"):
+        assert main(["sweep", "--config", str(config), "--out", str(tmp_path / speed), "--store", store,
+                     "--no-figures", "--inflow-m-s", speed, "--json"]) == 0
+        runs[speed] = json.loads(capsys.readouterr().out)
+    assert runs["0.01"]["computed"] == 2 and runs["0.01"]["options"]["inflow_m_s"] == 0.01
+    assert runs["0.01"]["best"]["mean_thrust_N"] < runs["0"]["best"]["mean_thrust_N"]
+    with xr.open_dataset(tmp_path / "0.01" / "sweep.nc") as ds:
+        assert ds.attrs["inflow_m_s"] == 0.01
+    config.write_text(config.read_text() + "inflow_m_s = 0.01\n")
+    assert main(["sweep", "--config", str(config), "--out", str(tmp_path / "file"), "--store", store,
+                 "--no-figures", "--json"]) == 0
+    from_file = json.loads(capsys.readouterr().out)
+    assert from_file["computed"] == 0 and from_file["best"] == runs["0.01"]["best"]
+    config.write_text(config.read_text().replace("inflow_m_s = 0.01", "inflow_m_s = 3"))
+    assert main(["sweep", "--config", str(config), "--out", str(tmp_path / "bad"), "--store", store]) == 2
+    assert "options.inflow_m_s" in capsys.readouterr().err

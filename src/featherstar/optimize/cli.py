@@ -121,7 +121,7 @@ def _run(args: argparse.Namespace) -> int:
     from featherstar.sweep.store import ResultStore
 
     options, bounds = load_optimize_config(args.config) if args.config else (SweepOptions(), {})
-    options = with_cli_overrides(options, args.cycles, args.elements, args.servo)
+    options = with_cli_overrides(options, args.cycles, args.elements, args.servo, args.inflow_m_s)
     bounds |= dict(parse_bound(b) for b in args.bound or [])
     space = SearchSpace.default(tuple(args.vary or ()), bounds)
     model = model_from_args(args)  # --model-file: applied to every design (and the grid it compares with)
@@ -165,7 +165,8 @@ def _run(args: argparse.Namespace) -> int:
         "history_N": list(result.history),
         "space": {b.name: [b.low, b.high] for b in space.bounds},
         "options": {"cycles": options.cycles, "elements": options.elements, "medium": options.medium.name,
-                    "servo": options.servo is not None, "min_reach": constraints.min_reach},
+                    "servo": options.servo is not None, "min_reach": constraints.min_reach,
+                    "inflow_m_s": options.inflow},
         "seed": args.seed, "popsize": args.popsize,
     }
     if posterior is not None:
@@ -218,6 +219,9 @@ def register(subparsers) -> None:
     p.add_argument("--cycles", type=quantity("cycles"), help="stroke periods per design (default 10)")
     p.add_argument("--elements", type=quantity("elements"), help="chain elements (default 10)")
     p.add_argument("--servo", action="store_true", help="simulate the servo and enforce its constraints")
+    from featherstar.sweep.arguments import add_inflow_argument
+
+    add_inflow_argument(p)
     p.add_argument("--min-reach", type=finite_float, default=0.95,
                    help="with --servo: least fraction of the commanded amplitude the root must reach (default 0.95)")
     p.add_argument("--store", type=output_file(), default=DEFAULT_STORE,

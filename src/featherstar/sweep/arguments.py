@@ -1,12 +1,12 @@
-"""The posterior-draw flags of every command that runs a study over a model file's posterior
-(``featherstar sweep``, ``featherstar optimize``), defined once; ``sweep.study.posterior_choice``
-checks them once. Imports nothing heavy (``--help`` stays fast)."""
+"""The flags that ``featherstar sweep`` and ``featherstar optimize`` share, defined once: the
+posterior draws (``sweep.study.posterior_choice`` checks them once) and the stream speed. Imports
+nothing heavy (``--help`` stays fast)."""
 
 from __future__ import annotations
 
 import argparse
 
-from featherstar.cli_types import positive_int
+from featherstar.cli_types import positive_int, quantity
 from featherstar.sweep.defaults import DEFAULT_DRAWS, DEFAULT_SEED
 
 
@@ -17,3 +17,11 @@ def add_posterior_arguments(p: argparse.ArgumentParser, use: str) -> None:
                    help=f"with a model file holding a [posterior]: {use} (default {DEFAULT_DRAWS})")
     p.add_argument("--posterior-seed", type=positive_int, metavar="N",
                    help=f"seed of the choice of posterior rows (default {DEFAULT_SEED})")
+
+
+def add_inflow_argument(p: argparse.ArgumentParser) -> None:
+    """``--inflow-m-s U``: every design flaps in a stream of U against its thrust (the robot's
+    cruising speed), so designs are ranked by their thrust while swimming."""
+    p.add_argument("--inflow-m-s", type=quantity("inflow_m_s"), metavar="U",
+                   help="stream speed against the thrust [m/s]: rank designs by their thrust at the robot's "
+                        "cruising speed instead of at rest (default 0, or the config file's options.inflow_m_s)")

@@ -27,6 +27,7 @@ from typing import TYPE_CHECKING, Any
 from featherstar.cli_types import (add_max_steps, input_file, nonempty_str, output_dir, output_file, positive_float,
                                    positive_int, quantity)
 from featherstar.model.arguments import add_model_file_argument, model_from_args
+from featherstar.sweep.arguments import add_inflow_argument
 from featherstar.sweep.defaults import DEFAULT_CHUNK_SIZE, DEFAULT_CONTROLLERS
 
 if TYPE_CHECKING:
@@ -49,7 +50,7 @@ def spec_from_args(args: argparse.Namespace) -> tuple[SweepSpec, PosteriorChoice
     from featherstar.sweep.study import posterior_choice
 
     spec = paper_spec() if args.grid == "paper" else load_config(args.config)
-    options = with_cli_overrides(spec.options, args.cycles, args.elements, args.servo)
+    options = with_cli_overrides(spec.options, args.cycles, args.elements, args.servo, args.inflow_m_s)
     model = model_from_args(args)
     if model is not None:
         from featherstar.model.modelfile import check_against_grid
@@ -150,7 +151,8 @@ def _run(args: argparse.Namespace) -> int:
         "files": [str(f) for f in files],
         "outputs_reused": reused,
         "options": {"cycles": spec.options.cycles, "elements": spec.options.elements,
-                    "medium": spec.options.medium.name, "servo": spec.options.servo is not None},
+                    "medium": spec.options.medium.name, "servo": spec.options.servo is not None,
+                    "inflow_m_s": spec.options.inflow},
         "best": best,
         "controllers": [{k: c[k] for k in ("rank", "label", "mean_N", "std_N")} for c in ranking],
     }
@@ -210,6 +212,7 @@ def register(subparsers) -> None:
     p.add_argument("--cycles", type=quantity("cycles"), help="override the stroke periods per design")
     p.add_argument("--elements", type=quantity("elements"), help="override the chain elements per feather")
     p.add_argument("--servo", action="store_true", help="simulate the servo model between command and root")
+    add_inflow_argument(p)
     p.add_argument("--no-figures", action="store_true", help="do not draw the figures")
     add_max_steps(p)
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")

@@ -17,6 +17,7 @@ Layout (every key optional except at least one grid value)::
     added_mass = true
     shape = "cosine"             # or "linear"
     samples_per_cycle = 100
+    inflow_m_s = 0.0             # stream against the thrust [m/s]: thrust at a cruising speed
 
     [drag.cfd]                   # a named drag model: {cn, ct} constants or {csv = "..."} table
     csv = "cfd.csv"              # relative to the config file; columns re|velocity_m_s, cn, ct
@@ -42,7 +43,8 @@ from featherstar.sweep.grid import Axis, Grid, paper_grid
 from featherstar.sweep.options import DEFAULT_DRAG, SweepOptions
 
 TOP_LEVEL = ("grid", "options", "drag")
-OPTION_KEYS = ("cycles", "medium", "drag", "servo", "elements", "added_mass", "shape", "samples_per_cycle")
+OPTION_KEYS = ("cycles", "medium", "drag", "servo", "elements", "added_mass", "shape", "samples_per_cycle",
+               "inflow_m_s")
 SERVO_KEYS = ("no_load_speed", "stall_torque", "bandwidth")
 RANGE_KEYS = ("start", "stop", "step")
 
@@ -147,6 +149,11 @@ def parse_options(table: dict, drag_tables: dict, base: Path) -> SweepOptions:
                                                       "options.elements")
     if "samples_per_cycle" in table:
         kwargs["samples_per_cycle"] = _int("options.samples_per_cycle", table["samples_per_cycle"], 4)
+    if "inflow_m_s" in table:
+        u = table["inflow_m_s"]
+        if isinstance(u, bool) or not isinstance(u, (int, float)):
+            raise ValueError(f"options.inflow_m_s must be a number [m/s], got {u!r}")
+        kwargs["inflow"] = RANGES["inflow_m_s"].check(float(u), "options.inflow_m_s")
     if "medium" in table:
         m = table["medium"]
         if m not in MEDIA:

@@ -81,6 +81,7 @@ def build_dataset(spec: SweepSpec, store: ResultStore, keys: Iterable[str] | Non
         "added_mass": int(opts.added_mass),
         "stroke_shape": opts.shape,
         "samples_per_cycle": opts.samples_per_cycle,
+        "inflow_m_s": opts.inflow,
         "drag_models": ", ".join(f"{n}={type(m).__name__}" for n, m in opts.drags),
     }
     return xr.Dataset(data_vars, coords, attrs)

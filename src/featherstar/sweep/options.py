@@ -6,6 +6,7 @@ import dataclasses
 from typing import Any
 
 from featherstar.design.parameters import PARAMETERS, feather_and_stroke
+from featherstar.design.quantities import RANGES
 from featherstar.errors import require_int_at_least
 from featherstar.feather import FeatherParams, SimulationOptions
 from featherstar.hydro import FlatPlateDrag, Medium, WATER
@@ -32,6 +33,8 @@ class SweepOptions:
         samples_per_cycle: output samples per period (also sets the time step's grid).
         model: a model file (``featherstar.model.Model``) applied to every design, or None; its
             values enter each design's key, so a calibrated sweep never reuses an uncalibrated row.
+        inflow: stream speed against the thrust [m/s] (``SimulationOptions.inflow``): rank designs
+            by their thrust at the robot's cruising speed instead of at rest (0, default).
     """
 
     cycles: int = 10
@@ -44,8 +47,10 @@ class SweepOptions:
     shape: str = "cosine"
     samples_per_cycle: int = 100
     model: Any = None
+    inflow: float = 0.0
 
     def __post_init__(self) -> None:
+        RANGES["inflow_m_s"].check(self.inflow, "options.inflow_m_s")
         require_int_at_least("options.cycles", self.cycles, 1)
         require_int_at_least("options.elements", self.elements, 2)
         require_int_at_least("options.samples_per_cycle", self.samples_per_cycle, 4)
@@ -70,7 +75,7 @@ class SweepOptions:
         """The SimulationOptions of designs using drag model ``drag`` (default: ``self.drag``)."""
         return SimulationOptions(medium=self.medium, drag=self.drag_model(drag or self.drag), cycles=self.cycles,
                                  servo=self.servo, added_mass=self.added_mass,
-                                 samples_per_cycle=self.samples_per_cycle)
+                                 samples_per_cycle=self.samples_per_cycle, inflow=self.inflow)
 
     def defaults(self) -> dict[str, Any]:
         """Values (edge units) of every parameter the grid does not vary."""
@@ -96,10 +101,12 @@ def design_objects(values: dict[str, Any], options: SweepOptions) -> tuple[Feath
 
 
 def with_cli_overrides(options: SweepOptions, cycles: int | None = None, elements: int | None = None,
-                       servo: bool = False) -> SweepOptions:
-    """``options`` with the command line's --cycles, --elements and --servo applied (None/False:
-    keep the file's or the default value)."""
+                       servo: bool = False, inflow: float | None = None) -> SweepOptions:
+    """``options`` with the command line's --cycles, --elements, --servo and --inflow-m-s applied
+    (None/False: keep the file's or the default value)."""
     overrides: dict[str, Any] = {}
+    if inflow is not None:
+        overrides["inflow"] = inflow
     if cycles is not None:
         overrides["cycles"] = cycles
     if elements is not None:
