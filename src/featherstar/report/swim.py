@@ -14,8 +14,10 @@ from featherstar.swim.figures import plot_3d, plot_bars, plot_paths, plot_speed
 from featherstar.swim.simulate import summary
 
 
-SERIES = {"exact root": (False, "quasi-steady"), "servo on": (True, "quasi-steady"),
-          "flapping drag": (False, "flapping")}
+SERIES = {"stream, servo on": (True, "stream"), "exact root": (False, "quasi-steady"),
+          "servo on": (True, "quasi-steady"), "flapping drag": (False, "flapping")}
+#: The stream model's nominal series: the first column of the findings.
+STREAM = "stream, servo on"
 #: Seeded series (servo on, what the model is unsure of varied): name -> feather drag model.
 SPREAD_SERIES = {"servo on, seeded": "quasi-steady", "flapping drag, servo on, seeded": "flapping"}
 
@@ -156,6 +158,20 @@ def _options(out_dir: Path, quick: bool, model=None) -> tuple[str, dict]:
     return "\n".join(lines), data
 
 
+def _stream_runs(quick: bool, model=None) -> tuple[dict, dict]:
+    """The single-ring and two-layer runs under the stream model: (ring data, options data) in
+    the forms of ``_ring`` and ``_options``."""
+    duration = 15.0 if quick else 25.0
+    fixed, detach = ring_experiment(duration, model=model, feather_drag="stream")
+    ring: dict[str, dict] = {}
+    _ring_rows(fixed, [], ring)
+    _ring_rows(detach, [], ring)
+    res = options_experiment(duration=duration, model=model, feather_drag="stream")
+    opt = {k: res[k] for k in ("option1", "option2", "speed_gain", "early_speed_gain", "displacement_gain")}
+    opt["mean_speeds_m_s"] = {k: v["mean_speed_m_s"] for k, v in res["summary"].items()}
+    return ring, opt
+
+
 def _servo_reach_deg(model=None) -> float:
     """Largest root angle [deg] of the 120 x 40 mm feather with controller 1 through the servo model
     (``model``: a model file or None)."""
@@ -169,10 +185,30 @@ def _servo_reach_deg(model=None) -> float:
     return float(np.degrees(ds["root_angle"].values.max()))
 
 
-def _findings(d_rod: dict, d_ring: dict, d_opt: dict, reach_deg: float) -> tuple[str, list[dict]]:
-    """The source's findings, one row each: (markdown table, rows). Criteria are stated in the row."""
-    f = d_rod["findings"]["servo on, seeded"]
+def _findings(d_rod: dict, d_ring: dict, d_opt: dict, reach_deg: float, d_ring_stream: dict,
+              d_opt_stream: dict) -> tuple[str, list[dict]]:
+    """The source's findings, one row each, under the stream model (nominal, servo on) and the
+    still-water tables (seeded means, servo on): (markdown table, rows)."""
     speeds = [1e3 * v["mean_m_s"] for k, v in d_rod["spread"]["servo on, seeded"].items() if k != "draws"]
+    tables = _finding_rows(d_rod["findings"]["servo on, seeded"], speeds, d_ring, d_opt, reach_deg, "seeded means")
+    stream_speeds = [1e3 * v for k, v in d_rod["speeds_m_s"].items() if k.startswith(STREAM + " |")]
+    stream = _finding_rows(d_rod["findings"][STREAM], stream_speeds, d_ring_stream, d_opt_stream, reach_deg,
+                           "nominal runs")
+    out, lines = [], ["| finding (source) | section | stream model | holds | still-water tables | holds "
+                      "| physical reason if not (tables) |", "|---|---|---|---|---|---|---|"]
+    for (text, sec, ours_s, holds_s, _), (_, _, ours, holds, why) in zip(stream, tables):
+        holds, holds_s = bool(holds), bool(holds_s)
+        out.append({"finding": text, "section": sec, "stream_result": ours_s, "stream_holds": holds_s,
+                    "result": ours, "holds": holds, "reason": None if holds else why})
+        lines.append(f"| {text} | {sec} | {ours_s} | {'holds' if holds_s else 'does not hold'} | {ours} | "
+                     f"{'holds' if holds else 'does not hold'} | {'' if holds else why} |")
+    return "\n".join(lines), out
+
+
+def _finding_rows(f: dict, speeds: list[float], d_ring: dict, d_opt: dict, reach_deg: float,
+                  runs: str) -> list[tuple]:
+    """(finding, section, result, holds, reason) of each finding for one model's rod findings ``f``,
+    rod speeds [mm/s], ring and options data."""
     fixed_turn = {c: d_ring[c]["total_turn_deg"] for c in ("111111", "011011", "110011", "010101")}
     eq8 = {k: v for k, v in d_ring.items() if k.startswith("(") and "(signed)" not in k}
     turned = [k for k, v in eq8.items() if v.get("total_turn_after_event_deg", 0.0) > 2 * max(
@@ -180,7 +216,7 @@ def _findings(d_rod: dict, d_ring: dict, d_opt: dict, reach_deg: float) -> tuple
     q = "quadratic drag makes speed grow as the square root of thrust, which compresses thrust differences"
     rows = [
         ("optimised 120 x 40 beats the 192 x 25 baseline by > 60 % in speed, controllers 1 and 2", "Fig. 8, rod",
-         f"{100 * f['opt_over_base_c1']:+.0f} % (c1), {100 * f['opt_over_base_c2']:+.0f} % (c2), seeded means, "
+         f"{100 * f['opt_over_base_c1']:+.0f} % (c1), {100 * f['opt_over_base_c2']:+.0f} % (c2), {runs}, "
          "servo on",
          f["opt_over_base_c1"] > 0.6 and f["opt_over_base_c2"] > 0.6,
          "the feather simulator's thrust ratio is smaller than the source's, and " + q),
@@ -194,7 +230,7 @@ def _findings(d_rod: dict, d_ring: dict, d_opt: dict, reach_deg: float) -> tuple
         ("with controller 1 the servo does not reach the commanded 40 deg", "Fig. 8 / part C",
          f"largest root angle {reach_deg:.1f} deg through the servo model", reach_deg < 39.5,
          "the servo model's no-load speed (0.17 s / 60 deg) covers 40 deg in the 0.1 s rise"),
-        ("speeds 5-20 mm/s", "Fig. 8-10", f"{min(speeds):.1f}-{max(speeds):.1f} mm/s on the rod (seeded means)",
+        ("speeds 5-20 mm/s", "Fig. 8-10", f"{min(speeds):.1f}-{max(speeds):.1f} mm/s on the rod ({runs})",
          min(speeds) >= 5.0 and max(speeds) <= 20.0,
          "body and feather drag are estimates; the flapping cross term (column 'flapping drag') brings speeds "
          "into the range but changes the ranking of controllers"),
@@ -218,13 +254,7 @@ def _findings(d_rod: dict, d_ring: dict, d_opt: dict, reach_deg: float) -> tuple
         ("option 1 accelerates less", "Fig. 10", f"option 2 {100 * d_opt['early_speed_gain']:+.0f} % at 2 s",
          d_opt["early_speed_gain"] > 0.0, "option 1 keeps more feathers' added mass for its thrust"),
     ]
-    out, lines = [], ["| finding (source) | section | our result (corrected set-up) | holds | physical reason if not |",
-                      "|---|---|---|---|---|"]
-    for text, sec, ours, holds, why in rows:
-        holds = bool(holds)
-        out.append({"finding": text, "section": sec, "result": ours, "holds": holds, "reason": None if holds else why})
-        lines.append(f"| {text} | {sec} | {ours} | {'holds' if holds else 'does not hold'} | {'' if holds else why} |")
-    return "\n".join(lines), out
+    return rows
 
 
 def reproduce_section(out_dir: Path, quick: bool, model=None) -> Section:
@@ -237,17 +267,26 @@ def reproduce_section(out_dir: Path, quick: bool, model=None) -> Section:
     lo_speed, hi_speed = 1e3 * min(exact_speeds), 1e3 * max(exact_speeds)
     t_ring, d_ring = _ring(out_dir, quick, model)
     t_opt, d_opt = _options(out_dir, quick, model)
-    t_find, d_find = _findings(d_rod, d_ring, d_opt, _servo_reach_deg(model))
+    d_ring_stream, d_opt_stream = _stream_runs(quick, model)
+    t_find, d_find = _findings(d_rod, d_ring, d_opt, _servo_reach_deg(model), d_ring_stream, d_opt_stream)
     draws = d_rod["spread"]["servo on, seeded"]["draws"]
     md = f"""
-6-DOF model (`docs/swim.md`): Fossen-form body with the preset's estimated hydrodynamics, each
-feather's stroke-mean thrust from the feather simulator along its direction, and quasi-steady
-face-on drag and added mass of every attached feather. All numbers are ours; the source's are
-in brackets.
+6-DOF model (`docs/swim.md`): Fossen-form body with the preset's estimated hydrodynamics and
+the added mass of every attached feather. Two feather models: the **stream model**
+(`--feather-drag stream`, first column) reads each feather's thrust and drag from the flexible
+chain flapping in a stream of its own speed along its thrust axis (the thrust-speed tables of
+`featherstar feather curve`, 16 speeds from -50 to 100 mm/s, at every step); the **still-water
+tables** (the default, `quasi-steady`) take each feather's stroke-mean thrust in still water and
+add a quasi-steady face-on drag at the body's speed. Neither is yet the coupled model of a chain
+riding the body (issue 21's `--feathers flexible`): the stream model is quasi-steady in the
+stream speed and the chain does not feel the body's acceleration. All numbers are ours; the
+source's are in brackets.
 
 ### Findings, one by one (corrected set-ups)
 
 {t_find}
+
+The stream model's results come from nominal runs (servo on); the tables' from the seeded means.
 
 Criteria for "holds" are in the result column where the source's wording is loose. No default
 was tuned to match. Where a finding holds under other plausible feather parameters, the
@@ -269,9 +308,10 @@ model is unsure of (ours; the source's repetitions varied in what the robot coul
 servo speed x U{UNCERTAIN['servo_speed_scale']}, feather drag x U{UNCERTAIN['feather_drag_scale']}, body
 drag x U{UNCERTAIN['body_drag_scale']}, start tilt N(0, {UNCERTAIN['start_tilt_deg']:g} deg); draws:
 {", ".join(f"({d['servo_speed_scale']:.2f}, {d['feather_drag_scale']:.2f}, {d['body_drag_scale']:.2f}, "
-           f"{d['start_tilt_deg']:+.1f} deg)" for d in draws)}. The first three speed columns are single
-nominal runs. Thrust per feather is given with its estimated remaining drift after the source's
-10 cycles (`featherstar.feather.periodic`; above 0.5 % the run is flagged not periodic).
+           f"{d['start_tilt_deg']:+.1f} deg)" for d in draws)}. The first four speed columns are single
+nominal runs (the first: the stream model). Thrust per feather is given with its estimated
+remaining drift after the source's 10 cycles (`featherstar.feather.periodic`; above 0.5 % the
+run is flagged not periodic).
 ![rod](swim_rod_speeds.png)
 
 {t_rod}
@@ -340,4 +380,5 @@ a symmetric robot made 0.36 g heavy by its two shed feathers. The source's gain 
 the real robot the body's drag dominated, or that option 1 lost speed to its turning.
 """
     return Section(title="Swimming: rod, single ring and two-layer experiments", markdown=md,
-                   data={"rod": d_rod, "ring": d_ring, "options": d_opt, "findings": d_find})
+                   data={"rod": d_rod, "ring": d_ring, "options": d_opt, "findings": d_find,
+                         "stream": {"ring": d_ring_stream, "options": d_opt_stream}})

@@ -8,6 +8,7 @@ from pathlib import Path
 
 from featherstar.cli_types import (numbers, add_max_steps, finite_float, input_file, int_at_least, nonempty_str,
                                    nonnegative_int, output_dir, quantity)
+from featherstar.swim.layout import FEATHER_DRAG
 from featherstar.model.arguments import add_model_file_argument, model_from_args, model_record
 from featherstar.output import print_json
 
@@ -151,8 +152,10 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--buoyancy-centre", type=nonempty_str,
                    help="override the centre of buoyancy X,Y,Z [m] (e.g. 0,0,0)")
     p.add_argument("--radial-force", action="store_true", help="also apply the feathers' radial root force")
-    p.add_argument("--feather-drag", choices=("quasi-steady", "flapping"), default="quasi-steady",
-                   help="feather drag in a stream: quasi-steady (default) or with the flapping cross term")
+    p.add_argument("--feather-drag", choices=FEATHER_DRAG, default="quasi-steady",
+                   help="how the feathers meet the body's motion: quasi-steady (default: still-water thrust and "
+                        "face-on drag), flapping (plus the flapping cross term) or stream (thrust and drag of the "
+                        "flexible chain in the stream the body's motion makes; tables at 16 speeds per design)")
     p.add_argument("--dt", type=quantity("dt_s"), help="time step [s]")
     p.add_argument("--out", type=output_dir, help="folder for trajectory.nc and figures")
     p.add_argument("--json", action="store_true", help="print one JSON object")

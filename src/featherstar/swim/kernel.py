@@ -13,7 +13,11 @@ feather k at r_k: its thrust T(t) along n_k plus (resolved mode) its radial root
 e_k at its root, and drag -(c_k |v_n| + l_k) v_n n_k on the normal velocity
 v_n = (v + w x c_k) . n_k of its centre c_k, applied there (cdrag (K, 2) = [c_k, l_k]).
 Thrust tables are per layer, periodic with the layer's stroke period; a table of one sample is a
-constant (the stroke-mean thrust).
+constant (the stroke-mean thrust). With tables at several stream speeds (``SwimInputs.inflow``)
+each feather's thrust and radial force are read at its own centre's speed along its normal,
+v_n above, interpolated linearly between the two nearest speeds (extrapolated linearly beyond the
+ends): the flexible chain's loads in the stream the body's motion makes (the stream model; its
+drag along n is then part of the table, and cdrag is 0).
 """
 
 from __future__ import annotations
@@ -52,7 +56,7 @@ def quat_to_matrix(q):
 
 
 @numba.njit(cache=True)
-def _table(tab, n, period, t):
+def _periodic(tab, n, period, t):
     if n == 1:
         return tab[0]
     s = (t / period - math.floor(t / period)) * n
@@ -63,12 +67,25 @@ def _table(tab, n, period, t):
     return tab[i0] * (1 - f) + tab[i1] * f
 
 
+@numba.njit(cache=True)
+def _table(tab, n, period, t, inflow, u):
+    """Value of table tab (U, S) at time t [s] and stream speed u [m/s] (speeds ``inflow`` (U,))."""
+    nu = inflow.shape[0]
+    if nu == 1:
+        return _periodic(tab[0], n, period, t)
+    s = (u - inflow[0]) / (inflow[1] - inflow[0])
+    i = min(max(int(math.floor(s)), 0), nu - 2)
+    f = s - i
+    return _periodic(tab[i], n, period, t) * (1 - f) + _periodic(tab[i + 1], n, period, t) * f
+
+
 @numba.njit(cache=True, inline="always")
 def body_force(y, t, data, F):
     """Body-frame generalised force at state y, time t [s] for inputs data (SwimInputs), written
     into F (6,) [N, N m] (module docstring)."""
     body, M, pos, centre, normal, radial = data.body, data.M, data.pos, data.centre, data.normal, data.radial
     cdrag, layer, on, fz, fx, nsamp, period = data.cdrag, data.layer, data.on, data.fz, data.fx, data.nsamp, data.period
+    inflow = data.inflow
     qw, qx, qy, qz = y[3], y[4], y[5], y[6]
     # third row of R (world z in body coordinates); "down" is its negative
     r20 = 2 * (qx * qz - qw * qy)
@@ -105,8 +122,8 @@ def body_force(y, t, data, F):
         F[5] += cx * fy_ - cy * fx_
         j = layer[k]
         if on[j]:
-            a = _table(fz[j], nsamp[j], period[j], t)
-            b = _table(fx[j], nsamp[j], period[j], t)
+            a = _table(fz[j], nsamp[j], period[j], t, inflow, vn)
+            b = _table(fx[j], nsamp[j], period[j], t, inflow, vn)
             gx = a * nx + b * radial[k, 0]
             gy = a * ny + b * radial[k, 1]
             gz = a * nz + b * radial[k, 2]

@@ -19,6 +19,9 @@ import numpy as np
 MODE_FREE = 0
 MODE_ROD = 1
 MODES = {"free": MODE_FREE, "rod": MODE_ROD}
+#: How the feathers meet the body's motion (``SwimOptions.feather_drag``; the stream model fills the
+#: tables' stream-speed axis).
+FEATHER_DRAG = ("quasi-steady", "flapping", "stream")
 
 N_STATE = 13
 
@@ -64,10 +67,14 @@ class SwimInputs(NamedTuple):
         cdrag: (K, 2) drag on the normal velocity of each centre: quadratic [kg/m], linear [kg/s].
         layer: (K,) int64 0-based layer of each feather.
         on: (L,) int64 1 where the layer flaps.
-        fz: (L, S) axial thrust per feather [N] over one stroke period, evenly sampled.
-        fx: (L, S) radial root force per feather [N], same sampling.
-        nsamp: (L,) int64 samples used in each layer's row (1: a constant).
+        fz: (L, U, S) axial thrust per feather [N] at each stream speed of ``inflow``, over one
+            stroke period, evenly sampled.
+        fx: (L, U, S) radial root force per feather [N], same sampling.
+        nsamp: (L,) int64 samples used in each layer's rows (1: a constant).
         period: (L,) stroke period of each layer [s].
+        inflow: (U,) evenly spaced, increasing stream speeds [m/s] of the tables' second axis: the
+            speed of a feather's centre along its thrust direction, at which the table was made
+            (U = 1: one table, used at every speed; the still-water tables).
     """
 
     body: np.ndarray
@@ -84,6 +91,7 @@ class SwimInputs(NamedTuple):
     fx: np.ndarray
     nsamp: np.ndarray
     period: np.ndarray
+    inflow: np.ndarray
 
 
 def pack_body(mass: float, displaced_water_mass: float, gravity: float, buoyancy_centre, linear_damping,
@@ -104,12 +112,22 @@ def unpack_body(body: np.ndarray) -> BodyRow:
 
 
 def pack(body: np.ndarray, M: np.ndarray, pos, centre, normal, radial, cdrag, layer, on, fz, fx, nsamp,
-         period) -> SwimInputs:
-    """SwimInputs with the kernel's dtypes and contiguity (Minv computed from M); see SwimInputs."""
+         period, inflow=(0.0,)) -> SwimInputs:
+    """SwimInputs with the kernel's dtypes and contiguity (Minv computed from M); see SwimInputs.
+    Tables of shape (L, S) are one table each (inflow of one speed)."""
     M = _f64(M)
+    fz, fx, inflow = _f64(fz), _f64(fx), _f64(inflow).reshape(-1)
+    if fz.ndim == 2:
+        fz, fx = fz[:, None, :].copy(), fx[:, None, :].copy()
+    if fz.shape != fx.shape or fz.shape[1] != len(inflow):
+        raise ValueError(f"thrust tables {fz.shape} and {fx.shape} do not match {len(inflow)} stream speeds")
+    if len(inflow) > 1:
+        step = np.diff(inflow)
+        if step[0] <= 0 or not np.allclose(step, step[0], rtol=1e-9, atol=0.0):
+            raise ValueError(f"stream speeds must be evenly spaced and increasing, got {inflow.tolist()}")
     return SwimInputs(body=_f64(body), M=M, Minv=np.linalg.inv(M), pos=_f64(pos), centre=_f64(centre),
                       normal=_f64(normal), radial=_f64(radial), cdrag=_f64(cdrag), layer=_i64(layer), on=_i64(on),
-                      fz=_f64(fz), fx=_f64(fx), nsamp=_i64(nsamp), period=_f64(period))
+                      fz=fz, fx=fx, nsamp=_i64(nsamp), period=_f64(period), inflow=inflow)
 
 
 def _f64(a) -> np.ndarray:

@@ -26,7 +26,7 @@ from featherstar.swim.thrust import THRUST_MODES, THRUST_SOURCES, layer_thrust
 log = logging.getLogger(__name__)
 
 MODES = tuple(layout.MODES)
-FEATHER_DRAG = ("quasi-steady", "flapping")
+FEATHER_DRAG = layout.FEATHER_DRAG
 STARTS = {"horizontal": (math.cos(math.pi / 4), 0.0, math.sin(math.pi / 4), 0.0),   # body z -> world +x
           "down": (0.0, 1.0, 0.0, 0.0),                                             # body z -> world -z
           "up": (1.0, 0.0, 0.0, 0.0)}
@@ -52,9 +52,12 @@ class SwimOptions:
             x, y and, in free mode, at mid-depth; in rod mode at the top, and stops at the floor.
         dt: integration step [s] (None: 0.01 s for mean thrust; resolved: the shorter ramp / 25, at most 0.01 s).
         sample_dt: output spacing [s].
-        feather_drag: ``quasi-steady`` (default: 1/2 rho C_n A |v_n| v_n per feather) or
-            ``flapping`` (plus the cross term with the feather's own flapping, linear in v_n; see
-            :mod:`featherstar.swim.model`).
+        feather_drag: how a feather's thrust and drag meet the body's motion. ``quasi-steady``
+            (default): still-water thrust, plus 1/2 rho C_n A |v_n| v_n per feather at its centre's
+            normal speed v_n; ``flapping``: plus the cross term with the feather's own flapping,
+            linear in v_n (see :mod:`featherstar.swim.model`); ``stream``: thrust, radial force
+            and drag from the flexible chain flapping in a stream of speed v_n against its
+            thrust (its thrust-speed tables, :mod:`featherstar.swim.thrust`), read at every step.
         radial_force: also apply the feathers' radial root force (default off; see
             :mod:`featherstar.swim.thrust`).
         buoyancy_centre: (3,) [m] to replace the robot file's centre of buoyancy (e.g. (0, 0, 0)
@@ -98,6 +101,9 @@ class SwimOptions:
         require_choice("thrust mode", self.thrust, THRUST_MODES)
         require_choice("thrust source", self.thrust_source, THRUST_SOURCES)
         require_choice("feather drag model", self.feather_drag, FEATHER_DRAG)
+        if self.feather_drag == "stream" and self.thrust_source == "robot":
+            raise ValueError("the stream feather model needs the feather simulator's thrust (thrust source "
+                             "'feather'), not the robot file's constant thrust_N")
         if self.start is not None:
             require_choice("start attitude", self.start, STARTS)
         if self.tank is not None:
@@ -123,6 +129,8 @@ def _setup(config: Configuration, on: np.ndarray, tables: dict, flapping: bool =
     """The kernel's inputs for ``config`` with layers ``on`` (L,) bool and thrust ``tables`` (_tables)."""
     f = feather_arrays(config)
     cdrag = feather_drag_scale * np.column_stack([f.drag, f.drag_linear if flapping else np.zeros_like(f.drag)])
+    if len(tables["inflow"]) > 1:   # the stream model: the chain's tables hold the drag along n
+        cdrag = np.zeros_like(cdrag)
     mp = mass_properties(config, f)
     body = config.robot.body
     b = layout.pack_body(mp.mass, mp.displaced_water_mass, GRAVITY, mp.buoyancy_centre,
@@ -132,16 +140,18 @@ def _setup(config: Configuration, on: np.ndarray, tables: dict, flapping: bool =
 
 
 def _tables(config: Configuration, opts: SwimOptions) -> tuple[dict, list]:
+    stream = opts.feather_drag == "stream"
     th = [layer_thrust(layer, opts.thrust, opts.thrust_source, opts.servo, opts.radial_force, opts.servo_speed_scale,
-                      opts.model) for layer in config.robot.layers]
-    smax = max(len(t.axial) for t in th)
-    fz = np.zeros((len(th), smax))
-    fx = np.zeros((len(th), smax))
+                       opts.model, stream=stream, drag_scale=opts.feather_drag_scale) for layer in config.robot.layers]
+    inflow = th[0].inflow        # every layer's tables share their speeds (STREAM_SPEEDS, or one)
+    smax = max(t.axial.shape[1] for t in th)
+    fz = np.zeros((len(th), len(inflow), smax))
+    fx = np.zeros_like(fz)
     for j, t in enumerate(th):
-        fz[j, :len(t.axial)] = t.axial
-        fx[j, :len(t.radial)] = t.radial
-    return dict(fz=fz, fx=fx, nsamp=np.array([len(t.axial) for t in th], dtype=np.int64),
-                period=np.array([t.period for t in th])), th
+        fz[j, :, :t.axial.shape[1]] = t.axial
+        fx[j, :, :t.radial.shape[1]] = t.radial
+    return dict(fz=fz, fx=fx, nsamp=np.array([t.axial.shape[1] for t in th], dtype=np.int64),
+                period=np.array([t.period for t in th]), inflow=inflow), th
 
 
 def swim(config: Configuration, options: SwimOptions | None = None, events: list[Event] | None = None) -> xr.Dataset:
@@ -287,6 +297,8 @@ _ATTRS = {
     "layer_mean_thrust": ("N", "mean thrust of one feather of the layer"),
     "layer_periodic": ("1", "the layer's feather thrust reached its periodic state"),
     "layer_remaining_drift": ("1", "estimated remaining relative drift of the layer's cycle-mean thrust"),
+    "layer_zero_thrust_speed": ("m s-1", "stream speed at which the layer's feather's mean thrust reaches 0 "
+                                "(stream model; NaN otherwise)"),
 }
 
 
@@ -318,11 +330,13 @@ def _dataset(data, n_att, config, final, events, opts, th, stop, dt) -> xr.Datas
             layer_mean_thrust=(("layer",), np.array([x.mean for x in th])),
             layer_periodic=(("layer",), np.array([x.periodic for x in th])),
             layer_remaining_drift=(("layer",), np.array([x.remaining_drift for x in th])),
+            layer_zero_thrust_speed=(("layer",), np.array([x.zero_thrust_speed for x in th])),
         ),
         coords=dict(time=t, xyz=["x", "y", "z"], wxyz=["w", "x", "y", "z"],
                     dof=["u", "v", "w", "p", "q", "r"], layer=np.arange(1, config.robot.n_layers + 1)),
         attrs=dict(robot=config.robot.name, attached_start=str(config), attached_end=str(final), mode=opts.mode,
                    thrust=opts.thrust, thrust_source=opts.thrust_source, servo=int(opts.servo),
+                   feather_drag=opts.feather_drag,
                    duration_s=opts.duration, stop_reason=STOP_REASONS[stop], time_step_s=dt),
     )
     for name, (units, long_name) in _ATTRS.items():
@@ -367,5 +381,9 @@ def summary(ds: xr.Dataset) -> dict:
         "thrust": ds.attrs["thrust"],
         "layer_mean_thrust_N": [float(v) for v in ds["layer_mean_thrust"].values],
         "layer_remaining_drift": [float(v) for v in ds["layer_remaining_drift"].values],
+        "feather_drag": ds.attrs.get("feather_drag", "quasi-steady"),
+        "layer_zero_thrust_speed_m_s": [None if math.isnan(v) else float(v)
+                                        for v in ds["layer_zero_thrust_speed"].values]
+        if "layer_zero_thrust_speed" in ds else [],
         "events": events,
     }

@@ -11,6 +11,12 @@ observations (straight swimming whenever thrust passes through the centre) do no
 and radial (``root_force`` x, along the feather at rest = outwards), sampled over one period and
 repeated periodically from t = 0 (all layers start their stroke at t = 0).
 ``robot`` source: the layer's ``thrust_N`` from the robot file, constant (no simulation).
+
+``stream=True`` (the swim's ``stream`` feather model): the same tables at each speed of
+STREAM_SPEEDS, from the flexible chain flapping in a stream of that speed against its thrust
+(``SimulationOptions.inflow``, one batch per design); the kernel reads each feather's at its own
+speed. The chain's drag scale is then the swim's ``feather_drag_scale`` (the chain's drag along
+the thrust axis is the feather's whole drag in that direction).
 """
 
 from __future__ import annotations
@@ -33,6 +39,11 @@ THRUST_SOURCES = ("feather", "robot")
 FEATHER_CYCLES = 10
 #: Samples of the resolved table in the shorter of the stroke's two ramps, at least.
 SAMPLES_PER_RAMP = 25
+#: Stream speeds of the stream model's tables [m/s]: evenly spaced (the kernel's lookup needs it),
+#: 10 mm/s apart (linear interpolation then errs by < 0.02 mN on p*'s curve, whose second
+#: difference is 0.13 mN per (10 mm/s)^2), from a robot backing at 50 mm/s to twice the source's
+#: fastest measured swim; beyond them the kernel extrapolates linearly.
+STREAM_SPEEDS = tuple(round(-0.05 + 0.01 * i, 10) for i in range(16))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -40,10 +51,11 @@ class LayerThrust:
     """Thrust table of one feather of a layer.
 
     Attributes:
-        axial: (S,) force along the feather's thrust direction [N], S = 1 for a constant.
-        radial: (S,) force along the feather, outwards [N].
+        axial: (U, S) force along the feather's thrust direction [N] at each stream speed of
+            ``inflow`` over one period, S = 1 for a constant.
+        radial: (U, S) force along the feather, outwards [N].
         period: stroke period [s].
-        mean: the last-cycle mean axial thrust [N].
+        mean: the last-cycle mean axial thrust in still water [N].
         periodic: whether the feather simulation had settled (remaining drift <= 0.5 %).
         remaining_drift: the estimated remaining drift of its cycle means, relative (see
             ``featherstar.feather.periodic``); 0 for the robot file's thrust.
@@ -55,6 +67,8 @@ class LayerThrust:
     mean: float
     periodic: bool = True
     remaining_drift: float = 0.0
+    inflow: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(1))
+    zero_thrust_speed: float = math.nan
 
 
 def _servo(speed_scale: float):
@@ -64,9 +78,8 @@ def _servo(speed_scale: float):
     return dataclasses.replace(base, no_load_speed=base.no_load_speed * speed_scale)
 
 
-@functools.lru_cache(maxsize=256)
-def _feather_run(width: float, length: float, stroke, servo: bool, servo_speed_scale: float = 1.0, model=None):
-    from featherstar.feather import FeatherParams, SimulationOptions, simulate
+def _feather_inputs(width: float, length: float, stroke, servo: bool, servo_speed_scale: float, model):
+    from featherstar.feather import FeatherParams, SimulationOptions
 
     # at least SAMPLES_PER_RAMP samples in the shorter ramp, so the table resolves the pulse
     spc = max(100, math.ceil(SAMPLES_PER_RAMP * stroke.period / min(stroke.rise, stroke.fall)))
@@ -75,6 +88,37 @@ def _feather_run(width: float, length: float, stroke, servo: bool, servo_speed_s
                              samples_per_cycle=spc)
     if model is not None:  # a model file (featherstar.model.Model): its feather values and drag law
         feather, opts = model.apply_feather(feather), model.apply_options(opts)
+    return feather, opts, spc
+
+
+@functools.lru_cache(maxsize=64)
+def _feather_stream_run(width: float, length: float, stroke, servo: bool, servo_speed_scale: float, model,
+                        drag_scale: float):
+    """(axial (U, S), radial (U, S), means (U,), periodic, drift, zero-thrust speed) at STREAM_SPEEDS."""
+    from featherstar.feather import simulate
+    from featherstar.feather.curve import zero_thrust_speed
+
+    feather, opts, spc = _feather_inputs(width, length, stroke, servo, servo_speed_scale, model)
+    feather = dataclasses.replace(feather, drag_scale=drag_scale)
+    ds = simulate(feather, stroke, opts, inflows=list(STREAM_SPEEDS))
+    last = slice(ds.sizes["sample"] - spc, ds.sizes["sample"])
+    axial = np.asarray(ds["thrust"].values[:, last], dtype=float)
+    radial = np.asarray(ds["root_force"].values[:, last, 0], dtype=float)
+    means = np.asarray(ds["mean_thrust"].values, dtype=float)
+    drift = float(np.max(np.abs(ds["remaining_drift"].values * means)) / max(np.max(np.abs(means)), 1e-300))
+    from featherstar.feather.simulate import PERIODIC_TOLERANCE
+
+    zero = zero_thrust_speed(np.array(STREAM_SPEEDS), means)
+    log.debug("feather %.0f x %.0f mm %s in a stream: mean thrust %.4g N at rest, 0 at %.4g m/s", width * 1e3,
+              length * 1e3, stroke, means[STREAM_SPEEDS.index(0.0)], zero)
+    return axial, radial, means, drift <= PERIODIC_TOLERANCE, drift, zero
+
+
+@functools.lru_cache(maxsize=256)
+def _feather_run(width: float, length: float, stroke, servo: bool, servo_speed_scale: float = 1.0, model=None):
+    from featherstar.feather import simulate
+
+    feather, opts, spc = _feather_inputs(width, length, stroke, servo, servo_speed_scale, model)
     ds = simulate(feather, stroke, opts)
     last = slice(ds.sizes["sample"] - spc, ds.sizes["sample"])
     axial = np.asarray(ds["thrust"].values[last], dtype=float)
@@ -85,17 +129,31 @@ def _feather_run(width: float, length: float, stroke, servo: bool, servo_speed_s
 
 
 def layer_thrust(layer: Layer, mode: str = "mean", source: str = "feather", servo: bool = False,
-                 radial: bool = False, servo_speed_scale: float = 1.0, model=None) -> LayerThrust:
+                 radial: bool = False, servo_speed_scale: float = 1.0, model=None, stream: bool = False,
+                 drag_scale: float = 1.0) -> LayerThrust:
     """Thrust table of one feather of ``layer`` (see module docstring); ``model``: a model file
-    (featherstar.model.Model) whose feather values and drag law the feather simulator uses, or None."""
+    (featherstar.model.Model) whose feather values and drag law the feather simulator uses, or None;
+    ``stream``: tables at STREAM_SPEEDS, the chain's drag scaled by ``drag_scale``."""
     require_choice("thrust mode", mode, THRUST_MODES)
     require_choice("thrust source", source, THRUST_SOURCES)
     period = layer.stroke.period
     if source == "robot":
-        return LayerThrust(np.array([layer.thrust]), np.zeros(1), period, layer.thrust)
-    axial, radial_force, mean, periodic, drift = _feather_run(layer.feather_width, layer.feather_length, layer.stroke,
-                                                              servo, servo_speed_scale, model)
+        if stream:
+            raise ValueError("the stream feather model needs the feather simulator's thrust (thrust source "
+                             "'feather'), not the robot file's constant thrust_N")
+        return LayerThrust(np.array([[layer.thrust]]), np.zeros((1, 1)), period, layer.thrust)
+    if stream:
+        axial, radial_force, means, periodic, drift, zero = _feather_stream_run(
+            layer.feather_width, layer.feather_length, layer.stroke, servo, servo_speed_scale, model, drag_scale)
+        inflow = np.array(STREAM_SPEEDS)
+        mean = float(means[STREAM_SPEEDS.index(0.0)])
+    else:
+        a1, r1, mean, periodic, drift = _feather_run(layer.feather_width, layer.feather_length, layer.stroke, servo,
+                                                     servo_speed_scale, model)
+        axial, radial_force, zero, inflow = a1[None, :], r1[None, :], math.nan, np.zeros(1)
+        means = np.array([mean])
     rad = radial_force if radial else np.zeros_like(radial_force)
     if mode == "mean":
-        return LayerThrust(np.array([mean]), np.array([float(rad.mean())]), period, mean, periodic, drift)
-    return LayerThrust(axial.copy(), rad.copy(), period, mean, periodic, drift)
+        return LayerThrust(means[:, None].copy(), rad.mean(axis=1, keepdims=True), period, mean, periodic, drift,
+                           inflow, zero)
+    return LayerThrust(axial.copy(), rad.copy(), period, mean, periodic, drift, inflow, zero)

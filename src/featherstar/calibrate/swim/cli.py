@@ -16,6 +16,7 @@ import math
 from pathlib import Path
 
 from featherstar.cli_types import numbers, input_file, nonempty_str, output_dir, positive_float
+from featherstar.swim.layout import FEATHER_DRAG
 from featherstar.model.arguments import add_model_file_argument, model_from_args
 
 log = logging.getLogger(__name__)
@@ -125,8 +126,8 @@ def add_swim_parser(sub) -> None:
                    help="stroke-mean thrust or the time-resolved root force (default mean)")
     p.add_argument("--servo", action="store_true", help="feathers driven through the servo model")
     p.add_argument("--buoyancy-centre", type=nonempty_str, help="override the centre of buoyancy X,Y,Z [m]")
-    p.add_argument("--feather-drag", choices=("quasi-steady", "flapping"), default="quasi-steady",
-                   help="the feathers' drag in a stream (default quasi-steady)")
+    p.add_argument("--feather-drag", choices=FEATHER_DRAG, default="quasi-steady",
+                   help="how the feathers meet the body's motion, as in `featherstar swim` (default quasi-steady)")
     p.add_argument("--dt", type=positive_float, help="swim time step [s]")
     p.add_argument("--plane", choices=tuple(PLANES), default="xy",
                    help="plane of a two-coordinate track.nc: xy top view (default), xz side view")
