@@ -29,6 +29,8 @@ from featherstar import cli, cli_types
 #: A valid command line of each subcommand (positionals first); {D} is the case's data folder.
 BASELINES: dict[tuple[str, ...], list[str]] = {
     ("feather", "thrust"): ["--width-mm", "40", "--length-mm", "120", "--rise", "0.1", "--fall", "0.5", "--hold", "0"],
+    ("feather", "curve"): ["--width-mm", "40", "--length-mm", "120", "--rise", "0.1", "--fall", "0.5", "--hold", "0",
+                           "--inflow-m-s", "0:0.03:3", "--out", "c"],
     ("feather", "modes"): ["--width-mm", "40", "--length-mm", "120"],
     ("feather", "sag"): ["--width-mm", "40", "--length-mm", "120"],
     ("feather", "animate"): ["--width-mm", "40", "--length-mm", "120", "--rise", "0.1", "--fall", "0.5", "--hold", "0",

@@ -18,7 +18,7 @@ INDEX = {
     "P_HOLD": "hold", "P_AMP": "amplitude", "P_SHAPE": "shape", "P_SERVO": "servo",
     "P_W0": "servo_no_load_speed", "P_TSTALL": "servo_stall_torque", "P_BW": "servo_bandwidth",
     "P_NRISE": "rise_steps", "P_NHOLD": "hold_steps", "P_NFALL": "fall_steps", "P_CYCLES": "cycles",
-    "P_TOL": "tolerance", "P_ERR_RATE": "error_rate_scale", "P_INFLOW": "inflow",
+    "P_TOL": "tolerance", "P_ERR_RATE": "error_rate_scale", "P_INFLOW": "inflow", "P_FRAME_ACC": "frame_acceleration",
 }
 
 

@@ -95,7 +95,7 @@ FEATHER_VARIANTS = {"width": 0.041, "length": 0.121, "thickness": 0.0005, "young
 STROKE_VARIANTS = {"rise": 0.2, "fall": 0.6, "hold": 0.5, "amplitude": math.radians(30.0), "shape": "linear"}
 OPTION_VARIANTS = {"medium": AIR, "drag": ConstantDrag(2.0, 0.0), "cycles": 3, "servo": ServoModel(),
                    "added_mass": False, "samples_per_cycle": 50, "dt_scale": 0.5, "gravity": 9.7,
-                   "integrator": "rk4"}
+                   "integrator": "rk4", "inflow": 0.02}
 SERVO_VARIANTS = {"no_load_speed": 5.0, "stall_torque": 0.5, "bandwidth": 30.0}
 MEDIUM_VARIANTS = {"name": "seawater", "density": 1025.0, "kinematic_viscosity": 1.2e-6}
 TABLE = TableDrag((10.0, 1e4), (3.0, 2.0), (0.2, 0.01))

@@ -135,10 +135,12 @@ def test_swim_section_quick(tmp_path):
     # the stream model is the findings' first column, and its rod runs are slower than the
     # still-water tables' (the feather's thrust falls with the speed)
     assert all(isinstance(r["stream_holds"], bool) and r["stream_result"] for r in rows)
+    assert [r["coupled_holds"] is None for r in rows] == [False] * 5 + [True] * 5   # free swims: not coupled
     speeds = s.data["rod"]["speeds_m_s"]
     for key, v in speeds.items():
-        if key.startswith("stream, servo on |"):
-            assert 0 < v < speeds[key.replace("stream, servo on", "servo on", 1)]
+        for model in ("stream, servo on", "coupled, servo on"):
+            if key.startswith(model + " |"):
+                assert 0 < v < speeds[key.replace(model, "servo on", 1)]
     assert set(s.data["stream"]) == {"ring", "options"}
     for name in ("swim_fig9_detach_3d.png", "swim_fig10_options_3d.png"):
         assert (tmp_path / name).stat().st_size > 1000

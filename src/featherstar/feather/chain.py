@@ -38,8 +38,8 @@ import numba
 
 from featherstar.feather.layout import (
     OUT_ANGLE, OUT_FX, OUT_FZ, OUT_RATE, OUT_THRUST, OUT_TORQUE, P_AMP, P_BW, P_CN0, P_CN1, P_CT0, P_CT1, P_DKIND,
-    P_ETA, P_FALL, P_INFLOW, P_K, P_LE, P_M, P_MA, P_NU, P_RHO, P_RISE, P_SERVO, P_SHAPE, P_TSTALL, P_W0, P_WIDTH,
-    P_WNET, SERVO_ON,
+    P_ETA, P_FALL, P_FRAME_ACC, P_INFLOW, P_K, P_LE, P_M, P_MA, P_NU, P_RHO, P_RISE, P_SERVO, P_SHAPE, P_TSTALL, P_W0,
+    P_WIDTH, P_WNET, SERVO_ON,
 )
 from featherstar.hydro.drag_kernel import KIND_POWER_LAW, element_drag, power_law_speed_coefficient
 from featherstar.integrate.fastmath import FASTMATH
@@ -395,8 +395,10 @@ def generalised_forces(seg, tloc, y, p, table, n, w):
     else:
         cn1, ct1 = p[P_CN1], p[P_CT1]
     phi, phid, phidd = root_motion(seg, tloc, y, p, n)
-    # The water's velocity is (0, -inflow): loads see v + (0, inflow).
+    # The water's velocity is (0, -inflow): loads see v + (0, inflow). A riding body's
+    # acceleration (0, frame_acc) adds to every absolute acceleration (the b terms below).
     inflow = p[P_INFLOW]
+    frame_acc = p[P_FRAME_ACC]
 
     for i in range(n):
         w[W_C, i] = math.cos(y[i])
@@ -412,7 +414,7 @@ def generalised_forces(seg, tloc, y, p, table, n, w):
     rvx = 0.5 * lr * phid * nnx
     rvz = 0.5 * lr * phid * nnz
     rax = 0.5 * lr * (phidd * nnx - phid * phid * enx)
-    raz = 0.5 * lr * (phidd * nnz - phid * phid * enz)
+    raz = 0.5 * lr * (phidd * nnz - phid * phid * enz) + frame_acc
     rfx, rfz, rtau = 0.0, -0.5 * p[P_WNET], 0.0
     if rho > 0.0:
         dfx, dfz, rtau = element_drag(rvx, rvz + inflow, phid, enx, enz, nnx, nnz, lr, rho, width * lr, re_per_speed,
@@ -429,7 +431,7 @@ def generalised_forces(seg, tloc, y, p, table, n, w):
     vx_acc = lr * phid * nnx
     vz_acc = lr * phid * nnz
     px_acc = lr * (phidd * nnx - phid * phid * enx)
-    pz_acc = lr * (phidd * nnz - phid * phid * enz)
+    pz_acc = lr * (phidd * nnz - phid * phid * enz) + frame_acc
     cx_acc = lr * enx
     cz_acc = lr * enz
 

@@ -54,6 +54,10 @@ class ChainRow(NamedTuple):
         inflow: speed U [m/s] of a uniform stream along the thrust axis (z), flowing against the
             thrust (the water moves at -U z relative to the root, as the robot's forward motion
             makes it); 0 in still water. Drag and added mass see the velocity relative to it.
+        frame_acceleration: acceleration [m/s^2] of the root's frame along the thrust axis (z):
+            the swimming body's, when the feather rides it (``featherstar.swim.flexible``); 0 on a
+            fixed rig. Every body's absolute acceleration then has it added, so its plastic and
+            added mass feel it, and the root force and torque are those of the absolute motion.
     """
 
     element_length: float
@@ -86,6 +90,7 @@ class ChainRow(NamedTuple):
     tolerance: float
     error_rate_scale: float
     inflow: float
+    frame_acceleration: float
 
 
 # Row indices, in ChainRow's field order.
@@ -93,7 +98,7 @@ P_LE, P_M, P_MA, P_WNET, P_K, P_ETA, P_RHO, P_WIDTH, P_NU = range(9)
 P_DKIND, P_CN0, P_CN1, P_CT0, P_CT1 = range(9, 14)
 P_RISE, P_FALL, P_HOLD, P_AMP, P_SHAPE = range(14, 19)
 P_SERVO, P_W0, P_TSTALL, P_BW = range(19, 23)
-P_NRISE, P_NHOLD, P_NFALL, P_CYCLES, P_TOL, P_ERR_RATE, P_INFLOW = range(23, 30)
+P_NRISE, P_NHOLD, P_NFALL, P_CYCLES, P_TOL, P_ERR_RATE, P_INFLOW, P_FRAME_ACC = range(23, 31)
 N_PARAMS = len(ChainRow._fields)
 
 OUT_FX, OUT_FZ, OUT_THRUST, OUT_TORQUE, OUT_ANGLE, OUT_RATE, OUT_TIME = range(7)

@@ -14,9 +14,12 @@ from featherstar.swim.figures import plot_3d, plot_bars, plot_paths, plot_speed
 from featherstar.swim.simulate import summary
 
 
-SERIES = {"stream, servo on": (True, "stream"), "exact root": (False, "quasi-steady"),
-          "servo on": (True, "quasi-steady"), "flapping drag": (False, "flapping")}
-#: The stream model's nominal series: the first column of the findings.
+#: Nominal rod series: name -> (servo, feather drag, feathers).
+SERIES = {"coupled, servo on": (True, "quasi-steady", "flexible"), "stream, servo on": (True, "stream", "tables"),
+          "exact root": (False, "quasi-steady", "tables"), "servo on": (True, "quasi-steady", "tables"),
+          "flapping drag": (False, "flapping", "tables")}
+#: The coupled and stream models' nominal series: the findings' first columns.
+COUPLED = "coupled, servo on"
 STREAM = "stream, servo on"
 #: Seeded series (servo on, what the model is unsure of varied): name -> feather drag model.
 SPREAD_SERIES = {"servo on, seeded": "quasi-steady", "flapping drag, servo on, seeded": "flapping"}
@@ -24,7 +27,8 @@ SPREAD_SERIES = {"servo on, seeded": "quasi-steady", "flapping drag, servo on, s
 
 def _rod(out_dir: Path, quick: bool, model=None) -> tuple[str, dict]:
     duration = 30.0 if quick else 60.0
-    res = {name: rod_experiment(servo, duration, drag, model) for name, (servo, drag) in SERIES.items()}
+    res = {name: rod_experiment(servo, duration, drag, model, feathers)
+           for name, (servo, drag, feathers) in SERIES.items()}
     runs = 2 if quick else SPREAD_RUNS        # quick (tests): two seeded runs show the machinery
     spread = {name: rod_spread(duration, drag, runs=runs, model=model) for name, drag in SPREAD_SERIES.items()}
     ctrls = list(CONTROLLERS) + ["controller 3"]
@@ -187,34 +191,59 @@ def _servo_reach_deg(model=None) -> float:
 
 def _findings(d_rod: dict, d_ring: dict, d_opt: dict, reach_deg: float, d_ring_stream: dict,
               d_opt_stream: dict) -> tuple[str, list[dict]]:
-    """The source's findings, one row each, under the stream model (nominal, servo on) and the
-    still-water tables (seeded means, servo on): (markdown table, rows)."""
+    """The source's findings, one row each, under the coupled model (flexible chains riding the
+    body: the rod only), the stream model (both nominal, servo on) and the still-water tables
+    (seeded means, servo on): (markdown table, rows)."""
     speeds = [1e3 * v["mean_m_s"] for k, v in d_rod["spread"]["servo on, seeded"].items() if k != "draws"]
     tables = _finding_rows(d_rod["findings"]["servo on, seeded"], speeds, d_ring, d_opt, reach_deg, "seeded means")
-    stream_speeds = [1e3 * v for k, v in d_rod["speeds_m_s"].items() if k.startswith(STREAM + " |")]
-    stream = _finding_rows(d_rod["findings"][STREAM], stream_speeds, d_ring_stream, d_opt_stream, reach_deg,
+
+    def nominal(series):
+        return [1e3 * v for k, v in d_rod["speeds_m_s"].items() if k.startswith(series + " |")]
+
+    coupled = _finding_rows(d_rod["findings"][COUPLED], nominal(COUPLED), None, None, reach_deg, "nominal runs")
+    stream = _finding_rows(d_rod["findings"][STREAM], nominal(STREAM), d_ring_stream, d_opt_stream, reach_deg,
                            "nominal runs")
-    out, lines = [], ["| finding (source) | section | stream model | holds | still-water tables | holds "
-                      "| physical reason if not (tables) |", "|---|---|---|---|---|---|---|"]
-    for (text, sec, ours_s, holds_s, _), (_, _, ours, holds, why) in zip(stream, tables):
-        holds, holds_s = bool(holds), bool(holds_s)
-        out.append({"finding": text, "section": sec, "stream_result": ours_s, "stream_holds": holds_s,
-                    "result": ours, "holds": holds, "reason": None if holds else why})
-        lines.append(f"| {text} | {sec} | {ours_s} | {'holds' if holds_s else 'does not hold'} | {ours} | "
-                     f"{'holds' if holds else 'does not hold'} | {'' if holds else why} |")
+    out, lines = [], ["| finding (source) | section | coupled model | holds | stream model | holds | still-water "
+                      "tables | holds | physical reason if not (tables) |", "|---|---|---|---|---|---|---|---|---|"]
+
+    def verdict(h):
+        return "n/a" if h is None else ("holds" if h else "does not hold")
+
+    for (text, sec, ours_c, holds_c, _), (_, _, ours_s, holds_s, _), (_, _, ours, holds, why) in zip(
+            coupled, stream, tables):
+        holds = bool(holds)
+        out.append({"finding": text, "section": sec, "coupled_result": ours_c,
+                    "coupled_holds": None if holds_c is None else bool(holds_c), "stream_result": ours_s,
+                    "stream_holds": bool(holds_s), "result": ours, "holds": holds, "reason": None if holds else why})
+        lines.append(f"| {text} | {sec} | {ours_c} | {verdict(holds_c)} | {ours_s} | {verdict(holds_s)} | {ours} | "
+                     f"{verdict(holds)} | {'' if holds else why} |")
     return "\n".join(lines), out
 
 
-def _finding_rows(f: dict, speeds: list[float], d_ring: dict, d_opt: dict, reach_deg: float,
+def _finding_rows(f: dict, speeds: list[float], d_ring: dict | None, d_opt: dict | None, reach_deg: float,
                   runs: str) -> list[tuple]:
     """(finding, section, result, holds, reason) of each finding for one model's rod findings ``f``,
-    rod speeds [mm/s], ring and options data."""
-    fixed_turn = {c: d_ring[c]["total_turn_deg"] for c in ("111111", "011011", "110011", "010101")}
-    eq8 = {k: v for k, v in d_ring.items() if k.startswith("(") and "(signed)" not in k}
-    turned = [k for k, v in eq8.items() if v.get("total_turn_after_event_deg", 0.0) > 2 * max(
-        v.get("total_turn_before_event_deg", 0.0), 1.0)]
+    rod speeds [mm/s], ring and options data (None: the model does not swim free; those rows get
+    holds None)."""
+    rows = _rod_rows(f, speeds, reach_deg, runs)
+    free = _free_rows(d_ring, d_opt) if d_ring is not None and d_opt is not None else [
+        (text, sec, "not simulated (free swimming is not coupled in this version)", None, "")
+        for text, sec in FREE_FINDINGS]
+    return rows + free
+
+
+#: The findings of free swimming (Fig. 9 and 10), in the table's order.
+FREE_FINDINGS = [("symmetric rings, or thrust through the centre, swim straight", "Fig. 9"),
+                 ("asymmetric rings swim in arcs", "Fig. 9"),
+                 ("detaching mid-run (eq. 8's pick) changes the heading with the same controller", "Fig. 9 (e)-(h)"),
+                 ("option 2 (eq. 8 [1, -1, -1]) over 60 % faster than option 1 (eq. 9)", "Fig. 10"),
+                 ("option 1 accelerates less", "Fig. 10")]
+
+
+def _rod_rows(f: dict, speeds: list[float], reach_deg: float, runs: str) -> list[tuple]:
+    """The rod's findings (Fig. 8) of one model's rod findings ``f`` and speeds [mm/s]."""
     q = "quadratic drag makes speed grow as the square root of thrust, which compresses thrust differences"
-    rows = [
+    return [
         ("optimised 120 x 40 beats the 192 x 25 baseline by > 60 % in speed, controllers 1 and 2", "Fig. 8, rod",
          f"{100 * f['opt_over_base_c1']:+.0f} % (c1), {100 * f['opt_over_base_c2']:+.0f} % (c2), {runs}, "
          "servo on",
@@ -234,6 +263,16 @@ def _finding_rows(f: dict, speeds: list[float], d_ring: dict, d_opt: dict, reach
          min(speeds) >= 5.0 and max(speeds) <= 20.0,
          "body and feather drag are estimates; the flapping cross term (column 'flapping drag') brings speeds "
          "into the range but changes the ranking of controllers"),
+    ]
+
+
+def _free_rows(d_ring: dict, d_opt: dict) -> list[tuple]:
+    """The free-swimming findings (Fig. 9 and 10) of one model's ring and options data."""
+    fixed_turn = {c: d_ring[c]["total_turn_deg"] for c in ("111111", "011011", "110011", "010101")}
+    eq8 = {k: v for k, v in d_ring.items() if k.startswith("(") and "(signed)" not in k}
+    turned = [k for k, v in eq8.items() if v.get("total_turn_after_event_deg", 0.0) > 2 * max(
+        v.get("total_turn_before_event_deg", 0.0), 1.0)]
+    return [
         ("symmetric rings, or thrust through the centre, swim straight", "Fig. 9",
          f"total 3-D turn 111111 {fixed_turn['111111']:.1f} deg, 011011 {fixed_turn['011011']:.1f} deg "
          "(holds if each < 10 deg)", fixed_turn["111111"] < 10 and fixed_turn["011011"] < 10,
@@ -254,7 +293,6 @@ def _finding_rows(f: dict, speeds: list[float], d_ring: dict, d_opt: dict, reach
         ("option 1 accelerates less", "Fig. 10", f"option 2 {100 * d_opt['early_speed_gain']:+.0f} % at 2 s",
          d_opt["early_speed_gain"] > 0.0, "option 1 keeps more feathers' added mass for its thrust"),
     ]
-    return rows
 
 
 def reproduce_section(out_dir: Path, quick: bool, model=None) -> Section:
@@ -271,22 +309,27 @@ def reproduce_section(out_dir: Path, quick: bool, model=None) -> Section:
     t_find, d_find = _findings(d_rod, d_ring, d_opt, _servo_reach_deg(model), d_ring_stream, d_opt_stream)
     draws = d_rod["spread"]["servo on, seeded"]["draws"]
     md = f"""
-6-DOF model (`docs/swim.md`): Fossen-form body with the preset's estimated hydrodynamics and
-the added mass of every attached feather. Two feather models: the **stream model**
-(`--feather-drag stream`, first column) reads each feather's thrust and drag from the flexible
-chain flapping in a stream of its own speed along its thrust axis (the thrust-speed tables of
-`featherstar feather curve`, 16 speeds from -50 to 100 mm/s, at every step); the **still-water
-tables** (the default, `quasi-steady`) take each feather's stroke-mean thrust in still water and
-add a quasi-steady face-on drag at the body's speed. Neither is yet the coupled model of a chain
-riding the body (issue 21's `--feathers flexible`): the stream model is quasi-steady in the
-stream speed and the chain does not feel the body's acceleration. All numbers are ours; the
-source's are in brackets.
+Three feather models (`docs/swim.md`), on a Fossen-form body with the preset's estimated
+hydrodynamics. The **coupled model** (`--feathers flexible`, first column): every feather is the
+flexible chain of `featherstar feather`, riding the body and integrated with it; its loads come
+from its velocity relative to the water and it feels the body's acceleration, and its root force
+drives the body. It runs on the rod in this version, so the free-swimming findings have no
+coupled result yet. The **stream model** (`--feather-drag stream`) reads each feather's
+stroke-mean thrust from the chain flapping in a steady stream of the body's speed (the
+thrust-speed tables of `featherstar feather curve`, 16 speeds from -50 to 100 mm/s); the
+**still-water tables** (the default) take each feather's stroke-mean thrust in still water and
+add a quasi-steady face-on drag at the body's speed. All numbers are ours; the source's are in
+brackets.
 
 ### Findings, one by one (corrected set-ups)
 
 {t_find}
 
-The stream model's results come from nominal runs (servo on); the tables' from the seeded means.
+The coupled and stream models' results come from nominal runs (servo on); the tables' from the
+seeded means. On the rod the coupled body surges within every stroke (its speed swings by about
+as much as its mean: the feathers' added mass, 0.15 kg each, is as large as the body's), and the
+chains meet water that moves with the surge; so the coupled speeds fall below the stream
+model's, which balances the stroke-mean thrust at the mean speed.
 
 Criteria for "holds" are in the result column where the source's wording is loose. No default
 was tuned to match. Where a finding holds under other plausible feather parameters, the
@@ -308,9 +351,9 @@ model is unsure of (ours; the source's repetitions varied in what the robot coul
 servo speed x U{UNCERTAIN['servo_speed_scale']}, feather drag x U{UNCERTAIN['feather_drag_scale']}, body
 drag x U{UNCERTAIN['body_drag_scale']}, start tilt N(0, {UNCERTAIN['start_tilt_deg']:g} deg); draws:
 {", ".join(f"({d['servo_speed_scale']:.2f}, {d['feather_drag_scale']:.2f}, {d['body_drag_scale']:.2f}, "
-           f"{d['start_tilt_deg']:+.1f} deg)" for d in draws)}. The first four speed columns are single
-nominal runs (the first: the stream model). Thrust per feather is given with its estimated
-remaining drift after the source's 10 cycles (`featherstar.feather.periodic`; above 0.5 % the
+           f"{d['start_tilt_deg']:+.1f} deg)" for d in draws)}. The first five speed columns are single
+nominal runs (the first: the coupled model, the second: the stream model). Thrust per feather
+is given with its estimated remaining drift after the source's 10 cycles (`featherstar.feather.periodic`; above 0.5 % the
 run is flagged not periodic).
 ![rod](swim_rod_speeds.png)
 

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from featherstar.cli_types import (numbers, add_max_steps, finite_float, input_file, int_at_least, nonempty_str,
                                    nonnegative_int, output_dir, quantity)
-from featherstar.swim.layout import FEATHER_DRAG
+from featherstar.swim.layout import FEATHER_DRAG, FEATHERS
 from featherstar.model.arguments import add_model_file_argument, model_from_args, model_record
 from featherstar.output import print_json
 
@@ -40,7 +40,7 @@ def _setup(args):
         servo=args.servo, layers_on=_layers(args.layers_on) if args.layers_on else None,
         start=args.start, tank=numbers(args.tank, "--tank", 3) if args.tank else None, dt=args.dt,
         buoyancy_centre=numbers(args.buoyancy_centre, "--buoyancy-centre", 3) if args.buoyancy_centre else None,
-        radial_force=args.radial_force, feather_drag=args.feather_drag, model=model,
+        radial_force=args.radial_force, feather_drag=args.feather_drag, feathers=args.feathers, model=model,
         feather_drag_scale=model.value("drag_scale", 1.0) if model is not None else 1.0)
     events = [parse_detach(t) for t in (getattr(args, "detach", None) or [])]
     events += [parse_layer_switch(t, False) for t in (getattr(args, "layer_off", None) or [])]
@@ -156,7 +156,11 @@ def _common(p: argparse.ArgumentParser) -> None:
                    help="how the feathers meet the body's motion: quasi-steady (default: still-water thrust and "
                         "face-on drag), flapping (plus the flapping cross term) or stream (thrust and drag of the "
                         "flexible chain in the stream the body's motion makes; tables at 16 speeds per design)")
-    p.add_argument("--dt", type=quantity("dt_s"), help="time step [s]")
+    p.add_argument("--feathers", choices=FEATHERS, default="tables",
+                   help="the feathers: tables (default: each layer's thrust simulated beforehand, the drag by "
+                        "--feather-drag) or flexible (every feather a flexible chain riding the body, integrated "
+                        "with it; --mode rod only in this version)")
+    p.add_argument("--dt", type=quantity("dt_s"), help="time step [s] (flexible: at most this, on the chains' steps)")
     p.add_argument("--out", type=output_dir, help="folder for trajectory.nc and figures")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     add_model_file_argument(p)

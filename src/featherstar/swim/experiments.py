@@ -127,10 +127,13 @@ def _rod_run(w: float, l: float, c, duration: float, model=None, **opts) -> dict
             "controller": list(c)}
 
 
-def rod_experiment(servo: bool, duration: float = 60.0, feather_drag: str = "quasi-steady", model=None) -> dict:
+def rod_experiment(servo: bool, duration: float = 60.0, feather_drag: str = "quasi-steady", model=None,
+                   feathers: str = "tables") -> dict:
     """Mean downward speed [m/s] per feather design and controller, single ring on the rod
-    (``model``: a model file, featherstar.model.Model, or None for the defaults)."""
-    return {(fname, cname): _rod_run(w, l, c, duration, model, servo=servo, feather_drag=feather_drag)
+    (``model``: a model file, featherstar.model.Model, or None for the defaults; ``feathers``,
+    ``feather_drag``: SwimOptions' feather model)."""
+    return {(fname, cname): _rod_run(w, l, c, duration, model, servo=servo, feather_drag=feather_drag,
+                                     feathers=feathers)
             for fname, (w, l) in FEATHERS.items() for cname, c in rod_controllers().items()}
 
 

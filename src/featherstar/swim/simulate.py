@@ -27,6 +27,7 @@ log = logging.getLogger(__name__)
 
 MODES = tuple(layout.MODES)
 FEATHER_DRAG = layout.FEATHER_DRAG
+FEATHERS = layout.FEATHERS
 STARTS = {"horizontal": (math.cos(math.pi / 4), 0.0, math.sin(math.pi / 4), 0.0),   # body z -> world +x
           "down": (0.0, 1.0, 0.0, 0.0),                                             # body z -> world -z
           "up": (1.0, 0.0, 0.0, 0.0)}
@@ -66,6 +67,10 @@ class SwimOptions:
         feather_drag_scale, body_drag_scale: factors > 0 on the feathers' drag coefficients and on the
             body's damping (for runs that vary the drag estimates within their uncertainty).
         start_tilt_deg: the start attitude turned by this angle [deg] about the world y axis.
+        feathers: ``tables`` (default: each layer's thrust from a feather simulation beforehand,
+            with ``feather_drag``'s model of the feathers' drag) or ``flexible`` (every feather
+            a flexible chain riding the body, integrated with it: :mod:`featherstar.swim.flexible`;
+            on the rod in this version).
         model: a model file (``featherstar.model.Model``) whose feather values and drag law the
             feather simulator uses for the thrust tables, or None (``swim --model-file`` also sets
             ``feather_drag_scale`` from its drag scale and the robot's body from its ``[body]``).
@@ -89,6 +94,7 @@ class SwimOptions:
     body_drag_scale: float = 1.0
     start_tilt_deg: float = 0.0
     model: object = None
+    feathers: str = "tables"
 
     def __post_init__(self) -> None:
         require_positive("servo speed scale", self.servo_speed_scale)
@@ -101,6 +107,9 @@ class SwimOptions:
         require_choice("thrust mode", self.thrust, THRUST_MODES)
         require_choice("thrust source", self.thrust_source, THRUST_SOURCES)
         require_choice("feather drag model", self.feather_drag, FEATHER_DRAG)
+        require_choice("feather model", self.feathers, FEATHERS)
+        if self.feathers == "flexible":
+            _check_flexible(self)
         if self.feather_drag == "stream" and self.thrust_source == "robot":
             raise ValueError("the stream feather model needs the feather simulator's thrust (thrust source "
                              "'feather'), not the robot file's constant thrust_N")
@@ -117,6 +126,19 @@ class SwimOptions:
         if self.buoyancy_centre is not None and (len(self.buoyancy_centre) != 3
                                                  or not np.all(np.isfinite(self.buoyancy_centre))):
             raise ValueError(f"buoyancy centre must be three finite numbers in m, got {self.buoyancy_centre!r}")
+
+
+def _check_flexible(opts: SwimOptions) -> None:
+    """ValueError naming what the flexible feather model cannot do in this version."""
+    if opts.mode != "rod":
+        raise ValueError(f"the flexible feather model swims on the rod only in this version (mode 'rod'), got mode "
+                         f"{opts.mode!r}; free swimming takes the feather tables (--feathers tables)")
+    if (opts.start or "down") not in ("down", "up") or opts.start_tilt_deg != 0.0:
+        raise ValueError(f"the flexible feather model on the rod needs the thrust axis along the rod (start 'down' or "
+                         f"'up', no tilt), got start {opts.start!r}, tilt {opts.start_tilt_deg!r} deg")
+    if opts.thrust_source != "feather":
+        raise ValueError(f"the flexible feather model simulates the feathers: thrust source 'feather', not "
+                         f"{opts.thrust_source!r}")
 
 
 def robot_radius(config: Configuration) -> float:
@@ -172,6 +194,10 @@ def swim(config: Configuration, options: SwimOptions | None = None, events: list
         config = Configuration(robot, config.attached)
     robot = config.robot
     events = validate_events(list(events or []), config, opts.duration)
+    if opts.feathers == "flexible":
+        from featherstar.swim.coupled import swim_flexible
+
+        return swim_flexible(config, opts, events)
     on = np.ones(robot.n_layers, dtype=bool)
     if opts.layers_on is not None:
         on[:] = False
@@ -185,15 +211,7 @@ def swim(config: Configuration, options: SwimOptions | None = None, events: list
     mode = layout.MODES[opts.mode]
     start = opts.start or ("down" if opts.mode == "rod" else "horizontal")
     radius = robot_radius(config)
-    if opts.tank is None:
-        lo, hi = np.full(3, -np.inf), np.full(3, np.inf)
-        p0 = np.zeros(3)
-    else:
-        lx, ly, lz = opts.tank
-        lo, hi = np.array([-lx / 2, -ly / 2, -lz]), np.array([lx / 2, ly / 2, 0.0])
-        if 2 * radius >= min(lx, ly) or 2 * radius >= lz:
-            raise ValueError(f"tank {list(opts.tank)} m is too small for a robot of radius {radius:.3f} m")
-        p0 = np.array([0.0, 0.0, -radius - 1e-3 if mode == layout.MODE_ROD else -lz / 2])
+    lo, hi, p0 = tank_bounds(opts, radius)
     y = np.zeros(layout.N_STATE)
     y[0:3] = p0
     y[3:7] = _tilted(STARTS[start], opts.start_tilt_deg)
@@ -225,6 +243,19 @@ def swim(config: Configuration, options: SwimOptions | None = None, events: list
     data = np.vstack(samples)
     # events after an early stop (wall, floor) never happened: only the applied ones are reported
     return _dataset(data, np.concatenate(attached_count), config, cur, events[:ei], opts, th, stop, dt)
+
+
+def tank_bounds(opts: SwimOptions, radius: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(lowest, highest position of the body origin (3,) [m], start position (3,) [m]) in the
+    tank of ``opts`` for a robot of ``radius`` [m] (unbounded without a tank); ValueError when
+    the tank is too small."""
+    if opts.tank is None:
+        return np.full(3, -np.inf), np.full(3, np.inf), np.zeros(3)
+    lx, ly, lz = opts.tank
+    if 2 * radius >= min(lx, ly) or 2 * radius >= lz:
+        raise ValueError(f"tank {list(opts.tank)} m is too small for a robot of radius {radius:.3f} m")
+    lo, hi = np.array([-lx / 2, -ly / 2, -lz]), np.array([lx / 2, ly / 2, 0.0])
+    return lo, hi, np.array([0.0, 0.0, -radius - 1e-3 if opts.mode == "rod" else -lz / 2])
 
 
 def _tilted(q, tilt_deg: float) -> tuple[float, ...]:
@@ -336,7 +367,7 @@ def _dataset(data, n_att, config, final, events, opts, th, stop, dt) -> xr.Datas
                     dof=["u", "v", "w", "p", "q", "r"], layer=np.arange(1, config.robot.n_layers + 1)),
         attrs=dict(robot=config.robot.name, attached_start=str(config), attached_end=str(final), mode=opts.mode,
                    thrust=opts.thrust, thrust_source=opts.thrust_source, servo=int(opts.servo),
-                   feather_drag=opts.feather_drag,
+                   feather_drag=opts.feather_drag, feathers=opts.feathers,
                    duration_s=opts.duration, stop_reason=STOP_REASONS[stop], time_step_s=dt),
     )
     for name, (units, long_name) in _ATTRS.items():
@@ -382,6 +413,7 @@ def summary(ds: xr.Dataset) -> dict:
         "layer_mean_thrust_N": [float(v) for v in ds["layer_mean_thrust"].values],
         "layer_remaining_drift": [float(v) for v in ds["layer_remaining_drift"].values],
         "feather_drag": ds.attrs.get("feather_drag", "quasi-steady"),
+        "feathers": ds.attrs.get("feathers", "tables"),
         "layer_zero_thrust_speed_m_s": [None if math.isnan(v) else float(v)
                                         for v in ds["layer_zero_thrust_speed"].values]
         if "layer_zero_thrust_speed" in ds else [],

@@ -78,11 +78,16 @@ def _servo(speed_scale: float):
     return dataclasses.replace(base, no_load_speed=base.no_load_speed * speed_scale)
 
 
-def _feather_inputs(width: float, length: float, stroke, servo: bool, servo_speed_scale: float, model):
+def feather_inputs(width: float, length: float, stroke, servo: bool, servo_speed_scale: float, model,
+                   samples_per_cycle: int | None = None):
+    """(FeatherParams, SimulationOptions, samples per cycle) of one feather of a layer as the swim
+    simulates it: FEATHER_CYCLES cycles, the servo model (its speed scaled) or an exact root, and
+    a model file's feather values and drag law (``model``, or None); samples per cycle: given, or
+    enough to resolve the stroke's shorter ramp."""
     from featherstar.feather import FeatherParams, SimulationOptions
 
     # at least SAMPLES_PER_RAMP samples in the shorter ramp, so the table resolves the pulse
-    spc = max(100, math.ceil(SAMPLES_PER_RAMP * stroke.period / min(stroke.rise, stroke.fall)))
+    spc = samples_per_cycle or max(100, math.ceil(SAMPLES_PER_RAMP * stroke.period / min(stroke.rise, stroke.fall)))
     feather = FeatherParams(width=width, length=length)
     opts = SimulationOptions(cycles=FEATHER_CYCLES, servo=_servo(servo_speed_scale) if servo else None,
                              samples_per_cycle=spc)
@@ -98,7 +103,7 @@ def _feather_stream_run(width: float, length: float, stroke, servo: bool, servo_
     from featherstar.feather import simulate
     from featherstar.feather.curve import zero_thrust_speed
 
-    feather, opts, spc = _feather_inputs(width, length, stroke, servo, servo_speed_scale, model)
+    feather, opts, spc = feather_inputs(width, length, stroke, servo, servo_speed_scale, model)
     feather = dataclasses.replace(feather, drag_scale=drag_scale)
     ds = simulate(feather, stroke, opts, inflows=list(STREAM_SPEEDS))
     last = slice(ds.sizes["sample"] - spc, ds.sizes["sample"])
@@ -118,7 +123,7 @@ def _feather_stream_run(width: float, length: float, stroke, servo: bool, servo_
 def _feather_run(width: float, length: float, stroke, servo: bool, servo_speed_scale: float = 1.0, model=None):
     from featherstar.feather import simulate
 
-    feather, opts, spc = _feather_inputs(width, length, stroke, servo, servo_speed_scale, model)
+    feather, opts, spc = feather_inputs(width, length, stroke, servo, servo_speed_scale, model)
     ds = simulate(feather, stroke, opts)
     last = slice(ds.sizes["sample"] - spc, ds.sizes["sample"])
     axial = np.asarray(ds["thrust"].values[last], dtype=float)
