@@ -353,8 +353,8 @@ drag x U{UNCERTAIN['body_drag_scale']}, start tilt N(0, {UNCERTAIN['start_tilt_d
 {", ".join(f"({d['servo_speed_scale']:.2f}, {d['feather_drag_scale']:.2f}, {d['body_drag_scale']:.2f}, "
            f"{d['start_tilt_deg']:+.1f} deg)" for d in draws)}. The first five speed columns are single
 nominal runs (the first: the coupled model, the second: the stream model). Thrust per feather
-is given with its estimated remaining drift after the source's 10 cycles (`featherstar.feather.periodic`; above 0.5 % the
-run is flagged not periodic).
+is given with its estimated remaining drift after the source's 10 cycles
+(`featherstar.feather.periodic`; above 0.5 % the run is flagged not periodic).
 ![rod](swim_rod_speeds.png)
 
 {t_rod}

@@ -414,7 +414,7 @@ def plan_rod(config, opts, events, bounds: tuple[float, float], radius: float, z
 
 def _step_at(t: float, per: int, period: float, row) -> int:
     """The global step index whose start is nearest time t [s]."""
-    times = []
+    times: list[float] = []
     acc = 0.0
     for c, d in ((P_NRISE, P_RISE), (P_NHOLD, P_HOLD), (P_NFALL, P_FALL), (P_NHOLD, P_HOLD)):
         ns = int(row[c])
