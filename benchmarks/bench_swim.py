@@ -18,7 +18,8 @@ from scipy.integrate import solve_ivp
 from featherstar.robot import Configuration, paper_robot
 from featherstar.swim import SwimOptions, swim
 from featherstar.swim import kernel, layout
-from featherstar.swim.simulate import STARTS, _setup, _tables
+from featherstar.swim.simulate import _setup, _tables
+from featherstar.swim.start import STARTS
 from timing import best_of
 
 

@@ -85,7 +85,7 @@ def test_vacuum_without_gravity_keeps_the_centre_of_mass_still():
     # without added mass the chain's modes are about 8x faster: a tenth of the water's step
     opts = SwimOptions(duration=5 * STROKE.period, mode="rod", start="up", feathers="flexible", dt=1.85e-4)
     from featherstar.swim.flexible import plan_rod
-    from featherstar.swim.simulate import robot_radius, tank_bounds
+    from featherstar.swim.start import robot_radius, tank_bounds
 
     radius = robot_radius(RING)
     lo, hi, p0 = tank_bounds(opts, radius)

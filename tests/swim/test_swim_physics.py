@@ -365,7 +365,7 @@ def test_heading_change_is_the_rotation_about_the_vertical():
     # the azimuth of the thrust axis jumps by 180 deg as the axis passes the vertical.
     from scipy.spatial.transform import Rotation
 
-    from featherstar.swim.simulate import heading, yaw_turn
+    from featherstar.swim.trajectory import heading, yaw_turn
 
     t = np.linspace(0.0, 10.0, 201)
     r = 0.3

@@ -83,7 +83,8 @@ def test_terminal_speed_balances_the_chains_thrust_in_the_stream_and_the_body_dr
     along = weight if mode == "rod" else 0.0           # the rod points the thrust axis down
     c1, c2 = ROBOT.body.linear_damping[2], ROBOT.body.quadratic_damping[2]
     u = brentq(lambda v: 12 * _chain_thrust(v) + along - c1 * v - c2 * v * v, 0.0, 0.05, xtol=1e-7)
-    assert 0.005 < u < 0.03                               # the stream bounds it below p*'s zero-thrust speed
+    zero = layer_thrust(LAYER, stream=True).zero_thrust_speed
+    assert 0.005 < u < zero                               # the stream bounds it below the zero-thrust speed
     assert ds["speed"].values[-1] == pytest.approx(u, rel=0.01)
     if mode == "free":
         p = ds["position"].values

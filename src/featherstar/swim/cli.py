@@ -8,7 +8,7 @@ from pathlib import Path
 
 from featherstar.cli_types import (numbers, add_max_steps, finite_float, input_file, int_at_least, nonempty_str,
                                    nonnegative_int, output_dir, quantity)
-from featherstar.swim.layout import FEATHER_DRAG, FEATHERS
+from featherstar.swim.choices import FEATHER_DRAG, FEATHERS
 from featherstar.model.arguments import add_model_file_argument, model_from_args, model_record
 from featherstar.output import print_json
 

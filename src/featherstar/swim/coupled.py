@@ -14,6 +14,8 @@ from featherstar.integrate.compile_notice import announce_compile
 from featherstar.robot.configuration import Configuration
 from featherstar.swim import flexible, layout
 from featherstar.swim.events import Event
+from featherstar.swim.start import STARTS, robot_radius, tank_bounds
+from featherstar.swim.trajectory import trajectory_dataset
 
 log = logging.getLogger(__name__)
 
@@ -24,8 +26,6 @@ STOP_REASONS = {flexible.STOP_NONE: "end", flexible.STOP_WALL: "wall", flexible.
 def run_rod(config: Configuration, opts, events: list[Event], held_speed: float | None = None):
     """(samples (k, columns of ``featherstar.swim.flexible``), final state, stop flag, plan) of a
     coupled rod run; ``held_speed``: the body held at that speed along its thrust axis [m/s]."""
-    from featherstar.swim.simulate import robot_radius, tank_bounds
-
     radius = robot_radius(config)
     lo, hi, p0 = tank_bounds(opts, radius)
     plan = flexible.plan_rod(config, opts, events, (float(lo[2]), float(hi[2])), radius, float(p0[2]), held_speed)
@@ -40,7 +40,6 @@ def run_rod(config: Configuration, opts, events: list[Event], held_speed: float 
 
 def swim_flexible(config: Configuration, opts, events: list[Event]) -> xr.Dataset:
     """The coupled rod swim of ``config`` (see ``featherstar.swim.simulate.swim``)."""
-    from featherstar.swim.simulate import STARTS, _dataset, robot_radius, tank_bounds
     from featherstar.swim.thrust import layer_thrust
 
     samples, _, stop, plan = run_rod(config, opts, events)
@@ -65,7 +64,7 @@ def swim_flexible(config: Configuration, opts, events: list[Event]) -> xr.Datase
         final = final.shed([(e.layer, e.slot)])
     th = [layer_thrust(layer, "mean", "feather", opts.servo, False, opts.servo_speed_scale, opts.model)
           for layer in config.robot.layers]
-    ds = _dataset(data, n_att, config, final, applied, opts, th, stop, plan.period / plan.steps_per_period)
+    ds = trajectory_dataset(data, n_att, config, final, applied, opts, th, stop, plan.period / plan.steps_per_period)
     L = config.robot.n_layers
     cols = samples[:, flexible.N_HEAD:].reshape(len(t), L, flexible.N_LAYER_COLS)
     ds = ds.assign_coords(plane=["radial", "axial"])

@@ -41,6 +41,7 @@ from featherstar.feather.layout import (
 )
 from featherstar.integrate.rk4 import K1, N_WORK_ROWS, make_step
 from featherstar.swim.kernel import STOP_DIVERGED, STOP_FLOOR, STOP_NONE, STOP_WALL
+from featherstar.swim.start import STARTS
 
 #: Body vector of the coupled rod (RodBody's fields).
 R_MASS, R_FORCE, R_LINEAR, R_QUADRATIC, R_HELD, R_AXIS, R_Z0, R_LO, R_HI, R_RADIUS = range(10)
@@ -347,8 +348,6 @@ def layer_counts(config) -> np.ndarray:
 def check_rod_robot(config, opts) -> float:
     """n . z_world of a robot that can ride the rod with flexible feathers; ValueError naming
     what is not so."""
-    from featherstar.swim.simulate import STARTS
-
     start = opts.start or "down"          # SwimOptions checked the mode, start and thrust source
     for layer in config.robot.layers:
         for slot in layer.slots:

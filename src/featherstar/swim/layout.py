@@ -19,12 +19,6 @@ import numpy as np
 MODE_FREE = 0
 MODE_ROD = 1
 MODES = {"free": MODE_FREE, "rod": MODE_ROD}
-#: How the feathers meet the body's motion (``SwimOptions.feather_drag``; the stream model fills the
-#: tables' stream-speed axis).
-FEATHER_DRAG = ("quasi-steady", "flapping", "stream")
-#: The feathers' model (``SwimOptions.feathers``): thrust tables made beforehand, or flexible
-#: chains integrated with the body (``featherstar.swim.flexible``).
-FEATHERS = ("tables", "flexible")
 
 N_STATE = 13
 

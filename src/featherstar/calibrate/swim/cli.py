@@ -16,7 +16,7 @@ import math
 from pathlib import Path
 
 from featherstar.cli_types import numbers, input_file, nonempty_str, output_dir, positive_float
-from featherstar.swim.layout import FEATHER_DRAG
+from featherstar.swim.choices import FEATHER_DRAG
 from featherstar.model.arguments import add_model_file_argument, model_from_args
 
 log = logging.getLogger(__name__)
