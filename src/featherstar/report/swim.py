@@ -301,6 +301,9 @@ def reproduce_section(out_dir: Path, quick: bool, model=None) -> Section:
     out_dir = Path(out_dir)
     t_rod, d_rod = _rod(out_dir, quick, model)
     exact = d_rod["findings"]["exact root"]
+    coupled = d_rod["findings"][COUPLED]
+    coupled_speeds = [1e3 * v for k, v in d_rod["speeds_m_s"].items() if k.startswith(COUPLED + " |")]
+    coupled_lo, coupled_hi = min(coupled_speeds), max(coupled_speeds)
     exact_speeds = [v for k, v in d_rod["speeds_m_s"].items() if k.startswith("exact root")]
     lo_speed, hi_speed = 1e3 * min(exact_speeds), 1e3 * max(exact_speeds)
     t_ring, d_ring = _ring(out_dir, quick, model)
@@ -329,7 +332,14 @@ The coupled and stream models' results come from nominal runs (servo on); the ta
 seeded means. On the rod the coupled body surges within every stroke (its speed swings by about
 as much as its mean: the feathers' added mass, 0.15 kg each, is as large as the body's), and the
 chains meet water that moves with the surge; so the coupled speeds fall below the stream
-model's, which balances the stroke-mean thrust at the mean speed.
+model's, which balances the stroke-mean thrust at the mean speed. What keeps the rod findings
+from holding under the coupled model: the surge costs a fast, strong stroke most (the 0.1 s
+power stroke's impulse goes into moving the body; controller 2's slow return surges less, so it
+swims {100 * coupled['c2_vs_c1']:+.0f} % against controller 1), and the wider optimised feather
+most (its added mass is 1.6 times the baseline's, {100 * coupled['opt_over_base_c1']:+.0f} % with
+controller 1); the speeds ({coupled_lo:.1f}-{coupled_hi:.1f} mm/s) are bounded by each design's
+zero-thrust speed in the stream, not by its still-water thrust. Both rest on the strip-theory
+added mass of a flexible feather and the body's estimated heave added mass.
 
 Criteria for "holds" are in the result column where the source's wording is loose. No default
 was tuned to match. Where a finding holds under other plausible feather parameters, the
