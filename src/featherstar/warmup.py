@@ -2,8 +2,8 @@
 first simulation waits silently for the compiler. scripts/reproduce.sh and scripts/test.sh run it.
 
 It runs each compiled family once: one short design of the feather with each integrator (the
-feather kernel is one compiled function, whatever the design) and a short swim (the 6-DOF swim
-kernel), and reports how long each took. numba compiles while holding the GIL, so the families
+feather kernel is one compiled function, whatever the design), a short swim (the 6-DOF swim
+kernel) and a short coupled rod run (``featherstar.swim.flexible``), and reports how long each took. numba compiles while holding the GIL, so the families
 compile in separate processes side by side (one per core); each writes numba's on-disk cache,
 which every later process loads in well under a second.
 """
@@ -40,10 +40,18 @@ def warm_swim() -> dict[str, float]:
     from featherstar.robot.description import paper_robot, single_ring
     from featherstar.swim.simulate import SwimOptions, swim
 
+    ring = Configuration.parse(single_ring(paper_robot(), 1), "111111")
     t0 = time.perf_counter()
-    swim(Configuration.parse(single_ring(paper_robot(), 1), "111111"),
-         SwimOptions(duration=0.2, thrust_source="robot"))
-    return {"swim": time.perf_counter() - t0}
+    swim(ring, SwimOptions(duration=0.2, thrust_source="robot"))
+    took = {"swim": time.perf_counter() - t0}
+    # the coupled rod's kernel (its chains are the feather's chain, inlined): its run alone, so
+    # that this family runs no feather simulation
+    from featherstar.swim.coupled import run_rod
+
+    t0 = time.perf_counter()
+    run_rod(ring, SwimOptions(duration=0.05, mode="rod", feathers="flexible"), [])
+    took["coupled"] = time.perf_counter() - t0
+    return took
 
 
 #: The compiled families and what compiles each (functions of this module, so a spawned process
@@ -75,10 +83,11 @@ def _warmup(args: argparse.Namespace) -> int:
     took = warm_all(parallel=not args.serial)
     total = time.perf_counter() - t0
     if args.json:
-        print_json({"feather_kernel_s": took["feather"], "swim_kernel_s": took["swim"]["swim"], "total_s": total})
+        print_json({"feather_kernel_s": took["feather"], "swim_kernel_s": took["swim"]["swim"],
+                    "coupled_kernel_s": took["swim"]["coupled"], "total_s": total})
     else:
         parts = [f"feather {k}: {v:.1f} s" for k, v in took["feather"].items()]
-        parts.append(f"swim: {took['swim']['swim']:.1f} s")
+        parts.append(f"swim: {took['swim']['swim']:.1f} s, coupled: {took['swim']['coupled']:.1f} s")
         print(f"kernels ready in {total:.1f} s ({', '.join(parts)}"
               f"{'' if args.serial else '; families compiled side by side'})")
     return 0
