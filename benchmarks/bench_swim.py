@@ -4,7 +4,10 @@ A 25 s free-swimming run of the paper robot (111111,011111, horizontal start) wi
 and with time-resolved thrust: wall time of featherstar's compiled fixed-step RK4
 (``featherstar.swim.swim``, feather thrust tables cached, compilation excluded) and of
 scipy.integrate.solve_ivp (RK45, rtol 1e-6) calling the same compiled right-hand side from
-Python, and their ratio; plus the agreement of the two final positions.
+Python, and their ratio; plus the agreement of the two final positions. Then the coupled model
+on the rod (``--feathers flexible``: the single ring's six flexible chains integrated with the
+body, 25 s) against the same rod run on the still-water tables (resolved thrust), in the same
+process.
 
     .venv/bin/python benchmarks/bench_swim.py
 """
@@ -49,6 +52,23 @@ def main() -> None:
               f"({25.0 / t_ours:7.0f} x real time, dt {ds.attrs['time_step_s']:.4f} s); "
               f"solve_ivp baseline {t_base * 1e3:7.1f} ms ({nfev} evaluations); ratio {t_base / t_ours:5.1f}x; "
               f"final positions differ by {1e3 * np.linalg.norm(p - p_base):.2f} mm")
+    coupled_rod()
+
+
+def coupled_rod() -> None:
+    from featherstar.swim.experiments import ring_configuration
+
+    ring = ring_configuration(paper_robot())
+    base = dict(duration=25.0, mode="rod", start="down")
+    runs = {"coupled": SwimOptions(**base, feathers="flexible"), "tables": SwimOptions(**base, thrust="resolved")}
+    times = {}
+    for name, opts in runs.items():
+        swim(ring, opts)                                          # compile, fill the caches
+        times[name], ds = best_of(lambda: swim(ring, opts))
+        steps = round(25.0 / ds.attrs["time_step_s"])
+        print(f"rod, 25 s, {name:7s}: {times[name] * 1e3:7.1f} ms ({steps} steps, "
+              f"{times[name] / steps * 1e6:.2f} us per step)")
+    print(f"coupled / tables (resolved): {times['coupled'] / times['tables']:.1f}x")
 
 
 if __name__ == "__main__":
