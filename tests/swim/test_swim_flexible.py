@@ -133,6 +133,18 @@ def test_rod_speed_converges_in_the_time_step():
     assert v1 == pytest.approx(v2, rel=1e-4)
 
 
+@pytest.mark.validation
+def test_rod_speed_converges_in_the_chains_elements():
+    # N = 10, 20, 40: the midpoint-rule chain converges as 1/N^2, so each doubling shrinks the
+    # change about fourfold (the feather's thrust does the same, docs/feather.md)
+    base = dict(duration=20.0, mode="rod", start="down", feathers="flexible")
+    v = [summary(swim(RING, SwimOptions(**base, elements=n)))["mean_downward_speed_m_s"] for n in (10, 20, 40)]
+    d1, d2 = abs(v[1] - v[0]), abs(v[2] - v[1])
+    print(f"rod speeds at N = 10, 20, 40: {[round(1e3 * x, 3) for x in v]} mm/s")
+    assert d2 < 0.5 * d1
+    assert d2 < 0.01 * v[2]
+
+
 def test_the_body_surges_within_each_stroke_and_the_chains_see_it():
     ds = swim(RING, SwimOptions(duration=20.0, mode="rod", start="down", feathers="flexible", sample_dt=0.002))
     t, v = ds["time"].values, ds["velocity_body"].values[:, 2]

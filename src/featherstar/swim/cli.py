@@ -40,7 +40,7 @@ def _setup(args):
         servo=args.servo, layers_on=_layers(args.layers_on) if args.layers_on else None,
         start=args.start, tank=numbers(args.tank, "--tank", 3) if args.tank else None, dt=args.dt,
         buoyancy_centre=numbers(args.buoyancy_centre, "--buoyancy-centre", 3) if args.buoyancy_centre else None,
-        radial_force=args.radial_force, feather_drag=args.feather_drag, feathers=args.feathers, model=model,
+        radial_force=args.radial_force, feather_drag=args.feather_drag, feathers=args.feathers, elements=args.elements, model=model,
         feather_drag_scale=model.value("drag_scale", 1.0) if model is not None else 1.0)
     events = [parse_detach(t) for t in (getattr(args, "detach", None) or [])]
     events += [parse_layer_switch(t, False) for t in (getattr(args, "layer_off", None) or [])]
@@ -160,6 +160,9 @@ def _common(p: argparse.ArgumentParser) -> None:
                    help="the feathers: tables (default: each layer's thrust simulated beforehand, the drag by "
                         "--feather-drag) or flexible (every feather a flexible chain riding the body, integrated "
                         "with it; --mode rod only in this version)")
+    p.add_argument("--elements", type=int_at_least(2, 80, "a chain of more elements resolves nothing a 0.5 mm thick "
+                                                        "feather shows"), default=10,
+                   help="chain elements of each flexible feather (--feathers flexible; default 10)")
     p.add_argument("--dt", type=quantity("dt_s"), help="time step [s] (flexible: at most this, on the chains' steps)")
     p.add_argument("--out", type=output_dir, help="folder for trajectory.nc and figures")
     p.add_argument("--json", action="store_true", help="print one JSON object")

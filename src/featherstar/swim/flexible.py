@@ -302,7 +302,7 @@ def chain_rows(config, opts, sign: float):
     for j, layer in enumerate(config.robot.layers):
         feather, fopts, _ = feather_inputs(layer.feather_width, layer.feather_length, layer.stroke, opts.servo,
                                            opts.servo_speed_scale, opts.model, samples_per_cycle=4)
-        feather = dataclasses.replace(feather, drag_scale=opts.feather_drag_scale)
+        feather = dataclasses.replace(feather, drag_scale=opts.feather_drag_scale, elements=opts.elements)
         fopts = dataclasses.replace(fopts, integrator="rk4", gravity=sign * fopts.gravity)
         stroke = layer.stroke if on[j] else dataclasses.replace(layer.stroke, amplitude=0.0)
         plan = feather_plan.plan_design(feather, layer.stroke, fopts)

@@ -15,7 +15,7 @@ import numpy as np
 import xarray as xr
 
 from featherstar.constants import GRAVITY
-from featherstar.errors import SimulationDiverged, require_choice, require_positive
+from featherstar.errors import SimulationDiverged, require_choice, require_int_at_least, require_positive
 from featherstar.robot.configuration import Configuration
 from featherstar.swim import choices, kernel, layout
 from featherstar.swim.events import Event, validate_events
@@ -66,6 +66,7 @@ class SwimOptions:
             with ``feather_drag``'s model of the feathers' drag) or ``flexible`` (every feather
             a flexible chain riding the body, integrated with it: :mod:`featherstar.swim.flexible`;
             on the rod in this version).
+        elements: chain elements of each flexible feather (``feathers == "flexible"``), >= 2.
         model: a model file (``featherstar.model.Model``) whose feather values and drag law the
             feather simulator uses for the thrust tables, or None (``swim --model-file`` also sets
             ``feather_drag_scale`` from its drag scale and the robot's body from its ``[body]``).
@@ -90,6 +91,7 @@ class SwimOptions:
     start_tilt_deg: float = 0.0
     model: object = None
     feathers: str = "tables"
+    elements: int = 10
 
     def __post_init__(self) -> None:
         require_positive("servo speed scale", self.servo_speed_scale)
@@ -103,6 +105,7 @@ class SwimOptions:
         require_choice("thrust source", self.thrust_source, THRUST_SOURCES)
         require_choice("feather drag model", self.feather_drag, FEATHER_DRAG)
         require_choice("feather model", self.feathers, FEATHERS)
+        require_int_at_least("chain elements", self.elements, 2)
         if self.feathers == "flexible":
             _check_flexible(self)
         if self.feather_drag == "stream" and self.thrust_source == "robot":
