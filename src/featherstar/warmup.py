@@ -3,9 +3,10 @@ first simulation waits silently for the compiler. scripts/reproduce.sh and scrip
 
 It runs each compiled family once: one short design of the feather with each integrator (the
 feather kernel is one compiled function, whatever the design), a short swim (the 6-DOF swim
-kernel) and a short coupled rod run (``featherstar.swim.flexible``), and reports how long each took. numba compiles while holding the GIL, so the families
-compile in separate processes side by side (one per core); each writes numba's on-disk cache,
-which every later process loads in well under a second.
+kernel) and a short coupled rod run (``featherstar.swim.flexible``), and reports how long each
+took. numba compiles while holding the GIL, so the families compile in separate processes side
+by side (one per core); each writes numba's on-disk cache, which every later process loads in
+well under a second.
 """
 
 from __future__ import annotations

@@ -40,7 +40,8 @@ def _setup(args):
         servo=args.servo, layers_on=_layers(args.layers_on) if args.layers_on else None,
         start=args.start, tank=numbers(args.tank, "--tank", 3) if args.tank else None, dt=args.dt,
         buoyancy_centre=numbers(args.buoyancy_centre, "--buoyancy-centre", 3) if args.buoyancy_centre else None,
-        radial_force=args.radial_force, feather_drag=args.feather_drag, feathers=args.feathers, elements=args.elements, model=model,
+        radial_force=args.radial_force, feather_drag=args.feather_drag, feathers=args.feathers,
+        elements=args.elements, model=model,
         feather_drag_scale=model.value("drag_scale", 1.0) if model is not None else 1.0)
     events = [parse_detach(t) for t in (getattr(args, "detach", None) or [])]
     events += [parse_layer_switch(t, False) for t in (getattr(args, "layer_off", None) or [])]
