@@ -165,7 +165,7 @@ def test_console_command_prints_a_token_when_bound_elsewhere(tmp_path):
                          env=dict(os.environ, PYTHONUNBUFFERED="1"))
     try:
         line = p.stdout.readline()
-        m = re.search(r"http://0\.0\.0\.0:(\d+)/\?token=([\w-]+)", line)
+        m = re.search(r"http://127\.0\.0\.1:(\d+)/\?token=([\w-]+)", line)   # not the wildcard
         assert m, line
         port, token = m.groups()
         with pytest.raises(urllib.error.HTTPError) as err:
@@ -179,3 +179,113 @@ def test_console_command_prints_a_token_when_bound_elsewhere(tmp_path):
     from featherstar.console.recorder import read_session
 
     assert read_session(tmp_path / "c.jsonl")[-1]["kind"] == "end"
+
+
+def test_handshakes_dropped_at_any_point_leave_no_ghost_page(make_session):
+    # A socket that goes away before, during or right after the hello must not stay registered
+    # (it would hold control and lock the operator out): 50 of each, then a real page controls.
+    import socket
+
+    import websockets
+
+    s = make_session()
+    server = _free_server(s)
+
+    def raw_upgrade_then_close(read_reply: bool) -> None:
+        with socket.create_connection(("127.0.0.1", server.port), timeout=5) as sock:
+            sock.sendall(b"GET /ws HTTP/1.1\r\nHost: 127.0.0.1:%d\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
+                         b"Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\nSec-WebSocket-Version: 13\r\n\r\n"
+                         % server.port)
+            if read_reply:
+                sock.recv(256)                       # the 101 (and perhaps the hello), then a hard close
+
+    async def hello_then_close(read_hello: bool) -> None:
+        async with websockets.connect(f"ws://127.0.0.1:{server.port}/ws") as ws:
+            if read_hello:
+                await ws.recv()
+
+    try:
+        for _ in range(50):
+            raw_upgrade_then_close(False)
+            raw_upgrade_then_close(True)
+            asyncio.run(hello_then_close(False))
+            asyncio.run(hello_then_close(True))
+        pages = wait_for(lambda: s.snapshot()["pages"] == 0, timeout=5.0)
+        assert pages is not None
+        assert s.snapshot()["controlled"] is False
+
+        async def real_page():
+            async with websockets.connect(f"ws://127.0.0.1:{server.port}/ws") as ws:
+                return json.loads(await ws.recv())["role"]
+
+        assert asyncio.run(real_page()) == "controller"
+    finally:
+        server.stop()
+
+
+@pytest.mark.parametrize("frame, named", [
+    (b"\x00\x01binary", "binary frames"),
+    ("[" * 5000 + "]" * 5000, "nested 5000 deep"),
+    ('{"type": "start", "id": ' + "9" * 5000 + "}", "5000 digits"),
+    ('{"type": "start", "id": ' + "[" * 20 + "]" * 20 + "}", "nested 21 deep"),
+    ('{"type": "note", "text": "' + "x" * 70000 + '"}', "over the limit of 65536"),
+])
+def test_malformed_messages_get_a_named_error_and_keep_the_connection(make_session, caplog, frame, named):
+    s = make_session()
+    with TestClient(srv.create_app(s)) as c, c.websocket_connect("/ws") as ws:
+        assert ws.receive_json()["role"] == "controller"
+        if isinstance(frame, bytes):
+            ws.send_bytes(frame)
+        else:
+            ws.send_text(frame)
+        r = _reply(ws)
+        assert not r["ok"] and named in r["error"]
+        ws.send_json({"type": "set_stroke", "id": 3, "layer": 1, "preset": 1})   # still connected
+        assert _reply(ws)["ok"]
+    assert "Traceback" not in caplog.text
+
+
+def test_json_depth_ignores_brackets_in_strings():
+    assert srv.json_depth('{"a": "[[[[", "b": [1, {"c": 2}]}') == 3
+    assert srv.json_depth('"\\"[["') == 0
+
+
+def test_origin_with_another_scheme_and_a_repeated_token_are_refused(make_session):
+    app = srv.create_app(make_session(), token=TOKEN, allowed_hosts={"testserver"})
+    with TestClient(app) as c:
+        assert c.post(f"/api/estop?token={TOKEN}", headers={"origin": "https://testserver"}).status_code == 403
+        r = c.get(f"/api/state?token=wrong&token={TOKEN}")
+        assert r.status_code == 403 and "2 times" in r.text
+        assert c.get(f"/api/state?token={TOKEN}").status_code == 200
+
+
+def test_http_port_0_answers_on_the_port_it_bound(tmp_path):
+    import os
+    import re
+    import subprocess
+    import sys
+    import urllib.request
+
+    cmd = [sys.executable, "-m", "featherstar", "console", "--port", "sim://", "--http-port", "0",
+           "--record", str(tmp_path / "c.jsonl")]
+    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         env=dict(os.environ, PYTHONUNBUFFERED="1"))
+    try:
+        line = p.stdout.readline()
+        m = re.search(r"http://127\.0\.0\.1:(\d+)/", line)
+        assert m, line
+        with urllib.request.urlopen(f"http://127.0.0.1:{m.group(1)}/api/state", timeout=5) as r:
+            assert json.loads(r.read())["type"] == "state"
+    finally:
+        p.terminate()
+        p.wait(timeout=15)
+
+
+@pytest.mark.parametrize("host", ["bogus.invalid", "999.1.1.1", "8.8.8.8"])
+def test_console_refuses_a_host_it_cannot_listen_on(host, tmp_path, capsys):
+    from featherstar.cli import main
+
+    assert main(["console", "--port", "sim://", "--host", host, "--record", str(tmp_path / "c.jsonl")]) == 2
+    err = capsys.readouterr().err
+    assert "--host" in err and host in err and "Traceback" not in err
+    assert not (tmp_path / "c.jsonl").exists()                 # refused before the board was opened

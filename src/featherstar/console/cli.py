@@ -29,6 +29,7 @@ def _console(args) -> int:
         return EXIT_BAD_INPUT
     if not 0 <= args.http_port <= 65535:
         raise ValueError(f"--http-port must be in 0..65535, got {args.http_port}")
+    srv.check_host(args.host)            # before the board is opened
     token = None if srv.is_loopback(args.host) else srv.new_token()
     record = Path(args.record) if args.record else _default_record("console")
     recorder = Recorder(record, {"port": args.port, "command": "console", "host": args.host})
@@ -45,11 +46,17 @@ def _console(args) -> int:
 
     previous = signal.signal(signal.SIGTERM, _terminate)  # a kill stops the robot too
     try:
-        app = srv.create_app(session, token=token, allowed_hosts=srv.allowed_hosts_for(args.host, args.http_port))
+        # With --http-port 0 the port is known only once bound: until then no Host is allowed
+        hosts = srv.allowed_hosts_for(args.host, args.http_port)
+        app = srv.create_app(session, token=token, allowed_hosts=set() if args.http_port == 0 and hosts else hosts)
         server = srv.Server(app, args.host, args.http_port)
         server.start()
-        url = srv.url_for(args.host, server.port, token)
+        app.allowed_hosts = srv.allowed_hosts_for(args.host, server.port)
+        urls = srv.urls_for(args.host, server.port, token)
+        url = urls[0]
         print(f"featherstar console for {args.port}: {url}", flush=True)
+        if len(urls) > 1:
+            print(f"also reachable at: {', '.join(urls[1:])}", file=sys.stderr)
         print(f"recording to {record}", file=sys.stderr)
         if token:
             print(f"bound to {args.host}: every request needs the token above (403 without)", file=sys.stderr)

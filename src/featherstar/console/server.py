@@ -37,6 +37,11 @@ COOKIE = "featherstar_console_token"
 DEFAULT_HTTP_PORT = 8765
 #: State pushes per second to every page.
 PUSH_HZ = 20.0
+#: Largest page message [characters] and JSON nesting depth parsed; a command is a flat object.
+MAX_MESSAGE_CHARS = 65536
+MAX_MESSAGE_DEPTH = 8
+#: Most digits of an integer in a page message (an id, a slot); more is refused, not parsed.
+MAX_INT_DIGITS = 18
 
 
 def require_web_stack() -> None:
@@ -76,12 +81,16 @@ class Guard:
         if self.allowed_hosts is not None and host not in self.allowed_hosts:
             return f"host {host!r} is not this console's"
         origin = headers.get("origin")
-        if (origin and (scope["type"] == "websocket" or scope.get("method") not in ("GET", "HEAD"))
-                and urllib.parse.urlsplit(origin).netloc != host):
-            return f"origin {origin!r} is another site"
+        if origin and (scope["type"] == "websocket" or scope.get("method") not in ("GET", "HEAD")):
+            parts = urllib.parse.urlsplit(origin)
+            if parts.scheme != "http" or parts.netloc != host:   # the console serves http only
+                return f"origin {origin!r} is another site"
         if self.token is None:
             return None
-        given = urllib.parse.parse_qs(scope.get("query_string", b"").decode("latin-1")).get("token", [None])[-1]
+        tokens = urllib.parse.parse_qs(scope.get("query_string", b"").decode("latin-1")).get("token", [])
+        if len(tokens) > 1:
+            return f"the access token is given {len(tokens)} times in the query; give it once"
+        given = tokens[0] if tokens else None
         auth = headers.get("authorization", "")
         if not given and auth.lower().startswith("token "):
             given = auth[6:].strip()
@@ -165,11 +174,6 @@ def create_app(session: ConsoleSession, *, token: str | None = None, allowed_hos
             async with send_lock:
                 await websocket.send_text(json.dumps(_jsonable(obj), allow_nan=False))
 
-        role = await run_in_threadpool(session.connect, client)
-        await send({"type": "hello", "client": client, "role": role, "layout": session.layout,
-                    "port": session.url, "push_hz": push_hz, "page_timeout_s": session.page_timeout,
-                    "limits": _limits()})
-
         async def pusher():
             log_cursor, sample_cursor = 0, 0
             loop = asyncio.get_running_loop()
@@ -188,14 +192,23 @@ def create_app(session: ConsoleSession, *, token: str | None = None, allowed_hos
                 next_t += interval
                 await asyncio.sleep(max(0.0, next_t - loop.time()))
 
-        task = asyncio.create_task(pusher())
+        # The page is registered from here on, and removed on every way out: a socket that closes
+        # during the hello (a reloaded tab, a flaky network) must not stay behind as a ghost page
+        # holding control.
+        role = await run_in_threadpool(session.connect, client)
+        task = None
         try:
+            await send({"type": "hello", "client": client, "role": role, "layout": session.layout,
+                        "port": session.url, "push_hz": push_hz, "page_timeout_s": session.page_timeout,
+                        "limits": _limits()})
+            task = asyncio.create_task(pusher())
             while True:
-                text = await websocket.receive_text()
-                try:
-                    msg = json.loads(text)
-                except json.JSONDecodeError:
-                    await send({"type": "reply", "id": None, "ok": False, "error": "not JSON", "by": "host"})
+                message = await websocket.receive()
+                if message["type"] == "websocket.disconnect":
+                    break
+                msg, problem = parse_message(message)
+                if problem is not None:
+                    await send({"type": "reply", "id": None, "ok": False, "error": problem, "by": "host"})
                     continue
                 if isinstance(msg, dict) and msg.get("type") == "heartbeat":
                     session.page_heartbeat(client)
@@ -203,16 +216,65 @@ def create_app(session: ConsoleSession, *, token: str | None = None, allowed_hos
                 result = await run_in_threadpool(session.command, client, msg)
                 await send({"type": "reply", "id": msg.get("id") if isinstance(msg, dict) else None,
                             "command": msg.get("type") if isinstance(msg, dict) else None, **result})
-        except WebSocketDisconnect:
-            pass
+        except (WebSocketDisconnect, RuntimeError, OSError):
+            pass                                  # the socket went away (during a send, or before)
         finally:
-            task.cancel()
+            if task is not None:
+                task.cancel()
             await run_in_threadpool(session.disconnect, client)
 
     return Guard(Starlette(routes=[
         Route("/", index), Route("/api/state", state), Route("/api/estop", estop, methods=["POST"]),
         Route("/static/{name}", asset), WebSocketRoute("/ws", ws),
     ]), token, allowed_hosts)
+
+
+def parse_message(message: dict) -> tuple[Any, str | None]:
+    """(the page message, None) from an ASGI websocket receive, or (None, what is wrong with it):
+    binary frames, text over MAX_MESSAGE_CHARS, JSON nested deeper than MAX_MESSAGE_DEPTH or with
+    an integer of more than MAX_INT_DIGITS digits are refused before (or instead of) parsing."""
+    text = message.get("text")
+    if text is None:
+        return None, "binary frames are not commands: send a JSON text frame"
+    if len(text) > MAX_MESSAGE_CHARS:
+        return None, f"message of {len(text)} characters is over the limit of {MAX_MESSAGE_CHARS}"
+    depth = json_depth(text)
+    if depth > MAX_MESSAGE_DEPTH:
+        return None, f"message nested {depth} deep is over the limit of {MAX_MESSAGE_DEPTH}"
+
+    def bounded_int(digits: str) -> int:
+        if len(digits.lstrip("-")) > MAX_INT_DIGITS:
+            raise ValueError(f"an integer of {len(digits.lstrip('-'))} digits is over the limit of {MAX_INT_DIGITS}")
+        return int(digits)
+
+    try:
+        return json.loads(text, parse_int=bounded_int), None
+    except json.JSONDecodeError:
+        return None, "not JSON"
+    except ValueError as exc:
+        return None, str(exc)
+
+
+def json_depth(text: str) -> int:
+    """Deepest nesting of [ and { in JSON ``text`` (brackets inside strings do not count)."""
+    depth = deepest = 0
+    in_string = escaped = False
+    for ch in text:
+        if in_string:
+            if escaped:
+                escaped = False
+            elif ch == "\\":
+                escaped = True
+            elif ch == '"':
+                in_string = False
+        elif ch == '"':
+            in_string = True
+        elif ch in "[{":
+            depth += 1
+            deepest = max(deepest, depth)
+        elif ch in "]}":
+            depth -= 1
+    return deepest
 
 
 def _limits() -> dict:
@@ -237,6 +299,43 @@ def _jsonable(obj: Any) -> Any:
 def url_for(host: str, port: int, token: str | None) -> str:
     h = f"[{host}]" if ":" in host else host
     return f"http://{h}:{port}/" + (f"?token={token}" if token else "")
+
+
+def urls_for(host: str, port: int, token: str | None) -> list[str]:
+    """The addresses a browser can open: for a wildcard bind (0.0.0.0, ::) the loopback address
+    and this machine's own addresses, not the wildcard (which no browser can reach)."""
+    import socket
+
+    if host not in ("0.0.0.0", "::", ""):
+        return [url_for(host, port, token)]
+    addresses = ["127.0.0.1"]
+    try:
+        for info in socket.getaddrinfo(socket.gethostname(), None, socket.AF_INET):
+            a = str(info[4][0])
+            if a not in addresses and not a.startswith("127."):
+                addresses.append(a)
+    except OSError:
+        pass
+    return [url_for(a, port, token) for a in addresses]
+
+
+def check_host(host: str) -> None:
+    """ValueError naming ``--host`` when this machine cannot listen on it (a name that does not
+    resolve, or an address that is not this machine's), before anything starts."""
+    import socket
+
+    try:
+        infos = socket.getaddrinfo(host, 0, type=socket.SOCK_STREAM)
+    except (OSError, UnicodeError) as exc:
+        raise ValueError(f"--host {host!r} does not resolve ({exc}); expected an address of this machine, "
+                         "e.g. 127.0.0.1 (default) or 0.0.0.0") from None
+    family, kind, proto, _, address = infos[0]
+    try:
+        with socket.socket(family, kind, proto) as s:
+            s.bind(address)
+    except OSError as exc:
+        raise ValueError(f"--host {host!r}: cannot listen there ({exc.strerror or exc}); expected an address of "
+                         "this machine, e.g. 127.0.0.1 (default) or 0.0.0.0") from None
 
 
 def allowed_hosts_for(host: str, port: int) -> set[str] | None:
