@@ -71,20 +71,30 @@ def test_detachments_persist_between_runs_in_the_eeprom_file(tmp_path):
         assert d.status().detached == ()
 
 
-def test_default_eeprom_keeps_detachments_and_off_keeps_none(tmp_path, monkeypatch):
+def test_default_eeprom_is_a_fresh_board_per_process_and_off_keeps_none(tmp_path, monkeypatch):
+    import os
+    import subprocess
+    import sys
+
     monkeypatch.delenv("FEATHERSTAR_TWIN_EEPROM")             # tests/conftest.py sets it off
     monkeypatch.setenv("XDG_STATE_HOME", str(tmp_path))
     with Device("sim://") as d:
         d.detach(1, 6)
-    assert json.loads((tmp_path / "featherstar" / "twin-eeprom.json").read_text())["detached_slots"] == ["1:6"]
-    with Device("sim://") as d:
+    with Device("sim://") as d:                                # a reopen (a reset) keeps it
         assert d.status().detached == ((1, 6),)
     with Device("sim://?rig=1") as d:                          # the rig is another board
         assert d.status().detached == ()
     with Device("sim://?eeprom=off") as d:                     # a blank EEPROM, nothing stored
         assert d.status().detached == ()
         d.detach(1, 1)
-    assert json.loads((tmp_path / "featherstar" / "twin-eeprom.json").read_text())["detached_slots"] == ["1:6"]
+    assert not list(tmp_path.rglob("*"))                        # no file in the user's state folder
+    # a new run is a fresh board: the same detach succeeds twice, in two processes
+    env = {k: v for k, v in os.environ.items() if k != "FEATHERSTAR_TWIN_EEPROM"}
+    env["XDG_STATE_HOME"] = str(tmp_path)
+    for _ in range(2):
+        r = subprocess.run([sys.executable, "-m", "featherstar", "device", "detach", "2:4", "--port", "sim://"],
+                           capture_output=True, text=True, env=env, timeout=120)
+        assert r.returncode == 0, r.stderr
 
 
 @pytest.mark.parametrize("content, named", [

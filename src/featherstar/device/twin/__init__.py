@@ -14,10 +14,10 @@ tare), ``thrust`` (the feather simulator's thrust), ``pinlog``, ``eeprom`` and `
 
 URL: ``sim://[?rig=0|1][&seed=0][&speed=1][&log=PATH][&hx711=model|pattern][&width_mm=40]
 [&length_mm=120][&noise_n=0.002][&counts_per_newton=...][&eeprom=FILE|off]``, each option checked
-when the port opens (``options``). ``eeprom`` keeps the detached set in a JSON file across opens,
-like the board's EEPROM; by default a file in the user's state folder (``eeprom``), ``off`` for
-none. ``speed`` (0-100) runs the board clock faster than the wall clock (then heartbeats must
-come more often than the watchdog time / speed). The rig's feather is simulated when SET_STROKE
+when the port opens (``options``). The detached set survives a reopen, like the board's EEPROM;
+by default only within this process (a fresh board per run), ``eeprom=FILE`` keeps it in a JSON
+file across processes, ``off`` keeps none (``eeprom``). ``speed`` (0-100) runs the board clock
+faster than the wall clock (then heartbeats must come more often than the watchdog time / speed). The rig's feather is simulated when SET_STROKE
 arrives, off the board's clock, so no stroke waits for it.
 """
 

@@ -1,10 +1,12 @@
-"""The board's EEPROM for the twin: the detached set in a JSON file, surviving a reset (a reopen).
+"""The board's EEPROM for the twin: the detached set, surviving a reset (a reopen).
 
-A board keeps its detached slots in EEPROM across resets; so does the twin, by default in
-``$FEATHERSTAR_TWIN_EEPROM`` or else ``$XDG_STATE_HOME/featherstar/twin-eeprom[-rig].json``
-(``~/.local/state`` without XDG_STATE_HOME; one file per build, as a robot and a rig are two
-boards). ``eeprom=FILE`` names another file; ``eeprom=off`` (or the variable set to ``off``)
-gives a blank EEPROM at every open and stores nothing.
+A board keeps its detached slots in EEPROM across resets; so does the twin. By default a fresh
+board per process: the set lives in this process's memory (one per build, as a robot and a rig
+are two boards), so reopening the port keeps it, while a new run (a test, a mission run again)
+starts with every slot attached instead of inheriting the last run's detachments. Kept across
+processes only when asked: ``eeprom=FILE`` (or the file in ``$FEATHERSTAR_TWIN_EEPROM``) stores
+it in a JSON file; ``eeprom=off`` (or the variable set to ``off``) gives a blank EEPROM at every
+open and stores nothing.
 
 The file is ``{"format": "featherstar-twin-eeprom", "version": 1, "detached": MASK,
 "detached_slots": ["LAYER:SLOT", ...]}`` (``detached_slots`` is for people; the mask is read).
@@ -29,7 +31,11 @@ FORMAT = "featherstar-twin-eeprom"
 VERSION = 1
 OFF = "off"
 ENV = "FEATHERSTAR_TWIN_EEPROM"
+#: Prefix of the in-process EEPROMs (the default), which are not files.
+MEMORY = "memory:"
 _MASK = (1 << (L.N_LAYERS * L.N_SLOTS)) - 1
+#: The in-process EEPROMs: name -> detached mask.
+_IN_PROCESS: dict[str, int] = {}
 
 
 class EepromFileError(ValueError):
@@ -37,23 +43,12 @@ class EepromFileError(ValueError):
 
 
 def default_path(rig: bool) -> str | None:
-    """The EEPROM file used without ``eeprom=`` (None: ``off`` or no writable place, warned)."""
+    """The EEPROM used without ``eeprom=``: the file in ``$FEATHERSTAR_TWIN_EEPROM`` (None when it
+    says ``off``), else this process's own EEPROM of the build (``memory:robot`` or ``memory:rig``)."""
     env = os.environ.get(ENV)
     if env is not None:
         return None if env.strip().lower() == OFF else env
-    base = os.environ.get("XDG_STATE_HOME") or os.path.join(os.path.expanduser("~"), ".local", "state")
-    path = Path(base) / "featherstar" / f"twin-eeprom{'-rig' if rig else ''}.json"
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        log.warning("sim:// cannot keep its EEPROM in %s (%s): detachments last only while the port is "
-                    "open; give ?eeprom=FILE to keep them", path.parent, exc)
-        return None
-    if not os.access(path.parent, os.W_OK):
-        log.warning("sim:// cannot write its EEPROM in %s: detachments last only while the port is open; "
-                    "give ?eeprom=FILE to keep them", path.parent)
-        return None
-    return str(path)
+    return MEMORY + ("rig" if rig else "robot")
 
 
 def slot_names(detached: int) -> list[str]:
@@ -70,6 +65,8 @@ def load_detached(path: str | None) -> int:
     """
     if not path:
         return 0
+    if path.startswith(MEMORY):
+        return _IN_PROCESS.get(path, 0)
     p = Path(path)
     hint = "give another ?eeprom=FILE, ?eeprom=off for none, or remove the file to start with every slot attached"
     if p.is_dir():
@@ -102,6 +99,8 @@ def load_detached(path: str | None) -> int:
 
 def store_detached(path: str | None, detached: int) -> None:
     """Store the detached mask at ``path`` (nothing without a path), atomically."""
-    if path:
+    if path and path.startswith(MEMORY):
+        _IN_PROCESS[path] = detached
+    elif path:
         write_json_atomic(path, {"format": FORMAT, "version": VERSION, "detached": detached,
                                  "detached_slots": slot_names(detached)})

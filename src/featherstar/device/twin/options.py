@@ -49,7 +49,7 @@ class TwinOptions:
     length: float = P_STAR.length
     noise_n: float = 0.002
     counts_per_newton: float = DEFAULT_COUNTS_PER_NEWTON
-    eeprom: str | None = None  # None: the default file (twin.eeprom.default_path); "off": none
+    eeprom: str | None = None  # None: the default (twin.eeprom.default_path: this process's); "off": none
     model: str | None = None  # a model file (featherstar.model) for the rig's feather, or None: the defaults
 
 
