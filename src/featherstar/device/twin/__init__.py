@@ -17,8 +17,9 @@ URL: ``sim://[?rig=0|1][&seed=0][&speed=1][&log=PATH][&hx711=model|pattern][&wid
 when the port opens (``options``). The detached set survives a reopen, like the board's EEPROM;
 by default only within this process (a fresh board per run), ``eeprom=FILE`` keeps it in a JSON
 file across processes, ``off`` keeps none (``eeprom``). ``speed`` (0-100) runs the board clock
-faster than the wall clock (then heartbeats must come more often than the watchdog time / speed). The rig's feather is simulated when SET_STROKE
-arrives, off the board's clock, so no stroke waits for it.
+faster than the wall clock (then heartbeats must come more often than the watchdog time /
+speed). The rig's feather is simulated when SET_STROKE arrives, off the board's clock, so no
+stroke waits for it.
 """
 
 from featherstar.device.twin.board import TwinBoard
