@@ -27,7 +27,7 @@ import secrets
 import threading
 import urllib.parse
 from importlib import resources
-from typing import Any
+from typing import Any, Mapping
 
 from featherstar.console.session import ConsoleSession
 
@@ -229,7 +229,7 @@ def create_app(session: ConsoleSession, *, token: str | None = None, allowed_hos
     ]), token, allowed_hosts)
 
 
-def parse_message(message: dict) -> tuple[Any, str | None]:
+def parse_message(message: Mapping[str, Any]) -> tuple[Any, str | None]:
     """(the page message, None) from an ASGI websocket receive, or (None, what is wrong with it):
     binary frames, text over MAX_MESSAGE_CHARS, JSON nested deeper than MAX_MESSAGE_DEPTH or with
     an integer of more than MAX_INT_DIGITS digits are refused before (or instead of) parsing."""
