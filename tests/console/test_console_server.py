@@ -78,29 +78,31 @@ def test_other_origins_and_hosts_are_refused(make_session):
 def test_second_page_is_read_only_and_bad_input_is_refused_with_a_reason(make_session):
     s = make_session()
     app = srv.create_app(s)
-    with TestClient(app) as c, c.websocket_connect("/ws") as a, c.websocket_connect("/ws") as b:
+    # b opens only after a's hello: two handshakes at once may register in either order
+    with TestClient(app) as c, c.websocket_connect("/ws") as a:
         assert a.receive_json()["role"] == "controller"
-        hb = b.receive_json()
-        assert hb["role"] == "viewer" and hb["layout"][0] == [300.0, 180.0, 60.0, 120.0, 0.0, 240.0]
-        assert _state_after(b)["role"] == "viewer"
-        b.send_json({"type": "set_stroke", "id": 7, "layer": 1, "preset": 1})
-        r = _reply(b)
-        assert r["id"] == 7 and not r["ok"] and r["error"] == "this page is read-only: take control first"
-        a.send_json({"type": "set_stroke", "id": 8, "layer": 1, "rise_s": 0.1, "fall_s": 0.5, "hold_s": 0,
-                     "amplitude_deg": 75})
-        r = _reply(a)
-        assert not r["ok"] and r["error"] == "stroke amplitude must be in [0, 40] deg, got 75"
-        a.send_json({"type": "fire", "id": 9, "layer": 2, "slot": 4, "confirm_code": "forged"})
-        assert "not armed" in _reply(a)["error"]
-        a.send_text("{not json")
-        assert _reply(a)["error"] == "not JSON"
-        assert s.device.actions() == ["HELLO", "SET_SAFETY"]  # none of it reached the board
-        b.send_json({"type": "take_control", "id": 10})
-        assert _reply(b)["ok"]
-        assert _state_after(a, 2)["role"] == "viewer"
-        b.send_json({"type": "set_stroke", "id": 11, "layer": 1, "preset": 2})
-        r = _reply(b)
-        assert r["ok"] and r["stroke"]["fall_s"] == 1.0 and r["stroke"]["hold_s"] == 1.0
+        with c.websocket_connect("/ws") as b:
+            hb = b.receive_json()
+            assert hb["role"] == "viewer" and hb["layout"][0] == [300.0, 180.0, 60.0, 120.0, 0.0, 240.0]
+            assert _state_after(b)["role"] == "viewer"
+            b.send_json({"type": "set_stroke", "id": 7, "layer": 1, "preset": 1})
+            r = _reply(b)
+            assert r["id"] == 7 and not r["ok"] and r["error"] == "this page is read-only: take control first"
+            a.send_json({"type": "set_stroke", "id": 8, "layer": 1, "rise_s": 0.1, "fall_s": 0.5, "hold_s": 0,
+                         "amplitude_deg": 75})
+            r = _reply(a)
+            assert not r["ok"] and r["error"] == "stroke amplitude must be in [0, 40] deg, got 75"
+            a.send_json({"type": "fire", "id": 9, "layer": 2, "slot": 4, "confirm_code": "forged"})
+            assert "not armed" in _reply(a)["error"]
+            a.send_text("{not json")
+            assert _reply(a)["error"] == "not JSON"
+            assert s.device.actions() == ["HELLO", "SET_SAFETY"]  # none of it reached the board
+            b.send_json({"type": "take_control", "id": 10})
+            assert _reply(b)["ok"]
+            assert _state_after(a, 2)["role"] == "viewer"
+            b.send_json({"type": "set_stroke", "id": 11, "layer": 1, "preset": 2})
+            r = _reply(b)
+            assert r["ok"] and r["stroke"]["fall_s"] == 1.0 and r["stroke"]["hold_s"] == 1.0
 
 
 def _free_server(session, **kw):
