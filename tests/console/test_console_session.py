@@ -69,6 +69,25 @@ def test_arm_fire_detaches_and_a_second_fire_is_refused_by_the_board_in_words(ma
     assert a == {"ok": False, "error": "slot already detached", "by": "board", "status": "STATE"}
 
 
+def test_a_page_puts_a_shed_feather_back_and_the_slot_can_be_armed_again(make_session):
+    s = make_session()
+    s.connect("p")
+    s.connect("q")                                             # a viewer
+    r = s.command("p", {"type": "arm", "layer": 1, "slot": 5})
+    assert s.command("p", {"type": "fire", "layer": 1, "slot": 5, "confirm_code": r["confirm_code"]})["ok"]
+    assert s.snapshot("p")["slots"][0][4]["state"] == "detached"
+    assert "read-only" in s.command("q", {"type": "refit", "layer": 1, "slot": 5})["error"]
+    assert "slot must be" in s.command("p", {"type": "refit", "layer": 1, "slot": 9})["error"]
+    busy = s.command("p", {"type": "refit", "layer": 1, "slot": 5})   # the board waits out its cool-down
+    assert busy["status"] == "BUSY" and "cool-down" in busy["error"]
+    wait_for(lambda: s.status is not None and not s.status.cooling and not s.status.solenoid_on, timeout=10.0)
+    back = s.command("p", {"type": "refit", "layer": 1, "slot": 5})
+    assert back == {"ok": True, "layer": 1, "slot": 5, "detached": []}
+    assert s.device.actions()[-1] == "REFIT"
+    assert s.snapshot("p")["slots"][0][4]["state"] == "attached"
+    assert s.command("p", {"type": "arm", "layer": 1, "slot": 5})["ok"]
+
+
 def test_fire_during_the_cool_down_is_busy(make_session):
     s = make_session()
     s.connect("p")

@@ -148,6 +148,7 @@ class CommandSurface:
                 raise Refused("this page is read-only: take control first")
             handler = {"set_stroke": self._cmd_set_stroke, "start": self._cmd_start, "stop": self._cmd_stop,
                        "arm": self._cmd_arm, "fire": self._cmd_fire, "clear_estop": self._cmd_clear_estop,
+                       "refit": self._cmd_refit,
                        "release_control": self._cmd_release,
                        "mission_load": self.missions.load,
                        "mission_preview": lambda c, m: self.missions.start_preview(c),
@@ -295,6 +296,22 @@ class CommandSurface:
             self.link_loop.poll_status(uptime=False)
         t.note("reply", f"FIRE {layer}:{slot}: OK, solenoid pulse {used} ms", source=client, pulse_ms=used)
         return {"ok": True, "layer": layer, "slot": slot, "pulse_ms": used}
+
+    def _cmd_refit(self, client: str, msg: dict) -> dict:
+        return self.refit(client, C.layer(msg.get("layer")), C.slot(msg.get("slot")))
+
+    def refit(self, client: str, layer: int, slot: int) -> dict:
+        """Tell the board a feather was put back on ``layer``:``slot`` (REFIT: its detached state is
+        cleared, so it can be armed and fired again), as ``featherstar device refit`` does."""
+        with self.link_loop.io:
+            d = self._device()
+            self._sent(client, f"REFIT {layer}:{slot}", layer=layer, slot=slot)
+            left = d.refit([(layer, slot)])
+            self.link_loop.poll_status(uptime=False)
+        names = [f"{a}:{b}" for a, b in left]
+        self.telemetry.note("reply", f"REFIT {layer}:{slot}: OK; detached now: {', '.join(names) or 'none'}",
+                            source=client)
+        return {"ok": True, "layer": layer, "slot": slot, "detached": [list(x) for x in left]}
 
     def detach(self, client: str, layer: int, slot: int, pulse_ms: int | None = None) -> dict:
         """ARM then FIRE at once, for a mission whose file the operator approved (never for a page)."""

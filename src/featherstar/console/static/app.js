@@ -87,6 +87,10 @@ $("#fire").addEventListener("click", () => {
   $("#confirm-text").textContent = `Fire the solenoid of layer ${arming.layer} slot ${arming.slot}?`;
   $("#confirm").showModal();
 });
+$("#refit").addEventListener("click", async () => {
+  if (!selected) return;
+  await command("refit", selected, `REFIT ${selected.layer}:${selected.slot}`);
+});
 $("#confirm").addEventListener("close", async () => {
   if ($("#confirm").returnValue !== "fire" || !arming) return;
   const a = arming; arming = null;
@@ -167,6 +171,8 @@ function render(s) {
   const control = s.role === "controller";
   $("#arm").disabled = !control || !selected;
   $("#fire").disabled = !control || !arming;
+  const cell = selected && $(`#slot-${selected.layer}-${selected.slot}`);
+  $("#refit").disabled = !control || !cell || !cell.classList.contains("detached");
   for (const l of s.layers) {
     const f = $(`#layer${l.layer}`); if (!f) continue;
     const r = f.querySelector(".running"); r.textContent = l.running ? "running" : "stopped";
