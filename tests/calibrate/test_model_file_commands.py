@@ -97,4 +97,13 @@ def test_sim_port_with_model_keeps_the_other_options():
 
     opts = parse_url(url)
     assert (opts.rig, opts.seed, opts.model) == (True, 3, "/tmp/a b.toml")
+    assert url.startswith("sim://?")                    # the "//" kept: the URL handler opens it
     assert sim_port_with_model("sim://", None) == "sim://"
+
+
+def test_rig_measure_runs_the_twin_on_a_model_file(model_file, tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["rig", "measure", "--port", "sim://?rig=1&clock=virtual&eeprom=off", "--rise", "0.1", "--fall",
+                 "0.5", "--hold", "0", "--cycles", "2", "--repeats", "1", "--settle-cycles", "1",
+                 "--model-file", str(model_file), "--out", str(out), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["model_file"]

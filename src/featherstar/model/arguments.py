@@ -54,4 +54,5 @@ def sim_port_with_model(port: str, model_file: str | None) -> str:
     if "model" in urllib.parse.parse_qs(parts.query, keep_blank_values=True):
         raise ValueError(f"--model-file and the port's model= option both name a model; give one, got --port {port!r}")
     query = "&".join(q for q in (parts.query, urllib.parse.urlencode({"model": str(model_file)})) if q)
-    return urllib.parse.urlunsplit(parts._replace(query=query))
+    # not urlunsplit: with an empty host it drops the "//" (sim:?rig=1), which no handler opens
+    return port.split("?", 1)[0].split("#", 1)[0] + "?" + query
