@@ -29,7 +29,7 @@
 #define FS_RISE_MIN_MS 1  // SET_STROKE: shortest rise [ms]
 #define FS_FALL_MIN_MS 1  // SET_STROKE: shortest fall [ms]
 #define FS_PERIOD_MAX_MS 60000UL  // SET_STROKE: longest period rise + fall + 2 hold [ms]
-#define FS_AMPLITUDE_MAX_CDEG 9000  // SET_STROKE: largest amplitude [0.01 deg]
+#define FS_AMPLITUDE_MAX_CDEG 4000  // SET_STROKE: largest amplitude [0.01 deg]: the mechanism's 40 deg
 #define FS_OFFSET_MAX_CDEG 9000  // SET_STROKE: offset within +-this [0.01 deg]
 
 // ---- servo

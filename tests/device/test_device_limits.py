@@ -14,6 +14,8 @@ import pytest
 
 from device_boards import FIRMWARE_DIR, ROOT
 
+from featherstar.device import limits as L
+
 GENERATED = ("firmware/featherstar/fs_limits.h", "src/featherstar/device/limits.py", "firmware/PROTOCOL.md")
 
 
@@ -47,3 +49,28 @@ def test_protocol_enums_name_every_code_of_the_table():
     assert {m.name: int(m) for m in Msg} == table("MSG_")
     assert {m.name: int(m) for m in Event} == table("EVENT_")
     assert {m.name: int(m) for m in Status} == {"OK": limits.OK} | table("ERR_")
+
+
+@pytest.mark.parametrize("command", [["device", "run", "--port", "sim://"],
+                                     ["rig", "measure", "--port", "sim://?rig=1", "--out", "never"]])
+def test_an_amplitude_over_the_mechanisms_40_deg_is_refused_before_the_board(command, capsys, tmp_path,
+                                                                             monkeypatch):
+    from featherstar.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    assert main(command + ["--rise", "0.1", "--fall", "0.5", "--hold", "0", "--amplitude-deg", "41"]) == 2
+    err = capsys.readouterr().err
+    assert "--amplitude-deg" in err and "(0, 40] deg" in err
+    assert not (tmp_path / "never").exists()
+
+
+def test_the_board_and_the_twin_refuse_a_stroke_over_40_deg():
+    from featherstar.device import Device
+    from featherstar.device.errors import DeviceRejected
+    from featherstar.stroke import Stroke
+
+    assert L.AMPLITUDE_MAX_CDEG == 4000
+    with Device("sim://?eeprom=off") as d:
+        d.set_stroke(1, Stroke.from_deg(0.1, 0.5, 0.0, 40.0))
+        with pytest.raises(DeviceRejected):
+            d.set_stroke(1, Stroke.from_deg(0.1, 0.5, 0.0, 40.5))

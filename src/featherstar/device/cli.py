@@ -12,7 +12,8 @@ from featherstar.device.config import ServoConfig
 from featherstar.device.driver import Device, parse_target
 from featherstar.device.errors import DeviceError
 from featherstar.stroke.shapes import SHAPES
-from featherstar.cli_types import int_at_least, nonempty_str, positive_float, quantity
+from featherstar.cli_types import finite_float, int_at_least, nonempty_str, positive_float, quantity
+from featherstar.device import limits as L
 from featherstar.output import device_error
 
 if TYPE_CHECKING:
@@ -30,12 +31,26 @@ def add_port_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
 
 
+def board_amplitude_deg(text: str) -> float:
+    """A stroke amplitude [deg] the board takes: in (0, AMPLITUDE_MAX_CDEG / 100], the mechanism's
+    40 deg (``firmware/protocol_limits.toml``; the firmware, the twin and the console refuse more)."""
+    v = finite_float(text)
+    high = L.AMPLITUDE_MAX_CDEG / 100.0
+    if not 0.0 < v <= high:
+        raise argparse.ArgumentTypeError(f"expected an amplitude in (0, {high:g}] deg, the mechanism's largest "
+                                         f"(the board refuses more), got {text!r}")
+    return v
+
+
+board_amplitude_deg.bounds = (0.0, L.AMPLITUDE_MAX_CDEG / 100.0, False, True)  # type: ignore[attr-defined]
+
+
 def add_stroke_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--rise", type=quantity("rise_s"), required=True, help="power-stroke time 0 -> A [s]")
     p.add_argument("--fall", type=quantity("fall_s"), required=True, help="return-stroke time A -> 0 [s]")
     p.add_argument("--hold", type=quantity("hold_s"), required=True, help="hold after each stroke [s]")
-    p.add_argument("--amplitude-deg", type=quantity("amplitude_deg"), default=MAX_STROKE_AMPLITUDE_DEG,
-                   help="stroke amplitude [deg] (default 40)")
+    p.add_argument("--amplitude-deg", type=board_amplitude_deg, default=MAX_STROKE_AMPLITUDE_DEG,
+                   help="stroke amplitude [deg] (default 40, the mechanism's largest)")
     p.add_argument("--shape", choices=tuple(SHAPES), default="cosine", help="ramp shape (default cosine)")
 
 

@@ -49,8 +49,8 @@ RISE_MIN_MS = 1
 FALL_MIN_MS = 1
 #: SET_STROKE: longest period rise + fall + 2 hold [ms]
 PERIOD_MAX_MS = 60000
-#: SET_STROKE: largest amplitude [0.01 deg]
-AMPLITUDE_MAX_CDEG = 9000
+#: SET_STROKE: largest amplitude [0.01 deg]: the mechanism's 40 deg
+AMPLITUDE_MAX_CDEG = 4000
 #: SET_STROKE: offset within +-this [0.01 deg]
 OFFSET_MAX_CDEG = 9000
 
