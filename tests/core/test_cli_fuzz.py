@@ -197,9 +197,12 @@ def test_every_option_has_a_checked_type():
             if action.choices is not None or (path + (_name(action),)) in UNCHECKED:
                 continue
             t = action.type
-            if t is None or t in (float, int, str):
+            # a number needs its quantity's physical range: "finite" or "positive" alone lets 1e308 in
+            if t is None or t in (float, int, str, cli_types.finite_float, cli_types.positive_float,
+                                  cli_types.nonnegative_float):
                 unchecked.append(f"{' '.join(path)} {_name(action)}")
-    assert not unchecked, "give these options a featherstar.cli_types type: " + ", ".join(unchecked)
+    assert not unchecked, ("give these options a featherstar.cli_types type with a physical range "
+                           "(cli_types.quantity): " + ", ".join(unchecked))
 
 
 class _Alarm(Exception):

@@ -148,10 +148,12 @@ def test_bad_input_missing_file(tmp_path, capsys):
     refused(tmp_path, capsys, [str(tmp_path / "nope.mp4"), "--scale", "1000"], "does not exist")
 
 
-@pytest.mark.parametrize("value", ["0", "nan", "-5", "inf"])
+@pytest.mark.parametrize("value", ["0", "nan", "-5", "inf", "1e308"])
 def test_bad_scale(small_video, tmp_path, capsys, value):
+    finite = value in ("0", "-5", "1e308")
     refused(tmp_path, capsys, [str(small_video[0]), "--scale", value],
-         f"argument --scale: expected a finite number{' > 0' if value in ('0', '-5') else ''}, got {value!r}")
+            "argument --scale: " + ("px_per_m must be a finite number in (0, 1e+07]" if finite
+                                    else f"expected a finite number, got {value!r}"))
 
 
 @pytest.mark.parametrize("ruler, match", [("10,10,10,10,0.5", "zero length"), ("1,2,3,4,0", "ruler length"),

@@ -5,7 +5,8 @@ from __future__ import annotations
 
 import argparse
 
-from featherstar.cli_types import nonempty_str, positive_float
+from featherstar.cli_types import nonempty_str
+from featherstar.cli_types import quantity
 
 DATA_HELP = ("files of any of these kinds, recognised by content: rig netCDF (featherstar rig measure); CSV of mean "
              "thrust per design (width_mm,length_mm,rise_s,fall_s,hold_s,thrust_N,thrust_std_N,repeats); "
@@ -19,9 +20,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "(default thrust,shape,tip_angle: every block the data hold but the rig's phase profile)")
     p.add_argument("--shape-design", type=nonempty_str, metavar="W_MM,L_MM,RISE_S,FALL_S,HOLD_S[,AMP_DEG]",
                    help="the design and stroke of shape / tip-angle files that record none")
-    p.add_argument("--shape-sigma-m", type=positive_float, metavar="M",
+    p.add_argument("--shape-sigma-m", type=quantity("shape_sigma_m"), metavar="M",
                    help="standard error of every shape coordinate [m] (replaces the file's or the tracker's)")
-    p.add_argument("--tip-angle-sigma-deg", type=positive_float, metavar="DEG",
+    p.add_argument("--tip-angle-sigma-deg", type=quantity("angle_sigma_deg"), metavar="DEG",
                    help="standard error of every tip angle [deg] (replaces the file's or the tracker's)")
 
 

@@ -198,6 +198,42 @@ _QUANTITIES = (
              "Gramian of its integrators grows as T^3", "horizon", low_open=True),
     Quantity("fps", "1/s", 1.0, 1, 240, "an animation plays at 1 to 240 frames per second", "frame rate",
              integer=True),
+    # Quantities of measurement, tracking and runs (flags of rig, calibrate, track, compare, device,
+    # optimize, sweep): each with the range a real value lies in, so no flag takes 1e308.
+    Quantity("youngs_modulus_pa", "Pa", 1.0, 1e5, 1e12, "the modulus_gpa range (0.1 MPa to 1000 GPa) in Pa",
+             "Young's modulus", low_open=False),
+    Quantity("periodic_tolerance", "", 1.0, 0.0, 1.0, "a relative drift of the cycle mean, at most 100 %",
+             "periodic tolerance", low_open=True),
+    Quantity("counts_per_newton", "1/N", 1.0, 1.0, 1e9, "an HX711's 24-bit counts per newton of a load cell "
+             "lie within 1e2-1e7", "load-cell scale", low_open=False),
+    Quantity("shape_sigma_m", "m", 1.0, 0.0, 0.1, "a tracked shape point errs by less than a feather's length",
+             "shape error", low_open=True),
+    Quantity("angle_sigma_deg", "deg", 1.0, 0.0, 180.0, "an angle error beyond 180 deg says nothing",
+             "angle error", low_open=True),
+    Quantity("position_sigma_mm", "mm", 1.0, 0.0, 1000.0, "a tracked position errs by less than a metre",
+             "position error", low_open=True),
+    Quantity("max_offset_s", "s", 1.0, 0.0, 3600.0, "a stroke start within an hour of the track's start",
+             "largest time offset", low_open=True),
+    Quantity("scheduler_timeout_s", "s", 1.0, 0.0, 3600.0, "a Dask scheduler answers within seconds; after "
+             "an hour it is not there", "scheduler timeout", low_open=True),
+    Quantity("heading_deg", "deg", 1.0, -360.0, 360.0, "a heading is an angle: more than one turn either way "
+             "is a typo", "heading"),
+    Quantity("px_per_m", "1/m", 1.0, 0.0, 1e7, "a camera sees its plane at 1e2-1e6 pixels per metre",
+             "image scale", low_open=True),
+    Quantity("video_time_s", "s", 1.0, 0.0, 86400.0, "a time within a video of at most a day", "video time"),
+    Quantity("host_time_s", "s", 1.0, 0.0, 1e10, "a host clock reading (Unix time, about 1.8e9 s in 2026)",
+             "host time"),
+    Quantity("window_s", "s", 1.0, 0.0, 60.0, "a smoothing window of at most a minute", "time window",
+             low_open=True),
+    Quantity("max_speed_m_s", "m/s", 1.0, 0.0, 10.0, "the robot swims at millimetres per second; 10 m/s is a "
+             "speedboat", "largest speed", low_open=True),
+    Quantity("clock_offset_s", "s", 1.0, -86400.0, 86400.0, "two clocks of one experiment differ by less than "
+             "a day", "clock offset"),
+    Quantity("us_per_deg", "us/deg", 1.0, 0.0, 100.0, "hobby servos move 5-20 us per degree", "servo scale",
+             low_open=True),
+    Quantity("cma_sigma0", "", 1.0, 0.0, 0.5, "CMA-ES's first step on the unit cube, at most half of it",
+             "initial step", low_open=True),
+    Quantity("reach_fraction", "", 1.0, 0.0, 1.0, "a fraction of the commanded amplitude", "least reach"),
 )
 
 #: Every quantity by edge name.

@@ -12,7 +12,7 @@ from featherstar.device.config import ServoConfig
 from featherstar.device.driver import Device, parse_target
 from featherstar.device.errors import DeviceError
 from featherstar.stroke.shapes import SHAPES
-from featherstar.cli_types import finite_float, int_at_least, nonempty_str, positive_float, quantity
+from featherstar.cli_types import finite_float, int_at_least, nonempty_str, quantity
 from featherstar.device import limits as L
 from featherstar.output import device_error
 
@@ -197,7 +197,7 @@ def register(subparsers) -> None:
                    help="pulse at the servo's centre [us] (default 1500)")
     p.add_argument("--trim-us", type=quantity("servo_trim_us"),
                    help="per-servo trim added to the centre [us] (default 0)")
-    p.add_argument("--us-per-deg", type=positive_float, help="servo scale [us/deg] (default 10)")
+    p.add_argument("--us-per-deg", type=quantity("us_per_deg"), help="servo scale [us/deg] (default 10)")
     p.set_defaults(func=_run)
 
     p = sub.add_parser("detach", help="release one feather (arm + fire; irreversible)")

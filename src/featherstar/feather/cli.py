@@ -16,8 +16,7 @@ from featherstar.model.arguments import add_model_file_argument, model_from_args
 from featherstar.hydro.medium import MEDIA, medium_by_name
 from featherstar.stroke.servo import ServoModel
 from featherstar.stroke.shapes import SHAPES
-from featherstar.cli_types import (add_max_steps, input_file, int_at_least, output_dir, output_file, positive_float,
-                                   quantity)
+from featherstar.cli_types import (add_max_steps, input_file, int_at_least, output_dir, output_file, quantity)
 
 if TYPE_CHECKING:
     from featherstar.feather.simulate import SimulationOptions
@@ -36,7 +35,7 @@ def _add_feather_flags(p: argparse.ArgumentParser, media=tuple(MEDIA)) -> None:
                    help=f"sheet thickness [mm] (default {QUANTITIES['thickness_mm'].default:g})")
     p.add_argument("--modulus-gpa", type=quantity("modulus_gpa"),
                    help=f"Young's modulus E [GPa] (default {QUANTITIES['modulus_gpa'].default:g}, polypropylene)")
-    p.add_argument("--youngs-modulus", type=positive_float, metavar="PA",
+    p.add_argument("--youngs-modulus", type=quantity("youngs_modulus_pa"), metavar="PA",
                    help="deprecated alias of --modulus-gpa, in Pa")
     p.add_argument("--density", type=quantity("density_kg_m3"), default=QUANTITIES["density_kg_m3"].default,
                    help=f"feather density [kg/m^3] (default {QUANTITIES['density_kg_m3'].default:g}, polypropylene)")
@@ -250,7 +249,7 @@ def _add_stroke_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--cycles", type=_cycles, default=10,
                    help="stroke periods to simulate (default 10, the source's), or 'auto': until the "
                         "estimated remaining drift of the cycle means is under --periodic-tolerance")
-    p.add_argument("--periodic-tolerance", type=positive_float, default=0.005,
+    p.add_argument("--periodic-tolerance", type=quantity("periodic_tolerance"), default=0.005,
                    help="with --cycles auto: remaining drift to reach (relative, default 0.005 = 0.5 %%)")
     p.add_argument("--max-cycles", type=quantity("cycles"), default=80,
                    help="with --cycles auto: at most this many (default 80)")

@@ -18,8 +18,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, Sequence
 
 from featherstar.model.arguments import add_model_file_argument, model_from_args
-from featherstar.cli_types import (finite_float, input_file, int_at_least, nonempty_str, output_file, positive_float,
-                                   quantity)
+from featherstar.cli_types import (input_file, int_at_least, nonempty_str, output_file, quantity)
 from featherstar.optimize.defaults import (DEFAULT_BOUNDS, DEFAULT_EVALUATIONS, DEFAULT_POPSIZE, DEFAULT_SIGMA0,
                                            OPTIONAL_VARIABLES)
 
@@ -210,7 +209,7 @@ def register(subparsers) -> None:
     p.add_argument("--popsize", type=int_at_least(2, 10_000), default=DEFAULT_POPSIZE,
                    help=f"designs per generation (default {DEFAULT_POPSIZE})")
     p.add_argument("--seed", type=int_at_least(1, 2**32 - 1), default=1, help="CMA-ES random seed (default 1)")
-    p.add_argument("--sigma0", type=positive_float, default=DEFAULT_SIGMA0,
+    p.add_argument("--sigma0", type=quantity("cma_sigma0"), default=DEFAULT_SIGMA0,
                    help=f"initial step on the unit cube (default {DEFAULT_SIGMA0})")
     p.add_argument("--start", choices=["center", "grid"], default="center",
                    help="start at the centre of the bounds (default) or at the paper grid's best")
@@ -222,7 +221,7 @@ def register(subparsers) -> None:
     from featherstar.sweep.arguments import add_inflow_argument
 
     add_inflow_argument(p)
-    p.add_argument("--min-reach", type=finite_float, default=0.95,
+    p.add_argument("--min-reach", type=quantity("reach_fraction"), default=0.95,
                    help="with --servo: least fraction of the commanded amplitude the root must reach (default 0.95)")
     p.add_argument("--store", type=output_file(), default=DEFAULT_STORE,
                    help=f"result store (default {DEFAULT_STORE}, the sweep's)")

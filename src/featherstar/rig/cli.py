@@ -7,7 +7,8 @@ from pathlib import Path
 from featherstar.device import Device, DeviceError
 from featherstar.device.cli import add_port_flags, add_stroke_flags, stroke_from_args
 from featherstar.output import device_error
-from featherstar.cli_types import input_path, int_at_least, nonempty_str, output_dir, output_file, positive_float
+from featherstar.cli_types import input_path, int_at_least, nonempty_str, output_dir, output_file
+from featherstar.cli_types import quantity
 from featherstar.io import write_json_atomic
 from featherstar.device.hx711 import DEFAULT_COUNTS_PER_NEWTON
 from featherstar.model.arguments import add_model_file_argument, model_from_args, model_record, sim_port_with_model
@@ -99,7 +100,7 @@ def register(subparsers) -> None:
                    help="cycles discarded at each start (default 1)")
     p.add_argument("--tare-samples", type=int_at_least(1, 10000), default=16,
                    help="samples averaged for the tare (default 16)")
-    p.add_argument("--counts-per-newton", type=positive_float, default=DEFAULT_COUNTS_PER_NEWTON,
+    p.add_argument("--counts-per-newton", type=quantity("counts_per_newton"), default=DEFAULT_COUNTS_PER_NEWTON,
                    help=f"load-cell calibration [counts/N] (default {DEFAULT_COUNTS_PER_NEWTON:.0f}, an example)")
     p.add_argument("--out", type=output_dir, required=True, metavar="DIR",
                    help="directory for dataset, summary and figure")

@@ -24,8 +24,8 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from featherstar.cli_types import (add_max_steps, input_file, nonempty_str, output_dir, output_file, positive_float,
-                                   positive_int, quantity)
+from featherstar.cli_types import (add_max_steps, input_file, nonempty_str, output_dir, output_file, positive_int,
+                                   quantity)
 from featherstar.model.arguments import add_model_file_argument, model_from_args
 from featherstar.sweep.arguments import add_inflow_argument
 from featherstar.sweep.defaults import DEFAULT_CHUNK_SIZE, DEFAULT_CONTROLLERS
@@ -201,7 +201,7 @@ def register(subparsers) -> None:
     add_posterior_arguments(p, "run the grid under K of its rows (evenly spread, seeded; all when fewer)")
     p.add_argument("--scheduler", type=nonempty_str, metavar="ADDRESS",
                    help="run chunks on a Dask cluster (tcp://host:8786)")
-    p.add_argument("--scheduler-timeout", type=positive_float, default=10.0, metavar="S",
+    p.add_argument("--scheduler-timeout", type=quantity("scheduler_timeout_s"), default=10.0, metavar="S",
                    help="seconds to wait for the scheduler to answer (default 10)")
     p.add_argument("--suggest", type=positive_int, metavar="K",
                    help="propose the top-K geometries x top controllers + a control")

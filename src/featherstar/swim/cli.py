@@ -6,7 +6,7 @@ import argparse
 import dataclasses
 from pathlib import Path
 
-from featherstar.cli_types import (numbers, add_max_steps, finite_float, input_file, int_at_least, nonempty_str,
+from featherstar.cli_types import (numbers, add_max_steps, input_file, int_at_least, nonempty_str,
                                    nonnegative_int, output_dir, quantity)
 from featherstar.swim.choices import FEATHER_DRAG, FEATHERS
 from featherstar.model.arguments import add_model_file_argument, model_from_args, model_record
@@ -187,7 +187,8 @@ def register(subparsers) -> None:
     p = subparsers.add_parser("plan", help="plan which feathers to shed, and when, to reach a goal")
     _common(p)
     p.add_argument("--goal", type=nonempty_str, help="goal point X,Y,Z [m]")
-    p.add_argument("--heading", type=finite_float, help="goal heading [deg] in the horizontal plane (from +x)")
+    p.add_argument("--heading", type=quantity("heading_deg"),
+                   help="goal heading [deg] in the horizontal plane (from +x)")
     p.add_argument("--max-detach", type=nonnegative_int, default=2, help="at most K detachments (default 2)")
     p.add_argument("--times", type=int_at_least(1, 1000, "candidate times beyond a thousand resolve nothing a "
                                                          "0.01 s step can"), default=4,

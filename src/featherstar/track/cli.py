@@ -7,8 +7,8 @@ import logging
 import os
 from pathlib import Path
 
-from featherstar.cli_types import (numbers, finite_float, input_file, int_at_least, nonempty_str, nonnegative_float,
-                                   nonnegative_int, output_dir, output_file, positive_float)
+from featherstar.cli_types import (numbers, input_file, int_at_least, nonempty_str, nonnegative_int, output_dir,
+                                   output_file, quantity)
 from featherstar.output import EXIT_BAD_INPUT, print_json
 
 log = logging.getLogger(__name__)
@@ -225,7 +225,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--detector", choices=DETECTORS, default="auto",
                    help="aruco (position + heading), blob (dark blob against the background); "
                         "auto: aruco if a marker is seen in the first 2 s (default)")
-    p.add_argument("--scale", type=positive_float, metavar="PX_PER_M", help="pixels per metre on the tank plane")
+    p.add_argument("--scale", type=quantity("px_per_m"), metavar="PX_PER_M", help="pixels per metre on the tank plane")
     p.add_argument("--ruler", type=nonempty_str, metavar="X1,Y1,X2,Y2,METRES",
                    help="two pixels and their distance on the plane")
     p.add_argument("--calibration", type=input_file, metavar="VIDEO_OR_IMAGE",
@@ -233,19 +233,19 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         "distortion (one radial term) and maps the plane by homography (needs --board)")
     p.add_argument("--board", type=nonempty_str, metavar="COLSxROWS,SQUARE_M",
                    help="the calibration board: inner corners across x down, square side [m] (e.g. 9x6,0.025)")
-    p.add_argument("--start-at", type=nonnegative_float, default=0.0, metavar="S",
+    p.add_argument("--start-at", type=quantity("video_time_s"), default=0.0, metavar="S",
                    help="video time that becomes t = 0 [s]")
     p.add_argument("--events-log", type=input_file, metavar="FILE.jsonl",
                    help="device events with host time stamps (the console's session file, or lines "
                         "{\"t_host\": s, \"kind\": ...}) put on the video's time axis in track.nc")
-    p.add_argument("--video-start-host-time", type=finite_float, metavar="S",
+    p.add_argument("--video-start-host-time", type=quantity("host_time_s"), metavar="S",
                    help="host wall-clock time (Unix s) of the video's first time stamp, for --events-log "
                         "(or a 'video_start' record in the log)")
     p.add_argument("--dictionary", choices=DICTIONARIES, default="4x4_50", help="ArUco dictionary")
     p.add_argument("--marker-id", type=nonnegative_int, help="follow this marker (default: the first seen)")
-    p.add_argument("--window-s", type=positive_float, default=0.5,
+    p.add_argument("--window-s", type=quantity("window_s"), default=0.5,
                    help="Savitzky-Golay window for speed [s] (default 0.5)")
-    p.add_argument("--max-speed", type=positive_float, default=1.0, metavar="M_S",
+    p.add_argument("--max-speed", type=quantity("max_speed_m_s"), default=1.0, metavar="M_S",
                    help="fastest plausible speed; longer jumps are flagged [m/s] (default 1)")
     p.add_argument("--annotate", type=output_file(".mp4"), metavar="OUT.mp4",
                    help="also write the video with the detection drawn")
@@ -258,19 +258,20 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="pixel of the feather's root (pivot)")
     f.add_argument("--out", type=output_dir, required=True, metavar="DIR",
                    help="writes shape.nc, feather_summary.json, a figure")
-    f.add_argument("--scale", type=positive_float, metavar="PX_PER_M", help="pixels per metre in the feather's plane")
+    f.add_argument("--scale", type=quantity("px_per_m"), metavar="PX_PER_M",
+                   help="pixels per metre in the feather's plane")
     f.add_argument("--ruler", type=nonempty_str, metavar="X1,Y1,X2,Y2,METRES", help="two pixels and their distance")
     f.add_argument("--direction", choices=("right", "left"), default="right",
                    help="which way the feather points from its root in the image at rest (default right)")
     f.add_argument("--nodes", type=int_at_least(2, 1000), default=12, help="points along the centreline (default 12)")
-    f.add_argument("--start-at", type=nonnegative_float, default=0.0, metavar="S",
+    f.add_argument("--start-at", type=quantity("video_time_s"), default=0.0, metavar="S",
                    help="video time that becomes t = 0 [s]")
     f.add_argument("--design", type=nonempty_str, metavar="W_MM,L_MM,RISE_S,FALL_S,HOLD_S[,AMP_DEG]",
                    help="the filmed feather and stroke, written into shape.nc so that calibrate feather needs "
                         "no --shape-design")
     f.add_argument("--stroke-shape", choices=("cosine", "linear"), default="cosine",
                    help="the stroke's ramps, with --design (default cosine)")
-    f.add_argument("--stroke-start-s", type=nonnegative_float, metavar="S",
+    f.add_argument("--stroke-start-s", type=quantity("video_time_s"), metavar="S",
                    help="time on shape.nc's clock (after --start-at) at which a stroke began its rise; without "
                         "it calibrate feather fits the offset")
     f.add_argument("--json", action="store_true", help="print the summary as one JSON object")
@@ -294,7 +295,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     help="from `featherstar track feather`")
     cf.add_argument("--sim", type=input_file, required=True, metavar="run.nc",
                     help="from `featherstar feather thrust --out`")
-    cf.add_argument("--offset-s", type=finite_float, metavar="S",
+    cf.add_argument("--offset-s", type=quantity("clock_offset_s"), metavar="S",
                     help="video time at which a stroke starts (default 0): places the simulated cycle")
     cf.add_argument("--fit-offset", action="store_true",
                     help="instead, the offset that minimises the tip-deflection RMS (reported)")

@@ -15,7 +15,8 @@ import logging
 import math
 from pathlib import Path
 
-from featherstar.cli_types import numbers, input_file, nonempty_str, output_dir, positive_float
+from featherstar.cli_types import numbers, input_file, nonempty_str, output_dir
+from featherstar.cli_types import quantity
 from featherstar.swim.choices import FEATHER_DRAG
 from featherstar.model.arguments import add_model_file_argument, model_from_args
 
@@ -128,18 +129,18 @@ def add_swim_parser(sub) -> None:
     p.add_argument("--buoyancy-centre", type=nonempty_str, help="override the centre of buoyancy X,Y,Z [m]")
     p.add_argument("--feather-drag", choices=FEATHER_DRAG, default="quasi-steady",
                    help="how the feathers meet the body's motion, as in `featherstar swim` (default quasi-steady)")
-    p.add_argument("--dt", type=positive_float, help="swim time step [s]")
+    p.add_argument("--dt", type=quantity("dt_s"), help="swim time step [s]")
     p.add_argument("--plane", choices=tuple(PLANES), default="xy",
                    help="plane of a two-coordinate track.nc: xy top view (default), xz side view")
     p.add_argument("--time-origin", choices=TIME_ORIGINS, default="fit",
                    help="fit each file's start offset (default) or take file time as swim time (known)")
-    p.add_argument("--max-offset", type=positive_float, default=5.0, metavar="S",
+    p.add_argument("--max-offset", type=quantity("max_offset_s"), default=5.0, metavar="S",
                    help="latest swim time of a file's first sample [s] (default 5)")
     p.add_argument("--align", choices=ALIGNS, default="translation",
                    help="remove the camera's origin (default) or also its rotation about the vertical")
-    p.add_argument("--position-sigma-mm", type=positive_float, metavar="MM",
+    p.add_argument("--position-sigma-mm", type=quantity("position_sigma_mm"), metavar="MM",
                    help="position noise [mm] (default: estimated per file and axis from the data)")
-    p.add_argument("--heading-sigma-deg", type=positive_float, metavar="DEG",
+    p.add_argument("--heading-sigma-deg", type=quantity("angle_sigma_deg"), metavar="DEG",
                    help="heading noise [deg] (default: estimated from the data)")
     p.add_argument("--initial", type=nonempty_str, metavar="V1,V2,...", help="start scales instead of the scan")
     p.add_argument("--no-scan", action="store_true", help="start from the base body (scales 1) without the scan")
