@@ -24,10 +24,11 @@ def _number(text: str) -> float:
         raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
 
 
-def numbers(text: str, flag: str, n: int, names: str = "") -> tuple[float, ...]:
+def numbers(text: str, flag: str, n: int, names: str = "", within: str | None = None) -> tuple[float, ...]:
     """``"1,2,3"`` -> (1.0, 2.0, 3.0): ``n`` finite comma-separated numbers for ``flag``, else
     ValueError naming the flag, the count, what they are (``names``, e.g. "U,V (the root's pixel)")
-    and the text. The one parser of comma-separated numbers on the command line."""
+    and the text; ``within``: the quantity (``featherstar.design.quantities.RANGES``) whose
+    physical range each must lie in. The one parser of comma-separated numbers on the command line."""
     try:
         vals = tuple(float(v) for v in str(text).split(","))
     except ValueError:
@@ -35,6 +36,9 @@ def numbers(text: str, flag: str, n: int, names: str = "") -> tuple[float, ...]:
     if len(vals) != n or not all(math.isfinite(v) for v in vals):
         raise ValueError(f"{flag} needs {n} finite comma-separated numbers{' ' + names if names else ''}, "
                          f"got {text!r}")
+    if within is not None:
+        for v in vals:
+            RANGES[within].check(v, f"{flag} {text!r}")
     return vals
 
 

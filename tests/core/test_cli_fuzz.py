@@ -243,3 +243,21 @@ def test_bad_value_is_refused(path, action, cls, data, tmp_path, monkeypatch):
         f"{argv}: the option is not named: {text[-300:]}"
     assert sorted(p for p in tmp_path.rglob("*")) == before, f"{argv}: wrote files"
     assert sorted((p, p.stat().st_size) for p in data.rglob("*")) == data_before
+
+
+@pytest.mark.parametrize("argv, named", [
+    (["swim", "--buoyancy-centre", "1e308,0,0", "--duration", "1"], "--buoyancy-centre '1e308,0,0': robot_offset_m"),
+    (["swim", "--tank", "1e308,1,1", "--duration", "1"], "--tank '1e308,1,1': tank_m"),
+    (["plan", "--goal", "1e308,0,0"], "--goal '1e308,0,0': goal_m"),
+    (["robot", "analyze", "--thrust", "1e308,1e308"], "--thrust '1e308,1e308': layer_thrust_N"),
+    (["robot", "detach", "--objective", "thrust", "--weights", "1e308,1,1"], "--weights '1e308,1,1': eq8_weight"),
+    (["track", "feather", "{D}/video.mp4", "--root", "1e308,1", "--out", "t", "--scale", "1000"], "--root '1e308,1': pixel"),
+    (["device", "mission", "--port", "sim://", "--events", "{D}/events.toml", "--layers-on", "1,1"],
+     "--layers-on names layer 1 more than once"),
+])
+def test_comma_separated_numbers_carry_their_range(argv, named, data, tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert cli.main([a.replace("{D}", str(data)) for a in argv]) == 2
+    err = capsys.readouterr().err
+    assert named in err and "Traceback" not in err
+    assert not list(tmp_path.glob("t"))

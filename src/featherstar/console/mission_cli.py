@@ -59,9 +59,13 @@ def _stroke_from_args(args) -> C.StrokeRequest:
 
 def _layers_on(text: str) -> tuple[int, ...]:
     try:
-        return tuple(C.layer(int(v)) for v in text.split(",") if v.strip())
+        layers = tuple(C.layer(int(v)) for v in text.split(",") if v.strip())
     except ValueError:
         raise ValueError(f"--layers-on must be comma-separated layer numbers 1..{N_LAYERS}, got {text!r}") from None
+    twice = sorted({k for k in layers if layers.count(k) > 1})
+    if twice:
+        raise ValueError(f"--layers-on names layer {twice[0]} more than once, got {text!r}; give each layer once")
+    return layers
 
 
 def run_mission_cli(args) -> int:

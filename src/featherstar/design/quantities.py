@@ -234,6 +234,16 @@ _QUANTITIES = (
     Quantity("cma_sigma0", "", 1.0, 0.0, 0.5, "CMA-ES's first step on the unit cube, at most half of it",
              "initial step", low_open=True),
     Quantity("reach_fraction", "", 1.0, 0.0, 1.0, "a fraction of the commanded amplitude", "least reach"),
+    Quantity("robot_offset_m", "m", 1.0, -1.0, 1.0, "a point of this robot lies within a metre of its centre of "
+             "gravity", "body offset"),
+    Quantity("tank_m", "m", 1.0, 0.0, 100.0, "a tank of this robot is metres wide", "tank size", low_open=True),
+    Quantity("pixel", "px", 1.0, -1e5, 1e5, "a video frame is at most 100,000 pixels across", "pixel"),
+    Quantity("goal_m", "m", 1.0, -1000.0, 1000.0, "a swim of this robot covers metres, not kilometres",
+             "goal coordinate"),
+    Quantity("layer_thrust_N", "N", 1.0, 0.0, 10.0, "a feather of this robot pushes with millinewtons; 10 N "
+             "would tear it off", "thrust per feather"),
+    Quantity("eq8_weight", "", 1.0, -1e6, 1e6, "eq. 8's weights set a ranking: their ratios matter, beyond 1e6 "
+             "they only lose precision", "eq. 8 weight"),
 )
 
 #: Every quantity by edge name.

@@ -15,7 +15,8 @@ def _load(args):
 
     robot = load_robot(args.robot)
     if getattr(args, "thrust", None):
-        thrusts = numbers(args.thrust, "--thrust", robot.n_layers, "(thrust per layer [N])")
+        thrusts = numbers(args.thrust, "--thrust", robot.n_layers, "(thrust per layer [N])",
+                          within="layer_thrust_N")
         robot = robot.with_layer_thrusts(list(thrusts))
     config = Configuration.parse(robot, args.attached) if args.attached is not None else Configuration.full(robot)
     return robot, config
@@ -49,7 +50,8 @@ def _detach(args) -> int:
     if args.objective == "thrust":
         if args.weights is None:
             raise ValueError("--objective thrust needs --weights KT,KROLL,KPITCH")
-        res = detach_for_thrust(config, args.weights, signed=args.signed, max_shed=args.max_shed,
+        weights = numbers(args.weights, "--weights", 3, "KT,KROLL,KPITCH", within="eq8_weight")
+        res = detach_for_thrust(config, weights, signed=args.signed, max_shed=args.max_shed,
                                 method=args.method, width=args.beam_width)
     else:
         res = detach_for_controllability(config, model=args.model, horizon=args.horizon, measure=args.tie_break,

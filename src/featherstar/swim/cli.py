@@ -38,8 +38,9 @@ def _setup(args):
     opts = SwimOptions(
         duration=args.duration, mode=args.mode, thrust=args.thrust, thrust_source=args.thrust_source,
         servo=args.servo, layers_on=_layers(args.layers_on) if args.layers_on else None,
-        start=args.start, tank=numbers(args.tank, "--tank", 3) if args.tank else None, dt=args.dt,
-        buoyancy_centre=numbers(args.buoyancy_centre, "--buoyancy-centre", 3) if args.buoyancy_centre else None,
+        start=args.start, tank=numbers(args.tank, "--tank", 3, within="tank_m") if args.tank else None, dt=args.dt,
+        buoyancy_centre=(numbers(args.buoyancy_centre, "--buoyancy-centre", 3, within="robot_offset_m")
+                         if args.buoyancy_centre else None),
         radial_force=args.radial_force, feather_drag=args.feather_drag, feathers=args.feathers,
         elements=args.elements, model=model,
         feather_drag_scale=model.value("drag_scale", 1.0) if model is not None else 1.0)
@@ -107,13 +108,14 @@ def _plan(args) -> int:
 
     if (args.goal is None) == (args.heading is None):
         raise ValueError("plan needs exactly one of --goal X,Y,Z and --heading DEG")
+    goal = numbers(args.goal, "--goal", 3, within="goal_m") if args.goal else None   # before any swim
     config, opts, _ = _setup(args)
-    miss = point_miss(numbers(args.goal, "--goal", 3)) if args.goal else heading_miss(args.heading)
+    miss = point_miss(goal) if goal is not None else heading_miss(args.heading)
     unit = "m" if args.goal else "deg"
     res = plan(config, miss, opts, max_detach=args.max_detach, n_times=args.times, min_gain=args.min_gain)
     s = summary(res.trajectory)
     out = {
-        "goal": {"point_m": list(numbers(args.goal, "--goal", 3))} if args.goal else {"heading_deg": args.heading},
+        "goal": {"point_m": list(goal)} if goal is not None else {"heading_deg": args.heading},
         "shed_at_start": [list(p) for p in res.shed_at_start],
         "detach": [f"{e.time:g}:{e.layer}:{e.slot}" for e in res.events],
         f"miss_{unit}": res.miss, f"miss_without_detachment_{unit}": res.miss_without,
@@ -127,7 +129,7 @@ def _plan(args) -> int:
     }
     if args.out:
         out["files"] = _write(res.trajectory, Path(args.out), False,
-                              goal=numbers(args.goal, "--goal", 3) if args.goal else None, history=args.command_line)
+                              goal=goal, history=args.command_line)
     if args.json:
         print_json(out)
     else:

@@ -107,7 +107,7 @@ def cmd_track_swim(args) -> int:
 
 
 def _root(text: str) -> tuple[float, float]:
-    u, v = numbers(text, "--root", 2, "U,V (the root's pixel)")
+    u, v = numbers(text, "--root", 2, "U,V (the root's pixel)", within="pixel")
     return u, v
 
 

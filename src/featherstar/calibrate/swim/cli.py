@@ -55,7 +55,7 @@ def _calibrate_swim(args) -> int:
         initial = numbers(args.initial, "--initial", len(names))
     centre = None
     if args.buoyancy_centre:
-        bx, by, bz = numbers(args.buoyancy_centre, "--buoyancy-centre", 3)
+        bx, by, bz = numbers(args.buoyancy_centre, "--buoyancy-centre", 3, within="robot_offset_m")
         centre = (bx, by, bz)
     opts = SwimFitOptions(mode=args.mode, start=args.start, thrust=args.thrust, servo=args.servo,
                           buoyancy_centre=centre, feather_drag=args.feather_drag, dt=args.dt,
