@@ -251,7 +251,8 @@ def test_bad_value_is_refused(path, action, cls, data, tmp_path, monkeypatch):
     (["plan", "--goal", "1e308,0,0"], "--goal '1e308,0,0': goal_m"),
     (["robot", "analyze", "--thrust", "1e308,1e308"], "--thrust '1e308,1e308': layer_thrust_N"),
     (["robot", "detach", "--objective", "thrust", "--weights", "1e308,1,1"], "--weights '1e308,1,1': eq8_weight"),
-    (["track", "feather", "{D}/video.mp4", "--root", "1e308,1", "--out", "t", "--scale", "1000"], "--root '1e308,1': pixel"),
+    (["track", "feather", "{D}/video.mp4", "--root", "1e308,1", "--out", "t", "--scale", "1000"],
+     "--root '1e308,1': pixel"),
     (["device", "mission", "--port", "sim://", "--events", "{D}/events.toml", "--layers-on", "1,1"],
      "--layers-on names layer 1 more than once"),
 ])
