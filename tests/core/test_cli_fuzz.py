@@ -262,3 +262,21 @@ def test_comma_separated_numbers_carry_their_range(argv, named, data, tmp_path, 
     err = capsys.readouterr().err
     assert named in err and "Traceback" not in err
     assert not list(tmp_path.glob("t"))
+
+
+@pytest.mark.parametrize("argv, named", [
+    (["swim", "--duration", "1", "--model-file", "{D}/empty.toml"], "sets nothing: expected a [feather]"),
+    (["sweep", "--grid", "paper", "--out", "s", "--model-file", "{D}/empty.toml"], "sets nothing"),
+    (["sweep", "--grid", "paper", "--out", "s", "--posterior-seed", "100000000000000000000"],
+     "--posterior-seed: expected an integer in [1, 4294967295]"),
+    (["calibrate", "feather", "--data", "{D}/a.nc", "--out", "cal", "--fit", "modulus_gpa", "--posterior",
+      "--seed", "4294967296"], "--seed: expected an integer in [0, 4294967295]"),
+])
+def test_empty_model_files_and_seeds_beyond_32_bits_are_refused_before_work(argv, named, data, tmp_path,
+                                                                              monkeypatch, capsys):
+    (data / "empty.toml").write_text("")
+    monkeypatch.chdir(tmp_path)
+    assert cli.main([a.replace("{D}", str(data)) for a in argv]) == 2
+    err = capsys.readouterr().err
+    assert named in err and "Traceback" not in err
+    assert not list(tmp_path.iterdir())

@@ -256,8 +256,13 @@ def _plain(v: Any) -> Any:
 
 
 def load_model(path: str | Path) -> Model:
-    """Read and check a model file (ValueError naming the file, the key and the value)."""
-    return model_from_dict(read_toml(path, "model file"), str(path))
+    """Read and check a model file (ValueError naming the file, the key and the value); an empty
+    file is refused (it would silently mean "no model")."""
+    doc = read_toml(path, "model file")
+    if not doc:
+        raise ValueError(f"model file {str(path)!r} sets nothing: expected a [feather], [drag], [body] or "
+                         "[posterior] table (docs/calibrate.md)")
+    return model_from_dict(doc, str(path))
 
 
 def save_model(model: Model, path: str | Path) -> Path:

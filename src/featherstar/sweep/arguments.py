@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import argparse
 
-from featherstar.cli_types import positive_int, quantity
+from featherstar.cli_types import int_at_least, positive_int, quantity
 from featherstar.sweep.defaults import DEFAULT_DRAWS, DEFAULT_SEED
 
 
@@ -15,7 +15,7 @@ def add_posterior_arguments(p: argparse.ArgumentParser, use: str) -> None:
     the K rows (the help text's middle)."""
     p.add_argument("--posterior-draws", type=positive_int, metavar="K",
                    help=f"with a model file holding a [posterior]: {use} (default {DEFAULT_DRAWS})")
-    p.add_argument("--posterior-seed", type=positive_int, metavar="N",
+    p.add_argument("--posterior-seed", type=int_at_least(1, 2**32 - 1, "numpy's seeds are 32-bit"), metavar="N",
                    help=f"seed of the choice of posterior rows (default {DEFAULT_SEED})")
 
 

@@ -12,7 +12,7 @@ import dataclasses
 import logging
 from pathlib import Path
 
-from featherstar.cli_types import int_at_least, nonnegative_int, positive_int
+from featherstar.cli_types import int_at_least, positive_int
 
 log = logging.getLogger(__name__)
 
@@ -47,7 +47,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                          "chain runs until it has them")
     ex.add_argument("--steps", type=positive_int, default=None, metavar="S",
                     help="run exactly this many steps instead and keep what follows the burn-in")
-    g.add_argument("--seed", type=nonnegative_int, default=0,
+    g.add_argument("--seed", type=int_at_least(0, 2**32 - 1, "numpy's seeds are 32-bit"), default=0,
                    help="the sampler's seed (default 0); a rerun with the same seed replays the evaluated points "
                         "from DIR/evaluations.jsonl")
 
