@@ -271,6 +271,10 @@ def test_comma_separated_numbers_carry_their_range(argv, named, data, tmp_path, 
      "--posterior-seed: expected an integer in [1, 4294967295]"),
     (["calibrate", "feather", "--data", "{D}/a.nc", "--out", "cal", "--fit", "modulus_gpa", "--posterior",
       "--seed", "4294967296"], "--seed: expected an integer in [0, 4294967295]"),
+    (["calibrate", "feather", "--data", "{D}/a.nc", "--out", "cal", "--fit", "modulus_gpa", "--start", "1e308"],
+     "--start '1e308': modulus_gpa 1e+308 is outside the fit's bounds"),
+    (["calibrate", "feather", "--data", "{D}/a.nc", "{D}/a.nc", "--out", "cal", "--fit", "modulus_gpa"],
+     "more than once"),
 ])
 def test_empty_model_files_and_seeds_beyond_32_bits_are_refused_before_work(argv, named, data, tmp_path,
                                                                               monkeypatch, capsys):

@@ -55,13 +55,24 @@ def _calibrate_feather(args) -> int:
     from featherstar.output import print_json
 
     names = parse_fit(args.fit)
-    out = _out_dir(args.out)
     start = None
     if args.start:
         from featherstar.cli_types import numbers
 
         start = list(numbers(args.start, "--start", len(names), f"({', '.join(names)})"))
+        from featherstar.calibrate.parameters import FIT_PARAMETERS
+
+        for name, v in zip(names, start):          # the fit would clamp it without a word
+            fp = FIT_PARAMETERS[name]
+            if not fp.low <= v <= fp.high:
+                raise ValueError(f"--start {args.start!r}: {name} {v:g} is outside the fit's bounds "
+                                 f"[{fp.low:g}, {fp.high:g}]")
     post_settings = posterior_cli.settings(args, len(names), figures=not args.no_figures)
+    seen = [str(Path(p).resolve()) for p in args.data]
+    twice = sorted({p for p in seen if seen.count(p) > 1})
+    if twice:                                      # one data set counted as two independent ones
+        raise ValueError(f"--data names {twice[0]!r} more than once; give each data file once")
+    out = _out_dir(args.out)
     cal = calibrate_feather(args.data, names, out, model=model_from_args(args),
                             selection=observations_cli.selection(args), cycles=args.cycles, elements=args.elements,
                             discretisation=args.check_discretisation, start=start, scan=not args.no_scan,
