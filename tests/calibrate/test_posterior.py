@@ -169,7 +169,9 @@ def no_simulation(monkeypatch):
 
 
 @pytest.mark.parametrize("flags, needle", [
-    (["--posterior", "--samples", "0"], "argument --samples: expected an integer >= 1, got '0'"),
+    (["--posterior", "--samples", "0"], "argument --samples: expected an integer in [1, 1000000]"),
+    (["--posterior", "--samples", "100000000000000000000"], "argument --samples: expected an integer in [1, 1000000]"),
+    (["--posterior", "--steps", "100000000000000000000"], "argument --steps: expected an integer in [1, 100000]"),
     (["--posterior", "--walkers", "3"], "--walkers (2 x 2 fitted parameters at least) must be an integer >= 4, got 3"),
     (["--posterior", "--samples", "10", "--steps", "10"], "not allowed with argument --samples"),
     (["--walkers", "8"], "--walkers need --posterior"),

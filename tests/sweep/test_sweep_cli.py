@@ -86,8 +86,9 @@ def test_bad_arguments_are_refused_before_any_simulation(tmp_path, capsys, monke
         raise AssertionError("a simulation started despite bad input")
 
     monkeypatch.setattr(runner_mod, "simulate_chunk", forbidden)
-    for args, fragment in ((["--controllers", "0"], "--controllers: expected an integer >= 1, got '0'"),
-                           (["--chunk-size", "0"], "--chunk-size: expected an integer >= 1, got '0'"),
+    for args, fragment in ((["--controllers", "0"], "--controllers: expected an integer in [1, 10000]"),
+                           (["--chunk-size", "0"], "--chunk-size: expected an integer in [1, 100000]"),
+                           (["--chunk-size", "1" + "0" * 20], "--chunk-size: expected an integer in [1, 100000]"),
                            (["--cycles", "0"], "--cycles: cycles must be an integer in [1, 100000]"),
                            (["--elements", "1"], "--elements: elements must be an integer in [2, 400]"),
                            (["--cycles", "100000"], "would take about"),

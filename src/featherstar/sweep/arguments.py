@@ -6,14 +6,15 @@ from __future__ import annotations
 
 import argparse
 
-from featherstar.cli_types import int_at_least, positive_int, quantity
+from featherstar.cli_types import int_at_least, quantity
 from featherstar.sweep.defaults import DEFAULT_DRAWS, DEFAULT_SEED
 
 
 def add_posterior_arguments(p: argparse.ArgumentParser, use: str) -> None:
     """``--posterior-draws K`` and ``--posterior-seed N``; ``use`` says what the command does with
     the K rows (the help text's middle)."""
-    p.add_argument("--posterior-draws", type=positive_int, metavar="K",
+    p.add_argument("--posterior-draws", type=int_at_least(1, 10_000, "each draw simulates every design once more"),
+                   metavar="K",
                    help=f"with a model file holding a [posterior]: {use} (default {DEFAULT_DRAWS})")
     p.add_argument("--posterior-seed", type=int_at_least(1, 2**32 - 1, "numpy's seeds are 32-bit"), metavar="N",
                    help=f"seed of the choice of posterior rows (default {DEFAULT_SEED})")

@@ -24,7 +24,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from featherstar.cli_types import (add_max_steps, input_file, nonempty_str, output_dir, output_file, positive_int,
+from featherstar.cli_types import (add_max_steps, input_file, int_at_least, nonempty_str, output_dir, output_file,
                                    quantity)
 from featherstar.model.arguments import add_model_file_argument, model_from_args
 from featherstar.sweep.arguments import add_inflow_argument
@@ -203,11 +203,14 @@ def register(subparsers) -> None:
                    help="run chunks on a Dask cluster (tcp://host:8786)")
     p.add_argument("--scheduler-timeout", type=quantity("scheduler_timeout_s"), default=10.0, metavar="S",
                    help="seconds to wait for the scheduler to answer (default 10)")
-    p.add_argument("--suggest", type=positive_int, metavar="K",
+    p.add_argument("--suggest", type=int_at_least(1, 10_000, "each suggestion is a design to build and test"),
+                   metavar="K",
                    help="propose the top-K geometries x top controllers + a control")
-    p.add_argument("--controllers", type=positive_int, default=DEFAULT_CONTROLLERS, metavar="N",
+    p.add_argument("--controllers", type=int_at_least(1, 10_000, "a grid holds at most thousands of controllers"),
+                   default=DEFAULT_CONTROLLERS, metavar="N",
                    help=f"top controllers per suggested geometry (default {DEFAULT_CONTROLLERS}, as the source)")
-    p.add_argument("--chunk-size", type=positive_int, default=DEFAULT_CHUNK_SIZE, metavar="N",
+    p.add_argument("--chunk-size", type=int_at_least(1, 100_000, "a chunk is held in memory and written in one "
+                                                             "transaction"), default=DEFAULT_CHUNK_SIZE, metavar="N",
                    help=f"designs per simulate batch and per store transaction (default {DEFAULT_CHUNK_SIZE})")
     p.add_argument("--cycles", type=quantity("cycles"), help="override the stroke periods per design")
     p.add_argument("--elements", type=quantity("elements"), help="override the chain elements per feather")

@@ -12,7 +12,7 @@ import dataclasses
 import logging
 from pathlib import Path
 
-from featherstar.cli_types import int_at_least, positive_int
+from featherstar.cli_types import int_at_least
 
 log = logging.getLogger(__name__)
 
@@ -38,14 +38,17 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--posterior", action="store_true",
                    help="also sample the posterior over uniform priors on the parameters' bounds (emcee), write its "
                         f"samples into the model file's [posterior] table and draw {CORNER_NAME}")
-    g.add_argument("--walkers", type=int_at_least(2, reason="and at least 2 x the fitted parameters"), default=None,
+    g.add_argument("--walkers", type=int_at_least(2, 10_000, "and at least 2 x the fitted parameters"), default=None,
                    help=f"ensemble size, at least 2 x parameters (default max({MIN_DEFAULT_WALKERS}, "
                         f"{WALKERS_PER_PARAMETER} x parameters))")
     ex = g.add_mutually_exclusive_group()
-    ex.add_argument("--samples", type=positive_int, default=None, metavar="N",
+    ex.add_argument("--samples", type=int_at_least(1, 1_000_000, "a million samples describe a posterior of a few "
+                                                             "parameters; at about 0.1 s per evaluation more "
+                                                             "would run for weeks"), default=None, metavar="N",
                     help=f"posterior samples to keep after burn-in and thinning (default {DEFAULT_SAMPLES}); the "
                          "chain runs until it has them")
-    ex.add_argument("--steps", type=positive_int, default=None, metavar="S",
+    ex.add_argument("--steps", type=int_at_least(1, 100_000, "each step simulates every walker's designs: more "
+                                                          "would run for weeks"), default=None, metavar="S",
                     help="run exactly this many steps instead and keep what follows the burn-in")
     g.add_argument("--seed", type=int_at_least(0, 2**32 - 1, "numpy's seeds are 32-bit"), default=0,
                    help="the sampler's seed (default 0); a rerun with the same seed replays the evaluated points "
