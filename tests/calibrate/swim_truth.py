@@ -46,24 +46,34 @@ def truth_robot(scales: dict[str, float], robot: str = "paper"):
 
 
 def truth_swim(scales: dict[str, float], duration: float, configuration: str = CONFIGURATION, mode: str = "free",
-               buoyancy_centre=None):
-    """(times (m,) [s], positions (m, 3) [m], heading (m,) [rad]) of the truth's swim at TRUTH_DT."""
+               buoyancy_centre=None, feathers: str = "tables"):
+    """(times (m,) [s], positions (m, 3) [m], heading (m,) [rad]) of the truth's swim at TRUTH_DT.
+
+    The coupled model (``feathers="flexible"``) steps on its chains' own steps (about 1.9 ms,
+    not a divisor of TRUTH_DT): its every step is kept and the positions are interpolated
+    linearly onto the TRUTH_DT grid (an error below a micrometre at those steps)."""
     robot = truth_robot(scales)
-    ds = swim(Configuration.parse(robot, configuration),
-              SwimOptions(duration=duration, dt=TRUTH_DT, sample_dt=TRUTH_DT, mode=mode,
-                          buoyancy_centre=buoyancy_centre))
+    config = Configuration.parse(robot, configuration)
+    if feathers == "flexible":
+        ds = swim(config, SwimOptions(duration=duration, sample_dt=1e-9, mode=mode, feathers="flexible"))
+        t = np.arange(0.0, float(ds["time"].values[-1]), TRUTH_DT)
+        pos = np.column_stack([np.interp(t, ds["time"].values, ds["position"].values[:, i]) for i in range(3)])
+        return t, pos, np.interp(t, ds["time"].values, ds["heading"].values)
+    ds = swim(config, SwimOptions(duration=duration, dt=TRUTH_DT, sample_dt=TRUTH_DT, mode=mode,
+                                  buoyancy_centre=buoyancy_centre))
     return ds["time"].values, ds["position"].values, ds["heading"].values
 
 
 def tracked(scales: dict[str, float], *, start_s: float, record_s: float, rng=None, noise_m: float = 0.0,
             drop: float = 0.0, clock_origin_s: float = 0.0, axes: str = "xyz", heading_noise_rad: float | None = None,
-            mode: str = "free", buoyancy_centre=None):
+            mode: str = "free", buoyancy_centre=None, feathers: str = "tables"):
     """A tracked record of the truth's swim: frames at FPS from swim time ``start_s`` for
     ``record_s`` seconds, stamped on a camera clock whose first frame reads ``clock_origin_s``;
     Gaussian position noise ``noise_m`` [m]; a fraction ``drop`` of frames lost (NaN); only
     ``axes`` observed. Returns dict(time_s, x_m, y_m, z_m, heading_rad) (absent axes left out)."""
     steps_per_frame = int(round(1.0 / (FPS * TRUTH_DT)))
-    t, pos, head = truth_swim(scales, start_s + record_s + 0.1, mode=mode, buoyancy_centre=buoyancy_centre)
+    t, pos, head = truth_swim(scales, start_s + record_s + 0.1, mode=mode, buoyancy_centre=buoyancy_centre,
+                              feathers=feathers)
     first = int(round(start_s / TRUTH_DT))
     idx = np.arange(first, first + int(record_s * FPS) * steps_per_frame + 1, steps_per_frame)
     idx = idx[idx < len(t)]

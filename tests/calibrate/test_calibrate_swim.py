@@ -211,3 +211,27 @@ def test_two_files_drag_and_added_mass_coverage(tmp_path, capsys):
         for n in covered:
             covered[n] += abs(res["fitted"][n] - truth[n]) < 1.96 * res["std"][n]
     assert all(c >= len(seeds) - 1 for c in covered.values()), covered
+
+
+def test_rod_drag_fitted_under_the_coupled_model(tmp_path, capsys):
+    """A rod swim of the coupled model (flexible chains riding the body) with 1.5x the preset's
+    axial drag, seen from the side with 2 mm noise: ``--feathers flexible`` fits the drag back,
+    and the still-water tables, fitted to the same record, land elsewhere (they swim faster for
+    the same drag)."""
+    # The record starts with the stroke (at rest, on a clock of its own): on the rod the speed is
+    # nearly constant, so a record that starts mid-swim lets the start offset trade with the drag
+    # (offset 1.7 s for 0.5 s, drag 1.20, when written).
+    rng = np.random.default_rng(4)
+    cols = st.tracked(st.TRUTH, start_s=0.0, record_s=8.0, clock_origin_s=1.0, rng=rng, noise_m=0.002, axes="xz",
+                      mode="rod", feathers="flexible")
+    data = st.write_csv(tmp_path / "rod.csv", cols)
+    args = ["--data", str(data), "--fit", "axial_drag", *CFG, "--mode", "rod", "--start", "down", "--no-figures"]
+    rc, res, err = _run(capsys, args + ["--feathers", "flexible", "--out", str(tmp_path / "c")])
+    assert rc == 0, err
+    v, s = res["fitted"]["axial_drag"], res["std"]["axial_drag"]
+    assert abs(v - 1.5) < 1.96 * s and s < 0.2               # 1.433 +- 0.048 when written
+    # the still-water tables swim the ring far faster for the same drag: fitted to this record
+    # they need the drag at the fit's upper bound (20x)
+    rc, tables, err = _run(capsys, args + ["--out", str(tmp_path / "t")])
+    assert rc == 0, err
+    assert tables["fitted"]["axial_drag"] > 1.5 + 10 * s

@@ -17,7 +17,7 @@ from pathlib import Path
 
 from featherstar.cli_types import numbers, input_file, nonempty_str, output_dir
 from featherstar.cli_types import quantity
-from featherstar.swim.choices import FEATHER_DRAG
+from featherstar.swim.choices import FEATHER_DRAG, FEATHERS
 from featherstar.model.arguments import add_model_file_argument, model_from_args
 
 log = logging.getLogger(__name__)
@@ -58,7 +58,7 @@ def _calibrate_swim(args) -> int:
         bx, by, bz = numbers(args.buoyancy_centre, "--buoyancy-centre", 3, within="robot_offset_m")
         centre = (bx, by, bz)
     opts = SwimFitOptions(mode=args.mode, start=args.start, thrust=args.thrust, servo=args.servo,
-                          buoyancy_centre=centre, feather_drag=args.feather_drag, dt=args.dt,
+                          buoyancy_centre=centre, feather_drag=args.feather_drag, feathers=args.feathers, dt=args.dt,
                           time_origin=args.time_origin, max_offset_s=args.max_offset, align=args.align)
     trajs = load_trajectories(args.data, configurations=args.configuration, controllers=args.controller,
                               plane=args.plane,
@@ -129,6 +129,9 @@ def add_swim_parser(sub) -> None:
     p.add_argument("--buoyancy-centre", type=nonempty_str, help="override the centre of buoyancy X,Y,Z [m]")
     p.add_argument("--feather-drag", choices=FEATHER_DRAG, default="quasi-steady",
                    help="how the feathers meet the body's motion, as in `featherstar swim` (default quasi-steady)")
+    p.add_argument("--feathers", choices=FEATHERS, default="tables",
+                   help="the feathers, as in `featherstar swim`: tables (default) or flexible (chains riding the "
+                        "body; --mode rod only): the body's drag is then fitted under the coupled model")
     p.add_argument("--dt", type=quantity("dt_s"), help="swim time step [s]")
     p.add_argument("--plane", choices=tuple(PLANES), default="xy",
                    help="plane of a two-coordinate track.nc: xy top view (default), xz side view")

@@ -75,7 +75,7 @@ class SwimFitOptions:
     """How the trajectories are simulated and compared.
 
     Attributes:
-        mode, start, thrust, servo, buoyancy_centre, feather_drag, dt: as ``featherstar swim``
+        mode, start, thrust, servo, buoyancy_centre, feather_drag, feathers, dt: as ``featherstar swim``
             (``featherstar.swim.SwimOptions``), the same for every trajectory.
         time_origin: ``fit`` (each file's start offset is fitted) or ``known`` (file time = swim time).
         max_offset_s: the latest swim time of a file's first sample [s] (``fit``); the swims run
@@ -90,6 +90,7 @@ class SwimFitOptions:
     servo: bool = False
     buoyancy_centre: tuple[float, float, float] | None = None
     feather_drag: str = "quasi-steady"
+    feathers: str = "tables"
     dt: float | None = None
     time_origin: str = "fit"
     max_offset_s: float = 5.0
@@ -184,7 +185,7 @@ class SwimSimulator:
             self.swim_options.append(SwimOptions(
                 duration=duration, mode=options.mode, start=options.start, thrust=options.thrust, servo=options.servo,
                 buoyancy_centre=options.buoyancy_centre, feather_drag=options.feather_drag, dt=options.dt,
-                sample_dt=1e-9, model=model, feather_drag_scale=drag_scale))
+                sample_dt=1e-9, model=model, feather_drag_scale=drag_scale, feathers=options.feathers))
         ident = json.dumps([repr(robot), repr(model.to_dict() if model is not None else None),
                             [repr(dataclasses.replace(o, model=None)) for o in self.swim_options],
                             [str(c) for c in self.configs], [tr.controller for tr in self.trajectories],
