@@ -1,4 +1,5 @@
-"""Atomic file writing: a killed process never leaves a half-written file behind."""
+"""Atomic file writing (a killed process never leaves a half-written file behind) and the readers
+of text inputs (TOML, CSV) that name the file and what is wrong with it."""
 
 from __future__ import annotations
 
@@ -74,3 +75,28 @@ def read_toml(path: str | os.PathLike, what: str) -> dict:
         return tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:
         raise ValueError(f"{what} {str(path)!r} is not valid TOML: {exc}") from None
+    except UnicodeDecodeError:
+        raise ValueError(f"{what} {str(path)!r} is not a text file (expected TOML in UTF-8)") from None
+
+
+def read_csv_rows(path: str | os.PathLike, what: str) -> tuple[list[str], list[dict[str, str]]]:
+    """(header, rows) of the CSV file ``path``: column names and row keys stripped of spaces;
+    ValueError naming ``what`` (e.g. "data file") and the path when it is not UTF-8 text or names
+    a column twice (which of the two would be used?)."""
+    import csv
+
+    try:
+        with open(path, newline="", encoding="utf-8") as f:
+            reader = csv.DictReader(f)
+            header = [h.strip() for h in (reader.fieldnames or [])]
+            twice = sorted({h for h in header if header.count(h) > 1})
+            if twice:
+                raise ValueError(f"{what} {str(path)!r} names column {twice[0]!r} more than once; give each "
+                                 "column once")
+            reader.fieldnames = header
+            rows = [{(k or "").strip(): v for k, v in row.items()} for row in reader]
+    except UnicodeDecodeError:
+        raise ValueError(f"{what} {str(path)!r} is not a text file (expected CSV in UTF-8)") from None
+    except csv.Error as exc:
+        raise ValueError(f"{what} {str(path)!r} is not valid CSV: {exc}") from None
+    return header, rows

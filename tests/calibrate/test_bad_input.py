@@ -82,3 +82,31 @@ def test_model_file_round_trip_and_defaults_change_nothing(tmp_path):
     assert float(a.mean_thrust) == float(b.mean_thrust)
     c = simulate(FeatherParams(0.04, 0.12, drag_scale=1.3), s, cycles=2)
     assert float(c.mean_thrust) != float(a.mean_thrust)
+
+
+@pytest.mark.parametrize("name, content, named", [
+    ("a.nc", b"\x89HDF\r\n\x1a\n" + b"\x00" * 40, "is not a netCDF file"),          # a truncated netCDF-4
+    ("b.nc", b"thrust_N,width_mm\n1,2\n", "is not a netCDF file"),                    # a CSV named .nc
+    ("c.nc", b"\x89PNG\r\n\x1a\n" + b"\x00" * 40, "is not a netCDF file"),            # a PNG named .nc
+    ("d.csv", b"\xff\xfe\x00\x81binary", "is not a text file (expected CSV in UTF-8)"),
+    ("e.csv", b"width_mm,length_mm,width_mm,rise_s\n40,120,40,0.1\n", "names column 'width_mm' more than once"),
+])
+def test_unreadable_data_files_are_named_without_a_traceback(tmp_path, capsys, name, content, named):
+    from featherstar.cli import main
+
+    f = tmp_path / name
+    f.write_bytes(content)
+    out = tmp_path / "cmp"
+    assert main(["compare", "thrust", "--data", str(f), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert named in err and str(f) in err and "Traceback" not in err
+    assert not out.exists()
+
+
+def test_a_binary_model_file_is_named(tmp_path, capsys):
+    from featherstar.cli import main
+
+    f = tmp_path / "m.toml"
+    f.write_bytes(b"\x89PNG\r\n\x1a\n\x00\x00")
+    assert main(["swim", "--duration", "1", "--model-file", str(f)]) == 2
+    assert "is not a text file (expected TOML in UTF-8)" in capsys.readouterr().err

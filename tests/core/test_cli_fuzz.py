@@ -284,3 +284,26 @@ def test_empty_model_files_and_seeds_beyond_32_bits_are_refused_before_work(argv
     err = capsys.readouterr().err
     assert named in err and "Traceback" not in err
     assert not list(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize("argv, named", [
+    (["swim", "--duration", "1", "--events", "{D}/none.toml"], "holds no events"),
+    (["device", "mission", "--port", "sim://", "--events", "{D}/none.toml", "--dry-run"], "holds no events"),
+])
+def test_empty_events_files_are_refused(argv, named, data, tmp_path, monkeypatch, capsys):
+    (data / "none.toml").write_text("# no events yet\n")
+    (data / "none.jsonl").write_text("\n")
+    monkeypatch.chdir(tmp_path)
+    assert cli.main([a.replace("{D}", str(data)) for a in argv]) == 2
+    err = capsys.readouterr().err
+    assert named in err and "Traceback" not in err
+    assert not list(tmp_path.iterdir())
+
+
+def test_an_empty_events_log_is_refused(tmp_path):
+    from featherstar.track.events import read_events
+
+    log = tmp_path / "none.jsonl"
+    log.write_text("\n  \n")
+    with pytest.raises(ValueError, match="is empty: expected the console's session file"):
+        read_events(log)

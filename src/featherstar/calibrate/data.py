@@ -26,7 +26,6 @@ too large), and designs outside VALIDITY (the model's range, see there).
 
 from __future__ import annotations
 
-import csv
 import dataclasses
 import math
 from pathlib import Path
@@ -114,14 +113,13 @@ def _check_thrust(v: float, where: str) -> None:
 
 
 def read_csv(path: Path) -> list[Measurement]:
-    with open(path, newline="", encoding="utf-8") as f:
-        reader = csv.DictReader(f)
-        header = [h.strip() for h in (reader.fieldnames or [])]
-        missing = [c for c in CSV_COLUMNS if c not in header]
-        if missing:
-            raise ValueError(f"data file {str(path)!r}: missing columns {', '.join(missing)} "
-                             f"(needs {', '.join(CSV_COLUMNS)})")
-        rows = list(reader)
+    from featherstar.io import read_csv_rows
+
+    header, rows = read_csv_rows(path, "data file")
+    missing = [c for c in CSV_COLUMNS if c not in header]
+    if missing:
+        raise ValueError(f"data file {str(path)!r}: missing columns {', '.join(missing)} "
+                         f"(needs {', '.join(CSV_COLUMNS)})")
     if not rows:
         raise ValueError(f"data file {str(path)!r} has no rows")
     out = []

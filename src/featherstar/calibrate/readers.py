@@ -102,14 +102,15 @@ def reader_for(path: Path, kinds: Sequence[str] = ALL_KINDS) -> Reader:
         expected = _EXPECTED.get(kinds, "expected one of: " + "; ".join(r.description for r in READERS
                                                                         if r.kind in kinds))
         raise ValueError(f"data file {str(path)!r}: {expected}")
+    if path.suffix.lower() in NC_SUFFIXES and not _nc_variables(path):
+        raise ValueError(f"data file {str(path)!r} is not a netCDF file (truncated, another kind of file named "
+                         ".nc, or holding no variables)")
     if len(candidates) == 1:
         return candidates[0]
     for r in candidates:
         if r.guess_can_open(path):
             return r
     if path.suffix.lower() in NC_SUFFIXES:
-        if not _nc_variables(path):
-            raise ValueError(f"data file {str(path)!r} is not a netCDF file (or holds no variables)")
         raise ValueError(f"data file {str(path)!r}: neither " + " nor ".join(r.description for r in candidates))
     names = [r.description for r in candidates]
     raise ValueError(f"data file {str(path)!r}: its columns fit no known kind: "

@@ -72,6 +72,9 @@ def load_events(path: str | Path) -> list[Event]:
     raw = data.get("event", [])
     if not isinstance(raw, list):
         raise ValueError(f"'event' in events file {p.name} must be [[event]] tables, got {raw!r}")
+    if not raw:     # a file given for its events that holds none is a mistake (the wrong file?)
+        raise ValueError(f"events file {str(p)!r} holds no events: expected [[event]] tables with time_s and "
+                         "detach = [LAYER, SLOT], layer_on = LAYER or layer_off = LAYER")
     events = []
     for i, e in enumerate(raw):
         where = f"event {i + 1} of {p.name}"

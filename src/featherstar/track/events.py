@@ -52,6 +52,9 @@ def read_events(path: str | Path) -> tuple[list[dict], float | None]:
         lines = p.read_text(encoding="utf-8").splitlines()
     except UnicodeDecodeError:
         raise ValueError(f"--events-log {str(p)!r} is not a text (JSON Lines) file") from None
+    if not any(line.strip() for line in lines):
+        raise ValueError(f"--events-log {str(p)!r} is empty: expected the console's session file (JSON Lines "
+                         "records with t_host and kind)")
     events, anchor = [], None
     for i, line in enumerate(lines):
         if not line.strip():

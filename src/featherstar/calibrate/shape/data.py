@@ -38,7 +38,6 @@ MAX_EXTENT x the feather's length (a file in mm), designs outside ``data.VALIDIT
 
 from __future__ import annotations
 
-import csv
 import dataclasses
 import math
 from pathlib import Path
@@ -238,11 +237,9 @@ def read_shape_nc(path: Path, design: dict[str, float] | None = None, shape_sigm
 
 
 def _read_rows(path: Path, needed: Sequence[str], where: str) -> tuple[list[str], list[dict[str, str]]]:
-    with open(path, newline="", encoding="utf-8") as f:
-        reader = csv.DictReader(f)
-        header = [h.strip() for h in (reader.fieldnames or [])]
-        reader.fieldnames = header
-        rows = list(reader)
+    from featherstar.io import read_csv_rows
+
+    header, rows = read_csv_rows(path, "data file")
     missing = [c for c in needed if c not in header]
     if missing:
         raise ValueError(f"{where}: missing columns {', '.join(missing)} (needs {', '.join(needed)})")

@@ -25,7 +25,6 @@ not a dropped frame). Positions may have gaps; nothing is interpolated.
 
 from __future__ import annotations
 
-import csv
 import dataclasses
 import logging
 import math
@@ -135,10 +134,9 @@ def parse_controller(text: str, where: str) -> tuple[float, float, float]:
 
 
 def _read_csv(path: Path):
-    with open(path, newline="", encoding="utf-8") as f:
-        reader = csv.DictReader(f)
-        header = [h.strip() for h in (reader.fieldnames or [])]
-        rows = [{(k or "").strip(): v for k, v in row.items()} for row in reader]
+    from featherstar.io import read_csv_rows
+
+    header, rows = read_csv_rows(path, "data file")
     if CSV_TIME not in header:
         raise ValueError(f"data file {str(path)!r}: missing column {CSV_TIME} (needs {CSV_TIME} and at least one "
                          f"of {', '.join(CSV_AXES)}; optional {CSV_HEADING})")
