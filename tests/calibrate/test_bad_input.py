@@ -110,3 +110,17 @@ def test_a_binary_model_file_is_named(tmp_path, capsys):
     f.write_bytes(b"\x89PNG\r\n\x1a\n\x00\x00")
     assert main(["swim", "--duration", "1", "--model-file", str(f)]) == 2
     assert "is not a text file (expected TOML in UTF-8)" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("posterior, named", [
+    ('names = ["modulus_gpa"]\nsamples = [[1.9e9], [2.0e9]]', "posterior column modulus_gpa must be in [0.01, 100]"),
+    ('names = ["modulus_gpa", "drag_scale"]\nsamples = [[1.9, 1.3], [2.0]]', "each the same length"),
+])
+def test_posterior_samples_in_the_wrong_unit_or_ragged_are_refused(tmp_path, capsys, posterior, named):
+    from featherstar.cli import main
+
+    f = tmp_path / "m.toml"
+    f.write_text(f"[feather]\nmodulus_gpa = 1.9\n[posterior]\n{posterior}\n")
+    assert main(["swim", "--duration", "1", "--model-file", str(f)]) == 2
+    err = capsys.readouterr().err
+    assert named in err and "Traceback" not in err

@@ -232,10 +232,23 @@ def model_from_dict(doc: dict, path: str | None = None) -> Model:
         for n in names:
             if n not in schema.FEATHER_KEYS:
                 raise ValueError(f"{where}: posterior name {n!r} is not a [feather] key")
-        samples = np.asarray(post.get("samples", []), dtype=float)
+        rows = post.get("samples", [])
+        if not isinstance(rows, list) or any(not isinstance(r, list) or len(r) != len(names) for r in rows):
+            raise ValueError(f"{where}: posterior.samples must be rows of {len(names)} values (one per name "
+                             f"{list(names)}), each the same length")
+        try:
+            samples = np.asarray(rows, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(f"{where}: posterior.samples must be numbers") from None
         if samples.ndim != 2 or samples.shape[1] != len(names) or len(samples) == 0 \
                 or not np.all(np.isfinite(samples)):
             raise ValueError(f"{where}: posterior.samples must be finite rows of {len(names)} values")
+        for j, n in enumerate(names):           # the [feather] key's units and plausible range
+            k = schema.FEATHER_KEYS[n]
+            bad = samples[(samples[:, j] < k.low) | (samples[:, j] > k.high), j]
+            if len(bad):
+                raise ValueError(f"{where}: posterior column {n} must be in [{k.low:g}, {k.high:g}] like "
+                                 f"feather.{n} (in its unit, not SI), got {bad[0]!r}")
     fit = doc.get("fit", {})
     if not isinstance(fit, dict):
         raise ValueError(f"{where}: [fit] must be a table")
