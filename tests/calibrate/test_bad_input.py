@@ -113,7 +113,7 @@ def test_a_binary_model_file_is_named(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("posterior, named", [
-    ('names = ["modulus_gpa"]\nsamples = [[1.9e9], [2.0e9]]', "posterior column modulus_gpa must be in [0.01, 100]"),
+    ('names = ["modulus_gpa"]\nsamples = [[1.9e9], [2.0e9]]', "posterior row 1: modulus_gpa must be in [0.01, 100]"),
     ('names = ["modulus_gpa", "drag_scale"]\nsamples = [[1.9, 1.3], [2.0]]', "each the same length"),
 ])
 def test_posterior_samples_in_the_wrong_unit_or_ragged_are_refused(tmp_path, capsys, posterior, named):

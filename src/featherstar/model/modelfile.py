@@ -245,10 +245,11 @@ def model_from_dict(doc: dict, path: str | None = None) -> Model:
             raise ValueError(f"{where}: posterior.samples must be finite rows of {len(names)} values")
         for j, n in enumerate(names):           # the [feather] key's units and plausible range
             k = schema.FEATHER_KEYS[n]
-            bad = samples[(samples[:, j] < k.low) | (samples[:, j] > k.high), j]
-            if len(bad):
-                raise ValueError(f"{where}: posterior column {n} must be in [{k.low:g}, {k.high:g}] like "
-                                 f"feather.{n} (in its unit, not SI), got {bad[0]!r}")
+            rows_out = np.flatnonzero((samples[:, j] < k.low) | (samples[:, j] > k.high))
+            if len(rows_out):
+                i = int(rows_out[0])
+                raise ValueError(f"{where}: posterior row {i + 1}: {n} must be in [{k.low:g}, {k.high:g}] like "
+                                 f"feather.{n} (in its unit, not SI), got {float(samples[i, j])!r}")
     fit = doc.get("fit", {})
     if not isinstance(fit, dict):
         raise ValueError(f"{where}: [fit] must be a table")
