@@ -257,11 +257,17 @@ def test_bad_value_is_refused(path, action, cls, data, tmp_path, monkeypatch):
      "--layers-on names layer 1 more than once"),
 ])
 def test_comma_separated_numbers_carry_their_range(argv, named, data, tmp_path, monkeypatch, capsys):
+    _refused_before_work(argv, named, data, tmp_path, monkeypatch, capsys)
+
+
+def _refused_before_work(argv, named, data, tmp_path, monkeypatch, capsys) -> None:
+    """``featherstar ARGV`` ({D}: the data folder) exits 2 naming ``named``, with no traceback and
+    nothing written in the working folder."""
     monkeypatch.chdir(tmp_path)
     assert cli.main([a.replace("{D}", str(data)) for a in argv]) == 2
     err = capsys.readouterr().err
     assert named in err and "Traceback" not in err
-    assert not list(tmp_path.glob("t"))
+    assert not list(tmp_path.iterdir())
 
 
 @pytest.mark.parametrize("argv, named", [
@@ -279,11 +285,7 @@ def test_comma_separated_numbers_carry_their_range(argv, named, data, tmp_path, 
 def test_empty_model_files_and_seeds_beyond_32_bits_are_refused_before_work(argv, named, data, tmp_path,
                                                                               monkeypatch, capsys):
     (data / "empty.toml").write_text("")
-    monkeypatch.chdir(tmp_path)
-    assert cli.main([a.replace("{D}", str(data)) for a in argv]) == 2
-    err = capsys.readouterr().err
-    assert named in err and "Traceback" not in err
-    assert not list(tmp_path.iterdir())
+    _refused_before_work(argv, named, data, tmp_path, monkeypatch, capsys)
 
 
 @pytest.mark.parametrize("argv, named", [
@@ -292,12 +294,7 @@ def test_empty_model_files_and_seeds_beyond_32_bits_are_refused_before_work(argv
 ])
 def test_empty_events_files_are_refused(argv, named, data, tmp_path, monkeypatch, capsys):
     (data / "none.toml").write_text("# no events yet\n")
-    (data / "none.jsonl").write_text("\n")
-    monkeypatch.chdir(tmp_path)
-    assert cli.main([a.replace("{D}", str(data)) for a in argv]) == 2
-    err = capsys.readouterr().err
-    assert named in err and "Traceback" not in err
-    assert not list(tmp_path.iterdir())
+    _refused_before_work(argv, named, data, tmp_path, monkeypatch, capsys)
 
 
 def test_an_empty_events_log_is_refused(tmp_path):

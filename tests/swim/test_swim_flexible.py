@@ -100,7 +100,7 @@ def test_vacuum_without_gravity_keeps_the_centre_of_mass_still():
     body[flexible.R_FORCE] = body[flexible.R_LINEAR] = body[flexible.R_QUADRATIC] = 0.0
     y0 = plan.y0.copy()
     y0[2:2 + plan.n] = 0.0                    # straight: the static sag came from the weight
-    total = flexible._step_at(opts.duration, plan.steps_per_period, plan.period, rows[0])
+    total = flexible.step_at(opts.duration, plan.steps_per_period, plan.period, rows[0])
     samples, y1, stop = flexible.integrate_rod(y0, plan.n, plan.m, plan.inputs, total, 10)
     assert stop == flexible.STOP_NONE
 

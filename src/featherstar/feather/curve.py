@@ -56,6 +56,13 @@ def zero_thrust_speed(speed: np.ndarray, thrust: np.ndarray) -> float:
     return math.nan
 
 
+def curve_drift(remaining_drift: np.ndarray, thrust: np.ndarray) -> np.ndarray:
+    """Each speed's remaining drift (``simulate``'s, relative to its own mean thrust) relative to
+    the curve's largest |thrust| instead: near the zero-thrust speed a drift relative to the
+    thrust itself is meaningless (a tiny drift over a mean near 0)."""
+    return remaining_drift * np.abs(thrust) / max(float(np.max(np.abs(thrust))), 1e-300)
+
+
 def thrust_speed_curve(feather: FeatherParams, stroke: Stroke, options: SimulationOptions,
                        speeds: Sequence[float]) -> xr.Dataset:
     """The design's mean thrust, actuator power and efficiency at each stream speed.
@@ -76,9 +83,7 @@ def thrust_speed_curve(feather: FeatherParams, stroke: Stroke, options: Simulati
     ds = simulate(feather, stroke, options, inflows=list(u))
     thrust = ds.mean_thrust.values
     zero = zero_thrust_speed(u, thrust)
-    # The drift relative to the curve's largest thrust: near the zero-thrust speed a drift relative
-    # to the thrust itself is meaningless (tiny drift over a mean near 0).
-    drift = ds.remaining_drift.values * np.abs(thrust) / np.max(np.abs(thrust))
+    drift = curve_drift(ds.remaining_drift.values, thrust)
 
     def var(values, units: str, long_name: str):
         return ("inflow", np.asarray(values), {"units": units, "long_name": long_name})

@@ -29,7 +29,7 @@ def run_rod(config: Configuration, opts, events: list[Event], held_speed: float 
     radius = robot_radius(config)
     lo, hi, p0 = tank_bounds(opts, radius)
     plan = flexible.plan_rod(config, opts, events, (float(lo[2]), float(hi[2])), radius, float(p0[2]), held_speed)
-    total = flexible._step_at(opts.duration, plan.steps_per_period, plan.period, plan.inputs.rows[0])
+    total = flexible.step_at(opts.duration, plan.steps_per_period, plan.period, plan.inputs.rows[0])
     mean_step = plan.period / plan.steps_per_period
     every = max(1, int(round(opts.sample_dt / mean_step)))
     with announce_compile(flexible.integrate_rod, "the coupled swimming kernel"):
@@ -46,12 +46,10 @@ def swim_flexible(config: Configuration, opts, events: list[Event]) -> xr.Datase
     if stop == flexible.STOP_DIVERGED:
         raise SimulationDiverged(f"coupled swim of {config} diverged before t = {samples[-1, 0]:.3f} s")
     t = samples[:, flexible.S_TIME]
-    sign = plan.inputs.body[flexible.R_AXIS]
-    _, _, p0 = tank_bounds(opts, robot_radius(config))
+    body = plan.inputs.body
     data = np.zeros((len(t), 1 + layout.N_STATE))
-    data[:, 0] = t
-    data[:, 1:4] = p0
-    data[:, 3] += sign * samples[:, flexible.S_X]
+    data[:, 0] = t                                       # the rod: x = y = 0, z from the start height
+    data[:, 3] = body[flexible.R_Z0] + body[flexible.R_AXIS] * samples[:, flexible.S_X]
     data[:, 4:8] = STARTS[opts.start or "down"]
     data[:, 8 + 2] = samples[:, flexible.S_V]           # along the body's z axis, its thrust axis
     applied = [e for e in events if e.time <= t[-1] + 1e-9]

@@ -403,7 +403,7 @@ def plan_rod(config, opts, events, bounds: tuple[float, float], radius: float, z
                              f"{e.time:g} s): switch layers with the feather tables (--feathers tables)")
         cur = cur.shed([(e.layer, e.slot)])
         counts.append(layer_counts(cur))
-        steps.append(_step_at(e.time, per, period, rows[0]))
+        steps.append(step_at(e.time, per, period, rows[0]))
     y0 = np.concatenate([[0.0, held_speed or 0.0], *states])
     inputs = RodInputs(body=vec, rows=np.ascontiguousarray(rows), tables=np.ascontiguousarray(tables),
                        counts=np.ascontiguousarray(counts, dtype=float),
@@ -411,7 +411,7 @@ def plan_rod(config, opts, events, bounds: tuple[float, float], radius: float, z
     return RodPlan(inputs, y0, n, m, period, per)
 
 
-def _step_at(t: float, per: int, period: float, row) -> int:
+def step_at(t: float, per: int, period: float, row) -> int:
     """The global step index whose start is nearest time t [s]."""
     times: list[float] = []
     acc = 0.0

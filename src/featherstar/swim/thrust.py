@@ -101,7 +101,8 @@ def _feather_stream_run(width: float, length: float, stroke, servo: bool, servo_
                         drag_scale: float):
     """(axial (U, S), radial (U, S), means (U,), periodic, drift, zero-thrust speed) at STREAM_SPEEDS."""
     from featherstar.feather import simulate
-    from featherstar.feather.curve import zero_thrust_speed
+    from featherstar.feather.curve import curve_drift, zero_thrust_speed
+    from featherstar.feather.simulate import PERIODIC_TOLERANCE
 
     feather, opts, spc = feather_inputs(width, length, stroke, servo, servo_speed_scale, model)
     feather = dataclasses.replace(feather, drag_scale=drag_scale)
@@ -110,9 +111,7 @@ def _feather_stream_run(width: float, length: float, stroke, servo: bool, servo_
     axial = np.asarray(ds["thrust"].values[:, last], dtype=float)
     radial = np.asarray(ds["root_force"].values[:, last, 0], dtype=float)
     means = np.asarray(ds["mean_thrust"].values, dtype=float)
-    drift = float(np.max(np.abs(ds["remaining_drift"].values * means)) / max(np.max(np.abs(means)), 1e-300))
-    from featherstar.feather.simulate import PERIODIC_TOLERANCE
-
+    drift = float(np.max(curve_drift(ds["remaining_drift"].values, means)))
     zero = zero_thrust_speed(np.array(STREAM_SPEEDS), means)
     log.debug("feather %.0f x %.0f mm %s in a stream: mean thrust %.4g N at rest, 0 at %.4g m/s", width * 1e3,
               length * 1e3, stroke, means[STREAM_SPEEDS.index(0.0)], zero)
