@@ -3,7 +3,8 @@
 Each concept's package has a ``cli`` module with ``register(subparsers)``, which adds its
 subcommands and sets ``func`` on them; ``func(args)`` returns the exit code. Data go to stdout
 (one JSON object with ``--json``), logs and progress to stderr. Exit codes: 0 success, 2 bad
-input (argparse's convention), 3 a simulation that failed, 4 a device error.
+input (argparse's convention), 3 a simulation that failed, 4 a device error, 5 a fit that did not
+converge (``calibrate``: written, marked so).
 
 The parser is built for the command line at hand (issue 14: every help in under 0.3 s):
 ``COMMANDS`` names, per command, the modules that register it and its one-line help, so

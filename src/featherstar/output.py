@@ -18,6 +18,10 @@ from typing import Any
 EXIT_BAD_INPUT = 2
 EXIT_SIMULATION_FAILED = 3
 EXIT_DEVICE_ERROR = 4
+#: A fit that stopped without converging (``calibrate feather``/``swim`` at their --max-evaluations):
+#: every simulation ran and the outputs were written, marked ``converged`` false, so neither 2 (bad
+#: input, nothing written) nor 3 (a simulation failed) says it; 130 is reserved for SIGINT.
+EXIT_NOT_CONVERGED = 5
 
 
 def print_json(obj: Any) -> None:

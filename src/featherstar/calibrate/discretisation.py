@@ -57,6 +57,7 @@ class DiscretisationCheck:
             "relative_shift": {n: float(s / b) if b else None for n, s, b in zip(self.names, self.shift, self.best)},
             "std_total": {n: (float(v) if np.isfinite(v) else None) for n, v in zip(self.names, self.std_total)},
             "reduced_chi_square_refined": self.refined.reduced_chi_square,
+            "converged_refined": self.refined.converged,
         }
 
 
@@ -64,11 +65,12 @@ def check_discretisation(measurements: Sequence[Item], result: FitResult, *, mod
                          options: SimulationOptions | None = None, cache: Path | None = None,
                          progress: Callable[[str], None] | None = None) -> DiscretisationCheck:
     """Refit ``result``'s parameters at twice its elements, from its best point (no scan: the
-    basin is known), with the same data blocks, model and options."""
+    basin is known), with the same data blocks, model, options and evaluation limit."""
     refined_n = 2 * result.elements
     log.info("calibrate: refitting at %d elements to measure the discretisation's effect", refined_n)
     refined = fit(measurements, result.names, model=model, options=options, start=[float(v) for v in result.best],
-                  cache=cache, progress=progress, use=result.use, elements=refined_n)
+                  cache=cache, progress=progress, use=result.use, elements=refined_n,
+                  max_nfev=result.max_evaluations)
     shift = refined.best - result.best
     std_total = np.sqrt(result.std_scaled ** 2 + shift ** 2)
     return DiscretisationCheck(result.names, result.elements, refined_n, result.best, refined.best, shift,

@@ -31,8 +31,9 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from featherstar.calibrate.least_squares import (COV_HALF_WIDTH, COV_NOISE_WARN, FD_STEP, LeastSquaresResult,
-                                                 identifiability, multistart, pick_starts, stencil_jacobian)
+from featherstar.calibrate.least_squares import (COV_HALF_WIDTH, COV_NOISE_WARN, FD_STEP, MAX_EVALUATIONS,
+                                                 LeastSquaresResult, identifiability, multistart, pick_starts,
+                                                 stencil_jacobian)
 from featherstar.calibrate.observations import DEFAULT_USE, UNITS, Item, item_key, layout
 from featherstar.calibrate.parameters import FIT_PARAMETERS
 from featherstar.calibrate.predict import predict
@@ -165,7 +166,7 @@ def _scan_points(names: Sequence[str]) -> np.ndarray:
 
 def fit(measurements: Sequence[Item], names: Sequence[str], *, model=None,
         options: SimulationOptions | None = None, start: Sequence[float] | None = None, scan: bool = True,
-        cache: Path | None = None, max_nfev: int = 40,
+        cache: Path | None = None, max_nfev: int = MAX_EVALUATIONS,
         progress: Callable[[str], None] | None = None, use: Sequence[str] | None = None,
         elements: int = DEFAULT_ELEMENTS) -> FitResult:
     """Fit ``names`` to ``measurements`` (see the module docstring).
@@ -177,6 +178,8 @@ def fit(measurements: Sequence[Item], names: Sequence[str], *, model=None,
         cache: JSON-lines file of evaluated points (resume).
         use: the observation blocks (``observations.parse_use``; None: DEFAULT_USE).
         elements: the chain's N in every simulation (``check_discretisation`` refits at 2N).
+        max_nfev: residual evaluations each local fit may spend; a best fit stopped on it has
+            ``converged`` False and ``stopped_at_limit`` True (its points stay in ``cache``).
     """
 
     names = tuple(names)
@@ -237,7 +240,8 @@ def fit(measurements: Sequence[Item], names: Sequence[str], *, model=None,
                        unidentifiable_reason=reason, residuals=r, cost=float(best.cost), converged=bool(best.success),
                        message=str(best.message), simulations=ev.simulations, scan=scan_table, singular_values=sv,
                        reduced_chi_square=float(np.sum(r**2)) / dof, dof=dof, predicted=pred, measured=measured,
-                       blocks=objective.blocks, use=objective.use, elements=ev.elements)
+                       blocks=objective.blocks, use=objective.use, elements=ev.elements, status=int(best.status),
+                       max_evaluations=int(max_nfev), evaluations=int(best.nfev))
     for w in result.warnings:
         log.warning("calibrate: %s", w)
     return result

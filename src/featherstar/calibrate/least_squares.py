@@ -6,7 +6,9 @@ says about identifiability, and the result fields and uncertainty checks of both
 - ``pick_starts``: the best scan point, and a second start from a competing basin (the next best
   point that is not a neighbour, within SECOND_START_COST of the best cost), up to MULTISTART.
 - ``multistart``: ``scipy.optimize.least_squares`` (trust-region reflective within the bounds) from
-  each start; the best wins.
+  each start, each with at most ``max_nfev`` residual evaluations (``--max-evaluations``); the best
+  wins. A best local fit that stopped on that limit has not converged: ``LeastSquaresResult``
+  keeps its status, and ``not_converged`` says so, naming the limit and the last cost.
 - ``stencil_jacobian``: the covariance's Jacobian by a local regression over +-COV_HALF_WIDTH of
   each parameter's scale (a forward difference of 1e-4 that straddled one of the prediction's
   ~0.2 % jumps once made a derivative 16x too large and a std 60x too small).
@@ -69,6 +71,11 @@ LSQ_FTOL = 1e-10
 MULTISTART = 2
 #: A second local fit starts only from a scan point whose cost is within this factor of the best's.
 SECOND_START_COST = 3.0
+#: Residual evaluations each local fit may spend (least_squares' ``max_nfev``; ``--max-evaluations``'
+#: default): a one-parameter swim fit converges in 5-15, two parameters in 15-30 (docs/calibrate.md).
+MAX_EVALUATIONS = 40
+#: least_squares' status when it stopped on ``max_nfev`` (its only unsuccessful status for "trf").
+STATUS_EVALUATION_LIMIT = 0
 
 
 def stencil_jacobian(residuals: Callable[[np.ndarray], np.ndarray], x: np.ndarray, scale: np.ndarray,
@@ -183,7 +190,9 @@ def multistart(fun: Callable[[np.ndarray], np.ndarray], jac: Callable[[np.ndarra
                starts: Sequence[np.ndarray], low: np.ndarray, high: np.ndarray, scale: np.ndarray,
                max_nfev: int, progress: Callable[[str], None] | None = None):
     """The best of ``scipy.optimize.least_squares`` (trust-region reflective within the bounds,
-    ``x_scale`` the parameters' typical sizes) from each start point; ValueError without one."""
+    ``x_scale`` the parameters' typical sizes, at most ``max_nfev`` residual evaluations) from each
+    start point (its OptimizeResult: ``status`` STATUS_EVALUATION_LIMIT where it stopped on the
+    limit, ``success`` False then); ValueError without one."""
     from scipy.optimize import least_squares
 
     best = None
@@ -215,6 +224,9 @@ class LeastSquaresResult:
         singular_values: of the Jacobian scaled by the parameters' typical sizes.
         reduced_chi_square: sum r^2 / dof, about 1 when the standard errors are right.
         dof: the chi-square's degrees of freedom (residuals less fitted and profiled parameters).
+        status: least_squares' status of the best local fit (STATUS_EVALUATION_LIMIT: it stopped on
+            its evaluation limit); max_evaluations: that limit (residual evaluations per local fit);
+            evaluations: the residual evaluations the best local fit made.
     """
 
     names: tuple[str, ...]
@@ -232,6 +244,27 @@ class LeastSquaresResult:
     singular_values: np.ndarray
     reduced_chi_square: float
     dof: int
+    status: int = dataclasses.field(default=1, kw_only=True)
+    max_evaluations: int = dataclasses.field(default=MAX_EVALUATIONS, kw_only=True)
+    evaluations: int = dataclasses.field(default=0, kw_only=True)
+
+    @property
+    def stopped_at_limit(self) -> bool:
+        """The best local fit stopped on its evaluation limit (so ``best`` is no minimum)."""
+        return self.status == STATUS_EVALUATION_LIMIT
+
+    def not_converged(self, limit_name: str = "max_nfev") -> str:
+        """Why ``best`` is not a converged minimum ("" when it is), naming the evaluation limit as
+        ``limit_name`` (the command's flag) and the last cost and point."""
+        if self.converged:
+            return ""
+        point = ", ".join(f"{n} {v:.6g}" for n, v in zip(self.names, self.best))
+        if self.stopped_at_limit:
+            why = (f"the fit stopped at its evaluation limit ({limit_name} {self.max_evaluations} residual "
+                   f"evaluations per local fit) without converging")
+        else:
+            why = f"the fit did not converge ({self.message})"
+        return f"{why}: last cost {self.cost:.6g} at {point}; its values and std are not a fit's answer"
 
     def fitted(self) -> dict[str, float | None]:
         """{name: value, or None where unidentifiable} of the physical parameters."""

@@ -19,6 +19,7 @@ from typing import Any, Callable, Sequence
 
 from featherstar.calibrate.discretisation import DiscretisationCheck, check_discretisation
 from featherstar.calibrate.fit import FitResult, fit
+from featherstar.calibrate.least_squares import MAX_EVALUATIONS
 from featherstar.calibrate.observations import DEFAULT_USE, check_use, parse_use
 from featherstar.calibrate.readers import Item, load_observations
 from featherstar.feather.params import DEFAULT_ELEMENTS
@@ -71,6 +72,11 @@ class FeatherCalibration:
     summary: dict[str, Any]
     files: list[str]
 
+    @property
+    def converged(self) -> bool:
+        """The fit (and the 2N refit, if any) converged; else ``summary["not_converged"]`` says why."""
+        return bool(self.summary["converged"])
+
 
 def load_selection(paths: Sequence[str | Path], selection: DataSelection) -> tuple[list[Item], tuple[str, ...]]:
     """The items of ``paths`` and the blocks used, checked (ValueError naming the value)."""
@@ -99,7 +105,7 @@ def calibrate_feather(paths: Sequence[str | Path], names: Sequence[str], out: st
                       selection: DataSelection = DataSelection(), cycles: int = 10,
                       elements: int = DEFAULT_ELEMENTS, discretisation: bool = False,
                       start: Sequence[float] | None = None, scan: bool = True, posterior=None,
-                      figures: bool = True, note: str | None = None,
+                      figures: bool = True, note: str | None = None, max_evaluations: int = MAX_EVALUATIONS,
                       progress: Callable[[str], None] | None = log.info) -> FeatherCalibration:
     """Fit ``names`` (model-file keys, ``parameters.parse_fit``) to the data files ``paths`` and
     write the outputs into ``out`` (see the module docstring).
@@ -113,6 +119,9 @@ def calibrate_feather(paths: Sequence[str | Path], names: Sequence[str], out: st
         start: start values (edge units) instead of the coarse scan; scan=False: from the defaults.
         posterior: ``posterior.cli.PosteriorSettings`` to sample the posterior too, or None.
         note: the provenance note of the fitted values (default: the equivalent command line).
+        max_evaluations: residual evaluations each local fit may spend. A fit stopped on it is
+            still written, marked ``converged`` false with ``not_converged`` saying why (the
+            evaluated points stay in ``evaluations.jsonl``: a rerun with a larger limit resumes).
 
     Everything is checked before any simulation (ValueError naming the value).
     """
@@ -138,7 +147,7 @@ def calibrate_feather(paths: Sequence[str | Path], names: Sequence[str], out: st
     out.mkdir(parents=True, exist_ok=True)
     cache = out / EVALUATIONS
     res = fit(data, names, model=model, options=opts, start=start, scan=scan, cache=cache, progress=progress,
-              use=use, elements=elements)
+              use=use, elements=elements, max_nfev=max_evaluations)
     check = (check_discretisation(data, res, model=model, options=opts, cache=cache, progress=progress)
              if discretisation else None)
     fits = series_fits(data, names, res.best, model, opts, use, res.elements)

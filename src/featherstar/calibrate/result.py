@@ -46,6 +46,9 @@ def fit_summary(res: FitResult, measurements: Sequence[Measurement], model_file:
         "warnings": list(res.warnings),
         "converged": res.converged,
         "message": res.message,
+        "not_converged": res.not_converged("--max-evaluations") or None,
+        "max_evaluations": res.max_evaluations,
+        "evaluations": res.evaluations,
         "simulations": res.simulations,
         "model_file": model_file,
     }
@@ -54,6 +57,11 @@ def fit_summary(res: FitResult, measurements: Sequence[Measurement], model_file:
     if discretisation is not None:
         out["discretisation"] = discretisation.summary()
         out["std_total"] = out["discretisation"]["std_total"]
+        refit = discretisation.refined.not_converged("--max-evaluations")
+        if refit:  # the shift, and std_total with it, come from a point that is no minimum
+            out["converged"] = False
+            out["not_converged"] = "; ".join(filter(None, [out["not_converged"], f"the refit at "
+                                                           f"{discretisation.refined_elements} elements: {refit}"]))
     return out
 
 
@@ -84,7 +92,8 @@ def fitted_model(res: FitResult, data_paths: Sequence[str | Path], base=None, no
         if ok:
             feather[name] = (float(v), Provenance("fitted", float(s) if math.isfinite(s) else None, refs, when, note))
     fit: dict[str, Any] = {
-           "parameters": list(res.names), "cost": res.cost, "converged": res.converged,
+           "parameters": list(res.names), "cost": res.cost,
+           "converged": res.converged and (discretisation is None or discretisation.refined.converged),
            "measurements": int(len(res.residuals)), "elements": int(res.elements),
            "reduced_chi_square": float(res.reduced_chi_square),
            "correlation": [[float(x) if math.isfinite(x) else 0.0 for x in row] for row in np.asarray(res.correlation)]}

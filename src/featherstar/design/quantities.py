@@ -242,6 +242,9 @@ _QUANTITIES = (
              "goal coordinate"),
     Quantity("layer_thrust_N", "N", 1.0, 0.0, 10.0, "a feather of this robot pushes with millinewtons; 10 N "
              "would tear it off", "thrust per feather"),
+    Quantity("max_evaluations", "", 1.0, 1, 10000, "a local fit converges in tens of residual evaluations; one "
+             "not converged after 10,000 will not (each evaluation simulates every design or file)",
+             "residual evaluations per local fit", integer=True),
     Quantity("eq8_weight", "", 1.0, -1e6, 1e6, "eq. 8's weights set a ranking: their ratios matter, beyond 1e6 "
              "they only lose precision", "eq. 8 weight"),
 )

@@ -6,7 +6,8 @@
 Everything (data files, configurations, controllers, --fit names, the model file, the output
 folder) is checked before the first swim; outputs are written atomically at the end; the swims
 stay in DIR/swim_evaluations/ so a rerun (or an interrupted fit) simulates only what is missing.
-See docs/calibrate.md, "calibrate swim".
+A fit that stops on --max-evaluations without converging writes its outputs marked ``converged``
+false and exits 5 (``featherstar.calibrate.cli.EXIT_CODES``). See docs/calibrate.md, "calibrate swim".
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ import logging
 import math
 from pathlib import Path
 
+from featherstar.calibrate.cli import add_max_evaluations, not_converged_exit, print_not_converged
 from featherstar.cli_types import numbers, input_file, nonempty_str, output_dir
 from featherstar.cli_types import quantity
 from featherstar.swim.choices import FEATHER_DRAG, FEATHERS
@@ -68,7 +70,7 @@ def _calibrate_swim(args) -> int:
         raise ValueError("--align rotation needs x and y observed (a top view); no data file has both")
     log.info("calibrate swim: fitting %s to %d trajectories", ", ".join(names), len(trajs))
     res = fit_swim(trajs, names, robot, model=model, options=opts, start=initial, scan=not args.no_scan,
-                   cache=out / CACHE_DIR, progress=log.info)
+                   cache=out / CACHE_DIR, max_nfev=args.max_evaluations, progress=log.info)
     model_path = out / "model.toml"
     base_body = robot.body
     save_model(fitted_swim_model(res, args.data, base_body, model,
@@ -89,7 +91,7 @@ def _calibrate_swim(args) -> int:
                     ", ".join(summary["at_bounds"]))
     if args.json:
         print_json(summary)
-        return 0
+        return not_converged_exit(summary, out / CACHE_DIR, "--initial")
     from featherstar.calibrate.result import print_fitted
 
     print_fitted(summary, names, res.unidentifiable_reason, " (x the base body's values)")
@@ -98,7 +100,8 @@ def _calibrate_swim(args) -> int:
         print(f"  {t['label']}: rms position error {1e3 * t['rms_position_error_m']:.2f} mm{off}")
     print(f"cost {res.cost:.4g}, reduced chi-square {res.reduced_chi_square:.3g}, converged {res.converged}, "
           f"{res.simulations} swims; model file {model_path}")
-    return 0
+    print_not_converged(summary)
+    return not_converged_exit(summary, out / CACHE_DIR, "--initial")
 
 
 def add_swim_parser(sub) -> None:
@@ -147,6 +150,7 @@ def add_swim_parser(sub) -> None:
                    help="heading noise [deg] (default: estimated from the data)")
     p.add_argument("--initial", type=nonempty_str, metavar="V1,V2,...", help="start scales instead of the scan")
     p.add_argument("--no-scan", action="store_true", help="start from the base body (scales 1) without the scan")
+    add_max_evaluations(p)
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.add_argument("--no-figures", action="store_true", help="write no figures")
     add_model_file_argument(p)

@@ -49,7 +49,13 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from featherstar.calibrate.least_squares import LeastSquaresResult, identifiability, multistart, pick_starts
+from featherstar.calibrate.least_squares import (
+    MAX_EVALUATIONS,
+    LeastSquaresResult,
+    identifiability,
+    multistart,
+    pick_starts,
+)
 from featherstar.calibrate.parameters import parse_names
 from featherstar.calibrate.swim.data import SwimTrajectory
 from featherstar.calibrate.swim.parameters import ALIASES, ALIGNS, SWIM_PARAMETERS, TIME_ORIGINS
@@ -351,7 +357,7 @@ def _best_offsets(trajs, sims, options, lo_hi) -> tuple[np.ndarray, float]:
 
 def fit_swim(trajectories: Sequence[SwimTrajectory], names: Sequence[str], robot, *, model=None,
              options: SwimFitOptions | None = None, start: Sequence[float] | None = None, scan: bool = True,
-             cache: Path | None = None, max_nfev: int = 40,
+             cache: Path | None = None, max_nfev: int = MAX_EVALUATIONS,
              progress: Callable[[str], None] | None = None) -> SwimFitResult:
     """Fit the scales ``names`` to ``trajectories`` (see the module docstring).
 
@@ -362,6 +368,8 @@ def fit_swim(trajectories: Sequence[SwimTrajectory], names: Sequence[str], robot
             the feathers' drag scale, held fixed; or None.
         start: start scales (P,) instead of the scan's.
         cache: folder for the swims (resume).
+        max_nfev: residual evaluations each local fit may spend; a best fit stopped on it has
+            ``converged`` False and ``stopped_at_limit`` True (its swims stay in ``cache``).
     """
 
     names = tuple(names)
@@ -446,7 +454,8 @@ def fit_swim(trajectories: Sequence[SwimTrajectory], names: Sequence[str], robot
                          unidentifiable_reason="; ".join(reasons), residuals=r, cost=float(best.cost),
                          converged=bool(best.success), message=str(best.message), simulations=sim.simulations,
                          scan=scan_table, singular_values=sv, reduced_chi_square=float(np.sum(r**2)) / dof, dof=dof,
-                         offset_names=offset_names, alignments=alignments)
+                         offset_names=offset_names, alignments=alignments, status=int(best.status),
+                         max_evaluations=int(max_nfev), evaluations=int(best.nfev))
 
 
 def _num(v: float) -> float | None:
@@ -507,6 +516,9 @@ def swim_fit_summary(res: SwimFitResult, trajectories: Sequence[SwimTrajectory],
         "warnings": list(res.warnings),
         "converged": res.converged,
         "message": res.message,
+        "not_converged": res.not_converged("--max-evaluations") or None,
+        "max_evaluations": res.max_evaluations,
+        "evaluations": res.evaluations,
         "simulations": res.simulations,
         "parameters": {n: {"body_keys": list(SWIM_PARAMETERS[n].keys), "indices": list(SWIM_PARAMETERS[n].indices),
                            "meaning": "scale on the base body's values"} for n in res.names},
