@@ -31,7 +31,9 @@ COMMON := -mmcu=$(MCU) -DF_CPU=$(F_CPU) -DARDUINO=10813 -DARDUINO_AVR_UNO -DARDU
   -I$(CORE_DIR) -I$(VARIANT_DIR) -I$(SKETCH_DIR)
 CFLAGS := $(COMMON) -std=gnu11
 CXXFLAGS := $(COMMON) -std=gnu++11 -fpermissive -fno-exceptions -fno-threadsafe-statics
-LDFLAGS := -mmcu=$(MCU) -Os -Wl,--gc-sections
+# --require-defined keeps the build marker (featherstar/build_marker.cpp), which no code reads,
+# through --gc-sections, and fails the link if it is missing.
+LDFLAGS := -mmcu=$(MCU) -Os -Wl,--gc-sections -Wl,--require-defined=fs_build_marker
 
 CORE_C := $(wildcard $(CORE_DIR)/*.c)
 CORE_CPP := $(wildcard $(CORE_DIR)/*.cpp)

@@ -5,7 +5,9 @@ The port list is pyserial's, replaced here by a fixed list (a CI machine has no 
 a fake script on PATH that checks its command line exactly and records it, so a wrong flag, baud
 or hex fails the test. The HELLO after flashing talks to the sim:// twin (the port name passed on
 to the driver is redirected) and, marked ``hil``, to the firmware in simavr through its pty with no
-redirection at all.
+redirection at all. The hex is checked before avrdude runs (Intel HEX, within the application
+flash, our build marker of the build asked for): files written by ``hex_records`` and the real
+builds of ``make -C firmware``.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ import pytest
 from featherstar import cli
 from featherstar.device import driver, flash
 from featherstar.device import limits as L
+from hex_records import firmware_hex, intel_hex, marker
 
 FAKE_PORTS = [
     SimpleNamespace(device="/dev/ttyS0", description="n/a", hwid="n/a", vid=None, pid=None, serial_number=None,
@@ -108,11 +111,11 @@ def _fake_avrdude(tmp_path: Path, port: str, hex_file: Path, fail: bool = False)
 
 @pytest.fixture
 def build_dir(tmp_path, monkeypatch):
-    """A firmware build folder with both hex files (contents are never parsed: avrdude is fake)."""
+    """A firmware build folder with both hex files (small images with the build's marker)."""
     d = tmp_path / "firmware" / "build"
     d.mkdir(parents=True)
-    for name in (flash.ROBOT_HEX, flash.RIG_HEX):
-        (d / name).write_text(":00000001FF\n")
+    (d / flash.ROBOT_HEX).write_text(firmware_hex("robot"))
+    (d / flash.RIG_HEX).write_text(firmware_hex("rig"))
     monkeypatch.setattr(flash, "firmware_build_dirs", lambda: [d])
     return d
 
@@ -194,7 +197,7 @@ def test_flash_refuses_a_url_port(build_dir):
 def test_flash_custom_hex(tmp_path, monkeypatch):
     port = "/dev/ttyACM0"
     hex_file = tmp_path / "mine.hex"
-    hex_file.write_text(":00000001FF\n")
+    hex_file.write_text(firmware_hex("robot"))
     log = _fake_avrdude(tmp_path, port, hex_file)
     monkeypatch.setenv("PATH", str(tmp_path / "bin"))
     _twin_behind(monkeypatch, port, "sim://")
@@ -233,3 +236,107 @@ def test_fake_avrdude_refuses_other_arguments(tmp_path):
     assert subprocess.run(cmd, capture_output=True).returncode == 0
     cmd[cmd.index("115200")] = "57600"
     assert subprocess.run(cmd, capture_output=True).returncode == 3
+
+
+def _bad_checksum_on_line_7() -> str:
+    lines = firmware_hex().splitlines()
+    lines[6] = lines[6][:-2] + ("00" if lines[6][-2:] != "00" else "01")
+    return "\n".join(lines) + "\n"
+
+
+def _too_large() -> str:
+    """A marked image one 16-byte record past the application flash (valid records, written here)."""
+    body = bytearray(flash.APP_FLASH_BYTES + 16)
+    m = marker("robot")
+    body[0x86:0x86 + len(m)] = m
+    return intel_hex([(0, bytes(body))])
+
+
+NOT_OURS = {
+    "empty": (b"", "is not Intel HEX: the file is empty"),
+    "binary junk": (bytes((i * 151 + 7) % 256 for i in range(512)), "is not Intel HEX: line 1 does not start with ':'"),
+    "png": (b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR\x00\x00\x01\x00", "is not Intel HEX: line 1 does not start"),
+    "text": (b"featherstar firmware, robot build\n", "is not Intel HEX: line 1 does not start with ':'"),
+    "bad checksum": (_bad_checksum_on_line_7().encode(), "is not Intel HEX: checksum wrong on line 7"),
+    "no end record": (firmware_hex().replace(":00000001FF\n", "").encode(), "is not Intel HEX: no end record"),
+    "too large": (_too_large().encode(), f"ends at 0x7E10, past the {flash.APP_FLASH_BYTES}-byte application flash"),
+    "only an end record": (b":00000001FF\n", "is Intel HEX with no data"),
+    "no marker": (intel_hex([(0, bytes(range(256)) * 8)]).encode(), "has no featherstar build marker: not our"),
+    "other protocol major": (firmware_hex(mark=marker("robot", proto=(L.PROTO_MAJOR + 1, 0))).encode(),
+                             f"speaks protocol {L.PROTO_MAJOR + 1}.0 (marker 'FEATHERSTAR-FW kind=robot proto="
+                             f"{L.PROTO_MAJOR + 1}.0"),
+    "unreadable marker": (firmware_hex(mark=b"FEATHERSTAR-FW kind=boat\0").encode(), "marker that cannot be read"),
+    "rig without --rig": (firmware_hex("rig").encode(), "is the rig firmware (marker 'FEATHERSTAR-FW kind=rig "
+                                                        "proto="),
+}
+
+
+@pytest.mark.parametrize("case", sorted(NOT_OURS))
+def test_flash_refuses_what_is_not_our_firmware(tmp_path, monkeypatch, case):
+    """Refused before avrdude runs, exit 2, the file and what was found named."""
+    content, needle = NOT_OURS[case]
+    port = "/dev/ttyACM0"
+    hex_file = tmp_path / "given.hex"
+    hex_file.write_bytes(content)
+    log = _fake_avrdude(tmp_path, port, hex_file)
+    monkeypatch.setenv("PATH", str(tmp_path / "bin"))
+    code, out, err = _run(["device", "flash", "--port", port, "--hex", str(hex_file)])
+    assert code == 2 and f"{hex_file} " in err and needle in err, err
+    assert "Traceback" not in err and out == "" and not log.exists()  # avrdude never ran
+
+
+def test_flash_refuses_the_robot_build_with_rig(tmp_path, build_dir, monkeypatch):
+    """--rig with the robot hex (given, or in the rig hex's place) is refused; so is the rig hex
+    under the robot's name."""
+    port = "/dev/ttyACM0"
+    robot = build_dir / flash.ROBOT_HEX
+    log = _fake_avrdude(tmp_path, port, robot)
+    monkeypatch.setenv("PATH", str(tmp_path / "bin"))
+    code, _, err = _run(["device", "flash", "--port", port, "--rig", "--hex", str(robot)])
+    assert code == 2 and "is the robot firmware" in err and "but --rig was given" in err
+    robot.write_text(firmware_hex("rig"))
+    code, _, err = _run(["device", "flash", "--port", port])
+    assert code == 2 and f"{robot} is the rig firmware" in err and "but --rig was not given" in err
+    assert not log.exists()
+
+
+@pytest.fixture(scope="module")
+def real_hex():
+    """The robot and rig hex files of ``make -C firmware firmware rig`` (the AVR tools are needed)."""
+    import shutil
+    import subprocess
+
+    from device_boards import FIRMWARE_DIR
+
+    missing = [t for t in ("make", "avr-g++", "avr-objcopy") if shutil.which(t) is None]
+    if missing:
+        pytest.fail(f"tools to build the firmware are missing: {', '.join(missing)} (Debian: gcc-avr avr-libc "
+                    "binutils-avr arduino-core-avr)", pytrace=False)
+    r = subprocess.run(["make", "-s", "-C", str(FIRMWARE_DIR), "firmware", "rig"], capture_output=True, text=True)
+    if r.returncode != 0:
+        pytest.fail(f"make -C firmware firmware rig failed:\n{r.stdout}\n{r.stderr}", pytrace=False)
+    return FIRMWARE_DIR / "build" / flash.ROBOT_HEX, FIRMWARE_DIR / "build" / flash.RIG_HEX
+
+
+def test_the_real_builds_carry_their_marker(real_hex, tmp_path, monkeypatch):
+    """Our robot hex is accepted as the robot build, the rig hex only with --rig: the marker of
+    firmware/featherstar/build_marker.cpp survives the link (--gc-sections) and objcopy."""
+    robot, rig = real_hex
+    expected = dict(protocol=(L.PROTO_MAJOR, L.PROTO_MINOR), firmware=(L.FW_MAJOR, L.FW_MINOR, L.FW_PATCH))
+    m = flash.check_firmware(robot, rig=False)
+    assert (m.kind, m.protocol, m.firmware) == ("robot", expected["protocol"], expected["firmware"])
+    assert m.text == marker("robot").rstrip(b"\0").decode()
+    m = flash.check_firmware(rig, rig=True)
+    assert (m.kind, m.protocol, m.firmware) == ("rig", expected["protocol"], expected["firmware"])
+    with pytest.raises(flash.FlashSetupError, match="is the rig firmware .* but --rig was not given"):
+        flash.check_firmware(rig, rig=False)
+    with pytest.raises(flash.FlashSetupError, match="is the robot firmware .* but --rig was given"):
+        flash.check_firmware(robot, rig=True)
+    # and through plan_flash, as `device flash` calls it, with the build folder of the checkout
+    _fake_avrdude(tmp_path, "/dev/ttyACM0", robot)
+    monkeypatch.setenv("PATH", str(tmp_path / "bin"))
+    monkeypatch.setattr(flash, "firmware_build_dirs", lambda: [robot.parent])
+    assert flash.plan_flash("/dev/ttyACM0").marker.kind == "robot"
+    assert flash.plan_flash("/dev/ttyACM0", rig=True).marker.kind == "rig"
+    with pytest.raises(flash.FlashSetupError, match="but --rig was not given"):
+        flash.plan_flash("/dev/ttyACM0", hex_file=rig)
