@@ -6,7 +6,9 @@ the value) an empty path, a directory where a file is expected (or the reverse),
 is a file or cannot be created, a folder without write permission, and an extension the writer
 cannot honour. They create nothing. ``OutputError`` is what a write that fails anyway (disk
 full, file too large) becomes, naming the file and the free space; ``featherstar.cli`` prints it
-and exits 2.
+and exits 2. SQLite's own report of a full disk (``sqlite3.OperationalError`` with
+``sqlite_errorname`` SQLITE_FULL, "database or disk is full") counts as one too
+(``featherstar.sweep.store`` turns its failed writes into OutputError).
 """
 
 from __future__ import annotations
@@ -107,6 +109,8 @@ def is_no_space(exc: BaseException) -> bool:
     while exc is not None and seen < 8:
         if isinstance(exc, OSError) and exc.errno in NO_SPACE_ERRNOS:
             return True
+        if getattr(exc, "sqlite_errorname", None) == "SQLITE_FULL":  # sqlite3.Error, Python >= 3.11
+            return True
         text = str(exc).lower()
         if "no space left" in text or "file too large" in text or "disk is full" in text:
             return True
@@ -115,9 +119,35 @@ def is_no_space(exc: BaseException) -> bool:
     return False
 
 
-def output_error(path: str | os.PathLike, exc: BaseException) -> OutputError:
-    """The OutputError for a failed write of ``path``: names the file, the cause and the free space."""
+def file_size_limit() -> int | None:
+    """This process's file-size limit (``ulimit -f``, RLIMIT_FSIZE soft limit) [bytes]; None if unlimited."""
+    try:
+        import resource
+    except ImportError:  # not on POSIX
+        return None
+    soft = resource.getrlimit(resource.RLIMIT_FSIZE)[0]
+    return None if soft == resource.RLIM_INFINITY else int(soft)
+
+
+def output_error(path: str | os.PathLike, exc: BaseException, doing: str = "",
+                 kept: str = "nothing was replaced") -> OutputError:
+    """The OutputError for a failed write of ``path``: names the file, the cause and the free space.
+
+    Args:
+        path: the file that could not be written.
+        exc: what the write raised (an OSError, or an sqlite3 error, whose SQLite code is named).
+        doing: what was being written, e.g. "storing 32 designs" (appended after "while").
+        kept: what is left as it was, for the user (default "nothing was replaced").
+    """
     free = free_space(path)
+    limit = file_size_limit()
     room = "" if free is None else f"; {free / 1e6:.1f} MB free on its disk"
-    cause = "the disk is full or the file-size limit was reached" if is_no_space(exc) else str(exc)
-    return OutputError(f"could not write {os.fspath(path)!r}: {cause}{room}; nothing was replaced")
+    if limit is not None:
+        room += f"; the file-size limit (ulimit -f) is {limit / 1e6:.3g} MB"
+    if is_no_space(exc):
+        cause = "the disk is full or the file-size limit was reached"
+    else:
+        name = getattr(exc, "sqlite_errorname", None)
+        cause = f"{exc} ({name})" if name else str(exc)
+    during = f" while {doing}" if doing else ""
+    return OutputError(f"could not write {os.fspath(path)!r}{during}: {cause}{room}; {kept}")

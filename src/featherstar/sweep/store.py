@@ -8,6 +8,10 @@ busy writer is waited for up to ``timeout`` seconds, then TimeoutError). Two swe
 store may simulate the same missing design twice (each decides what is missing when it starts);
 the results are equal, so the row is simply replaced by an identical one. A file that is not a
 store of this schema (another SQLite file, a damaged file) is refused with ValueError naming it.
+A write that fails for want of room (SQLite's SQLITE_FULL, "database or disk is full"; or the
+"disk I/O error" a file-size limit gives) raises ``featherstar.paths.OutputError`` naming the
+store and the free space (the CLI exits 2): the failed transaction is rolled back, the designs
+committed before stay in the file, and a rerun with room resumes from them.
 
 Row layout (table ``designs``): key (``schema.row_key``, 64 hex, primary key), model_version,
 params (JSON of the design's edge-unit values, for people reading the store), status ("ok" or
@@ -26,6 +30,7 @@ from typing import Callable, Iterable, Iterator, Sequence, TypeVar
 
 import numpy as np
 
+from featherstar.paths import OutputError, output_error
 from featherstar.sweep.schema import PER_CYCLE, RESULTS
 
 log = logging.getLogger(__name__)
@@ -41,6 +46,11 @@ TABLE = (("key", "TEXT PRIMARY KEY"), ("model_version", "TEXT NOT NULL"), ("para
 _COLUMNS = len(TABLE)
 #: Keys asked of SQLite per query (well under its variable limit).
 QUERY_BATCH = 500
+#: What a failed write leaves, for the user (``featherstar.paths.output_error``).
+KEPT_ON_FAILED_WRITE = ("what was stored before is kept in it; make room and run the same command again to resume "
+                        "(stored designs are not simulated again)")
+#: Extended SQLite codes of I/O errors that are not a failed write (``_write_failed``).
+_NOT_WRITES = (sqlite3.SQLITE_IOERR_READ, sqlite3.SQLITE_IOERR_SHORT_READ, sqlite3.SQLITE_IOERR_NOMEM)
 
 _CREATE = (f"CREATE TABLE IF NOT EXISTS designs ({', '.join(f'{name} {kind}' for name, kind in TABLE)})",
            "CREATE TABLE IF NOT EXISTS meta (name TEXT PRIMARY KEY, value TEXT NOT NULL)")
@@ -58,11 +68,14 @@ class ResultStore:
         self.timeout = timeout
         if self.path.is_dir():
             raise ValueError(f"result store {str(self.path)!r} is a folder, not a file")
-        self.path.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise output_error(self.path, exc, "creating its folder", "nothing was written") from exc
         self._db = sqlite3.connect(self.path, timeout=timeout, isolation_level=None)
         try:
             found = self._retry_busy(self._initialise, "opening it")
-        except (ValueError, TimeoutError):
+        except (ValueError, TimeoutError, OutputError):
             self._db.close()
             raise
         except sqlite3.OperationalError as exc:
@@ -192,6 +205,8 @@ def retry_busy(work: Callable[[], T], path: str | Path, timeout: float, doing: s
 
     SQLite's own busy wait does not cover every case: a WAL switch, a read snapshot that another
     process moved past, or WAL recovery answer SQLITE_BUSY at once, so the wait is done here too.
+    A write that fails (disk full, file-size limit, I/O error) raises ``featherstar.paths.OutputError``
+    naming the file, what was being done and the free space; SQLite has rolled the transaction back.
     """
     start = time.monotonic()
     delay = 0.002
@@ -200,6 +215,8 @@ def retry_busy(work: Callable[[], T], path: str | Path, timeout: float, doing: s
             return work()
         except sqlite3.OperationalError as exc:
             waited = time.monotonic() - start
+            if _write_failed(exc):
+                raise output_error(path, exc, doing, KEPT_ON_FAILED_WRITE) from exc
             if not _is_busy(exc):
                 raise
             if waited >= timeout:
@@ -211,6 +228,15 @@ def retry_busy(work: Callable[[], T], path: str | Path, timeout: float, doing: s
 
 def _is_busy(exc: sqlite3.OperationalError) -> bool:
     return "locked" in str(exc) or "busy" in str(exc)
+
+
+def _write_failed(exc: sqlite3.Error) -> bool:
+    """Whether SQLite could not write: SQLITE_FULL, or an I/O error other than a read (a file-size
+    limit overrun reads as SQLITE_IOERR_WRITE: the kernel's EFBIG is not passed on)."""
+    code = getattr(exc, "sqlite_errorcode", None)
+    if code is None:  # raised without a result code: by its text only
+        return "disk is full" in str(exc) or "disk I/O error" in str(exc)
+    return (code & 0xFF) == sqlite3.SQLITE_FULL or ((code & 0xFF) == sqlite3.SQLITE_IOERR and code not in _NOT_WRITES)
 
 
 def _batches(items: list, size: int) -> Iterator[list]:
