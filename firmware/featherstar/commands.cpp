@@ -4,6 +4,7 @@
 #include "commands.h"
 #include "config.h"
 #include "detach.h"
+#include "estop.h"
 #include "fs_bytes.h"
 #include "fs_command.h"
 #include "hw.h"
@@ -34,6 +35,7 @@ static void cmd_status(uint8_t seq, uint8_t cmd, uint8_t len) {
   if (solenoid_active()) flags |= FS_FLAG_SOLENOID_ON;
   if (solenoid_cooling()) flags |= FS_FLAG_COOLING;
   if (watchdog_tripped) flags |= FS_FLAG_WATCHDOG_TRIPPED;
+  if (estop_latched) flags |= FS_FLAG_ESTOP;
   flags |= rig_flags();
   r[0] = flags;
   r[1] = running_mask;
@@ -119,7 +121,11 @@ static void cmd_start(uint8_t seq, uint8_t cmd, const uint8_t *b, uint8_t len) {
   NEED_LEN(1);
   uint8_t mask = b[0];
   RANGE(mask >= 1 && mask < (1 << FS_N_LAYERS), 0);
-  if (running_mask) {
+  if (estop_latched) {
+    reply_error(seq, cmd, FS_ERR_ESTOP, 0);
+    return;
+  }
+  if (running_mask & mask) {
     reply_error(seq, cmd, FS_ERR_BUSY, 0);
     return;
   }
@@ -133,11 +139,26 @@ static void cmd_start(uint8_t seq, uint8_t cmd, const uint8_t *b, uint8_t len) {
   reply(seq, cmd, FS_OK, 0, 0);
 }
 
+static void cmd_stop_layers(uint8_t seq, uint8_t cmd, const uint8_t *b, uint8_t len) {
+  NEED_LEN(1);
+  uint8_t mask = b[0];
+  RANGE(mask >= 1 && mask < (1 << FS_N_LAYERS), 0);
+  stop_layers(mask);
+  reply(seq, cmd, FS_OK, 0, 0);
+}
+
 void dispatch(const uint8_t *d, uint8_t n) {
   uint8_t seq = d[0], cmd = d[1];
   const uint8_t *b = d + 2;
   uint8_t len = n - 2;
   hw_feed_watchdog();
+  if (cmd == FS_CMD_ESTOP) {
+    // Acted on before anything else: not held back by the repeat cache or a missing session.
+    last_seq = seq;
+    last_cmd = cmd;
+    cmd_estop(seq, cmd, len);
+    return;
+  }
   if (cmd != FS_CMD_HELLO && seq != 0 && seq == last_seq && cmd == last_cmd) {
     // A repeat (the host did not see our reply): resend it, do not execute twice.
     if (last_reply_len) send(last_reply, last_reply_len);
@@ -149,7 +170,8 @@ void dispatch(const uint8_t *d, uint8_t n) {
     bool known = cmd == FS_CMD_HEARTBEAT || cmd == FS_CMD_STATUS || cmd == FS_CMD_SET_STROKE ||
                  cmd == FS_CMD_SET_SERVO || cmd == FS_CMD_START || cmd == FS_CMD_STOP ||
                  cmd == FS_CMD_ARM || cmd == FS_CMD_FIRE || cmd == FS_CMD_SET_SAFETY || cmd == FS_CMD_REFIT ||
-                 cmd == FS_CMD_TELEMETRY || cmd == FS_CMD_TARE;
+                 cmd == FS_CMD_TELEMETRY || cmd == FS_CMD_TARE || cmd == FS_CMD_CLEAR ||
+                 cmd == FS_CMD_STOP_LAYERS;
     reply_error(seq, cmd, known ? FS_ERR_NO_SESSION : FS_ERR_UNKNOWN_COMMAND, 0);
     return;
   }
@@ -171,6 +193,8 @@ void dispatch(const uint8_t *d, uint8_t n) {
       stop_all();
       reply(seq, cmd, FS_OK, 0, 0);
       break;
+    case FS_CMD_STOP_LAYERS: cmd_stop_layers(seq, cmd, b, len); break;
+    case FS_CMD_CLEAR: cmd_clear(seq, cmd, b, len); break;
     case FS_CMD_ARM: cmd_arm(seq, cmd, b, len); break;
     case FS_CMD_FIRE: cmd_fire(seq, cmd, b, len); break;
     case FS_CMD_SET_SAFETY: cmd_set_safety(seq, cmd, b, len); break;

@@ -4,6 +4,7 @@
 
 #include "config.h"
 #include "detach.h"
+#include "estop.h"
 #include "fs_bytes.h"
 #include "fs_command.h"
 #include "hw.h"
@@ -48,6 +49,10 @@ void cmd_arm(uint8_t seq, uint8_t cmd, const uint8_t *b, uint8_t len) {
   RANGE(b[1] >= 1 && b[1] <= FS_N_SLOTS, 1);
   uint8_t index = (b[0] - 1) * FS_N_SLOTS + (b[1] - 1);
   disarm();
+  if (estop_latched) {
+    reply_error(seq, cmd, FS_ERR_ESTOP, 0);
+    return;
+  }
   if (detached & (1U << index)) {
     reply_error(seq, cmd, FS_ERR_STATE, 0);
     return;
@@ -77,6 +82,10 @@ void cmd_fire(uint8_t seq, uint8_t cmd, const uint8_t *b, uint8_t len) {
   bool was_armed = armed_index == (int8_t)index && token == armed_token &&
                    (tick_ms() - armed_at_ms) <= arm_window_ms;
   disarm();  // one arm allows one attempt
+  if (estop_latched) {
+    reply_error(seq, cmd, FS_ERR_ESTOP, 0);
+    return;
+  }
   if (!was_armed) {
     reply_error(seq, cmd, FS_ERR_NOT_ARMED, 0);
     return;

@@ -4,13 +4,15 @@
 // IDE / arduino-cli (board "Arduino Uno"), or `make -C firmware` with Debian's avr-g++.
 //
 // One file per job: session (serial link, replies), commands (dispatch, stroke and board
-// commands), runner (the running strokes), detach (arm, fire, safety settings, EEPROM), rig
+// commands), runner (the running strokes), detach (arm, fire, safety settings, EEPROM), estop (the
+// latched emergency stop), rig
 // (tare and samples), with stroke (profile), hw (timer drivers), hx711 and fs_codec below them.
 #include <Arduino.h>
 #include <avr/wdt.h>
 
 #include "config.h"
 #include "detach.h"
+#include "estop.h"
 #include "fs_protocol.h"
 #include "hw.h"
 #include "rig.h"
@@ -32,6 +34,7 @@ void setup() {
   runner_init();
   hw_init();  // solenoids low first thing
   detach_init();
+  estop_init();
   pinMode(FS_PIN_LED, OUTPUT);
 #if FEATHERSTAR_RIG
   rig_init();

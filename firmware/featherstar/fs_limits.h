@@ -5,10 +5,10 @@
 
 // ---- version
 #define FS_PROTO_MAJOR 1  // protocol major version; HELLO with another is VERSION
-#define FS_PROTO_MINOR 0  // protocol minor version
+#define FS_PROTO_MINOR 1  // protocol minor version (1: ESTOP, CLEAR, STOP_LAYERS; START may join a running stroke)
 #define FS_FW_MAJOR 1  // firmware release, major (the twin mirrors this release)
-#define FS_FW_MINOR 0  // firmware release, minor
-#define FS_FW_PATCH 2  // firmware release, patch
+#define FS_FW_MINOR 1  // firmware release, minor
+#define FS_FW_PATCH 0  // firmware release, patch
 
 // ---- board
 #define FS_BAUD 115200UL  // USB serial rate [baud], 8N1
@@ -56,6 +56,7 @@
 #define FS_WATCHDOG_MIN_MS 100  // SET_SAFETY: shortest watchdog [ms]
 #define FS_WATCHDOG_MAX_MS 10000  // SET_SAFETY: longest watchdog [ms]
 #define FS_REFIT_MAGIC 0xF1E7  // REFIT must carry this number (a stray frame cannot clear detached slots)
+#define FS_CLEAR_MAGIC 0xC1EA  // CLEAR must carry this number (a stray frame cannot end an emergency stop)
 #define FS_TOKEN_SEED 0x5A3C  // arm token generator: state at boot
 #define FS_TOKEN_MUL 25173U  // arm token generator: state = (state * MUL + ADD) ^ micros
 #define FS_TOKEN_ADD 13849U  // arm token generator: increment
@@ -69,8 +70,11 @@
 #define FS_CMD_STATUS 0x03  // request STATUS: board state: layers, slots, flags
 #define FS_CMD_SET_STROKE 0x10  // request SET_STROKE: a layer's stroke profile
 #define FS_CMD_SET_SERVO 0x11  // request SET_SERVO: a layer's servo calibration
-#define FS_CMD_START 0x12  // request START: start layers' strokes at stroke time 0
+#define FS_CMD_START 0x12  // request START: start layers' strokes at stroke time 0, or join the running stroke's time
 #define FS_CMD_STOP 0x13  // request STOP: stop every stroke, servos to neutral
+#define FS_CMD_ESTOP 0x14  // request ESTOP: emergency stop: solenoids off at once, servos to neutral, arming dropped; latched until CLEAR
+#define FS_CMD_CLEAR 0x15  // request CLEAR: end the emergency-stop latch (with CLEAR_MAGIC)
+#define FS_CMD_STOP_LAYERS 0x16  // request STOP_LAYERS: stop the layers of a mask, servos to neutral; the others run on
 #define FS_CMD_ARM 0x20  // request ARM: arm one slot's solenoid (returns a token)
 #define FS_CMD_FIRE 0x21  // request FIRE: fire an armed slot with its token
 #define FS_CMD_SET_SAFETY 0x22  // request SET_SAFETY: pulse, cool-down, arm window and watchdog
@@ -97,6 +101,7 @@
 #define FS_ERR_VERSION 9  // status: HELLO with another protocol major
 #define FS_ERR_NO_SESSION 10  // status: a request before HELLO
 #define FS_ERR_UNSUPPORTED 11  // status: not on this build (e.g. TARE without the rig)
+#define FS_ERR_ESTOP 12  // status: the emergency stop is latched: START, ARM and FIRE refused until CLEAR
 
 // ---- event
 #define FS_EVENT_WATCHDOG 1  // event: the host was silent past the watchdog: strokes stopped, solenoids off
@@ -111,6 +116,7 @@
 #define FS_FLAG_WATCHDOG_TRIPPED 0x10  // STATUS flag: the watchdog has stopped the strokes
 #define FS_FLAG_TARE_BUSY 0x20  // STATUS flag: a tare is under way
 #define FS_FLAG_COOLING 0x40  // STATUS flag: the solenoid cool-down runs
+#define FS_FLAG_ESTOP 0x80  // STATUS flag: the emergency stop is latched (until CLEAR; it survives resets)
 #define FS_FEATURE_RIG 0x01  // HELLO feature bit: the rig build (load cell)
 
 #endif

@@ -46,6 +46,16 @@ void stop_all(void) {
   for (uint8_t i = 0; i < FS_N_LAYERS; i++) set_layer_neutral(i);
 }
 
+void stop_layers(uint8_t mask) {
+  for (uint8_t i = 0; i < FS_N_LAYERS; i++) {
+    if (!(mask & (1 << i))) continue;
+    // Off the running set first, so that the main loop's next update leaves the layer alone.
+    running_mask &= (uint8_t)~(1 << i);
+    set_layer_neutral(i);
+  }
+  if (!running_mask) hw_watchdog_arm(false, watchdog_ms);
+}
+
 void update_pulses(uint32_t frame) {
   uint32_t t = stroke_time_ms(frame);
   for (uint8_t i = 0; i < FS_N_LAYERS; i++) {
@@ -62,7 +72,37 @@ bool pulses_in_range(const ServoParams &v, const StrokeParams &s) {
   return lo >= v.min_us - 0.01f && hi <= v.max_us + 0.01f;
 }
 
+// Layers of `mask` join the running stroke at its stroke time: their pulses for the frame that
+// starts next are computed for that frame's time and stored only if no frame began meanwhile (the
+// float work runs with interrupts on; a frame lasts 20 ms, so one retry at most).
+static void runner_join(uint8_t mask) {
+  for (;;) {
+    uint32_t next = servo_frames() + 1;
+    uint32_t t = stroke_time_ms(next);
+    uint16_t ticks[FS_N_LAYERS];
+    for (uint8_t i = 0; i < FS_N_LAYERS; i++) {
+      if (mask & (1 << i)) ticks[i] = servo_ticks_for(servo[i], stroke[i], stroke_angle_deg(stroke[i], t));
+    }
+    bool done = false;
+    ATOMIC_BLOCK(ATOMIC_RESTORESTATE) {
+      if (servo_frames() + 1 == next) {
+        for (uint8_t i = 0; i < FS_N_LAYERS; i++) {
+          if (mask & (1 << i)) servo_set_ticks(i, ticks[i]);
+        }
+        running_mask |= mask;
+        done = true;
+      }
+    }
+    if (done) return;
+  }
+}
+
 void runner_start(uint8_t mask) {
+  if (running_mask) {
+    runner_join(mask);
+    watchdog_tripped = false;
+    return;
+  }
   // Stroke time 0 is the frame that starts next; its pulses are set now. The frame counter is
   // read and the pulses stored with interrupts off: a frame that began in between would
   // otherwise latch the old pulses and put this start a frame late (seen as a neutral first

@@ -22,11 +22,15 @@ uint32_t stroke_time_ms(uint32_t frame);
 void set_layer_neutral(uint8_t i);
 // Every layer stopped at neutral, the host-silence watchdog off.
 void stop_all(void);
+// Stop the layers of `mask` (servos to neutral from the next frame); the others run on. The
+// host-silence watchdog is switched off when no layer runs.
+void stop_layers(uint8_t mask);
 // Set the pulses of frame `frame` (the one that starts next) for the running layers.
 void update_pulses(uint32_t frame);
 // Whether the pulses at angle 0 and at the amplitude lie within the servo's range.
 bool pulses_in_range(const ServoParams &v, const StrokeParams &s);
-// Start the layers of `mask` at the next frame (stroke time 0) and arm the watchdog.
+// Start the layers of `mask` at the next frame (stroke time 0) and arm the watchdog; while other
+// layers run, the layers of `mask` join them at the running stroke time instead.
 void runner_start(uint8_t mask);
 
 #endif

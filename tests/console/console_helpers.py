@@ -10,6 +10,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "device"))  # the d
 from device_boards import F_CPU  # noqa: E402
 
 #: Layer 2 slot 4 is solenoid (2 - 1) * 6 + (4 - 1) = 9: pin PC0 (docs/hardware.md).
+SOLENOID_2_3 = "B4"
 SOLENOID_2_4 = "C0"
 #: Layer 1 slot 3 is solenoid 2: pin PD4.
 SOLENOID_1_3 = "D4"

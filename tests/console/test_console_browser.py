@@ -9,7 +9,7 @@ from __future__ import annotations
 import os
 
 import pytest
-from console_helpers import PULSE_TOL_US, SOLENOID_2_4, us, wait_for
+from console_helpers import PULSE_TOL_US, SOLENOID_2_3, SOLENOID_2_4, us, wait_for
 
 from featherstar.console import server as srv
 
@@ -65,7 +65,7 @@ def test_stroke_arm_fire_estop_in_the_browser(browser, console):
     page = browser.new_page()
     page.goto(url)
     page.wait_for_selector("#role:has-text('you control the robot')")
-    page.wait_for_selector("#link-firmware:has-text('fw 1.0.2')")
+    page.wait_for_selector("#link-firmware:has-text('fw 1.1.0')")
     # a stroke out of range is refused on the host, with the reason on the page
     page.select_option("#layer1-preset", "custom")
     page.fill("#layer1-amplitude", "60")
@@ -159,10 +159,24 @@ def test_the_browser_at_the_pins_of_the_firmware_in_simavr(browser, simavr_conso
     pulse_us = us(board.log().pulses(SOLENOID_2_4)[0][1])
     print(f"solenoid 2:4 pulse: {pulse_us:.1f} us (commanded 150 ms)")
     assert abs(pulse_us - 150_000) < PULSE_TOL_US
-    # emergency stop: the servos go to neutral
+    # emergency stop during a 500 ms pulse of 2:3 (after 2:4's 1 s cool-down): the board's ESTOP
+    # cuts the pulse under way, and the servos go to neutral
+    page.wait_for_timeout(1100)
+    page.click("#slot-2-3")
+    page.click("#arm")
+    playwright_sync.expect(page.locator("#slot-2-3")).to_have_attribute("data-state", "armed")
+    page.fill("#pulse-ms", "500")
+    page.click("#fire")
+    page.click("#confirm-fire")
+    playwright_sync.expect(_message(page)).to_contain_text("FIRE 2:3: OK")
     page.click("#estop")
     playwright_sync.expect(page.locator("#estop-banner")).to_be_visible()
     playwright_sync.expect(page.locator("#layer1-running")).to_have_text("stopped")
+    wait_for(lambda: len(board.log().pulses(SOLENOID_2_3)) == 1, timeout=2.0)
+    cut_ms = us(board.log().pulses(SOLENOID_2_3)[0][1]) / 1000
+    print(f"solenoid 2:3: the 500 ms pulse was cut by the e-stop button after {cut_ms:.0f} ms")
+    assert cut_ms < 450, cut_ms
+    assert s.status.estop and not s.status.solenoid_on   # the board's own latch
     wait_for(lambda: all(abs(us(w) - 1500) < 1 for _, w in board.log().pulses("B1")[-3:]), timeout=1.0)
     page.click("#clear-estop")
     playwright_sync.expect(page.locator("#estop-banner")).to_be_hidden()

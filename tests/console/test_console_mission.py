@@ -110,14 +110,15 @@ def test_mission_cli_on_the_firmware_in_simavr_at_the_pins(simavr_board, tmp_pat
     # the board acts on the event's last command at once (FIRE) or at its next servo frame (START,
     # STOP): in board cycles, from that command wholly received to the pin
     log = simavr_board.log()
-    arm, fire, stop, start = (_received(log, c) for c in (P.Cmd.ARM, P.Cmd.FIRE, P.Cmd.STOP, P.Cmd.START))
+    arm, fire, stop_layer, start = (_received(log, c) for c in (P.Cmd.ARM, P.Cmd.FIRE, P.Cmd.STOP_LAYERS,
+                                                                 P.Cmd.START))
     servo = log.pulses("B1")
     (rise_24, w_24), = log.pulses(SOLENOID_2_4)
     (rise_13, w_13), = log.pulses(SOLENOID_1_3)
     assert abs(us(w_24) - 200_000) < 30 and abs(us(w_13) - 200_000) < 30  # the board's default pulse
-    t_off = stop[0]  # the first STOP is layer_off's (the mission stops everything only at its end)
-    t_on = min(c for c in start if c > stop[1])  # layer_on: STOP, then START of both layers
-    after_off = [(c, us(w)) for c, w in servo if t_off < c < stop[1]]
+    t_off, = stop_layer  # layer_off: STOP_LAYERS of layer 1 (the mission stops everything only at its end)
+    t_on = min(c for c in start if c > t_off)  # layer_on: START of layer 1, joining the running stroke
+    after_off = [(c, us(w)) for c, w in servo if t_off < c < t_on]
     assert after_off and all(abs(w - 1500) < 1 for _, w in after_off)  # neutral from the next frame on
     after_on = [(c, us(w)) for c, w in servo if c > t_on]
     assert any(abs(w - 1500) > 50 for _, w in after_on[:6])  # flapping again

@@ -174,7 +174,7 @@ def test_console_command_prints_a_token_when_bound_elsewhere(tmp_path):
             urllib.request.urlopen(f"http://127.0.0.1:{port}/api/state", timeout=5)
         assert err.value.code == 403
         with urllib.request.urlopen(f"http://127.0.0.1:{port}/api/state?token={token}", timeout=5) as r:
-            assert json.loads(r.read())["link"]["firmware"] == "1.0.2"
+            assert json.loads(r.read())["link"]["firmware"] == "1.1.0"
     finally:
         p.terminate()
         p.wait(timeout=15)

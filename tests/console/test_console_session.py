@@ -197,7 +197,7 @@ def test_reconnect_after_the_board_resets(make_session):
     s.device.port.close()  # the link drops (a real Uno resets when its port is reopened)
     wait_for(lambda: s.resets >= 1, timeout=5.0)
     snap = s.snapshot("a")
-    assert snap["link"]["state"] == "connected" and snap["link"]["firmware"] == "1.0.2"
+    assert snap["link"]["state"] == "connected" and snap["link"]["firmware"] == "1.1.0"
     assert snap["layers"][0]["stroke"]["on_board"] is False  # the page is told to set it again
     assert "no stroke on the board" in s.command("a", {"type": "start", "layers": [1]})["error"]
     assert s.command("a", _stroke())["ok"] and s.command("a", {"type": "start", "layers": [1]})["ok"]

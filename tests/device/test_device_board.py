@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 
 from device_boards import F_CPU, PinLog
+from featherstar.device import limits as L
 from featherstar.device import (BadState, Busy, Device, NotArmed, OutOfRange, SafetyConfig, Unsupported)
 from featherstar.device import codec
 from featherstar.device import protocol as P
@@ -502,7 +503,8 @@ def test_cli_device_commands_on_the_board(board_factory, capsys):
     board = board_factory()
     assert main(["device", "info", "--port", board.url, "--json"]) == 0
     info = json.loads(capsys.readouterr().out)
-    assert info["protocol"] == [1, 0] and info["rig"] is False and info["status"]["detached"] == []
+    assert info["protocol"] == [L.PROTO_MAJOR, L.PROTO_MINOR] and info["rig"] is False
+    assert info["status"]["detached"] == []
     assert main(["device", "run", "--port", board.url, "--layer", "1", "--rise", "0.1", "--fall", "0.5",
                  "--hold", "0", "--duration", "0.5", "--json"]) == 0
     run = json.loads(capsys.readouterr().out)

@@ -10,6 +10,7 @@ import serial
 
 from featherstar.cli import main
 from featherstar.output import EXIT_DEVICE_ERROR
+from featherstar.device import limits as L
 from featherstar.device import (BadState, Device, DeviceError, DeviceTimeout, OutOfRange, SafetyConfig, ServoConfig,
                                 parse_target)
 from featherstar.stroke import Stroke
@@ -37,7 +38,7 @@ def test_reconnects_after_the_link_breaks():
         old = d._port
         d._port.close()             # the USB cable is pulled and put back
         assert d.heartbeat() >= 0   # the driver reopened the port and handshook again
-        assert d._port is not old and d._port.is_open and d.info.protocol == (1, 0)
+        assert d._port is not old and d._port.is_open and d.info.protocol == (L.PROTO_MAJOR, L.PROTO_MINOR)
         assert d._port.board.session  # a new board session: the HELLO went to the new port
 
 
@@ -70,7 +71,7 @@ def test_settings_are_validated_when_built():
 def test_cli_device_commands_on_the_twin(capsys):
     assert main(["device", "info", "--port", "sim://", "--json"]) == 0
     info = json.loads(capsys.readouterr().out)
-    assert info["protocol"] == [1, 0] and info["status"]["running"] is False
+    assert info["protocol"] == [L.PROTO_MAJOR, L.PROTO_MINOR] and info["status"]["running"] is False
     assert main(["device", "run", "--port", "sim://", "--layer", "1", "--rise", "0.1", "--fall", "0.2",
                  "--hold", "0", "--duration", "0.7", "--json"]) == 0
     run = json.loads(capsys.readouterr().out)

@@ -61,7 +61,8 @@ def test_detachments_persist_between_runs_in_the_eeprom_file(tmp_path):
     with Device(f"sim://?eeprom={f}") as d:
         d.detach(2, 5)
     stored = json.loads(f.read_text())
-    assert stored == {"format": FORMAT, "version": VERSION, "detached": 1 << 10, "detached_slots": ["2:5"]}
+    assert stored == {"format": FORMAT, "version": VERSION, "detached": 1 << 10, "detached_slots": ["2:5"],
+                      "estop": False}
     with Device(f"sim://?eeprom={f}") as d:                    # a new run: the board remembers
         assert d.status().detached == ((2, 5),)
         with pytest.raises(BadState, match="slot 2:5 is already detached"):

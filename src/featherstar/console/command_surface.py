@@ -203,8 +203,8 @@ class CommandSurface:
         return self.start(client, C.layers(msg.get("layers")))
 
     def start(self, client: str, layers: tuple[int, ...]) -> dict:
-        """Start ``layers`` (with those already running: the protocol's START takes a mask and is
-        BUSY while running, so a running stroke is stopped and restarted with them, in phase)."""
+        """Start ``layers``. With other layers running, the board lets them join at the running
+        stroke time (START, protocol 1.1), so the running ones go on undisturbed, in phase."""
         t = self.telemetry
         with t.lock:
             if t.estop:
@@ -213,16 +213,17 @@ class CommandSurface:
             if missing:
                 raise Refused(f"layer {missing[0]} has no stroke on the board: set one first")
             running = set(t.status.running_layers) if t.status else set()
+        new = tuple(sorted(set(layers) - running))
         mask = tuple(sorted(running | set(layers)))
         with self.link_loop.io:
             d = self._device()
-            if running:
-                self._sent(client, f"STOP (to restart layers {list(mask)} together)")
-                d.stop()
-            self._sent(client, f"START layers {list(mask)}", layers=list(mask))
-            d.start(mask)
+            if new:
+                self._sent(client, f"START layers {list(new)}" + (f" (joining {sorted(running)})" if running else ""),
+                           layers=list(new))
+                d.start(new)
             self.link_loop.poll_status(uptime=False)
-        t.note("reply", f"START layers {list(mask)}: OK", source=client)
+        t.note("reply", f"START layers {list(new)}: OK" if new else f"layers {list(layers)} run already",
+               source=client)
         return {"ok": True, "running": list(mask)}
 
     def _cmd_stop(self, client: str, msg: dict) -> dict:
@@ -230,7 +231,7 @@ class CommandSurface:
         return self.stop(client, None if layers is None else C.layers(layers))
 
     def stop(self, client: str, layers: tuple[int, ...] | None = None) -> dict:
-        """Stop ``layers`` (None: all). STOP stops every layer; the others are started again."""
+        """Stop ``layers`` (None: all, STOP); single layers with STOP_LAYERS, the others run on."""
         t = self.telemetry
         with t.lock:
             running = set(t.status.running_layers) if t.status else set()
@@ -238,12 +239,9 @@ class CommandSurface:
         with self.link_loop.io:
             d = self._device()
             self._sent(client, "STOP" + (f" (layers {list(layers)})" if layers else ""))
-            d.stop()
-            if keep and not t.estop:
-                self._sent(client, f"START layers {list(keep)} (still running)")
-                d.start(keep)
+            d.stop(layers)
             self.link_loop.poll_status(uptime=False)
-        t.note("reply", "STOP: OK" + (f"; layers {list(keep)} restarted" if keep else ""), source=client)
+        t.note("reply", "STOP: OK" + (f"; layers {list(keep)} run on" if keep else ""), source=client)
         return {"ok": True, "running": list(keep)}
 
     def _cmd_arm(self, client: str, msg: dict) -> dict:
@@ -319,24 +317,27 @@ class CommandSurface:
         return self.fire(client, layer, slot, r["confirm_code"], pulse_ms)
 
     def emergency_stop(self, client: str) -> dict:
-        """Stop both layers (servos to neutral), drop any arming, and lock START/ARM/FIRE until the
-        controlling page clears it. The protocol has no command that cuts a solenoid pulse under
-        way: that ends by the board's timer within its pulse time (200 ms default, 500 ms at most)."""
+        """ESTOP: the board cuts every solenoid at once (a pulse under way too), sends the servos to
+        neutral, drops any arming and latches; the console locks START/ARM/FIRE too, until the
+        controlling page clears it (CLEAR). The host's lock is set first, so that nothing is sent
+        after the ESTOP even if the board cannot be reached."""
         t = self.telemetry
         with t.lock:
             t.estop = True
             t.arming = None
         self.missions.abort("emergency stop")
-        t.note("command", "EMERGENCY STOP: STOP both layers, arming dropped, START/ARM/FIRE locked", source=client)
+        t.note("command", "EMERGENCY STOP: ESTOP (solenoids cut, servos to neutral, arming dropped, latched)",
+               source=client)
         with self.link_loop.io:
             d = self._device()
-            d.stop()
+            d.estop()
             self.link_loop.poll_status(uptime=False)
         with t.lock:
             sol = t.status is not None and t.status.solenoid_on
-        t.note("reply", "EMERGENCY STOP: servos at neutral" + (
-            "; a solenoid pulse under way ends by the board's timer" if sol else "; no solenoid on"), source=client)
-        return {"ok": True, "solenoid_on": sol}
+            latched = t.status is not None and t.status.estop
+        t.note("reply", "EMERGENCY STOP: OK; servos at neutral, solenoids " + ("STILL ON" if sol else "off")
+               + (", the board's latch set" if latched else ""), source=client)
+        return {"ok": True, "solenoid_on": sol, "board_latched": latched}
 
     def _cmd_mission_abort(self, client: str, msg: dict) -> dict:
         if not self.missions.abort(f"aborted by page {client}"):
@@ -346,9 +347,14 @@ class CommandSurface:
 
     def _cmd_clear_estop(self, client: str, msg: dict) -> dict:
         t = self.telemetry
+        with self.link_loop.io:
+            d = self._device()
+            self._sent(client, "CLEAR (emergency stop)")
+            d.clear_estop()
+            self.link_loop.poll_status(uptime=False)
         with t.lock:
             t.estop = False
-        t.note("info", "emergency stop cleared", source=client)
+        t.note("info", "emergency stop cleared (board and console)", source=client)
         return {"ok": True}
 
     def take_control(self, client: str) -> dict:

@@ -141,6 +141,8 @@ class Telemetry:
             if info is not self.info and self.info is not None:
                 reset = True
             self.info = info
+            if st.estop:  # the board's latch (pressed here, by another host, or from before a reset)
+                self.estop = True
             if uptime_ms is not None:
                 if self.uptime_ms is not None and uptime_ms < self.uptime_ms + (now - self._uptime_at) * 1000 - 2000:
                     reset = True

@@ -290,17 +290,44 @@ class Device:
         self._transact(P.Cmd.SET_SAFETY, config.wire())
 
     def start(self, layers: Iterable[int] = (1,)) -> None:
-        """Start the strokes of ``layers`` together (stroke time 0 at the next servo frame)."""
-        mask = 0
-        for layer in layers:
-            mask |= 1 << (_layer(layer) - 1)
-        if not mask:
-            raise ValueError("start needs at least one layer")
+        """Start the strokes of ``layers`` together (stroke time 0 at the next servo frame); while
+        other layers run, ``layers`` join them at the running stroke time (protocol 1.1).
+
+        Raises:
+            EmergencyStopped: the board's emergency stop is latched (:meth:`clear_estop` first).
+            Busy: one of ``layers`` runs already.
+        """
+        mask = _mask(layers, "start")
         self._transact(P.Cmd.START, (mask,))
 
-    def stop(self) -> None:
-        """Every servo to neutral."""
-        self._transact(P.Cmd.STOP)
+    def stop(self, layers: Iterable[int] | None = None) -> None:
+        """Stop ``layers`` (None: every layer), their servos to neutral from the next frame; the
+        other layers run on at their stroke time (STOP_LAYERS, protocol 1.1)."""
+        if layers is None:
+            self._transact(P.Cmd.STOP)
+            return
+        self._needs_minor(1, "stopping single layers (STOP_LAYERS)")
+        self._transact(P.Cmd.STOP_LAYERS, (_mask(layers, "stop"),))
+
+    def estop(self) -> None:
+        """Emergency stop: the board cuts every solenoid at once (a pulse under way too), sends the
+        servos to neutral, drops any arming and latches, refusing START, ARM and FIRE until
+        :meth:`clear_estop`, across resets too. A lost reply is resent like any request's; a
+        repeated ESTOP acts again, which does no harm."""
+        self._needs_minor(1, "the emergency stop (ESTOP)")
+        self._transact(P.Cmd.ESTOP)
+
+    def clear_estop(self) -> None:
+        """End the board's emergency-stop latch (CLEAR with its magic number)."""
+        self._needs_minor(1, "clearing the emergency stop (CLEAR)")
+        self._transact(P.Cmd.CLEAR, (L.CLEAR_MAGIC,))
+
+    def _needs_minor(self, minor: int, what: str) -> None:
+        info = self.info
+        if info is not None and info.protocol[0] == L.PROTO_MAJOR and info.protocol[1] < minor:
+            raise DeviceError(f"{what} needs protocol {L.PROTO_MAJOR}.{minor}; the board speaks "
+                              f"{info.protocol[0]}.{info.protocol[1]} (firmware {'.'.join(map(str, info.firmware))}): "
+                              "flash the current firmware (featherstar device flash)")
 
     def arm(self, layer: int, slot: int) -> tuple[int, int]:
         """First step of a detach: returns (token, window [ms]).
@@ -395,6 +422,16 @@ def _layer(layer: int) -> int:
     if isinstance(layer, bool) or int(layer) != layer or not 1 <= layer <= L.N_LAYERS:
         raise ValueError(f"layer must be an integer in 1..{L.N_LAYERS}, got {layer!r}")
     return int(layer)
+
+
+def _mask(layers: Iterable[int], what: str) -> int:
+    """The layer mask of ``layers`` (1..N_LAYERS each); ValueError when empty."""
+    mask = 0
+    for layer in layers:
+        mask |= 1 << (_layer(layer) - 1)
+    if not mask:
+        raise ValueError(f"{what} needs at least one layer")
+    return mask
 
 
 def _slot(slot: int) -> int:

@@ -86,9 +86,15 @@ class Unsupported(DeviceRejected):
     status = Status.UNSUPPORTED
 
 
+class EmergencyStopped(DeviceRejected):
+    """START, ARM or FIRE while the board's emergency stop is latched (until CLEAR)."""
+
+    status = Status.ESTOP
+
+
 REJECTIONS = {cls.status: cls for cls in (
     ChecksumRejected, FramingRejected, UnknownCommand, BadLength, OutOfRange, NotArmed, Busy,
-    BadState, VersionMismatch, NoSession, Unsupported)}
+    BadState, VersionMismatch, NoSession, Unsupported, EmergencyStopped)}
 
 _MEANING = {
     Status.CRC: "bad checksum",
@@ -102,6 +108,7 @@ _MEANING = {
     Status.VERSION: "protocol version not supported",
     Status.NO_SESSION: "no session (HELLO first)",
     Status.UNSUPPORTED: "not supported by this firmware build",
+    Status.ESTOP: "the emergency stop is latched (CLEAR it first: `featherstar device clear`)",
 }
 
 

@@ -28,6 +28,9 @@ class Cmd(enum.IntEnum):
     SET_SERVO = limits.CMD_SET_SERVO
     START = limits.CMD_START
     STOP = limits.CMD_STOP
+    ESTOP = limits.CMD_ESTOP
+    CLEAR = limits.CMD_CLEAR
+    STOP_LAYERS = limits.CMD_STOP_LAYERS
     ARM = limits.CMD_ARM
     FIRE = limits.CMD_FIRE
     SET_SAFETY = limits.CMD_SET_SAFETY
@@ -55,6 +58,7 @@ class Status(enum.IntEnum):
     VERSION = limits.ERR_VERSION
     NO_SESSION = limits.ERR_NO_SESSION
     UNSUPPORTED = limits.ERR_UNSUPPORTED
+    ESTOP = limits.ERR_ESTOP
 
 
 class Event(enum.IntEnum):
@@ -70,6 +74,7 @@ FLAG_SOLENOID_ON = limits.FLAG_SOLENOID_ON
 FLAG_WATCHDOG_TRIPPED = limits.FLAG_WATCHDOG_TRIPPED
 FLAG_TARE_BUSY = limits.FLAG_TARE_BUSY
 FLAG_COOLING = limits.FLAG_COOLING
+FLAG_ESTOP = limits.FLAG_ESTOP
 FEATURE_RIG = limits.FEATURE_RIG
 
 #: struct formats of request bodies and OK-reply bodies, per command.
@@ -81,6 +86,9 @@ REQUEST = {
     Cmd.SET_SERVO: "<BHHHhH",
     Cmd.START: "<B",
     Cmd.STOP: "<",
+    Cmd.ESTOP: "<",
+    Cmd.CLEAR: "<H",
+    Cmd.STOP_LAYERS: "<B",
     Cmd.ARM: "<BB",
     Cmd.FIRE: "<BBHH",
     Cmd.SET_SAFETY: "<HHHHH",
@@ -96,6 +104,9 @@ REPLY = {
     Cmd.SET_SERVO: "<",
     Cmd.START: "<",
     Cmd.STOP: "<",
+    Cmd.ESTOP: "<",
+    Cmd.CLEAR: "<",
+    Cmd.STOP_LAYERS: "<",
     Cmd.ARM: "<HH",
     Cmd.FIRE: "<H",
     Cmd.SET_SAFETY: "<",
@@ -112,6 +123,8 @@ REQUEST_FIELDS = {
                      "offset_cdeg", "direction"),
     Cmd.SET_SERVO: ("layer", "min_us", "max_us", "center_us", "trim_us", "scale_cus_per_deg"),
     Cmd.START: ("layer_mask",),
+    Cmd.STOP_LAYERS: ("layer_mask",),
+    Cmd.CLEAR: ("magic",),
     Cmd.ARM: ("layer", "slot"),
     Cmd.FIRE: ("layer", "slot", "token", "pulse_ms"),
     Cmd.SET_SAFETY: ("default_pulse_ms", "max_pulse_ms", "cooldown_ms", "arm_window_ms",
@@ -182,6 +195,7 @@ class BoardStatus:
     watchdog_tripped: bool
     tare_busy: bool
     cooling: bool
+    estop: bool
     running_layers: tuple[int, ...]
     detached: tuple[tuple[int, int], ...]
     time_ms: int
@@ -229,7 +243,7 @@ def parse_status(body: bytes) -> BoardStatus:
         running=bool(flags & FLAG_RUNNING), armed=bool(flags & FLAG_ARMED),
         telemetry=bool(flags & FLAG_TELEMETRY), solenoid_on=bool(flags & FLAG_SOLENOID_ON),
         watchdog_tripped=bool(flags & FLAG_WATCHDOG_TRIPPED), tare_busy=bool(flags & FLAG_TARE_BUSY),
-        cooling=bool(flags & FLAG_COOLING),
+        cooling=bool(flags & FLAG_COOLING), estop=bool(flags & FLAG_ESTOP),
         running_layers=tuple(i + 1 for i in range(N_LAYERS) if mask >> i & 1),
         detached=detached, time_ms=t, layers=layers, bad_frames=bad, last_error=last_name,
         watchdog_trips=trips,

@@ -14,7 +14,7 @@ from featherstar.device import protocol as P
 from featherstar.device.hx711 import DEFAULT_COUNTS_PER_NEWTON
 from featherstar.device.twin import commands
 from featherstar.device.twin.clock import Clock
-from featherstar.device.twin.eeprom import load_detached
+from featherstar.device.twin.eeprom import load_eeprom, store_eeprom
 from featherstar.device.twin.loadcell import LoadCell, Tare
 from featherstar.device.twin.pinlog import SERVO_PINS, SOLENOID_PINS, PinLog
 from featherstar.device.twin.settings import BoardServo, BoardStroke
@@ -73,7 +73,7 @@ class TwinBoard:
         self.watchdog_trips = 0
         self.off_clock_s = 0.0
         self.eeprom = eeprom
-        self.detached = load_detached(eeprom)
+        self.detached, self.estop = load_eeprom(eeprom)
         self.armed_index = -1
         self.armed_token = 0
         self.armed_at = 0.0
@@ -154,6 +154,11 @@ class TwinBoard:
     def _dispatch(self, d: bytes) -> None:
         seq, cmd, body = d[0], d[1], d[2:]
         self.last_valid = self.now
+        if cmd == P.Cmd.ESTOP:  # as the firmware: acted on first, any body, with or without a session
+            self.wire.last_seq, self.wire.last_cmd = seq, cmd
+            self.estop_now()
+            self.wire.reply(seq, cmd, P.Status.OK, b"")
+            return
         if not self.wire.accept(seq, cmd):
             return
         try:
@@ -226,16 +231,34 @@ class TwinBoard:
 
     def stop_all(self) -> None:
         """Every stroke stopped, every servo to neutral, the host-silence watchdog off."""
-        self.running_mask = 0
-        self.wd_armed = False
-        self.next_ticks = [s.neutral_ticks() for s in self.servos]
+        self.stop_layers((1 << L.N_LAYERS) - 1)
+
+    def stop_layers(self, mask: int) -> None:
+        """The layers of ``mask`` stopped, their servos to neutral from the next frame; the others
+        run on. The host-silence watchdog is off once no layer runs."""
+        for i in range(L.N_LAYERS):
+            if mask & (1 << i):
+                self.running_mask &= ~(1 << i)
+                self.next_ticks[i] = self.servos[i].neutral_ticks()
+        if not self.running_mask:
+            self.wd_armed = False
+
+    def estop_now(self) -> None:
+        """The emergency stop (firmware: estop.cpp): every solenoid off, every servo to neutral from
+        the next frame, arming dropped, the watchdog off; the latch set and stored."""
+        self._all_solenoids_off()
+        self.stop_all()
+        self.armed_index = -1
+        self.estop = True
+        store_eeprom(self.eeprom, self.detached, self.estop)
 
     def flags(self) -> int:
         """STATUS's flag byte."""
         bits = ((self.running_mask, P.FLAG_RUNNING), (self.armed_index >= 0, P.FLAG_ARMED),
                 (self.telemetry, P.FLAG_TELEMETRY), (self.sol_index >= 0, P.FLAG_SOLENOID_ON),
                 (self.sol_index < 0 and self.now < self.cool_end, P.FLAG_COOLING),
-                (self.watchdog_tripped, P.FLAG_WATCHDOG_TRIPPED), (self.tare.left, P.FLAG_TARE_BUSY))
+                (self.watchdog_tripped, P.FLAG_WATCHDOG_TRIPPED), (self.tare.left, P.FLAG_TARE_BUSY),
+                (self.estop, P.FLAG_ESTOP))
         return sum(flag for on, flag in bits if on)
 
     # ---- safety ----------------------------------------------------------------------

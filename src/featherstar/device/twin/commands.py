@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING, Callable
 
 from featherstar.device import limits as L
 from featherstar.device import protocol as P
-from featherstar.device.twin.eeprom import store_detached
+from featherstar.device.twin.eeprom import store_eeprom
 from featherstar.device.twin.pinlog import SOLENOID_PINS
 from featherstar.device.twin.settings import BoardServo, BoardStroke
 
@@ -100,14 +100,20 @@ def set_servo(b: TwinBoard, seq, layer, min_us, max_us, center_us, trim_us, scal
 
 def start(b: TwinBoard, seq, mask):
     _range(1 <= mask < (1 << L.N_LAYERS), 0)
-    if b.running_mask:
+    if b.estop:
+        raise Reject(P.Status.ESTOP)
+    if b.running_mask & mask:
         raise Reject(P.Status.BUSY)
     for i in range(L.N_LAYERS):
         if mask & (1 << i) and not b.strokes[i].valid:
             raise Reject(P.Status.STATE, i + 1)
+    b.watchdog_tripped = False
+    if b.running_mask:  # join the running stroke at its stroke time, from the next frame
+        b.running_mask |= mask
+        b.update_pulses(b.frames + 1)
+        return b""
     b.start_frame = b.frames + 1
     b.running_mask = mask
-    b.watchdog_tripped = False
     b.update_pulses(b.start_frame)
     b.wd_armed = True
     return b""
@@ -118,11 +124,26 @@ def stop(b: TwinBoard, seq):
     return b""
 
 
+def stop_layers(b: TwinBoard, seq, mask):
+    _range(1 <= mask < (1 << L.N_LAYERS), 0)
+    b.stop_layers(mask)
+    return b""
+
+
+def clear(b: TwinBoard, seq, magic):
+    _range(magic == L.CLEAR_MAGIC, 0)
+    b.estop = False
+    store_eeprom(b.eeprom, b.detached, b.estop)
+    return b""
+
+
 def arm(b: TwinBoard, seq, layer, slot):
     _range(1 <= layer <= L.N_LAYERS, 0)
     _range(1 <= slot <= L.N_SLOTS, 1)
     index = P.solenoid_index(layer, slot)
     b.armed_index = -1
+    if b.estop:
+        raise Reject(P.Status.ESTOP)
     if b.detached & (1 << index):
         raise Reject(P.Status.STATE)
     if b.sol_index >= 0:
@@ -140,6 +161,8 @@ def fire(b: TwinBoard, seq, layer, slot, token, ms):
     was_armed = (b.armed_index == index and token == b.armed_token
                  and (b.now - b.armed_at) * 1000 <= b.arm_window_ms)
     b.armed_index = -1
+    if b.estop:
+        raise Reject(P.Status.ESTOP)
     if not was_armed:
         raise Reject(P.Status.NOT_ARMED)
     ms = ms or b.pulse_default_ms
@@ -150,7 +173,7 @@ def fire(b: TwinBoard, seq, layer, slot, token, ms):
         raise Reject(P.Status.BUSY)
     b.sol_index, b.sol_end, b.cooldown_next = index, b.now + ms / 1000, b.cooldown_ms / 1000
     b.detached |= 1 << index
-    store_detached(b.eeprom, b.detached)
+    store_eeprom(b.eeprom, b.detached, b.estop)
     b.pins.set(SOLENOID_PINS[index], 1, b.now)
     return struct.pack(P.REPLY[P.Cmd.FIRE], ms)
 
@@ -175,7 +198,7 @@ def refit(b: TwinBoard, seq, mask, magic):
         raise Reject(P.Status.BUSY)
     b.armed_index = -1
     b.detached &= ~mask
-    store_detached(b.eeprom, b.detached)
+    store_eeprom(b.eeprom, b.detached, b.estop)
     return struct.pack(P.REPLY[P.Cmd.REFIT], b.detached)
 
 
@@ -202,4 +225,5 @@ HANDLERS: dict[P.Cmd, Callable[..., bytes | None]] = {
     P.Cmd.HELLO: hello, P.Cmd.HEARTBEAT: heartbeat, P.Cmd.STATUS: status, P.Cmd.SET_STROKE: set_stroke,
     P.Cmd.SET_SERVO: set_servo, P.Cmd.START: start, P.Cmd.STOP: stop, P.Cmd.ARM: arm, P.Cmd.FIRE: fire,
     P.Cmd.SET_SAFETY: set_safety, P.Cmd.REFIT: refit, P.Cmd.TELEMETRY: telemetry, P.Cmd.TARE: tare,
+    P.Cmd.STOP_LAYERS: stop_layers, P.Cmd.CLEAR: clear,
 }

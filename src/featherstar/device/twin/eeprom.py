@@ -1,6 +1,8 @@
-"""The board's EEPROM for the twin: the detached set, surviving a reset (a reopen).
+"""The board's EEPROM for the twin: the detached set and the emergency-stop latch, surviving a
+reset (a reopen).
 
-A board keeps its detached slots in EEPROM across resets; so does the twin. By default a fresh
+A board keeps its detached slots and its emergency-stop latch in EEPROM across resets; so does
+the twin. By default a fresh
 board per process: the set lives in this process's memory (one per build, as a robot and a rig
 are two boards), so reopening the port keeps it, while a new run (a test, a mission run again)
 starts with every slot attached instead of inheriting the last run's detachments. Kept across
@@ -9,7 +11,8 @@ it in a JSON file; ``eeprom=off`` (or the variable set to ``off``) gives a blank
 open and stores nothing.
 
 The file is ``{"format": "featherstar-twin-eeprom", "version": 1, "detached": MASK,
-"detached_slots": ["LAYER:SLOT", ...]}`` (``detached_slots`` is for people; the mask is read).
+"detached_slots": ["LAYER:SLOT", ...], "estop": BOOL}`` (``detached_slots`` is for people; the mask
+is read; a file without ``estop``, from before the emergency stop, reads as not latched).
 A file that is not one of these (any other JSON, not JSON at all, truncated, a directory) is
 refused and never overwritten: the twin would otherwise forget a detachment and fire the slot
 again, which the board never does.
@@ -34,8 +37,8 @@ ENV = "FEATHERSTAR_TWIN_EEPROM"
 #: Prefix of the in-process EEPROMs (the default), which are not files.
 MEMORY = "memory:"
 _MASK = (1 << (L.N_LAYERS * L.N_SLOTS)) - 1
-#: The in-process EEPROMs: name -> detached mask.
-_IN_PROCESS: dict[str, int] = {}
+#: The in-process EEPROMs: name -> (detached mask, emergency stop latched).
+_IN_PROCESS: dict[str, tuple[int, bool]] = {}
 
 
 class EepromFileError(ValueError):
@@ -56,17 +59,18 @@ def slot_names(detached: int) -> list[str]:
     return [f"{i // L.N_SLOTS + 1}:{i % L.N_SLOTS + 1}" for i in range(L.N_LAYERS * L.N_SLOTS) if detached >> i & 1]
 
 
-def load_detached(path: str | None) -> int:
-    """The detached mask stored at ``path``: 0 without a path or for a file not there yet.
+def load_eeprom(path: str | None) -> tuple[int, bool]:
+    """The detached mask and the emergency-stop latch stored at ``path``: (0, False) without a
+    path or for a file not there yet.
 
     Raises:
         EepromFileError: ``path`` is a directory, cannot be read, is not the twin's EEPROM file
             (wrong content, truncated), or its folder cannot be written (a detach must be stored).
     """
     if not path:
-        return 0
+        return 0, False
     if path.startswith(MEMORY):
-        return _IN_PROCESS.get(path, 0)
+        return _IN_PROCESS.get(path, (0, False))
     p = Path(path)
     hint = "give another ?eeprom=FILE, ?eeprom=off for none, or remove the file to start with every slot attached"
     if p.is_dir():
@@ -78,7 +82,7 @@ def load_detached(path: str | None) -> int:
         raise EepromFileError(f"sim:// eeprom {path!r}: its folder {str(parent)!r} is not writable "
                               "(a detach is stored before the solenoid fires)")
     if not p.exists():
-        return 0
+        return 0, False
     try:
         text = p.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
@@ -89,18 +93,21 @@ def load_detached(path: str | None) -> int:
         raise EepromFileError(f"sim:// eeprom {path!r} is not a twin EEPROM file (not JSON or truncated: {exc}); "
                               f"it is left as it is; {hint}") from exc
     mask = obj.get("detached") if isinstance(obj, dict) else None
+    estop = obj.get("estop", False) if isinstance(obj, dict) else None
     if (not isinstance(obj, dict) or obj.get("format") != FORMAT or obj.get("version") != VERSION
-            or isinstance(mask, bool) or not isinstance(mask, int) or not 0 <= mask <= _MASK):
+            or isinstance(mask, bool) or not isinstance(mask, int) or not 0 <= mask <= _MASK
+            or not isinstance(estop, bool)):
         raise EepromFileError(f"sim:// eeprom {path!r} is not a twin EEPROM file (expected {{\"format\": "
-                              f"\"{FORMAT}\", \"version\": {VERSION}, \"detached\": 0..{_MASK}}}); it is left as "
-                              f"it is; {hint}")
-    return mask
+                              f"\"{FORMAT}\", \"version\": {VERSION}, \"detached\": 0..{_MASK}, \"estop\": "
+                              f"true|false}}); it is left as it is; {hint}")
+    return mask, estop
 
 
-def store_detached(path: str | None, detached: int) -> None:
-    """Store the detached mask at ``path`` (nothing without a path), atomically."""
+def store_eeprom(path: str | None, detached: int, estop: bool) -> None:
+    """Store the detached mask and the emergency-stop latch at ``path`` (nothing without a path),
+    atomically."""
     if path and path.startswith(MEMORY):
-        _IN_PROCESS[path] = detached
+        _IN_PROCESS[path] = (detached, estop)
     elif path:
         write_json_atomic(path, {"format": FORMAT, "version": VERSION, "detached": detached,
-                                 "detached_slots": slot_names(detached)})
+                                 "detached_slots": slot_names(detached), "estop": estop})
