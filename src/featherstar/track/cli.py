@@ -133,6 +133,7 @@ def cmd_track_feather(args) -> int:
     from featherstar.netcdf import write_netcdf
     from featherstar.track.feather import (
         FeatherTrackOptions,
+        check_plausible,
         plot_feather,
         summary,
         track_feather,
@@ -147,10 +148,13 @@ def cmd_track_feather(args) -> int:
                                start_at=args.start_at)
     probe(args.video)
     ds = track_feather(args.video, scale, root, opts)
+    # one feather clamped at --root (of --design's length), or refused before anything is written
+    plausible = check_plausible(ds, 1e-3 * design["length_mm"] if "length_mm" in design else None)
     ds.attrs.update(design)
     out.mkdir(parents=True, exist_ok=True)
     write_netcdf(ds, out / "shape.nc", history=args.command_line, model_version=MODEL_VERSION)
     s = summary(ds)
+    s["plausibility"] = plausible
     s["files"] = [str(out / "shape.nc"), str(plot_feather(ds, out / "feather_tip.png"))]
     write_json_atomic(out / "feather_summary.json", s)
     if args.json:
@@ -252,7 +256,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     p.set_defaults(func=_guard(cmd_track_swim))
 
-    f = sub.add_parser("feather", help="a feather's centreline, tip angle and deflection from a side view")
+    f = sub.add_parser("feather", help="a feather's centreline, tip angle and deflection from a side view",
+                       epilog="exit codes: 0; 2 bad input, or a video that is not one feather clamped at --root "
+                              "(the tracked object leaves the root, branches like a robot's six feathers, changes "
+                              "its length, or differs from --design's length by over 20 %): nothing is written")
     f.add_argument("video", type=input_file, help="video file, side view of one feather on the rig")
     f.add_argument("--root", type=nonempty_str, required=True, metavar="U,V",
                    help="pixel of the feather's root (pivot)")
