@@ -239,3 +239,36 @@ def test_a_bad_sim_port_option_is_bad_input_not_a_device_error(tmp_path, capsys,
     assert main([*args, "--port", "sim://?rig=2", "--record", str(record)]) == 2
     err = capsys.readouterr().err
     assert "rig must be 0" in err and "device error" not in err
+
+
+def test_mission_cli_interrupted_sends_the_emergency_stop(tmp_path):
+    """Ctrl-C during ``device mission``: the board gets ESTOP (a detach pulse under way is cut, as
+    tests/device/test_device_estop.py shows at the pins) and stays latched until ``device clear``."""
+    import signal
+    import time
+
+    ee = tmp_path / "ee.json"
+    port = f"sim://?eeprom={ee}"
+    f = tmp_path / "m.toml"
+    f.write_text("[[event]]\ntime_s = 0.2\ndetach = [2, 4]\n")
+    p = subprocess.Popen([sys.executable, "-m", "featherstar", "device", "mission", "--events", str(f), "--port", port,
+                          "--duration", "60", "--record", str(tmp_path / "rec.jsonl")],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert p.stdout is not None
+        deadline = time.monotonic() + 60
+        line = ""
+        while "detach" not in line and time.monotonic() < deadline:
+            line = p.stdout.readline()
+            assert line or p.poll() is None, p.stderr.read() if p.stderr else ""
+        p.send_signal(signal.SIGINT)
+        out, err = p.communicate(timeout=30)
+    finally:
+        if p.poll() is None:
+            p.kill()
+    assert p.returncode == 130, err
+    assert "emergency stop" in err and "device clear" in err and "Traceback" not in err
+    assert json.loads(ee.read_text())["estop"] is True
+    r = subprocess.run([sys.executable, "-m", "featherstar", "device", "clear", "--port", port, "--json"],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0 and json.loads(r.stdout)["was_latched"] is True

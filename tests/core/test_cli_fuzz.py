@@ -47,6 +47,8 @@ BASELINES: dict[tuple[str, ...], list[str]] = {
     ("device", "run"): ["--port", "sim://", "--rise", "0.1", "--fall", "0.5", "--hold", "0"],
     ("device", "detach"): ["1:3", "--port", "sim://"],
     ("device", "refit"): ["1:3", "--port", "sim://"],
+    ("device", "estop"): ["--port", "sim://"],
+    ("device", "clear"): ["--port", "sim://"],
     ("device", "list"): [],
     ("device", "flash"): ["--port", "/dev/ttyACM0"],
     ("device", "mission"): ["--port", "sim://", "--events", "{D}/events.toml"],

@@ -178,3 +178,22 @@ def test_start_of_a_running_layer_is_busy_and_estop_survives_a_reopen(tmp_path):
         d.clear_estop()
     with Device(url) as d:
         assert not d.status().estop
+
+
+def test_device_estop_and_clear_commands(capsys, tmp_path):
+    import json
+
+    from featherstar.cli import main
+
+    port = f"sim://?eeprom={tmp_path / 'ee.json'}"
+    assert main(["device", "estop", "--port", port, "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["estop"] and not out["solenoid_on"] and not out["running"]
+    # latched in the board's EEPROM: a new connection is refused a START
+    assert main(["device", "run", "--port", port, "--rise", "0.1", "--fall", "0.2", "--hold", "0",
+                 "--duration", "0.2"]) != 0
+    assert "emergency stop is latched" in capsys.readouterr().err
+    assert main(["device", "clear", "--port", port, "--json"]) == 0
+    assert json.loads(capsys.readouterr().out) == {"port": port, "was_latched": True, "estop": False}
+    assert main(["device", "clear", "--port", port, "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["was_latched"] is False

@@ -99,10 +99,12 @@ def run_mission(session, mission: Mission, *, on_event: Callable[[dict], None] |
 
     The result's ``events`` list each executed event: ``time_s`` (planned), ``executed_s`` (host
     time since the start when the command was sent), ``kind``, ``layer``, ``slot``, ``reply``
-    (``OK`` or the reason it was refused) and ``ok``. The layers are stopped at the end, on an
-    error, on KeyboardInterrupt and on an abort (``stopped`` says which: end / interrupted / error /
-    aborted). ``control`` (a :class:`featherstar.console.mission_run.MissionControl`) pauses and
-    aborts it between events; its clock, which stands still while paused, times the events."""
+    (``OK`` or the reason it was refused) and ``ok``. The layers are stopped at the end and on an
+    abort; on KeyboardInterrupt and on an error the board gets an emergency stop instead (ESTOP:
+    a detach pulse under way is cut too, and the board stays latched until CLEAR). ``stopped``
+    says which: end / interrupted / error / aborted. ``control`` (a
+    :class:`featherstar.console.mission_run.MissionControl`) pauses and aborts it between events;
+    its clock, which stands still while paused, times the events."""
     with session.state_lock:
         st = session.status
     session.wait_presets()
@@ -156,7 +158,12 @@ def run_mission(session, mission: Mission, *, on_event: Callable[[dict], None] |
         raise
     finally:
         try:
-            session.stop(MISSION)
+            if stopped in ("interrupted", "error"):
+                # Ctrl-C or a failure mid-mission: ESTOP, which also cuts a detach pulse under way;
+                # the board stays latched until `featherstar device clear` (or the console's Clear).
+                session.emergency_stop(MISSION)
+            else:
+                session.stop(MISSION)
         finally:
             session.hold(MISSION, False)
             if rec is not None:

@@ -5,6 +5,7 @@ as the console (``featherstar.console.mission``)."""
 from __future__ import annotations
 
 import dataclasses
+import sys
 import time
 from pathlib import Path
 
@@ -116,5 +117,7 @@ def run_mission_cli(args) -> int:
         print(f"mission {result['stopped']}: {len(result['events'])} events, all layers stopped at neutral; "
               f"detached now: {' '.join(result['detached']) or 'none'}; recorded to {record}")
     if result["stopped"] == "interrupted":
+        print(f"interrupted: the board got an emergency stop (solenoids cut, servos at neutral) and stays latched; "
+              f"`featherstar device clear --port {args.port}` ends the latch", file=sys.stderr)
         return 130
     return 0 if all(e["ok"] for e in result["events"]) else EXIT_DEVICE_ERROR

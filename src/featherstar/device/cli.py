@@ -173,6 +173,32 @@ def _refit(args) -> int:
     return 0
 
 
+def _estop(args) -> int:
+    try:
+        with Device(args.port, timeout=args.timeout) as d:
+            d.estop()
+            st = d.status()
+    except DeviceError as exc:
+        return device_error(exc)
+    obj = {"port": args.port, "estop": st.estop, "solenoid_on": st.solenoid_on, "running": st.running}
+    _output(args, obj, "emergency stop: solenoids cut, servos at neutral, arming dropped; START, ARM and FIRE are "
+                       f"refused until `featherstar device clear --port {args.port}`")
+    return 0
+
+
+def _clear(args) -> int:
+    try:
+        with Device(args.port, timeout=args.timeout) as d:
+            was = d.status().estop
+            d.clear_estop()
+            st = d.status()
+    except DeviceError as exc:
+        return device_error(exc)
+    obj = {"port": args.port, "was_latched": was, "estop": st.estop}
+    _output(args, obj, "emergency stop cleared" if was else "the emergency stop was not latched; nothing to clear")
+    return 0
+
+
 def register(subparsers) -> None:
     device = subparsers.add_parser("device", help="talk to the robot's board (or the sim:// twin)")
     sub = device.add_subparsers(dest="device_command", metavar="SUBCOMMAND", required=True)
@@ -211,6 +237,15 @@ def register(subparsers) -> None:
     add_port_flags(p)
     p.add_argument("targets", nargs="+", type=nonempty_str, metavar="LAYER:SLOT")
     p.set_defaults(func=_refit)
+
+    p = sub.add_parser("estop", help="emergency stop: cut every solenoid at once, servos to neutral, latch "
+                                     "(START/ARM/FIRE refused until `device clear`, across resets too)")
+    add_port_flags(p)
+    p.set_defaults(func=_estop)
+
+    p = sub.add_parser("clear", help="end the board's emergency-stop latch")
+    add_port_flags(p)
+    p.set_defaults(func=_clear)
 
     from featherstar.device.board_cli import register_board_commands
 
