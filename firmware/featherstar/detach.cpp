@@ -9,6 +9,7 @@
 #include "fs_command.h"
 #include "hw.h"
 #include "runner.h"
+#include "session.h"
 
 uint16_t detached;
 int8_t armed_index = -1;
@@ -31,10 +32,22 @@ void detach_init(void) {
   uint16_t inv = eeprom_read_word((const uint16_t *)3);
   detached = (marker == EE_MARKER && (uint16_t)~inv == mask) ? mask : 0;
 }
+// Each EEPROM byte write takes 3.4 ms; the waits take the serial bytes in, so that an ESTOP
+// meanwhile acts at once (session_pump).
+static void ee_wait(void) {
+  while (!eeprom_is_ready()) session_pump();
+}
 static void detached_store(void) {
+  ee_wait();
   eeprom_update_byte((uint8_t *)0, EE_MARKER);
-  eeprom_update_word((uint16_t *)1, detached);
-  eeprom_update_word((uint16_t *)3, (uint16_t)~detached);
+  for (uint8_t i = 0; i < 2; i++) {
+    ee_wait();
+    eeprom_update_byte((uint8_t *)(1 + i), (uint8_t)(detached >> (8 * i)));
+  }
+  for (uint8_t i = 0; i < 2; i++) {
+    ee_wait();
+    eeprom_update_byte((uint8_t *)(3 + i), (uint8_t)(~detached >> (8 * i)));
+  }
 }
 
 void disarm(void) { armed_index = -1; }
@@ -104,6 +117,12 @@ void cmd_fire(uint8_t seq, uint8_t cmd, const uint8_t *b, uint8_t len) {
   // pulse cannot leave the board believing the feather is still there.
   detached |= (1U << index);
   detached_store();
+  if (estop_latched) {  // an ESTOP arrived during the EEPROM write: nothing is energised
+    detached &= (uint16_t)~(1U << index);
+    detached_store();
+    reply_error(seq, cmd, FS_ERR_ESTOP, 0);
+    return;
+  }
   if (!solenoid_fire(index, ms, cooldown_ms)) {
     reply_error(seq, cmd, FS_ERR_BUSY, 0);
     return;

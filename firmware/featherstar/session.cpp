@@ -3,11 +3,21 @@
 
 #include "commands.h"
 #include "config.h"
+#include "estop.h"
 #include "fs_protocol.h"
 #include "session.h"
 
 static fs_rx_t rx;
 static uint8_t tx_wire[FS_MAX_WIRE];
+
+// Bytes taken from the UART's buffer wait here for the dispatcher. Every byte taken also goes
+// through a second decoder that looks only for ESTOP, so an emergency stop acts as soon as its
+// last byte is taken, not when the dispatcher reaches it behind earlier requests (whose replies
+// may hold the loop while the 64-byte transmit buffer drains, 3 ms per STATUS reply).
+#define RING_SIZE 128  // a power of two: the indices wrap by masking
+static uint8_t ring[RING_SIZE];
+static uint8_t ring_head, ring_tail;  // next byte in, next byte out
+static fs_rx_t sniffer;
 
 bool session;
 uint8_t last_seq;
@@ -19,14 +29,27 @@ uint8_t last_error;
 
 void session_init(void) {
   fs_rx_init(&rx);
+  fs_rx_init(&sniffer);
   Serial.begin(FS_BAUD);
+}
+
+// Every byte is taken and sniffed, even when the queue is full: a host that floods the link
+// loses requests (the dispatcher sees a broken frame and answers ERROR), never its ESTOP.
+void session_pump(void) {
+  while (Serial.available()) {
+    uint8_t c = (uint8_t)Serial.read();
+    if ((uint8_t)(ring_head - ring_tail) < RING_SIZE) ring[ring_head++ & (RING_SIZE - 1)] = c;
+    if (fs_rx_feed(&sniffer, c) > 0 && fs_rx_data(&sniffer)[1] == FS_CMD_ESTOP) estop_now();
+  }
 }
 
 void session_receive(void) {
   // At most one receive buffer's worth of bytes per pass, so that a host flooding the link cannot
   // keep the loop from its servo, watchdog and solenoid work (or trip the hardware watchdog).
-  for (uint8_t k = 0; k < SERIAL_RX_BUFFER_SIZE && Serial.available(); k++) {
-    int r = fs_rx_feed(&rx, (uint8_t)Serial.read());
+  session_pump();
+  for (uint8_t k = 0; k < SERIAL_RX_BUFFER_SIZE && ring_tail != ring_head; k++) {
+    int r = fs_rx_feed(&rx, ring[ring_tail++ & (RING_SIZE - 1)]);
+    session_pump();
     if (r > 0) {
       dispatch(fs_rx_data(&rx), (uint8_t)r);
     } else if (r < 0) {
@@ -39,7 +62,10 @@ void session_receive(void) {
 
 void send(const uint8_t *data, uint8_t n) {
   size_t k = fs_encode(data, n, tx_wire);
-  if (k) Serial.write(tx_wire, k);
+  for (size_t i = 0; i < k; i++) {
+    while (!Serial.availableForWrite()) session_pump();  // the transmit buffer drains meanwhile
+    Serial.write(tx_wire[i]);
+  }
 }
 
 // Only the reply to the last request is cached (a deferred TARE reply after other requests is

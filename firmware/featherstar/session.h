@@ -19,6 +19,9 @@ extern uint8_t last_error;
 void session_init(void);
 // Read at most one receive buffer's worth of bytes and dispatch the requests they complete.
 void session_receive(void);
+// Take the bytes the UART has received (into the dispatcher's queue), acting on an ESTOP among
+// them at once. Called by every wait of the main loop (transmit buffer full, EEPROM busy).
+void session_pump(void);
 
 void send(const uint8_t *data, uint8_t n);
 // Reply [seq][cmd|0x80][status][body], cached when it answers the last request.

@@ -16,7 +16,7 @@ from featherstar.device import protocol as P
 from featherstar.device.errors import EmergencyStopped, OutOfRange
 from featherstar.device.limits import CLEAR_MAGIC, SERVO_FRAME_US
 from featherstar.stroke import Stroke, stroke_angle
-from test_device_board import PULSE_TOL_US, raw_exchange, solenoid_pulses, wait_board_ms
+from test_device_board import PULSE_TOL_US, drain, raw_exchange, solenoid_pulses, wait_board_ms
 
 US = F_CPU // 1_000_000
 FRAME = SERVO_FRAME_US * US
@@ -25,8 +25,16 @@ ESTOP_LATENCY_US = 1000.0
 
 
 def frame_end(board, log, wire: bytes) -> int:
-    """Cycle at which the board had the whole of ``wire`` (its last byte received)."""
-    return log.arrival(wire) + len(wire) * board.rx_char_cycles
+    """Cycle at which the board had the whole of (the last occurrence of) ``wire``: the pin log
+    stamps bytes when they reach the UART, which takes them one character time each, in order."""
+    free, done = 0, []
+    for cycle, _ in log.uart_rx:
+        free = max(cycle, free) + board.rx_char_cycles
+        done.append(free)
+    data = bytes(b for _, b in log.uart_rx)
+    i = data.rfind(wire)
+    assert i >= 0, f"{wire.hex()} never reached the board"
+    return done[i + len(wire) - 1]
 
 
 def sent_wire(d: Device, cmd: P.Cmd, body: bytes = b"") -> bytes:
@@ -88,6 +96,36 @@ def test_estop_cuts_a_pulse_under_way_and_latches_until_clear(board_factory):
     assert len(after) >= 9 and all(abs(w - 1500) <= 1 for w in after), after   # ... neutral from the next frame
     print(f"[{board.kind}] ESTOP cut the 500 ms pulse after {width / US / 1000:.1f} ms, "
           f"{latency_us:.1f} us after the frame arrived; servo at 1500 us from the next frame")
+
+
+@pytest.mark.parametrize("queued", [5, 40])
+def test_estop_behind_a_burst_of_requests_still_cuts_at_once(board_factory, queued):
+    """ESTOP written behind a burst of STATUS requests: their replies hold the firmware's loop
+    while the transmit buffer drains (3 ms each), and 40 of them overflow its receive queue, but
+    every byte taken in is sniffed for ESTOP, so the cut stays within 1 ms of its arrival."""
+    board = board_factory()
+    with Device(board.url) as d:
+        try:
+            d.set_safety(SafetyConfig(cooldown_ms=100))
+            token, _ = d.arm(1, 6)
+            d.fire(1, 6, token, pulse_ms=500)
+            wait_board_ms(d, 50)
+            burst = b"".join(codec.encode(P.request_data(100 + i, P.Cmd.STATUS)) for i in range(queued))
+            estop = codec.encode(P.request_data(99, P.Cmd.ESTOP))
+            if queued <= 5:
+                msgs = raw_exchange(d, burst + estop)
+                assert any(m.type == P.Cmd.ESTOP | P.REPLY_BIT and m.status == P.Status.OK for m in msgs)
+            else:  # the firmware's queue overflows: later requests (the ESTOP's reply too) are lost
+                d.port.write(burst + estop)
+                drain(d, 1.5)
+            assert d.status().estop
+        finally:
+            d.clear_estop()
+    log = board.log()
+    (rise, width), = log.pulses("D7")
+    latency_us = (rise + width - frame_end(board, log, estop)) / US
+    print(f"[{board.kind}] ESTOP behind {queued} STATUS requests: pulse cut {latency_us:.1f} us after it arrived")
+    assert 0 <= latency_us <= ESTOP_LATENCY_US, latency_us
 
 
 def test_estop_acts_before_a_session_and_as_a_repeat(board_factory):
