@@ -1,6 +1,7 @@
 /* featherstar hardware-in-the-loop harness: runs the firmware ELF, unmodified, in simavr.
  *
  *   featherstar-hil FIRMWARE.elf --log EDGES.txt [--hx711] [--speed X]
+ *   featherstar-hil FIRMWARE.elf --script SCRIPT --out OUT [--hx711]
  *
  * - UART0 is attached to a pseudo-terminal; its path is printed on stdout as "PTY /dev/pts/N".
  *   The harness pumps the pty itself, in the simulation's own thread, every simulated 0.1 ms:
@@ -18,6 +19,26 @@
  * - --speed X keeps the simulation at most X times real time (default 1; 0 = unthrottled); when the
  *   machine is too busy it runs slower and never races to catch up.
  * - SIGTERM/SIGINT flush the log and _exit.
+ *
+ * Scripted mode (--script, "-" for stdin; --out, "-" for stdout): no pty and no pacing; the
+ * simulation runs as fast as it can, on the time base the script gives. Each SCRIPT line is
+ *   <board_time_us> <hex bytes>   the host starts sending these bytes at that time
+ *   <board_time_us> run           nothing sent: the simulation only runs to that time
+ *   <board_time_us> end           run to that time and exit
+ * and is answered, once the simulation has reached its time, by "@ <board_time_us>" in OUT
+ * (flushed), so a driver can read the board's replies before it writes the next line (a FIRE
+ * with the token of the ARM before it). Times must not go backwards. The host's bytes go one per
+ * character time of 115200 baud 8N1 (F_CPU * 10 / 115200 cycles, rounded per byte from the
+ * start of the send; a send that starts while an earlier one is still on the wire follows it):
+ * byte i of a send at time t is received (the UART's RXC) at t + (i + 1) character times,
+ * logged "R <cycle> <byte>". The harness puts each byte into the UART's receive FIFO at that
+ * cycle itself, because simavr's own receive pump (UART_IRQ_INPUT) starts a byte only
+ * cycles_per_byte after it is handed over and counts 11 bits for 8N1 (a parity bit that is not
+ * there), so no spacing of hand-overs gives the wire's 86.8 us per character; a byte that finds
+ * the FIFO still holding the one before (the firmware not reading for a character time) goes
+ * through simavr's pump instead and is logged "L <cycle> <byte>". Every byte the board writes
+ * to its UART is logged "T <cycle> <byte>" (the cycle of the write), with the E and H lines
+ * above; the host's bytes are not logged as U lines.
  */
 #define _GNU_SOURCE
 #include <errno.h>
@@ -33,6 +54,7 @@
 #include "avr_extint.h"
 #include "avr_ioport.h"
 #include "avr_uart.h"
+#include "sim_interrupts.h"
 #include "sim_avr.h"
 #include "sim_elf.h"
 
@@ -40,6 +62,8 @@
 #define HX_PERIOD_CYCLES (F_CPU / 80)
 #define HX_BASE 50000
 #define HX_STEP 20000
+
+DEFINE_FIFO(uint16_t, uart_fifo);
 
 static avr_t *avr;
 static FILE *logf;
@@ -128,9 +152,15 @@ static void uart_xoff_hook(struct avr_irq_t *irq, uint32_t value, void *param) {
   uart_xon = 0;
 }
 
+static int scripted; /* --script: no pty, no pacing */
+
 static void uart_tx_hook(struct avr_irq_t *irq, uint32_t value, void *param) {
   (void)irq;
   (void)param;
+  if (scripted) {
+    fprintf(logf, "T %llu %u\n", (unsigned long long)avr->cycle, value & 0xFF);
+    return;
+  }
   if (tx_len == PUMP_BUF) {
     tx_dropped++;
     return;
@@ -230,22 +260,141 @@ static void on_signal(int sig) {
   stop_requested = 1;
 }
 
+/* ---- scripted mode ------------------------------------------------------------------------ */
+#define BAUD 115200ULL
+#define SCRIPT_MAX (1 << 16) /* host bytes on the wire at once */
+static avr_uart_t *uart0;
+static uint64_t sc_at[SCRIPT_MAX]; /* receive cycle of each queued byte */
+static uint8_t sc_byte[SCRIPT_MAX];
+static size_t sc_head, sc_len;
+static uint64_t wire_free; /* cycle at which the host's line is free for the next send */
+
+static avr_uart_t *find_uart0(void) {
+  for (avr_io_t *io = avr->io_port; io; io = io->next) {
+    if (io->kind && !strcmp(io->kind, "uart") && ((avr_uart_t *)io)->name == '0') return (avr_uart_t *)io;
+  }
+  return NULL;
+}
+
+static avr_cycle_count_t sc_deliver(struct avr_t *a, avr_cycle_count_t when, void *param);
+
+static void sc_arm_timer(void) {
+  if (!sc_len) return;
+  uint64_t at = sc_at[sc_head];
+  avr_cycle_timer_register(avr, at > avr->cycle ? at - avr->cycle : 1, sc_deliver, NULL);
+}
+
+/* A host byte is received now: into the FIFO with RXC raised, as simavr's pump would after its
+ * delay; or, if the firmware has not yet read the byte before, through the pump (late). */
+static avr_cycle_count_t sc_deliver(struct avr_t *a, avr_cycle_count_t when, void *param) {
+  (void)a;
+  (void)param;
+  while (sc_len && sc_at[sc_head] <= avr->cycle) {
+    uint8_t b = sc_byte[sc_head];
+    sc_head = (sc_head + 1) % SCRIPT_MAX;
+    sc_len--;
+    if (avr_regbit_get(avr, uart0->rxen) && uart_fifo_isempty(&uart0->input) &&
+        !avr_regbit_get(avr, uart0->rxc.raised)) {
+      uart_fifo_write(&uart0->input, b);
+      uart0->rxc_raise_time = when;
+      uart0->rx_cnt = 0;
+      avr_raise_interrupt(avr, &uart0->rxc);
+      fprintf(logf, "R %llu %u\n", (unsigned long long)when, b);
+    } else {
+      avr_raise_irq(uart_in, b);
+      fprintf(logf, "L %llu %u\n", (unsigned long long)when, b);
+    }
+  }
+  sc_arm_timer();
+  return 0;
+}
+
+static void sc_send(uint64_t start, const char *hex) {
+  uint64_t t0 = start > wire_free ? start : wire_free;
+  int was_idle = sc_len == 0;
+  size_t i = 0;
+  for (const char *p = hex; p[0] && p[1] && sc_len < SCRIPT_MAX; p += 2) {
+    while (*p == ' ') p++;
+    if (!p[0] || !p[1]) break;
+    unsigned v;
+    if (sscanf(p, "%2x", &v) != 1) break;
+    size_t k = (sc_head + sc_len) % SCRIPT_MAX;
+    sc_at[k] = t0 + (i + 1) * F_CPU * 10ULL / BAUD;
+    sc_byte[k] = (uint8_t)v;
+    sc_len++;
+    i++;
+  }
+  wire_free = t0 + i * F_CPU * 10ULL / BAUD;
+  if (was_idle) sc_arm_timer();
+}
+
+static int run_to(uint64_t cycle) {
+  while (avr->cycle < cycle) {
+    int state = avr_run(avr);
+    if (state == cpu_Done || state == cpu_Crashed) return state;
+  }
+  return cpu_Running;
+}
+
+static int run_script(FILE *script) {
+  uart0 = find_uart0();
+  if (!uart0) {
+    fprintf(stderr, "featherstar-hil: no UART0 in this core\n");
+    return 1;
+  }
+  /* binary frames, not text for stdout; and no usleep when the firmware polls an idle UART */
+  uart0->flags &= ~(uint32_t)(AVR_UART_FLAG_STDIO | AVR_UART_FLAG_POLL_SLEEP);
+  uart_in = avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_INPUT);
+  avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUTPUT), uart_tx_hook, NULL);
+  char line[SCRIPT_MAX * 2 + 64];
+  int state = cpu_Running;
+  while (fgets(line, sizeof line, script)) {
+    unsigned long long t_us;
+    int used = 0;
+    if (line[0] == '#' || sscanf(line, "%llu %n", &t_us, &used) < 1) continue;
+    char *rest = line + used;
+    rest[strcspn(rest, "\r\n")] = 0;
+    uint64_t at = t_us * (F_CPU / 1000000);
+    state = run_to(at);
+    if (state != cpu_Running) break;
+    if (!strcmp(rest, "end")) break;
+    if (strcmp(rest, "run")) sc_send(at, rest);
+    fprintf(logf, "@ %llu\n", t_us);
+    fflush(logf);
+  }
+  fprintf(logf, "# end cycle %llu state %d\n", (unsigned long long)avr->cycle, state);
+  fflush(logf);
+  return state == cpu_Crashed ? 3 : 0;
+}
+
 static void usage(void) {
-  fprintf(stderr, "usage: featherstar-hil FIRMWARE.elf --log FILE [--hx711] [--speed X]\n");
+  fprintf(stderr, "usage: featherstar-hil FIRMWARE.elf --log FILE [--hx711] [--speed X]\n"
+                  "       featherstar-hil FIRMWARE.elf --script SCRIPT --out OUT [--hx711]\n");
   _exit(2);
 }
 
 int main(int argc, char **argv) {
-  const char *elf = NULL, *log_path = NULL;
+  const char *elf = NULL, *log_path = NULL, *script_path = NULL;
   for (int i = 1; i < argc; i++) {
     if (!strcmp(argv[i], "--log") && i + 1 < argc) log_path = argv[++i];
+    else if (!strcmp(argv[i], "--out") && i + 1 < argc) log_path = argv[++i];
+    else if (!strcmp(argv[i], "--script") && i + 1 < argc) script_path = argv[++i];
     else if (!strcmp(argv[i], "--hx711")) hx_enabled = 1;
     else if (!strcmp(argv[i], "--speed") && i + 1 < argc) speed = atof(argv[++i]);
     else if (argv[i][0] == '-') usage();
     else elf = argv[i];
   }
   if (!elf || !log_path) usage();
-  logf = fopen(log_path, "w");
+  scripted = script_path != NULL;
+  FILE *script = NULL;
+  if (scripted) {
+    script = strcmp(script_path, "-") ? fopen(script_path, "r") : stdin;
+    if (!script) {
+      fprintf(stderr, "featherstar-hil: cannot open %s: %s\n", script_path, strerror(errno));
+      return 1;
+    }
+  }
+  logf = strcmp(log_path, "-") ? fopen(log_path, "w") : stdout;
   if (!logf) {
     fprintf(stderr, "featherstar-hil: cannot open %s: %s\n", log_path, strerror(errno));
     return 1;
@@ -289,6 +438,11 @@ int main(int argc, char **argv) {
     avr_cycle_timer_register(avr, HX_PERIOD_CYCLES, hx_convert, NULL);
   }
 
+  if (scripted) {
+    int rc = run_script(script);
+    fclose(logf);
+    _exit(rc);
+  }
   avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_INPUT), uart_rx_hook, NULL);
   if (uart_attach() != 0) {
     fprintf(stderr, "featherstar-hil: cannot open a pseudo-terminal: %s\n", strerror(errno));

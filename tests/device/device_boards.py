@@ -49,10 +49,14 @@ class PinLog:
 
     @classmethod
     def read(cls, path: Path) -> "PinLog":
+        return cls.read_lines(Path(path).read_text().splitlines())
+
+    @classmethod
+    def read_lines(cls, lines) -> "PinLog":
         edges: dict[str, list[tuple[int, int]]] = {}
         hx: list[tuple[int, int, int]] = []
         rx: list[tuple[int, int]] = []
-        for line in Path(path).read_text().splitlines():
+        for line in lines:
             parts = line.split()
             if not parts or parts[0].startswith("#"):
                 continue

@@ -25,6 +25,10 @@ FRAME_S = L.SERVO_FRAME_US * 1e-6
 #: The HX711's conversion period at 80 samples/s (RATE pin high) [s].
 SAMPLE_PERIOD_S = 1.0 / 80.0
 
+#: EVENT BOOT's argument, the ATmega328P's MCUSR reset flags: PORF (power-on), as the firmware
+#: reports a start in simavr; the twin's board is switched on when its port opens.
+RESET_FLAGS = 0x01
+
 ThrustFn = Callable[[BoardStroke, float], float]
 #: Wall time [s] one receive/advance call may take on the board's clock. A board handles a
 #: request in well under a millisecond and the twin's normal work per call (a request, or the
@@ -91,7 +95,7 @@ class TwinBoard:
         self.clock.schedule(FRAME_S, "frame")
         if rig:
             self.clock.schedule(SAMPLE_PERIOD_S, "sample")
-        self.wire.event(P.Event.BOOT, 0)
+        self.wire.event(P.Event.BOOT, RESET_FLAGS)
 
     # ---- time ------------------------------------------------------------------------
     def advance(self, t: float) -> bytes:
