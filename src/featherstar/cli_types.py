@@ -42,6 +42,19 @@ def numbers(text: str, flag: str, n: int, names: str = "", within: str | None = 
     return vals
 
 
+def start_values(text: str, flag: str, bounds: dict[str, tuple[float, float]]) -> tuple[float, ...]:
+    """``"1.3,0.9"`` -> one start value per fit parameter of ``bounds`` (name -> (low, high), in
+    its order), each inside its bounds: ValueError naming the flag, the text, the parameter, its
+    value and the bounds (a fit would clamp a start outside them without a word)."""
+    names = list(bounds)
+    vals = numbers(text, flag, len(names), f"({', '.join(names)})")
+    for name, v in zip(names, vals):
+        low, high = bounds[name]
+        if not low <= v <= high:
+            raise ValueError(f"{flag} {text!r}: {name} {v:g} is outside the fit's bounds [{low:g}, {high:g}]")
+    return vals
+
+
 def finite_float(text: str) -> float:
     """Any finite number (NaN and infinities refused)."""
     v = _number(text)
@@ -66,19 +79,22 @@ def nonnegative_float(text: str) -> float:
     return v
 
 
-def _integer(text: str) -> int:
+def _integer(text: str, span: str = "") -> int:
+    """``text`` as an int; refused naming ``span`` (e.g. "in [1, 100]") for "1e20" or "1.5"."""
     try:
         return int(text)
     except (TypeError, ValueError):
-        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+        raise argparse.ArgumentTypeError(f"expected an integer{' ' + span if span else ''} (whole digits, "
+                                         f"not 1e20 or 1.5), got {text!r}") from None
 
 
 def int_at_least(minimum: int, maximum: int | None = None, reason: str = "") -> Callable[[str], int]:
     """An integer in [minimum, maximum] (no upper bound when ``maximum`` is None)."""
+    span = f">= {minimum}" if maximum is None else f"in [{minimum}, {maximum}]"
+
     def parse(text: str) -> int:
-        v = _integer(text)
+        v = _integer(text, span)
         if v < minimum or (maximum is not None and v > maximum):
-            span = f">= {minimum}" if maximum is None else f"in [{minimum}, {maximum}]"
             raise argparse.ArgumentTypeError(f"expected an integer {span}{'; ' + reason if reason else ''}, "
                                              f"got {text!r}")
         return v
@@ -104,7 +120,7 @@ def quantity(name: str) -> Callable[[str], float | int]:
     rng: Range = RANGES[name]
 
     def parse(text: str) -> float | int:
-        v: float | int = _integer(text) if rng.integer else finite_float(text)
+        v: float | int = _integer(text, f"in [{rng.low:g}, {rng.high:g}]") if rng.integer else finite_float(text)
         try:
             return rng.check(v)
         except ValueError as exc:

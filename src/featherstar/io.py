@@ -79,6 +79,24 @@ def read_toml(path: str | os.PathLike, what: str) -> dict:
         raise ValueError(f"{what} {str(path)!r} is not a text file (expected TOML in UTF-8)") from None
 
 
+def check_text_file(path: str | os.PathLike, what: str, expected: str) -> None:
+    """ValueError naming ``what`` (e.g. "data file"), the path and ``expected`` (e.g. "CSV in
+    UTF-8") when ``path`` is empty or not text (a NUL byte or invalid UTF-8 in its first 64 KiB):
+    a binary file is named as one, not by the first parser's complaint about its bytes."""
+    with open(path, "rb") as f:
+        head = f.read(65536)
+    if not head.strip():
+        raise ValueError(f"{what} {str(path)!r} is empty (expected {expected})")
+    try:
+        head.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        bad = exc.start < len(head) - 4      # not a multi-byte character cut at the 64 KiB boundary
+    else:
+        bad = False
+    if bad or b"\0" in head:
+        raise ValueError(f"{what} {str(path)!r} is not a text file (expected {expected})")
+
+
 def read_csv_rows(path: str | os.PathLike, what: str) -> tuple[list[str], list[dict[str, str]]]:
     """(header, rows) of the CSV file ``path``: column names and row keys stripped of spaces;
     ValueError naming ``what`` (e.g. "data file") and the path when it is not UTF-8 text or names

@@ -99,16 +99,11 @@ def _calibrate_feather(args) -> int:
     names = parse_fit(args.fit)
     start = None
     if args.start:
-        from featherstar.cli_types import numbers
-
-        start = list(numbers(args.start, "--start", len(names), f"({', '.join(names)})"))
         from featherstar.calibrate.parameters import FIT_PARAMETERS
+        from featherstar.cli_types import start_values
 
-        for name, v in zip(names, start):          # the fit would clamp it without a word
-            fp = FIT_PARAMETERS[name]
-            if not fp.low <= v <= fp.high:
-                raise ValueError(f"--start {args.start!r}: {name} {v:g} is outside the fit's bounds "
-                                 f"[{fp.low:g}, {fp.high:g}]")
+        start = list(start_values(args.start, "--start", {n: (FIT_PARAMETERS[n].low, FIT_PARAMETERS[n].high)
+                                                           for n in names}))
     post_settings = posterior_cli.settings(args, len(names), figures=not args.no_figures)
     seen = [str(Path(p).resolve()) for p in args.data]
     twice = sorted({p for p in seen if seen.count(p) > 1})
@@ -151,8 +146,11 @@ def _compare_thrust(args) -> int:
         print(f"{d['label']}: measured {d['measured_N'] * 1e3:.2f} mN, simulated {d['simulated_N'] * 1e3:.2f} mN, "
               f"ratio {d['ratio']:.3f}" if d["ratio"] is not None else f"{d['label']}: measured 0")
     r = summary["rank_agreement"]
-    print(f"rank agreement: Spearman {r['spearman']:.3f} (p {r['spearman_p']:.3g}), "
-          f"Kendall {r['kendall']:.3f} (p {r['kendall_p']:.3g})")
+    if r["spearman"] is None:                      # a rank needs designs to rank (calibrate.compare)
+        print(f"rank agreement: not defined for {len(summary['designs'])} design(s) (needs at least 3)")
+    else:
+        print(f"rank agreement: Spearman {r['spearman']:.3f} (p {r['spearman_p']:.3g}), "
+              f"Kendall {r['kendall']:.3f} (p {r['kendall_p']:.3g})")
     return 0
 
 

@@ -32,8 +32,8 @@ from typing import Callable, Sequence
 import numpy as np
 
 from featherstar.calibrate.least_squares import (COV_HALF_WIDTH, COV_NOISE_WARN, FD_STEP, MAX_EVALUATIONS,
-                                                 LeastSquaresResult, identifiability, multistart, pick_starts,
-                                                 stencil_jacobian)
+                                                 LeastSquaresResult, checked_start, identifiability, multistart,
+                                                 pick_starts, stencil_jacobian)
 from featherstar.calibrate.observations import DEFAULT_USE, UNITS, Item, item_key, layout
 from featherstar.calibrate.parameters import FIT_PARAMETERS
 from featherstar.calibrate.predict import predict
@@ -196,7 +196,7 @@ def fit(measurements: Sequence[Item], names: Sequence[str], *, model=None,
     ev = Evaluator(measurements, names, model, opts, cache, use, elements)
 
     if start is not None:
-        starts = [np.clip(np.asarray(start, float), low, high)]
+        starts = [checked_start(start, names, low, high)]
         scan_table = np.zeros((0, len(names) + 1))
     elif scan:
         pts = _scan_points(names)

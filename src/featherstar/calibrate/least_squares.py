@@ -78,6 +78,18 @@ MAX_EVALUATIONS = 40
 STATUS_EVALUATION_LIMIT = 0
 
 
+def checked_start(start: Sequence[float], names: Sequence[str], low: np.ndarray, high: np.ndarray) -> np.ndarray:
+    """``start`` (P,) as an array, or ValueError naming the first parameter outside [low, high]
+    (P,): a start outside the bounds would be clamped onto one without a word."""
+    x = np.asarray(start, float)
+    if x.shape != (len(names),):
+        raise ValueError(f"a start needs {len(names)} values ({', '.join(names)}), got {list(start)!r}")
+    for name, v, lo, hi in zip(names, x, low, high):
+        if not lo <= v <= hi:
+            raise ValueError(f"start {name} {v:g} is outside the fit's bounds [{lo:g}, {hi:g}]")
+    return x
+
+
 def stencil_jacobian(residuals: Callable[[np.ndarray], np.ndarray], x: np.ndarray, scale: np.ndarray,
                      low: np.ndarray, high: np.ndarray, half_width: float = COV_HALF_WIDTH,
                      stencil: Sequence[float] = COV_STENCIL) -> tuple[np.ndarray, np.ndarray]:

@@ -105,6 +105,10 @@ def reader_for(path: Path, kinds: Sequence[str] = ALL_KINDS) -> Reader:
     if path.suffix.lower() in NC_SUFFIXES and not _nc_variables(path):
         raise ValueError(f"data file {str(path)!r} is not a netCDF file (truncated, another kind of file named "
                          ".nc, or holding no variables)")
+    if path.suffix.lower() in CSV_SUFFIXES:
+        from featherstar.io import check_text_file
+
+        check_text_file(path, "data file", "CSV in UTF-8")
     if len(candidates) == 1:
         return candidates[0]
     for r in candidates:

@@ -220,6 +220,8 @@ _QUANTITIES = (
              "is a typo", "heading"),
     Quantity("px_per_m", "1/m", 1.0, 0.0, 1e7, "a camera sees its plane at 1e2-1e6 pixels per metre",
              "image scale", low_open=True),
+    Quantity("ruler_m", "m", 1.0, 0.0, 100.0, "a ruler on the tank plane spans at most the tank (metres, not "
+             "millimetres)", "ruler length", low_open=True),
     Quantity("video_time_s", "s", 1.0, 0.0, 86400.0, "a time within a video of at most a day", "video time"),
     Quantity("host_time_s", "s", 1.0, 0.0, 1e10, "a host clock reading (Unix time, about 1.8e9 s in 2026)",
              "host time"),

@@ -96,8 +96,19 @@ def from_scale(px_per_m) -> PlaneScale:
 def parse_ruler(text: str) -> PlaneScale:
     """``X1,Y1,X2,Y2,METRES``: two pixels and the distance between them on the plane."""
     from featherstar.cli_types import numbers
+    from featherstar.design.quantities import RANGES
 
-    return from_ruler(*numbers(text, "--ruler", 5, "X1,Y1,X2,Y2,METRES"))
+    x1, y1, x2, y2, metres = numbers(text, "--ruler", 5, "X1,Y1,X2,Y2,METRES")
+    where = f"--ruler {text!r}"
+    for v in (x1, y1, x2, y2):
+        RANGES["pixel"].check(v, where)
+    RANGES["ruler_m"].check(metres, where)
+    try:
+        scale = from_ruler(x1, y1, x2, y2, metres)
+    except ValueError as exc:
+        raise ValueError(f"{where}: {exc}") from None
+    RANGES["px_per_m"].check(scale.px_per_m, f"{where} gives a scale of {scale.px_per_m:g} px/m")
+    return scale
 
 
 def from_ruler(x1: float, y1: float, x2: float, y2: float, metres: float) -> PlaneScale:

@@ -112,6 +112,10 @@ def parse_design(text: str, flag: str = "--shape-design") -> dict[str, float]:
         raise ValueError(f"{flag}: every value must be finite, got {text!r}")
     out = dict(zip(DESIGN_KEYS + ("amplitude_deg",), values))
     _check_design(out, flag)
+    if "amplitude_deg" in out:              # the stroke's physical range, as --amplitude-deg's
+        from featherstar.design.quantities import RANGES
+
+        RANGES["amplitude_deg"].check(out["amplitude_deg"], f"{flag} {text!r}")
     return out
 
 

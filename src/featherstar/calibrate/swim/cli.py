@@ -54,7 +54,11 @@ def _calibrate_swim(args) -> int:
         robot = dataclasses.replace(robot, body=model.apply_body(robot.body))
     initial = None
     if args.initial:
-        initial = numbers(args.initial, "--initial", len(names))
+        from featherstar.calibrate.swim.parameters import SWIM_PARAMETERS
+        from featherstar.cli_types import start_values
+
+        initial = start_values(args.initial, "--initial", {n: (SWIM_PARAMETERS[n].low, SWIM_PARAMETERS[n].high)
+                                                            for n in names})
     centre = None
     if args.buoyancy_centre:
         bx, by, bz = numbers(args.buoyancy_centre, "--buoyancy-centre", 3, within="robot_offset_m")

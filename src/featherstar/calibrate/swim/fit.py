@@ -52,6 +52,7 @@ import numpy as np
 from featherstar.calibrate.least_squares import (
     MAX_EVALUATIONS,
     LeastSquaresResult,
+    checked_start,
     identifiability,
     multistart,
     pick_starts,
@@ -394,7 +395,7 @@ def fit_swim(trajectories: Sequence[SwimTrajectory], names: Sequence[str], robot
         return _best_offsets(trajs, sim(theta), opts, lo_hi)[0] if fit_offsets else np.zeros(0)
 
     if start is not None:
-        starts = [np.clip(np.asarray(start, float), low[:P], high[:P])]
+        starts = [checked_start(start, names, low[:P], high[:P])]
         scan_table = np.zeros((0, P + 1))
     elif scan:
         grids = np.meshgrid(*[np.array(p.scan) for p in params], indexing="ij")
