@@ -46,4 +46,4 @@ def test_warmup_compiles_both_integrators(capsys):
     assert set(out["feather_kernel_s"]) == {"rk4", "rosw"}
     from featherstar.feather import kernel
 
-    assert is_cached(kernel.integrate_batch)
+    assert is_cached(kernel.BATCH_KERNELS[kernel.FAMILY_RK4, False])

@@ -39,7 +39,7 @@ DIVERGED_RATE = 1.0e4
 
 _LINEAR = SHAPES["linear"]
 
-#: Integrator codes of integrate_batch (``featherstar.feather.simulate.INTEGRATORS`` names them).
+#: Integrator codes of a design (``featherstar.feather.simulate.INTEGRATORS`` names them).
 METHOD_RK4 = 0
 METHOD_ROSW = 1
 
@@ -82,10 +82,23 @@ def _corner(y, seg, prev_rate, p, n, w, wm):
     return segment_angle_rate_acc(seg, seg_end, p[P_RISE], p[P_FALL], p[P_AMP], _LINEAR)[1]
 
 
-@numba.njit(cache=True, fastmath=FASTMATH)
-def _integrate_one(p, table, n, y0, samples, cycle_thrust, cycle_power, shapes, method, stats):
-    """``cycles`` periods from y0 with fixed steps of RK4 or ROS34PW2 (``method``); 0 on success,
-    1 if it diverged.
+@numba.njit(cache=True, fastmath=FASTMATH, inline="always")
+def _advance_rk4(seg, tloc, h, y, p, table, n, k, scratch, w, tmp, args):
+    """One RK4 step (k[K1] holds the derivative at its start); False if it failed."""
+    return _step(tloc, h, y, k, args)
+
+
+@numba.njit(cache=True, fastmath=FASTMATH, inline="always")
+def _advance_rosw(seg, tloc, h, y, p, table, n, k, scratch, w, tmp, args):
+    """One fixed ROS34PW2 step (k[F0] holds the derivative at its start); False if it failed."""
+    return w_step(seg, tloc, h, y, p, table, n, k, scratch, w, tmp)
+
+
+@numba.njit(cache=True, fastmath=FASTMATH, inline="always")
+def _fixed_body(p, table, n, y0, samples, cycle_thrust, cycle_power, shapes, stats, advance, first_row):
+    """``cycles`` periods from y0 with fixed steps of one method: ``advance`` (_advance_rk4 or
+    _advance_rosw) steps, row ``first_row`` (K1 or F0) of the work array takes the derivative at a
+    step's start; 0 on success, 1 if it diverged.
 
     samples: (cycles * S, N_OUT) at the start of steps spread evenly through each period;
     cycle_thrust, cycle_power: (cycles,) period means; shapes: (S, n) theta over the last period;
@@ -134,7 +147,7 @@ def _integrate_one(p, table, n, y0, samples, cycle_thrust, cycle_power, shapes, 
             args = (seg, p, table, n, scratch, w, wm)
             for j in range(ns):
                 tloc = j * h
-                rhs(seg, tloc, y, p, table, n, k[K1 if method == METHOD_RK4 else F0], out, w, wm)
+                rhs(seg, tloc, y, p, table, n, k[first_row], out, w, wm)
                 while next_sample < per_cycle and (next_sample * per_period) // per_cycle == step_index:
                     si = c * per_cycle + next_sample
                     for q in range(N_OUT - 1):
@@ -144,10 +157,7 @@ def _integrate_one(p, table, n, y0, samples, cycle_thrust, cycle_power, shapes, 
                         for i in range(n):
                             shapes[next_sample, i] = y[i]
                     next_sample += 1
-                if method == METHOD_RK4:
-                    if not _step(tloc, h, y, k, args):
-                        return 1
-                elif not w_step(seg, tloc, h, y, p, table, n, k, scratch, w, tmp):
+                if not advance(seg, tloc, h, y, p, table, n, k, scratch, w, tmp, args):
                     return 1
                 for i in range(n):
                     if abs(y[n + i]) > DIVERGED_RATE:
@@ -157,6 +167,19 @@ def _integrate_one(p, table, n, y0, samples, cycle_thrust, cycle_power, shapes, 
         cycle_thrust[c] = (y[qi] - thrust_start) / period
         cycle_power[c] = (y[qi + 1] - power_start) / period
     return 0
+
+
+# One compiled function per method, so that a command compiles only the method it runs. They are
+# plain functions, not made by a factory: numba keys a cached closure by a pickle of its values,
+# which differs from process to process for a compiled function, so a closure never loads.
+@numba.njit(cache=True, fastmath=FASTMATH)
+def _integrate_rk4(p, table, n, y0, samples, cycle_thrust, cycle_power, shapes, stats):
+    return _fixed_body(p, table, n, y0, samples, cycle_thrust, cycle_power, shapes, stats, _advance_rk4, K1)
+
+
+@numba.njit(cache=True, fastmath=FASTMATH)
+def _integrate_rosw(p, table, n, y0, samples, cycle_thrust, cycle_power, shapes, stats):
+    return _fixed_body(p, table, n, y0, samples, cycle_thrust, cycle_power, shapes, stats, _advance_rosw, F0)
 
 
 @numba.njit(cache=True, fastmath=FASTMATH)
@@ -306,29 +329,80 @@ def _integrate_adaptive(p, table, n, y0, samples, cycle_thrust, cycle_power, sha
     return 0
 
 
-@numba.njit(cache=True, fastmath=FASTMATH, parallel=True)
-def integrate_batch(params, tables, n, y0, samples, cycle_thrust, cycle_power, shapes, status, methods, stats,
-                    order, lanes):
-    """Integrate every design (leading axis) in parallel; see _integrate_one for the arrays.
-
-    params: (designs, N_PARAMS) rows; tables: (designs, 2, TABLE_POINTS) drag tables;
-    y0: (designs, nstate) initial states; status: (designs,) int64, 1 where a design diverged;
-    methods: (designs,) int64, METHOD_RK4 or METHOD_ROSW per design (ROS34PW2 under error
-    control where the row's tolerance is > 0, else at the row's fixed steps);
-    stats: (designs, N_STATS) float, the steps taken (ST_*);
-    order: (designs,) int64, a permutation of the designs; lanes: (L + 1,) int64, lane l runs
-    designs order[lanes[l]:lanes[l + 1]] one after another, the lanes in parallel (one per
-    thread, of about equal cost: ``balanced_lanes``), so no thread waits on another.
-    """
+# The batch kernels: kernel(params, tables, n, y0, samples, cycle_thrust, cycle_power, shapes,
+# status, stats, order, lanes) runs designs order[lanes[l]:lanes[l + 1]] one after another in lane
+# l, the lanes in parallel (one per thread, of about equal cost: ``balanced_lanes``) or, in the
+# serial kernels, one after another.
+#
+# params: (designs, N_PARAMS) rows; tables: (designs, 2, TABLE_POINTS) drag tables;
+# y0: (designs, nstate) initial states; status: (designs,) int64, 1 where a design diverged;
+# stats: (designs, N_STATS) float, the steps taken (ST_*); order: int64 indices of the designs
+# to run (a subset: the others are left alone); lanes: (L + 1,) int64 bounds into order.
+# Written out per family (see _integrate_rk4 for why not by a factory).
+@numba.njit(cache=True, fastmath=FASTMATH, inline="always")
+def _lanes(integrate, params, tables, n, y0, samples, cycle_thrust, cycle_power, shapes, status, stats, order, lanes):
     for lane in numba.prange(lanes.shape[0] - 1):
         for q in range(lanes[lane], lanes[lane + 1]):
             d = order[q]
-            if methods[d] == METHOD_ROSW and params[d, P_TOL] > 0.0:
-                status[d] = _integrate_adaptive(params[d], tables[d], n, y0[d], samples[d], cycle_thrust[d],
-                                                cycle_power[d], shapes[d], stats[d])
-            else:
-                status[d] = _integrate_one(params[d], tables[d], n, y0[d], samples[d], cycle_thrust[d],
-                                           cycle_power[d], shapes[d], methods[d], stats[d])
+            status[d] = integrate(params[d], tables[d], n, y0[d], samples[d], cycle_thrust[d], cycle_power[d],
+                                  shapes[d], stats[d])
+
+
+@numba.njit(cache=True, fastmath=FASTMATH)
+def batch_rk4(params, tables, n, y0, samples, cycle_thrust, cycle_power, shapes, status, stats, order, lanes):
+    _lanes(_integrate_rk4, params, tables, n, y0, samples, cycle_thrust, cycle_power, shapes, status, stats, order,
+           lanes)
+
+
+@numba.njit(cache=True, fastmath=FASTMATH, parallel=True)
+def batch_rk4_parallel(params, tables, n, y0, samples, cycle_thrust, cycle_power, shapes, status, stats, order,
+                       lanes):
+    _lanes(_integrate_rk4, params, tables, n, y0, samples, cycle_thrust, cycle_power, shapes, status, stats, order,
+           lanes)
+
+
+@numba.njit(cache=True, fastmath=FASTMATH)
+def batch_rosw(params, tables, n, y0, samples, cycle_thrust, cycle_power, shapes, status, stats, order, lanes):
+    _lanes(_integrate_rosw, params, tables, n, y0, samples, cycle_thrust, cycle_power, shapes, status, stats, order,
+           lanes)
+
+
+@numba.njit(cache=True, fastmath=FASTMATH, parallel=True)
+def batch_rosw_parallel(params, tables, n, y0, samples, cycle_thrust, cycle_power, shapes, status, stats, order,
+                        lanes):
+    _lanes(_integrate_rosw, params, tables, n, y0, samples, cycle_thrust, cycle_power, shapes, status, stats, order,
+           lanes)
+
+
+@numba.njit(cache=True, fastmath=FASTMATH)
+def batch_adaptive(params, tables, n, y0, samples, cycle_thrust, cycle_power, shapes, status, stats, order, lanes):
+    _lanes(_integrate_adaptive, params, tables, n, y0, samples, cycle_thrust, cycle_power, shapes, status, stats,
+           order, lanes)
+
+
+@numba.njit(cache=True, fastmath=FASTMATH, parallel=True)
+def batch_adaptive_parallel(params, tables, n, y0, samples, cycle_thrust, cycle_power, shapes, status, stats, order,
+                            lanes):
+    _lanes(_integrate_adaptive, params, tables, n, y0, samples, cycle_thrust, cycle_power, shapes, status, stats,
+           order, lanes)
+
+
+#: Family codes: fixed-step RK4, fixed-step ROS34PW2, ROS34PW2 under error control.
+FAMILY_RK4, FAMILY_ROSW, FAMILY_ADAPTIVE = 0, 1, 2
+FAMILY_NAMES = {FAMILY_RK4: "RK4", FAMILY_ROSW: "ROS34PW2", FAMILY_ADAPTIVE: "adaptive ROS34PW2"}
+#: The batch kernels, (family, parallel) -> kernel; each compiles (or loads) on its first use only, so
+#: a command compiles what it runs: one design runs serially, a batch in parallel lanes.
+BATCH_KERNELS = {
+    (FAMILY_RK4, False): batch_rk4, (FAMILY_RK4, True): batch_rk4_parallel,
+    (FAMILY_ROSW, False): batch_rosw, (FAMILY_ROSW, True): batch_rosw_parallel,
+    (FAMILY_ADAPTIVE, False): batch_adaptive, (FAMILY_ADAPTIVE, True): batch_adaptive_parallel,
+}
+
+
+def families(methods: np.ndarray, tolerances: np.ndarray) -> np.ndarray:
+    """Each design's family: METHOD_ROSW with a tolerance > 0 is adaptive, else its fixed method."""
+    fam = np.where(methods == METHOD_RK4, FAMILY_RK4, FAMILY_ROSW)
+    return np.where((methods == METHOD_ROSW) & (tolerances > 0.0), FAMILY_ADAPTIVE, fam).astype(np.int64)
 
 
 def balanced_lanes(costs: np.ndarray, count: int) -> tuple[np.ndarray, np.ndarray]:

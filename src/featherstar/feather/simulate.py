@@ -216,10 +216,17 @@ def run_kernel(feathers: Sequence[FeatherParams], strokes: Sequence[Stroke], opt
     stats = np.zeros((count, kernel.N_STATS))
     methods_array = np.asarray(methods, dtype=np.int64)
     costs = np.array([plan.cost for plan in plans])
-    order, lanes = kernel.balanced_lanes(costs, numba.get_num_threads())
-    with announce_compile(kernel.integrate_batch, "the feather kernels"):
-        kernel.integrate_batch(params, table_array, n, np.ascontiguousarray(y0), samples, cycle_thrust, cycle_power,
-                               shapes, status, methods_array, stats, order, lanes)
+    y0_array = np.ascontiguousarray(y0)
+    family = kernel.families(methods_array, params[:, layout.P_TOL])
+    # One kernel per integrator family, compiled on its first use only; a single design runs
+    # serially (no parallel loop to compile for `feather thrust`).
+    for fam in np.unique(family):
+        members = np.nonzero(family == fam)[0]
+        order, lanes = kernel.balanced_lanes(costs[members], numba.get_num_threads())
+        batch = kernel.BATCH_KERNELS[int(fam), bool(members.size > 1)]
+        with announce_compile(batch, f"the feather kernel ({kernel.FAMILY_NAMES[int(fam)]})"):
+            batch(params, table_array, n, y0_array, samples, cycle_thrust, cycle_power, shapes, status, stats,
+                  members[order], lanes)
     return dict(params=params, dts=stats[:, kernel.ST_MAX_STEP], steps=stats[:, kernel.ST_STEPS].astype(np.int64),
                 rejected=stats[:, kernel.ST_REJECTED].astype(np.int64), samples=samples,
                 cycle_thrust=cycle_thrust, cycle_power=cycle_power, shapes=shapes, status=status,
