@@ -4,9 +4,12 @@ stderr, no traceback, nothing written (issue 15).
 The cases are generated from the argparse parsers (``featherstar.cli.build_parser``): every
 option and positional of every subcommand is found by walking the subparsers, so a new option is
 covered without editing this file. What is bad for an option follows from its type
-(``featherstar.cli_types``): numbers get negative, zero, NaN, inf, 1e308, 1e12 and a word; names
-an empty string; input files a missing path and a folder; outputs a folder, a path under a file
-and an empty string; choices an unknown one. A value class an option legitimately accepts is
+(``featherstar.cli_types``): numbers get negative, zero, NaN, inf, 1e308, 1e20, 1e12 and a word; names
+an empty string; input files a missing path, a folder, and files of the wrong content: empty, binary,
+another kind with the expected suffix (a CSV named .nc, a netCDF named .toml) and a truncated one of
+the right kind (``FILE_KINDS``: an input file option without a kind fails
+``test_every_file_option_has_a_kind``); outputs a folder, a path under a file and an empty string;
+choices an unknown one. A value class an option legitimately accepts is
 left out by the documented rules in ``_legit`` (e.g. a hold of 0 s lies inside its range), not by
 skipping failures. An option without a checked type fails ``test_every_option_has_a_checked_type``
 unless it is in UNCHECKED with a reason.
@@ -72,8 +75,17 @@ UNCHECKED = {
 }
 
 #: Bad values by class (integers get the integer spelling of 1e12).
-NUMBER_CLASSES = {"negative": "-1", "zero": "0", "nan": "nan", "inf": "inf", "1e308": "1e308", "1e12": "1e12",
-                  "word": "abc", "empty": ""}
+NUMBER_CLASSES = {"negative": "-1", "zero": "0", "nan": "nan", "inf": "inf", "1e308": "1e308", "1e20": "1e20",
+                  "1e12": "1e12", "word": "abc", "empty": ""}
+#: Integer spellings of the large classes (an integer option refuses "1e20" as a spelling alone).
+INTEGER_SPELLING = {"1e12": "1000000000000", "1e20": "100000000000000000000"}
+#: What each input file option (by dest) reads: its file classes are made of that kind.
+FILE_KINDS = {"model_file": "toml", "config": "toml", "events": "toml", "drag_table": "csv", "data": "nc",
+              "video": "video", "calibration": "video", "events_log": "jsonl", "track": "nc", "sim": "nc",
+              "measurements": "nc", "hex": "hex"}
+#: File classes of content (beyond a missing name and a folder): files ``{cls}.{suffix}`` in the data folder.
+FILE_CLASSES = ("empty-file", "binary", "other-kind", "truncated")
+SUFFIX = {"toml": "toml", "csv": "csv", "nc": "nc", "video": "mp4", "jsonl": "jsonl", "hex": "hex"}
 FLAG_ACTIONS = (argparse._StoreTrueAction, argparse._StoreFalseAction, argparse._CountAction,
                 argparse._HelpAction, argparse._VersionAction, argparse._StoreConstAction)
 #: Seconds a case may take before it counts as started work (the value was accepted).
@@ -139,7 +151,7 @@ def _cases():
             elif t is cli_types.nonempty_str:
                 yield pytest.param(path, action, "empty", id=f"{' '.join(path)} {name} empty")
             elif t in (cli_types.input_file, cli_types.input_path):
-                for cls in ("missing", "empty") + (("folder",) if t is cli_types.input_file else ()):
+                for cls in ("missing", "empty") + (("folder",) if t is cli_types.input_file else ()) + FILE_CLASSES:
                     yield pytest.param(path, action, cls, id=f"{' '.join(path)} {name} {cls}")
             elif t is cli_types.output_dir:
                 for cls in ("a-file", "under-a-file", "empty"):
@@ -155,13 +167,18 @@ def _value(action: argparse.Action, cls: str, data: Path) -> str:
     if cls in NUMBER_CLASSES:
         v = NUMBER_CLASSES[cls]
         integer = getattr(action.type, "bounds", (0, 0, False, False))[2]
-        return "1000000000000" if (cls == "1e12" and integer) else v
+        return INTEGER_SPELLING.get(cls, v) if integer else v
+    if cls in FILE_CLASSES:
+        return str(data / f"{cls}.{SUFFIX[FILE_KINDS[action.dest]]}")
     return {"missing": str(data / "no-such-file"), "folder": str(data), "a-file": str(data / "a.nc"),
             "under-a-file": str(data / "a.nc" / "x"), "empty": ""}[cls]
 
 
-def _argv(path, action, value, data: Path) -> list[str]:
-    base = [a.replace("{D}", str(data)) for a in BASELINES[path]]
+def _argv(path, action, value, data: Path, valid_files: bool = False) -> list[str]:
+    """The baseline of ``path`` with ``action`` given ``value``; ``valid_files``: the other netCDF inputs
+    valid ones (a file-content case must be refused for its own file, not for another's)."""
+    base = [a.replace("{D}/a.nc", "{D}/valid.nc" if valid_files else "{D}/a.nc").replace("{D}", str(data))
+            for a in BASELINES[path]]
     parser = COMMANDS[path]
     if not action.option_strings:  # a positional: replace its baseline value
         positionals = [a for a in parser._actions if not a.option_strings and not isinstance(a, FLAG_ACTIONS)
@@ -184,12 +201,61 @@ def data(tmp_path_factory) -> Path:
     (d / "events.toml").write_text("[[event]]\ntime_s = 1.0\ndetach = [1, 3]\n")
     for name in ("rig.nc", "a.nc", "video.mp4"):
         (d / name).write_bytes(b"not really\n")
+    _file_classes(d)
     return d
+
+
+def _file_classes(d: Path) -> None:
+    """``{cls}.{suffix}`` for every FILE_CLASSES and kind: empty, seeded random bytes, another kind with
+    this suffix, and the first half of a valid file of this kind."""
+    import numpy as np
+    import xarray as xr
+
+    nc = d / "valid.nc.tmp"
+    xr.Dataset({"foo": ("x", np.arange(200.0))}).to_netcdf(nc, engine="h5netcdf")
+    netcdf = nc.read_bytes()
+    nc.rename(d / "valid.nc")  # the other inputs of a file-content case (compare's --track beside a bad --sim)
+    csv_text = (b"width_mm,length_mm,rise_s,fall_s,hold_s,thrust_N,thrust_std_N,repeats\n"
+                b"40,120,0.1,0.5,0,0.01,0.0005,5\n")
+    truncated = {"toml": b"[[event]]\ntime_s = 1.0\ndetach = [1, ", "csv": b"re,cn\n100,1.2\n1000",
+                 "nc": netcdf[: len(netcdf) // 2], "jsonl": b'{"t_host": 1.0, "kind": "ev',
+                 "hex": b":100000000C9434000C9446000C9446000C94", "video": _mp4(d)}
+    rng = np.random.default_rng(15)
+    for kind, suffix in SUFFIX.items():
+        (d / f"empty-file.{suffix}").write_bytes(b"")
+        (d / f"binary.{suffix}").write_bytes(rng.integers(0, 256, 4096, dtype=np.uint8).tobytes())
+        (d / f"other-kind.{suffix}").write_bytes(csv_text if kind in ("nc", "video") else netcdf)
+        (d / f"truncated.{suffix}").write_bytes(truncated[kind])
+
+
+def _mp4(d: Path) -> bytes:
+    """The first half of a valid 64 x 64, 10-frame MP4 of noise (the index, written last, is cut
+    off), or bytes of an MP4's header where OpenCV is not installed."""
+    try:
+        import cv2
+        import numpy as np
+    except ImportError:
+        return b"\x00\x00\x00\x18ftypmp42" + bytes(8000)
+    path = d / "valid.mp4.tmp.mp4"
+    w = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), 10, (64, 64))
+    rng = np.random.default_rng(16)
+    for _ in range(10):
+        w.write(rng.integers(0, 256, (64, 64, 3), dtype=np.uint8))
+    w.release()
+    out = path.read_bytes()
+    path.unlink()
+    return out[: len(out) // 2]
 
 
 def test_every_command_has_a_baseline():
     assert set(COMMANDS) <= set(BASELINES), \
         f"add a valid command line to BASELINES for {set(COMMANDS) - set(BASELINES)}"
+
+
+def test_every_file_option_has_a_kind():
+    missing = [f"{' '.join(path)} {_name(a)}" for path, parser in COMMANDS.items() for a in _options(parser)
+               if a.type in (cli_types.input_file, cli_types.input_path) and a.dest not in FILE_KINDS]
+    assert not missing, "say what these read in FILE_KINDS (their bad-content cases): " + ", ".join(missing)
 
 
 def test_every_option_has_a_checked_type():
@@ -216,7 +282,7 @@ def test_bad_value_is_refused(path, action, cls, data, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     monkeypatch.setattr(cli, "build_parser", lambda commands=None: PARSER)
     value = _value(action, cls, data)
-    argv = _argv(path, action, value, data)
+    argv = _argv(path, action, value, data, valid_files=cls in FILE_CLASSES)
     before = sorted(p for p in tmp_path.rglob("*"))
     data_before = sorted((p, p.stat().st_size) for p in data.rglob("*"))
     err = io.StringIO()
@@ -241,8 +307,11 @@ def test_bad_value_is_refused(path, action, cls, data, tmp_path, monkeypatch):
     assert code == 2, f"{argv}: exit {code!r}; stderr: {text[-500:]}"
     assert "Traceback" not in text
     name = _name(action)
-    assert name in text or action.dest in text or (action.metavar and str(action.metavar) in text), \
-        f"{argv}: the option is not named: {text[-300:]}"
+    if cls in FILE_CLASSES:  # a file's content: this file (or its option) is named, not another input's
+        named = Path(value).name in text or name in text
+    else:
+        named = name in text or action.dest in text or bool(action.metavar and str(action.metavar) in text)
+    assert named, f"{argv}: the option is not named: {text[-300:]}"
     assert sorted(p for p in tmp_path.rglob("*")) == before, f"{argv}: wrote files"
     assert sorted((p, p.stat().st_size) for p in data.rglob("*")) == data_before
 

@@ -159,9 +159,15 @@ class TableDrag(DragModel):
     def from_csv(cls, path: str | Path, kinematic_viscosity: float = WATER_KINEMATIC_VISCOSITY) -> "TableDrag":
         """Read a CSV with a header: first column ``re`` or ``velocity_m_s``, then ``cn`` and ``ct``
         (``ct`` optional, 0 if absent)."""
+        from featherstar.io import check_text_file
+
         path = Path(path)
-        with open(path, newline="", encoding="utf-8") as f:
-            rows = list(csv.reader(f))
+        check_text_file(path, "drag table", "CSV in UTF-8 with columns re or velocity_m_s, cn[, ct]")
+        try:
+            with open(path, newline="", encoding="utf-8") as f:
+                rows = list(csv.reader(f))
+        except (UnicodeDecodeError, csv.Error) as exc:
+            raise ValueError(f"drag table {str(path)!r} is not valid CSV in UTF-8 ({exc})") from None
         if not rows:
             raise ValueError(f"drag table {path} is empty")
         header = [h.strip().lower() for h in rows[0]]

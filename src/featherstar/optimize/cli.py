@@ -13,7 +13,6 @@ import argparse
 import dataclasses
 import math
 import sys
-import tomllib
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Sequence
 
@@ -48,10 +47,13 @@ def load_optimize_config(path: str) -> tuple[SweepOptions, dict[str, tuple[float
     """[options], [drag.*] and [bounds] (name = [low, high]) of a TOML file, checked."""
     from featherstar.sweep.config import parse_options
 
+    from featherstar.io import read_toml
+
     p = Path(path)
-    if not p.is_file():
-        raise FileNotFoundError(f"config {path!r} does not exist")
-    doc = tomllib.loads(p.read_text(encoding="utf-8"))
+    doc = read_toml(p, "optimize config")     # missing, not TOML, not text: named
+    if not doc:                                 # would run the whole default search without a word
+        raise ValueError(f"optimize config {path!r} sets nothing: expected an [options], [drag] or [bounds] table "
+                         "(docs/sweep.md)")
     unknown = set(doc) - {"options", "drag", "bounds"}
     if unknown:
         bad = sorted(unknown)[0]

@@ -78,13 +78,13 @@ def cmd_track_swim(args) -> int:
     scale = _scale(args)
     opts = SwimTrackOptions(detector=args.detector, dictionary=args.dictionary, marker_id=args.marker_id,
                             start_at=args.start_at, window_s=args.window_s, max_speed_m_s=args.max_speed)
-    _, first = probe(args.video)  # not a video / no frames: refused before anything is written
     if args.video_start_host_time is not None and args.events_log is None:
         raise ValueError("--video-start-host-time places an --events-log on the video, which is not given")
     if args.events_log is not None:
         from featherstar.track.events import add_events, load_log
 
-        load_log(args.events_log, args.video_start_host_time)  # a bad log is refused before the tracking
+        load_log(args.events_log, args.video_start_host_time)  # a bad log is refused before the video is read
+    _, first = probe(args.video)  # not a video / no frames: refused before anything is written
     ds = track_swim(args.video, scale, opts)
     if args.events_log is not None:
         ds = add_events(ds, args.events_log, args.video_start_host_time)
