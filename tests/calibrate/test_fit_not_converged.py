@@ -19,7 +19,7 @@ import tomllib
 import pytest
 import swim_truth as st
 
-from featherstar.calibrate import cli as calibrate_cli
+from featherstar.calibrate import convergence_cli as calibrate_cli
 from featherstar.calibrate.least_squares import MAX_EVALUATIONS
 from featherstar.cli import main
 from featherstar.output import EXIT_NOT_CONVERGED

@@ -156,7 +156,8 @@ def test_bad_scale(small_video, tmp_path, capsys, value):
                                     else f"expected a finite number, got {value!r}"))
 
 
-@pytest.mark.parametrize("ruler, match", [("10,10,10,10,0.5", "zero length"), ("1,2,3,4,0", "ruler length"),
+@pytest.mark.parametrize("ruler, match", [("10,10,10,10,0.5", "zero length"),
+                                          ("1,2,3,4,0", "ruler_m must be a finite number in (0, 100]"),
                                           ("1,2,3", "5 finite comma-separated numbers"),
                                           ("1,2,3,4,nan", "5 finite comma-separated numbers")])
 def test_bad_ruler(small_video, tmp_path, capsys, ruler, match):

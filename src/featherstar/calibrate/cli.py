@@ -6,7 +6,7 @@
     featherstar compare thrust --data FILE [FILE...] [--model-file F] --out DIR [--json]
 
 Everything is checked (data files, --fit names, the model file, the output folder) before any
-simulation; outputs are written atomically at the end. Exit codes (``EXIT_CODES``, in each fit's
+simulation; outputs are written atomically at the end. Exit codes (``convergence_cli.EXIT_CODES``, in each fit's
 help): 0, 2 bad input, 3 a simulation failed, 5 the fit did not converge (its best local fit stopped
 on --max-evaluations: the outputs are written marked ``converged`` false, the message on stderr
 names the limit and the last cost), 130 interrupted (the evaluated points stay in
@@ -17,24 +17,13 @@ from __future__ import annotations
 
 import argparse
 import logging
-import sys
 from pathlib import Path
 
 from featherstar.cli_types import input_file, nonempty_str, output_dir, output_file, quantity
 from featherstar.model.arguments import add_model_file_argument, model_from_args
-from featherstar.output import EXIT_NOT_CONVERGED
+from featherstar.calibrate.convergence_cli import add_max_evaluations, not_converged_exit, print_not_converged
 
 log = logging.getLogger(__name__)
-
-#: --max-evaluations' default (featherstar.calibrate.least_squares.MAX_EVALUATIONS; not imported,
-#: so that `calibrate --help` loads no numerical module; tests/calibrate check they agree).
-MAX_EVALUATIONS = 40
-#: The exit codes of `calibrate feather` and `calibrate swim`, the epilog of their help.
-EXIT_CODES = (f"exit codes: 0 converged; 2 bad input (nothing simulated, nothing written); 3 a simulation failed; "
-              f"{EXIT_NOT_CONVERGED} the fit did not converge (its best local fit stopped at --max-evaluations): "
-              "the outputs are written with converged false, stderr names the limit and the last cost, and the "
-              "evaluated points stay in DIR, so a rerun with a larger --max-evaluations resumes from them; "
-              "130 interrupted (a rerun resumes too)")
 
 #: The chain's default elements (featherstar.feather.params.DEFAULT_ELEMENTS; not imported, so that
 #: `calibrate --help` loads no numerical module).
@@ -45,33 +34,6 @@ STORE_NAME = "findings_store.sqlite"
 #: --quick's stroke periods: on the quick grid 4 periods give 10's answers at the defaults and the
 #: same best point; p* best differs at 1 of 12 points (measured, docs/calibrate.md).
 QUICK_CYCLES = 4
-
-
-def add_max_evaluations(p: argparse.ArgumentParser) -> None:
-    """Add ``--max-evaluations N`` (each local least-squares fit's residual evaluations) and the
-    exit codes' epilog to a fit's parser."""
-    p.add_argument("--max-evaluations", type=quantity("max_evaluations"), default=MAX_EVALUATIONS, metavar="N",
-                   help=f"residual evaluations each local fit may spend (default {MAX_EVALUATIONS}); a fit that stops "
-                        f"on it exits {EXIT_NOT_CONVERGED}, marked not converged; rerun with a larger N to resume")
-    p.epilog = EXIT_CODES
-
-
-def not_converged_exit(summary: dict, kept: Path, start_flag: str) -> int:
-    """0 when ``summary`` (fit.json's object) converged; else the reason on stderr and
-    EXIT_NOT_CONVERGED (the outputs are already written, marked; ``kept`` holds the evaluations;
-    ``start_flag`` is the command's flag of start values)."""
-    if summary["converged"]:
-        return 0
-    print(f"featherstar: fit not converged: {summary['not_converged']}. The outputs are written with "
-          f"\"converged\": false; the evaluated points stay in {kept}, so a rerun with a larger --max-evaluations "
-          f"resumes from them; or check the data's settings and start elsewhere ({start_flag})", file=sys.stderr)
-    return EXIT_NOT_CONVERGED
-
-
-def print_not_converged(summary: dict) -> None:
-    """The text report's line for a fit that did not converge (nothing when it did)."""
-    if not summary["converged"]:
-        print(f"NOT CONVERGED: {summary['not_converged']}")
 
 
 def _out_dir(text: str) -> Path:

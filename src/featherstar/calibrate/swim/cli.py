@@ -7,7 +7,7 @@ Everything (data files, configurations, controllers, --fit names, the model file
 folder) is checked before the first swim; outputs are written atomically at the end; the swims
 stay in DIR/swim_evaluations/ so a rerun (or an interrupted fit) simulates only what is missing.
 A fit that stops on --max-evaluations without converging writes its outputs marked ``converged``
-false and exits 5 (``featherstar.calibrate.cli.EXIT_CODES``). See docs/calibrate.md, "calibrate swim".
+false and exits 5 (``featherstar.calibrate.convergence_cli.EXIT_CODES``). See docs/calibrate.md, "calibrate swim".
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ import logging
 import math
 from pathlib import Path
 
-from featherstar.calibrate.cli import add_max_evaluations, not_converged_exit, print_not_converged
+from featherstar.calibrate.convergence_cli import add_max_evaluations, not_converged_exit, print_not_converged
 from featherstar.cli_types import numbers, input_file, nonempty_str, output_dir
 from featherstar.cli_types import quantity
 from featherstar.swim.choices import FEATHER_DRAG, FEATHERS
