@@ -3,10 +3,12 @@
 Runs ``featherstar feather thrust`` (p*-like design, the default RK4 integrator, one design) as a
 subprocess with an empty numba cache (``NUMBA_CACHE_DIR`` set to a fresh folder), so it compiles
 what it needs: since the kernel was split into families, the serial RK4 kernel only. As the
-baseline, in the same run: a subprocess with another empty cache compiles what the first command
-compiled before the split (one batch kernel holding every integrator, in parallel lanes): the
-RK4, fixed ROS34PW2 and adaptive ROS34PW2 parallel kernels. Prints both wall times, the compile
-time each logged, and the ratio. Goal (issue 22): at most 10 s to the first answer. Not a test.
+baseline, in the same run: a subprocess with another empty cache compiles every integrator the
+first command compiled before the split, now as the three parallel kernels (RK4, fixed and
+adaptive ROS34PW2). That is more than the old single kernel was (it shared one parallel loop:
+29-31 s for the whole first command on the same machine, measured on the commit before the
+split), so the ratio overstates the gain; compare the first-run time with those 29-31 s. Goal
+(issue 22): at most 10 s to the first answer. Not a test.
 
     .venv/bin/python benchmarks/bench_first_run.py
 """
@@ -49,7 +51,8 @@ def main() -> None:
     compiled = [line.split("compiled ", 1)[1] for line in err.splitlines() if "compiled the feather" in line]
     every, _ = timed(["-c", EVERY_FAMILY])
     print(f"first `feather thrust` after install (empty cache): {first:.1f} s ({'; '.join(compiled)})")
-    print(f"baseline, compiling every integrator family's parallel kernel (the old first run): {every:.1f} s")
+    print(f"baseline, every integrator family's parallel kernel compiled: {every:.1f} s "
+          "(the old first run, one shared kernel: 29-31 s)")
     print(f"ratio baseline / first run: {every / first:.2f}x; goal <= 10 s: {'met' if first <= 10 else 'not met'}")
 
 
