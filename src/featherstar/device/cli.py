@@ -72,7 +72,7 @@ def _output(args, obj: dict, text: str) -> None:
 def _status_text(st) -> str:
     layers = ", ".join(f"layer {i + 1}: cycle {ls.cycle} phase {ls.phase_ms} ms angle {ls.angle_deg:.2f} deg "
                        f"pulse {ls.pulse_us} us" for i, ls in enumerate(st.layers))
-    flags = [n for n in ("running", "armed", "telemetry", "solenoid_on", "cooling", "watchdog_tripped")
+    flags = [n for n in ("estop", "running", "armed", "telemetry", "solenoid_on", "cooling", "watchdog_tripped")
              if getattr(st, n)]
     return (f"state: {' '.join(flags) or 'idle'}; detached: {' '.join(f'{a}:{b}' for a, b in st.detached) or 'none'}\n"
             f"{layers}\nbad frames {st.bad_frames}, last error {st.last_error}, watchdog trips {st.watchdog_trips}")
