@@ -16,7 +16,7 @@ from featherstar.robot import Configuration
 from featherstar.stroke import Stroke
 from featherstar.swim import Event, SwimOptions, flexible, summary, swim
 from featherstar.swim.coupled import run_rod
-from featherstar.swim.experiments import CONTROLLERS, model_robot, ring_configuration, with_feathers
+from featherstar.swim.experiments import CONTROLLERS, FEATHERS, model_robot, ring_configuration, with_feathers
 
 STROKE = Stroke.from_deg(*CONTROLLERS["controller 1"])
 RING = ring_configuration(with_feathers(model_robot(), 0.040, 0.120, STROKE))
@@ -123,24 +123,34 @@ def test_vacuum_without_gravity_keeps_the_centre_of_mass_still():
     assert centre(y1) == pytest.approx(centre(y0), abs=1e-9)
 
 
+#: The two feathers of the source's rod experiment (p* = the optimised 120 x 40 mm, and the
+#: 192 x 25 mm baseline), each as a ring on the rod with controller 1.
+RINGS = {name: ring_configuration(with_feathers(model_robot(), w, l, STROKE)) for name, (w, l) in FEATHERS.items()}
+
+
 @pytest.mark.validation
-def test_rod_speed_converges_in_the_time_step():
+@pytest.mark.parametrize("feather", list(FEATHERS))
+def test_rod_speed_converges_in_the_time_step(feather):
+    ring = RINGS[feather]
     base = dict(duration=20.0, mode="rod", start="down", feathers="flexible")
-    _, _, _, plan = run_rod(RING, SwimOptions(**base), [])
+    _, _, _, plan = run_rod(ring, SwimOptions(**base), [])
     step = plan.period / plan.steps_per_period
-    v1 = summary(swim(RING, SwimOptions(**base)))["mean_downward_speed_m_s"]
-    v2 = summary(swim(RING, SwimOptions(**base, dt=step / 2)))["mean_downward_speed_m_s"]
+    v1 = summary(swim(ring, SwimOptions(**base)))["mean_downward_speed_m_s"]
+    v2 = summary(swim(ring, SwimOptions(**base, dt=step / 2)))["mean_downward_speed_m_s"]
+    print(f"{feather}: rod speed {1e3 * v1:.4f} mm/s, at dt/2 {1e3 * v2:.4f} mm/s")
     assert v1 == pytest.approx(v2, rel=1e-4)
 
 
 @pytest.mark.validation
-def test_rod_speed_converges_in_the_chains_elements():
+@pytest.mark.parametrize("feather", list(FEATHERS))
+def test_rod_speed_converges_in_the_chains_elements(feather):
     # N = 10, 20, 40: the midpoint-rule chain converges as 1/N^2, so each doubling shrinks the
     # change about fourfold (the feather's thrust does the same, docs/feather.md)
     base = dict(duration=20.0, mode="rod", start="down", feathers="flexible")
-    v = [summary(swim(RING, SwimOptions(**base, elements=n)))["mean_downward_speed_m_s"] for n in (10, 20, 40)]
+    v = [summary(swim(RINGS[feather], SwimOptions(**base, elements=n)))["mean_downward_speed_m_s"]
+         for n in (10, 20, 40)]
     d1, d2 = abs(v[1] - v[0]), abs(v[2] - v[1])
-    print(f"rod speeds at N = 10, 20, 40: {[round(1e3 * x, 3) for x in v]} mm/s")
+    print(f"{feather}: rod speeds at N = 10, 20, 40: {[round(1e3 * x, 3) for x in v]} mm/s")
     assert d2 < 0.5 * d1
     assert d2 < 0.01 * v[2]
 
