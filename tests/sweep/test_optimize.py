@@ -232,3 +232,14 @@ def test_cli_under_a_posterior_of_equal_rows_is_the_plain_search(tmp_path, capsy
     assert post["best"]["thrust_std_N"] == 0.0 and post["best"]["draws"] == 2
     assert main([*base, "--posterior-draws", "4"]) == 2
     assert "--posterior-draws needs a --model-file with a [posterior]" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("bound, named", [("width_mm=-1:50", "width_mm must be > 0 mm, got -1.0"),
+                                          ("foo=1:2", "cannot optimise 'foo'"),
+                                          ("width_mm=50:20", "low must be < high")])
+def test_a_bad_bound_names_the_flag_and_its_text(capsys, bound, named):
+    from featherstar.cli import main
+
+    assert main(["optimize", "--bound", bound, "--evaluations", "16"]) == 2
+    err = capsys.readouterr().err
+    assert f"--bound {bound!r}: " in err and named in err and "Traceback" not in err

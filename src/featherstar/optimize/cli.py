@@ -40,6 +40,12 @@ def parse_bound(text: str) -> tuple[str, tuple[float, float]]:
         low, high = (float(v) for v in rng.split(":"))
     except ValueError:
         raise ValueError(f"--bound must look like width_mm=15:50, got {text!r}") from None
+    from featherstar.optimize.space import Bound
+
+    try:  # checked here, so that the message names the flag and its text
+        Bound(name.strip(), low, high)
+    except ValueError as exc:
+        raise ValueError(f"--bound {text!r}: {exc}") from None
     return name.strip(), (low, high)
 
 
