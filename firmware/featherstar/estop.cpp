@@ -9,6 +9,7 @@
 #include "fs_command.h"
 #include "hw.h"
 #include "runner.h"
+#include "session.h"
 
 bool estop_latched;
 
@@ -38,6 +39,10 @@ void cmd_estop(uint8_t seq, uint8_t cmd, uint8_t len) {
 void cmd_clear(uint8_t seq, uint8_t cmd, const uint8_t *b, uint8_t len) {
   NEED_LEN(2);
   RANGE(get_u16(b) == FS_CLEAR_MAGIC, 0);
+  if (session_estop_queued()) {  // this CLEAR was sent before an ESTOP already acted on
+    reply_error(seq, cmd, FS_ERR_ESTOP, 0);
+    return;
+  }
   estop_latched = false;
   eeprom_update_byte(EE_ESTOP, 0);
   reply(seq, cmd, FS_OK, 0, 0);

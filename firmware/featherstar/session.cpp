@@ -18,6 +18,10 @@ static uint8_t tx_wire[FS_MAX_WIRE];
 static uint8_t ring[RING_SIZE];
 static uint8_t ring_head, ring_tail;  // next byte in, next byte out
 static fs_rx_t sniffer;
+// A sniffed ESTOP whose bytes the dispatcher has not reached yet (it ends at ring index
+// estop_end): a CLEAR queued before it must not end the latch it set.
+static bool estop_queued;
+static uint8_t estop_end;
 
 bool session;
 uint8_t last_seq;
@@ -39,9 +43,15 @@ void session_pump(void) {
   while (Serial.available()) {
     uint8_t c = (uint8_t)Serial.read();
     if ((uint8_t)(ring_head - ring_tail) < RING_SIZE) ring[ring_head++ & (RING_SIZE - 1)] = c;
-    if (fs_rx_feed(&sniffer, c) > 0 && fs_rx_data(&sniffer)[1] == FS_CMD_ESTOP) estop_now();
+    if (fs_rx_feed(&sniffer, c) > 0 && fs_rx_data(&sniffer)[1] == FS_CMD_ESTOP) {
+      estop_now();
+      estop_queued = true;
+      estop_end = ring_head;
+    }
   }
 }
+
+bool session_estop_queued(void) { return estop_queued; }
 
 void session_receive(void) {
   // At most one receive buffer's worth of bytes per pass, so that a host flooding the link cannot
@@ -49,6 +59,7 @@ void session_receive(void) {
   session_pump();
   for (uint8_t k = 0; k < SERIAL_RX_BUFFER_SIZE && ring_tail != ring_head; k++) {
     int r = fs_rx_feed(&rx, ring[ring_tail++ & (RING_SIZE - 1)]);
+    if (estop_queued && ring_tail == estop_end) estop_queued = false;
     session_pump();
     if (r > 0) {
       dispatch(fs_rx_data(&rx), (uint8_t)r);

@@ -22,6 +22,9 @@ void session_receive(void);
 // Take the bytes the UART has received (into the dispatcher's queue), acting on an ESTOP among
 // them at once. Called by every wait of the main loop (transmit buffer full, EEPROM busy).
 void session_pump(void);
+// Whether an ESTOP has been acted on by the pump but not yet reached by the dispatcher (so a
+// request ahead of it in the queue, a CLEAR above all, comes from before the emergency stop).
+bool session_estop_queued(void);
 
 void send(const uint8_t *data, uint8_t n);
 // Reply [seq][cmd|0x80][status][body], cached when it answers the last request.

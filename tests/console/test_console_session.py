@@ -149,6 +149,40 @@ def test_emergency_stop_from_any_page_stops_and_locks(make_session):
     assert s.command("a", {"type": "start", "layers": [1]})["ok"]
 
 
+def test_the_emergency_stop_reaches_the_board_while_another_command_holds_the_link(make_session):
+    """A transaction holding the link (a FIRE being retried, a tare, a mission's command) must not
+    hold the ESTOP back: the button writes one ESTOP frame to the port at once, and the board (the
+    twin here) is latched before the link is free again; a CLEAR while the stop is pressed again
+    does not unlock the console."""
+    import threading
+
+    s = make_session()
+    s.connect("a")
+    assert s.command("a", _stroke(1))["ok"] and s.command("a", _stroke(2))["ok"]
+    assert s.command("a", {"type": "start", "layers": [1]})["ok"]
+    board = s.device._port.board
+    held, release = threading.Event(), threading.Event()
+
+    def hold_the_link():
+        with s.commands.link_loop.io:
+            held.set()
+            release.wait(5.0)
+
+    holder = threading.Thread(target=hold_the_link)
+    holder.start()
+    assert held.wait(5.0)
+    done = []
+    presser = threading.Thread(target=lambda: done.append(s.command("a", {"type": "estop"})))
+    presser.start()
+    wait_for(lambda: board.estop, timeout=2.0)   # latched while the link is still held
+    assert not done and board.running_mask == 0
+    release.set()
+    holder.join(5.0)
+    presser.join(5.0)
+    assert done and done[0]["ok"] and s.snapshot("a")["estop"]
+    assert s.command("a", {"type": "clear_estop"})["ok"] and not board.estop
+
+
 def test_stopping_one_layer_keeps_the_other_running(make_session):
     s = make_session()
     s.connect("a")

@@ -235,3 +235,24 @@ def test_device_estop_and_clear_commands(capsys, tmp_path):
     assert json.loads(capsys.readouterr().out) == {"port": port, "was_latched": True, "estop": False}
     assert main(["device", "clear", "--port", port, "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["was_latched"] is False
+
+
+def test_a_clear_queued_before_a_sniffed_estop_does_not_end_its_latch(board_factory):
+    """A host that writes STATUS requests, a CLEAR and an ESTOP at once: the firmware acts on the
+    ESTOP while the dispatcher is still answering the STATUS requests ahead of it, so the CLEAR
+    that was sent before it must not end the latch (the firmware answers it ESTOP). The twin has no
+    queue and takes them in order (CLEAR, then ESTOP); both end latched."""
+    board = board_factory()
+    with Device(board.url) as d:
+        try:
+            burst = b"".join(codec.encode(P.request_data(100 + i, P.Cmd.STATUS)) for i in range(5))
+            clear = codec.encode(P.request_data(110, P.Cmd.CLEAR, CLEAR_MAGIC))
+            estop = codec.encode(P.request_data(111, P.Cmd.ESTOP))
+            msgs = raw_exchange(d, burst + clear + estop)
+            (reply,) = [m for m in msgs if m.type == P.Cmd.CLEAR | P.REPLY_BIT]
+            if board.kind == "simavr":
+                assert reply.status == P.Status.ESTOP, msgs
+            assert d.status().estop
+        finally:
+            d.clear_estop()
+        assert not d.status().estop

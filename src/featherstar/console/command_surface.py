@@ -216,6 +216,7 @@ class CommandSurface:
         new = tuple(sorted(set(layers) - running))
         mask = tuple(sorted(running | set(layers)))
         with self.link_loop.io:
+            self._not_latched()  # again: an emergency stop may have come while this waited for the link
             d = self._device()
             if new:
                 self._sent(client, f"START layers {list(new)}" + (f" (joining {sorted(running)})" if running else ""),
@@ -256,6 +257,7 @@ class CommandSurface:
                 raise Refused("emergency stop is engaged: clear it first")
             t.arming = None
         with self.link_loop.io:
+            self._not_latched()
             d = self._device()
             self._sent(client, f"ARM {layer}:{slot}", layer=layer, slot=slot)
             at = time.monotonic()
@@ -287,6 +289,7 @@ class CommandSurface:
         if time.monotonic() - a.at > a.window_s:
             raise Refused(f"not armed: the arming window of {a.window_s:g} s has passed; ARM again")
         with self.link_loop.io:
+            self._not_latched()
             d = self._device()
             self._sent(client, f"FIRE {layer}:{slot}" + (f" pulse {pulse_ms} ms" if pulse_ms else ""),
                        layer=layer, slot=slot, pulse_ms=pulse_ms)
@@ -316,6 +319,12 @@ class CommandSurface:
         r = self.arm(client, layer, slot)
         return self.fire(client, layer, slot, r["confirm_code"], pulse_ms)
 
+    def _not_latched(self) -> None:
+        """Refused while the emergency stop is engaged (checked again once the link is held)."""
+        with self.telemetry.lock:
+            if self.telemetry.estop:
+                raise Refused("emergency stop is engaged: clear it first")
+
     def emergency_stop(self, client: str) -> dict:
         """ESTOP: the board cuts every solenoid at once (a pulse under way too), sends the servos to
         neutral, drops any arming and latches; the console locks START/ARM/FIRE too, until the
@@ -324,7 +333,13 @@ class CommandSurface:
         t = self.telemetry
         with t.lock:
             t.estop = True
+            t.estop_presses += 1
             t.arming = None
+        # At once, not behind a transaction that holds the link (a FIRE being retried, a tare, a
+        # mission's command): one ESTOP frame written straight to the port, then the confirmed one.
+        early = self.link_loop.device
+        if early is not None:
+            early.send_estop()
         self.missions.abort("emergency stop")
         t.note("command", "EMERGENCY STOP: ESTOP (solenoids cut, servos to neutral, arming dropped, latched)",
                source=client)
@@ -347,13 +362,17 @@ class CommandSurface:
 
     def _cmd_clear_estop(self, client: str, msg: dict) -> dict:
         t = self.telemetry
+        with t.lock:
+            presses = t.estop_presses
         with self.link_loop.io:
             d = self._device()
             self._sent(client, "CLEAR (emergency stop)")
             d.clear_estop()
             self.link_loop.poll_status(uptime=False)
-        with t.lock:
-            t.estop = False
+            with t.lock:
+                if t.estop_presses != presses:  # pressed again meanwhile: that one stands
+                    raise Refused("the emergency stop was pressed again while clearing: clear it once more")
+                t.estop = False
         t.note("info", "emergency stop cleared (board and console)", source=client)
         return {"ok": True}
 

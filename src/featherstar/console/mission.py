@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING
 
 from featherstar.console import commands as C
 from featherstar.console.refusals import Refused, board_reason
-from featherstar.device.errors import DeviceRejected
+from featherstar.device.errors import DeviceError, DeviceRejected
 from featherstar.device.limits import N_LAYERS, N_SLOTS
 
 if TYPE_CHECKING:  # the swim package is imported where an event is made, not for --help
@@ -161,7 +161,13 @@ def run_mission(session, mission: Mission, *, on_event: Callable[[dict], None] |
             if stopped in ("interrupted", "error"):
                 # Ctrl-C or a failure mid-mission: ESTOP, which also cuts a detach pulse under way;
                 # the board stays latched until `featherstar device clear` (or the console's Clear).
-                session.emergency_stop(MISSION)
+                # A link that is down must not hide why the mission ended (the error, or Ctrl-C).
+                try:
+                    session.emergency_stop(MISSION)
+                except (DeviceError, Refused) as exc:
+                    log.error("mission %s: the emergency stop could not be sent: %s", stopped, exc)
+                    if rec is not None:
+                        rec.write("mission", phase="estop_failed", reason=str(exc))
             else:
                 session.stop(MISSION)
         finally:
@@ -179,8 +185,6 @@ def run_mission(session, mission: Mission, *, on_event: Callable[[dict], None] |
 
 def _ok(result: dict) -> None:
     if not result.get("ok"):
-        from featherstar.device.errors import DeviceError
-
         raise DeviceError(f"mission set-up refused: {result.get('error')}")
 
 

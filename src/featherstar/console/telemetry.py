@@ -93,6 +93,8 @@ class Telemetry:
         self.resets = 0
         self.watchdog_events = 0
         self.estop = False
+        #: emergency stops pressed so far: a CLEAR unlocks the console only if none came meanwhile
+        self.estop_presses = 0
         self.strokes: dict[int, dict | None] = {1: None, 2: None}
         self.clients: dict[str, Client] = {}
         self.controller: str | None = None
@@ -128,6 +130,8 @@ class Telemetry:
         with self.lock:
             self.info, self.status, self.link, self.last_contact = info, st, "connected", now
             self.uptime_ms, self._uptime_at = uptime_ms, now
+            if st.estop:  # a board found latched (before a reset, or by another host)
+                self.estop = True
             self._t_us_last = None
 
     def update_status(self, info: P.HelloInfo | None, st: P.BoardStatus, uptime_ms: int | None,

@@ -314,8 +314,32 @@ class Device:
         servos to neutral, drops any arming and latches, refusing START, ARM and FIRE until
         :meth:`clear_estop`, across resets too. A lost reply is resent like any request's; a
         repeated ESTOP acts again, which does no harm."""
-        self._needs_minor(1, "the emergency stop (ESTOP)")
+        info = self.info
+        if info is not None and info.protocol[0] == L.PROTO_MAJOR and info.protocol[1] < 1:
+            # a board older than ESTOP still gets every stroke stopped; it has no latch and cannot
+            # cut a pulse under way
+            log.warning("board %s speaks protocol %d.%d, which has no ESTOP: sent STOP (a detach pulse under way "
+                        "ends by the board's timer); flash the current firmware", self.url, *info.protocol)
+            self._transact(P.Cmd.STOP)
+            return
         self._transact(P.Cmd.ESTOP)
+
+    def send_estop(self) -> bool:
+        """Write one ESTOP frame at once (seq 0), without a reply and without waiting for a
+        transaction another thread has under way: the board acts on it wherever it lands among
+        that transaction's bytes, and its reply (seq 0) matches no request. For the console's
+        button, followed by :meth:`estop` once the link is free. False if the port is closed or the
+        write failed."""
+        port = self._port
+        if port is None or not getattr(port, "is_open", False):
+            return False
+        try:
+            port.write(codec.encode(P.request_data(0, P.Cmd.ESTOP)))
+            port.flush()
+        except (OSError, serial.SerialException) as exc:
+            log.warning("ESTOP could not be written to %s: %s", self.url, exc)
+            return False
+        return True
 
     def clear_estop(self) -> None:
         """End the board's emergency-stop latch (CLEAR with its magic number)."""
