@@ -37,12 +37,29 @@ void session_init(void) {
   Serial.begin(FS_BAUD);
 }
 
+static bool ring_dropped;  // bytes were dropped since the last one queued
+
+static void ring_put(uint8_t c) { ring[ring_head++ & (RING_SIZE - 1)] = c; }
+
 // Every byte is taken and sniffed, even when the queue is full: a host that floods the link
-// loses requests (the dispatcher sees a broken frame and answers ERROR), never its ESTOP.
+// loses requests (the dispatcher sees a broken frame and answers ERROR), never its ESTOP. Where
+// bytes were dropped, two START bytes are queued before the next one: whatever state the gap
+// leaves the dispatcher's decoder in, they put it into discarding up to the next END, so the
+// pieces on the two sides of the gap can never join into one frame.
 void session_pump(void) {
   while (Serial.available()) {
     uint8_t c = (uint8_t)Serial.read();
-    if ((uint8_t)(ring_head - ring_tail) < RING_SIZE) ring[ring_head++ & (RING_SIZE - 1)] = c;
+    // Room for the byte and, always in reserve, the two START bytes a gap needs.
+    if ((uint8_t)(ring_head - ring_tail) + 3 <= RING_SIZE) {
+      if (ring_dropped) {
+        ring_put(FS_START);
+        ring_put(FS_START);
+        ring_dropped = false;
+      }
+      ring_put(c);
+    } else {
+      ring_dropped = true;
+    }
     if (fs_rx_feed(&sniffer, c) > 0 && fs_rx_data(&sniffer)[1] == FS_CMD_ESTOP) {
       estop_now();
       estop_queued = true;

@@ -20,9 +20,12 @@ and the solenoid pulses (pin, width in ms, the window it began in). Masked, with
   firmware's micros() then includes its own latency between the frame's last byte and the
   dispatch (some 100-300 us of main loop and decoding), which the twin, acting at the byte's
   arrival, does not model; the low bits differ on every ARM. Each side's FIRE uses its own token.
-- HEARTBEAT's uptime_ms within UPTIME_TOL_MS: the firmware counts the 1 kHz Timer2 tick, which
-  starts when hw_init runs (some 70 us after reset) and restarts its phase at every FIRE
-  (TCNT2 = 0, so that the pulse lasts exactly its ms); the twin's is the exact board time.
+- HEARTBEAT's uptime_ms within UPTIME_TOL_MS, plus 1 ms behind for every FIRE the firmware has
+  carried out: the firmware counts the 1 kHz Timer2 tick, which starts when hw_init runs (some
+  70 us after reset) and restarts its phase at every FIRE (TCNT2 = 0, so that the pulse lasts
+  exactly its ms), losing the part of a millisecond under way each time; the twin's is the exact
+  board time. (A fixed 1 ms held only by where in its millisecond each FIRE happened to land: an
+  unrelated change of the firmware's code timing gave 2 ms after two FIREs.)
 """
 
 from __future__ import annotations
@@ -363,6 +366,7 @@ def differences(script: Script, fw: Trace, tw: Trace) -> list[str]:
         s = script.steps[m.window] if m.window >= 0 else None
         return f"after step {m.window} ({s.label} at {s.t_ms} ms)" if s else "before the first step"
 
+    fires = 0  # FIREs the firmware has carried out so far (each may put its uptime up to 1 ms behind)
     for i in range(max(len(fw.messages), len(tw.messages))):
         a = fw.messages[i] if i < len(fw.messages) else None
         b = tw.messages[i] if i < len(tw.messages) else None
@@ -375,9 +379,12 @@ def differences(script: Script, fw: Trace, tw: Trace) -> list[str]:
         if normalise(a.data) != normalise(b.data) or (unsolicited and a.window != b.window):
             out.append(f"message {i}: firmware {describe(a.data)} {where(a)}; twin {describe(b.data)} {where(b)}")
             continue
+        if a.data is not None and a.data[1] == P.Cmd.FIRE | P.REPLY_BIT and a.data[2] == P.Status.OK:
+            fires += 1
         ua, ub = uptime_ms(a.data), uptime_ms(b.data)
-        if ua is not None and ub is not None and abs(ua - ub) > UPTIME_TOL_MS:
-            out.append(f"message {i}: HEARTBEAT uptime firmware {ua} ms, twin {ub} ms {where(a)}")
+        if ua is not None and ub is not None and not -UPTIME_TOL_MS <= ub - ua <= UPTIME_TOL_MS + fires:
+            out.append(f"message {i}: HEARTBEAT uptime firmware {ua} ms, twin {ub} ms {where(a)} "
+                       f"(allowed: twin ahead by at most {UPTIME_TOL_MS + fires} ms after {fires} FIRE)")
         if len(out) > 20:
             break
     for pin in SERVO_PINS:
