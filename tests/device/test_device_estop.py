@@ -128,21 +128,36 @@ def test_estop_behind_a_burst_of_requests_still_cuts_at_once(board_factory, queu
     assert 0 <= latency_us <= ESTOP_LATENCY_US, latency_us
 
 
-def test_estop_acts_before_a_session_and_as_a_repeat(board_factory):
+def test_estop_acts_without_a_session_and_answers_a_repeat(board_factory):
     board = board_factory()
     with Device(board.url) as d:
         try:
+            assert not d.status().estop
             estop = codec.encode(P.request_data(77, P.Cmd.ESTOP))
-            d._handshake(5.0)
             d.port.write(codec.encode(P.request_data(78, P.Cmd.HELLO, 99, 0)))   # a failed HELLO ends the session
             msgs = raw_exchange(d, estop + estop)                                  # and the same frame twice
             replies = [m for m in msgs if m.type == P.Cmd.ESTOP | P.REPLY_BIT]
             assert [m.status for m in replies] == [P.Status.OK, P.Status.OK], msgs
             d._handshake(5.0)
-            assert d.status().estop
+            assert d.status().estop          # set by the ESTOP sent without a session
         finally:
             d.clear_estop()
         assert not d.status().estop
+
+
+def test_estop_on_a_board_older_than_protocol_1_1_still_stops_the_strokes(tmp_path):
+    """A board of protocol 1.0 has no ESTOP: the driver sends it STOP (every stroke to neutral)
+    instead of nothing (the twin stands in for it, its HELLO read as 1.0)."""
+    import dataclasses
+
+    with Device("sim://") as d:
+        d.set_stroke(1, Stroke.from_deg(0.1, 0.2, 0.0, 30.0))
+        d.start([1])
+        assert d.status().running
+        d.info = dataclasses.replace(d.info, protocol=(d.info.protocol[0], 0))
+        d.estop()
+        st = d.status()
+        assert not st.running and not st.estop   # stopped, and no latch: the old board has none
 
 
 def _layer_pulses(log, pin: str) -> tuple[np.ndarray, np.ndarray]:
