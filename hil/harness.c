@@ -13,7 +13,8 @@
  *   bytes (its 512-byte FIFO full), which no write size can do here.
  * - Every level change of the port B, C and D pins (except PD0/PD1, the UART) is written to the
  *   log as "E <cycle> <port><bit> <level>", with the simulated CPU cycle (16 MHz) it happened.
- * - Every byte the host sends is logged as "U <cycle> <byte>" when it reaches UART0.
+ * - Every byte the host sends is logged as "U <cycle> <byte>" when it reaches UART0, and every
+ *   byte the board sends as "T <cycle> <byte>" when UART0 puts it out.
  * - --hx711 simulates an HX711 on PC3 (DOUT, A3) / PC4 (SCK, A4) at 80 samples/s; sample n has
  *   the value HX_BASE + HX_STEP * ((n % 16) - 8) and is logged as "H <cycle> <n> <value>".
  * - --speed X keeps the simulation at most X times real time (default 1; 0 = unthrottled); when the
@@ -157,10 +158,8 @@ static int scripted; /* --script: no pty, no pacing */
 static void uart_tx_hook(struct avr_irq_t *irq, uint32_t value, void *param) {
   (void)irq;
   (void)param;
-  if (scripted) {
-    fprintf(logf, "T %llu %u\n", (unsigned long long)avr->cycle, value & 0xFF);
-    return;
-  }
+  fprintf(logf, "T %llu %u\n", (unsigned long long)avr->cycle, value & 0xFF);
+  if (scripted) return;
   if (tx_len == PUMP_BUF) {
     tx_dropped++;
     return;
@@ -400,7 +399,7 @@ int main(int argc, char **argv) {
     return 1;
   }
   setvbuf(logf, NULL, _IOFBF, 1 << 16);
-  fprintf(logf, "# featherstar-hil log: E cycle pin level | H cycle n value | U cycle byte; F_CPU %lu\n", F_CPU);
+  fprintf(logf, "# featherstar-hil log: E cycle pin level | H cycle n value | U cycle byte | T cycle byte; F_CPU %lu\n", F_CPU);
 
   elf_firmware_t fw;
   memset(&fw, 0, sizeof fw);

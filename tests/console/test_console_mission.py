@@ -118,16 +118,21 @@ def test_mission_cli_on_the_firmware_in_simavr_at_the_pins(simavr_board, tmp_pat
     assert abs(us(w_24) - 200_000) < 30 and abs(us(w_13) - 200_000) < 30  # the board's default pulse
     t_off, = stop_layer  # layer_off: STOP_LAYERS of layer 1 (the mission stops everything only at its end)
     t_on = min(c for c in start if c > t_off)  # layer_on: START of layer 1, joining the running stroke
-    after_off = [(c, us(w)) for c, w in servo if t_off < c < t_on]
+    # The board acted on STOP_LAYERS before its reply went out; a frame that began between the
+    # request's arrival and then (the loop busy with earlier requests) still has the stroke's pulse.
+    acted_off = min(c for c, d in log.sent_frames() if d[1] == P.Cmd.STOP_LAYERS | P.REPLY_BIT and c > t_off)
+    after_off = [(c, us(w)) for c, w in servo if acted_off < c < t_on]
     assert after_off and all(abs(w - 1500) < 1 for _, w in after_off)  # neutral from the next frame on
     after_on = [(c, us(w)) for c, w in servo if c > t_on]
     assert any(abs(w - 1500) > 50 for _, w in after_on[:6])  # flapping again
-    board = [us(c) / 1e6 for c in (rise_24 - fire[0], after_off[0][0] - t_off, after_on[0][0] - t_on,
+    board = [us(c) / 1e6 for c in (rise_24 - fire[0], after_off[0][0] - acted_off, after_on[0][0] - t_on,
                                    rise_13 - fire[1])]
+    assert us(acted_off - t_off) < FRAME_S * 1e6, us(acted_off - t_off)  # acted on within a frame of arrival
     arm_to_pin = [us(c) / 1e6 for c in (rise_24 - arm[0], rise_13 - arm[1])]
     print("simavr mission, host lateness [ms]:", [round(x * 1000, 1) for x in late],
           "board, last command to pin [ms]:", [round(x * 1000, 1) for x in board],
-          "detach ARM received to pin [ms]:", [round(x * 1000, 1) for x in arm_to_pin])
+          "detach ARM received to pin [ms]:", [round(x * 1000, 1) for x in arm_to_pin],
+          f"STOP_LAYERS received to its reply [ms]: {us(acted_off - t_off) / 1000:.2f}")
     assert board[0] < 0.002 and board[3] < 0.002, board  # FIRE: the solenoid at once
     assert all(0 < x < FRAME_S for x in board[1:3]), board  # STOP / START: the next servo frame
     # for the record: simavr's clock against the host's, START to the second detach's ARM

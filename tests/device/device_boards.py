@@ -1,6 +1,6 @@
 """Test boards: the firmware in simavr (through hil/featherstar-hil) or the sim:// twin, and a
-parser of the pin log both write (``E cycle pin level`` / ``H cycle n value`` / ``U cycle byte``,
-16 MHz cycles)."""
+parser of the pin log both write (``E cycle pin level`` / ``H cycle n value`` / ``U cycle byte`` received /
+``T cycle byte`` sent, 16 MHz cycles)."""
 
 from __future__ import annotations
 
@@ -14,6 +14,8 @@ import time
 from pathlib import Path
 
 import pytest
+
+from featherstar.device import codec
 
 ROOT = Path(__file__).resolve().parents[2]
 FIRMWARE_DIR = ROOT / "firmware"
@@ -46,6 +48,7 @@ class PinLog:
     edges: dict[str, list[tuple[int, int]]]
     hx711: list[tuple[int, int, int]]
     uart_rx: list[tuple[int, int]]
+    uart_tx: list[tuple[int, int]] = dataclasses.field(default_factory=list)
 
     @classmethod
     def read(cls, path: Path) -> "PinLog":
@@ -56,6 +59,7 @@ class PinLog:
         edges: dict[str, list[tuple[int, int]]] = {}
         hx: list[tuple[int, int, int]] = []
         rx: list[tuple[int, int]] = []
+        tx: list[tuple[int, int]] = []
         for line in lines:
             parts = line.split()
             if not parts or parts[0].startswith("#"):
@@ -66,7 +70,9 @@ class PinLog:
                 hx.append((int(parts[1]), int(parts[2]), int(parts[3])))
             elif parts[0] == "U" and len(parts) == 3:
                 rx.append((int(parts[1]), int(parts[2])))
-        return cls(edges, hx, rx)
+            elif parts[0] == "T" and len(parts) == 3:
+                tx.append((int(parts[1]), int(parts[2])))
+        return cls(edges, hx, rx, tx)
 
     def arrival(self, wire: bytes) -> int:
         """Cycle at which the last byte of the (last) occurrence of ``wire`` reached the board."""
@@ -75,6 +81,18 @@ class PinLog:
         if i < 0:
             raise AssertionError(f"{wire.hex()} never reached the board")
         return self.uart_rx[i + len(wire) - 1][0]
+
+    def sent_frames(self) -> list[tuple[int, bytes]]:
+        """The board's valid frames (``uart_tx``, decoded): (cycle its START byte went out, data block).
+        The board wrote a frame before that cycle, so it had acted on the request a reply answers."""
+        dec, out, start = codec.FrameDecoder(), [], 0
+        for cycle, b in self.uart_tx:
+            if b == codec.START:
+                start = cycle
+            r = dec.feed_byte(b)
+            if isinstance(r, bytes):
+                out.append((start, r))
+        return out
 
     def pulses(self, pin: str) -> list[tuple[int, int]]:
         """High pulses of ``pin``: (rising-edge cycle, width in cycles)."""
