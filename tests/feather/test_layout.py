@@ -19,6 +19,9 @@ INDEX = {
     "P_W0": "servo_no_load_speed", "P_TSTALL": "servo_stall_torque", "P_BW": "servo_bandwidth",
     "P_NRISE": "rise_steps", "P_NHOLD": "hold_steps", "P_NFALL": "fall_steps", "P_CYCLES": "cycles",
     "P_TOL": "tolerance", "P_ERR_RATE": "error_rate_scale", "P_INFLOW": "inflow", "P_FRAME_ACC": "frame_acceleration",
+    "P_INFLOW_X": "inflow_radial", "P_FRAME_ACC_X": "frame_acceleration_radial", "P_SPIN": "frame_spin",
+    "P_SPIN_ACC": "frame_spin_acceleration", "P_CENT_XX": "frame_centripetal_xx", "P_CENT_XZ": "frame_centripetal_xz",
+    "P_CENT_ZZ": "frame_centripetal_zz", "P_UP_X": "up_radial", "P_UP_Z": "up_axial",
 }
 
 

@@ -37,9 +37,10 @@ import math
 import numba
 
 from featherstar.feather.layout import (
-    OUT_ANGLE, OUT_FX, OUT_FZ, OUT_RATE, OUT_THRUST, OUT_TORQUE, P_AMP, P_BW, P_CN0, P_CN1, P_CT0, P_CT1, P_DKIND,
-    P_ETA, P_FALL, P_FRAME_ACC, P_INFLOW, P_K, P_LE, P_M, P_MA, P_NU, P_RHO, P_RISE, P_SERVO, P_SHAPE, P_TSTALL, P_W0,
-    P_WIDTH, P_WNET, SERVO_ON,
+    OUT_ANGLE, OUT_FX, OUT_FZ, OUT_RATE, OUT_THRUST, OUT_TORQUE, P_AMP, P_BW, P_CENT_XX, P_CENT_XZ, P_CENT_ZZ, P_CN0,
+    P_CN1, P_CT0, P_CT1, P_DKIND, P_ETA, P_FALL, P_FRAME_ACC, P_FRAME_ACC_X, P_INFLOW, P_INFLOW_X, P_K, P_LE, P_M, P_MA,
+    P_NU, P_RHO, P_RISE, P_SERVO, P_SHAPE, P_SPIN, P_SPIN_ACC, P_TSTALL, P_UP_X, P_UP_Z, P_W0, P_WIDTH, P_WNET,
+    SERVO_ON,
 )
 from featherstar.hydro.drag_kernel import KIND_POWER_LAW, element_drag, power_law_speed_coefficient
 from featherstar.integrate.fastmath import FASTMATH
@@ -356,7 +357,7 @@ def rhs(seg, tloc, y, p, table, n, dy, out, w, wm):
         ax_acc += li * acc * nx
         az_acc += li * acc * nz
 
-    thrust = fz_root + p[P_WNET] * n  # root half + (n - 1) full + tip half = n elements
+    thrust = fz_root + p[P_WNET] * p[P_UP_Z] * n  # root half + (n - 1) full + tip half = n elements
     for i in range(n):
         dy[i] = y[n + i]
         dy[n + i] = w[W_Q, i]
@@ -395,10 +396,19 @@ def generalised_forces(seg, tloc, y, p, table, n, w):
     else:
         cn1, ct1 = p[P_CN1], p[P_CT1]
     phi, phid, phidd = root_motion(seg, tloc, y, p, n)
-    # The water's velocity is (0, -inflow): loads see v + (0, inflow). A riding body's
-    # acceleration (0, frame_acc) adds to every absolute acceleration (the b terms below).
-    inflow = p[P_INFLOW]
-    frame_acc = p[P_FRAME_ACC]
+    # The root's frame (the rig, or a swimming body: layout's frame fields) moves relative to the
+    # water at (ux, uz) at the pivot and turns at spin about the plane's normal: a point at r in
+    # the frame, moving at v in it, meets the water at v + (ux + spin r_z, uz - spin r_x), turns at
+    # its own rate + spin, and its absolute acceleration is its acceleration in the frame plus
+    # (ax, az) + A r + 2 spin (v_z, -v_x) (A: centripetal C plus the spin's rate). The angles stay
+    # the frame's, so each body's rotary inertia also feels spin_acc. All 0 on a fixed rig.
+    ux, uz = p[P_INFLOW_X], p[P_INFLOW]
+    ax0, az0 = p[P_FRAME_ACC_X], p[P_FRAME_ACC]
+    spin, spin_acc = p[P_SPIN], p[P_SPIN_ACC]
+    axx, azz = p[P_CENT_XX], p[P_CENT_ZZ]
+    axz = p[P_CENT_XZ] + spin_acc
+    azx = p[P_CENT_XZ] - spin_acc
+    upx, upz = p[P_UP_X], p[P_UP_Z]
 
     for i in range(n):
         w[W_C, i] = math.cos(y[i])
@@ -411,27 +421,33 @@ def generalised_forces(seg, tloc, y, p, table, n, w):
     cphi = math.cos(phi)
     sphi = math.sin(phi)
     enx, enz, nnx, nnz = cphi, -sphi, -sphi, -cphi
+    rcx = 0.5 * lr * enx
+    rcz = 0.5 * lr * enz
     rvx = 0.5 * lr * phid * nnx
     rvz = 0.5 * lr * phid * nnz
-    rax = 0.5 * lr * (phidd * nnx - phid * phid * enx)
-    raz = 0.5 * lr * (phidd * nnz - phid * phid * enz) + frame_acc
-    rfx, rfz, rtau = 0.0, -0.5 * p[P_WNET], 0.0
+    rax = 0.5 * lr * (phidd * nnx - phid * phid * enx) + ax0 + axx * rcx + axz * rcz + 2.0 * spin * rvz
+    raz = 0.5 * lr * (phidd * nnz - phid * phid * enz) + az0 + azx * rcx + azz * rcz - 2.0 * spin * rvx
+    rfx, rfz = -0.5 * p[P_WNET] * upx, -0.5 * p[P_WNET] * upz
+    rwx = rvx + ux + spin * rcz
+    rwz = rvz + uz - spin * rcx
+    rtau = -((mr + mar) * lr * lr / 12.0) * spin_acc
     if rho > 0.0:
-        dfx, dfz, rtau = element_drag(rvx, rvz + inflow, phid, enx, enz, nnx, nnz, lr, rho, width * lr, re_per_speed,
+        dfx, dfz, dtau = element_drag(rwx, rwz, phid + spin, enx, enz, nnx, nnz, lr, rho, width * lr, re_per_speed,
                                       dkind, cn0, cn1, ct0, ct1, table)
         rfx += dfx
         rfz += dfz
+        rtau += dtau
     # The added mass's velocity force m_a om V_t n (see the bodies below): a body turning about
-    # the pivot has no tangential velocity of its own, so in still water only the stream's is left.
-    rvt = inflow * enz
-    rfx += mar * phid * rvt * nnx
-    rfz += mar * phid * rvt * nnz
+    # the pivot has no tangential velocity of its own, so only the frame's is left.
+    rvt = rwx * enx + rwz * enz
+    rfx += mar * (phid + spin) * rvt * nnx
+    rfz += mar * (phid + spin) * rvt * nnz
     rna = rax * nnx + raz * nnz
-    # Running sums start at the first spring, the tip of the root half-element.
+    # Running sums start at the first spring, the tip of the root half-element (motion in the frame).
     vx_acc = lr * phid * nnx
     vz_acc = lr * phid * nnz
     px_acc = lr * (phidd * nnx - phid * phid * enx)
-    pz_acc = lr * (phidd * nnz - phid * phid * enz) + frame_acc
+    pz_acc = lr * (phidd * nnz - phid * phid * enz)
     cx_acc = lr * enx
     cz_acc = lr * enz
 
@@ -442,28 +458,33 @@ def generalised_forces(seg, tloc, y, p, table, n, w):
         nz = -w[W_C, i]
         ex = w[W_C, i]
         ez = -w[W_S, i]
+        cx = cx_acc + 0.5 * li * ex
+        cz = cz_acc + 0.5 * li * ez
         vx = vx_acc + 0.5 * li * om * nx
         vz = vz_acc + 0.5 * li * om * nz
-        bx = px_acc - 0.5 * li * om * om * ex
-        bz = pz_acc - 0.5 * li * om * om * ez
-        fx = 0.0
-        fz = -w[W_WN, i]
-        tau = 0.0
+        bx = px_acc - 0.5 * li * om * om * ex + ax0 + axx * cx + axz * cz + 2.0 * spin * vz
+        bz = pz_acc - 0.5 * li * om * om * ez + az0 + azx * cx + azz * cz - 2.0 * spin * vx
+        wx = vx + ux + spin * cz
+        wz = vz + uz - spin * cx
+        fx = -w[W_WN, i] * upx
+        fz = -w[W_WN, i] * upz
+        tau = -w[W_J, i] * spin_acc
         if rho > 0.0:
-            dfx, dfz, tau = element_drag(vx, vz + inflow, om, ex, ez, nx, nz, li, rho, width * li, re_per_speed,
-                                         dkind, cn0, cn1, ct0, ct1, table)
+            dfx, dfz, dtau = element_drag(wx, wz, om + spin, ex, ez, nx, nz, li, rho, width * li, re_per_speed,
+                                          dkind, cn0, cn1, ct0, ct1, table)
             fx += dfx
             fz += dfz
+            tau += dtau
         mi = w[W_M, i]
         mai = w[W_MA, i]
         # Added-mass force -m_a (dV_n/dt) n: the normal velocity's rate in the body's frame is
         # a.n + v.(dn/dt) = a.n - om V_t; the a.n part is in the mass matrix, this is the rest.
         # With it the fluid's force does work -d/dt(m_a V_n^2 / 2), so the chain conserves energy.
-        # In a stream V is the velocity relative to the water (uniform and steady: the water's
-        # own acceleration, and with it any Froude-Krylov force, is 0).
-        vt = vx * ex + (vz + inflow) * ez
-        fx += mai * om * vt * nx
-        fz += mai * om * vt * nz
+        # V is the velocity relative to the water (uniform and steady: the water's own
+        # acceleration, and with it any Froude-Krylov force, is 0), om the body's absolute rate.
+        vt = wx * ex + wz * ez
+        fx += mai * (om + spin) * vt * nx
+        fz += mai * (om + spin) * vt * nz
         nb = bx * nx + bz * nz
         w[W_RX, i] = fx - (mi * bx + mai * nb * nx)
         w[W_RZ, i] = fz - (mi * bz + mai * nb * nz)
@@ -472,8 +493,8 @@ def generalised_forces(seg, tloc, y, p, table, n, w):
         w[W_BX, i] = bx
         w[W_BZ, i] = bz
         w[W_TAU, i] = tau
-        w[W_CX, i] = cx_acc + 0.5 * li * ex
-        w[W_CZ, i] = cz_acc + 0.5 * li * ez
+        w[W_CX, i] = cx
+        w[W_CZ, i] = cz
         vx_acc += li * om * nx
         vz_acc += li * om * nz
         px_acc -= li * om * om * ex

@@ -58,6 +58,15 @@ class ChainRow(NamedTuple):
             the swimming body's, when the feather rides it (``featherstar.swim.flexible``); 0 on a
             fixed rig. Every body's absolute acceleration then has it added, so its plastic and
             added mass feel it, and the root force and torque are those of the absolute motion.
+        inflow_radial, frame_acceleration_radial: the same along the radial axis (x) [m/s], [m/s^2].
+        frame_spin, frame_spin_acceleration: the root frame's rate [rad/s] and angular
+            acceleration [rad/s^2] about the plane's normal, in the sense in which theta grows (a
+            riding feather's plane turns with the body; the chain's angles stay the frame's).
+        frame_centripetal_xx, frame_centripetal_xz, frame_centripetal_zz: the in-plane part of the
+            frame's centripetal acceleration w x (w x r) = C r, as the symmetric C [1/s^2] (the
+            frame's full rotation w may lie outside the plane's normal).
+        up_radial, up_axial: world up in the chain's frame (x, z); net weight acts along -up.
+            (0, 1) on the rig (thrust up); a riding feather's changes with the body's attitude.
     """
 
     element_length: float
@@ -91,6 +100,15 @@ class ChainRow(NamedTuple):
     error_rate_scale: float
     inflow: float
     frame_acceleration: float
+    inflow_radial: float
+    frame_acceleration_radial: float
+    frame_spin: float
+    frame_spin_acceleration: float
+    frame_centripetal_xx: float
+    frame_centripetal_xz: float
+    frame_centripetal_zz: float
+    up_radial: float
+    up_axial: float
 
 
 # Row indices, in ChainRow's field order.
@@ -99,6 +117,11 @@ P_DKIND, P_CN0, P_CN1, P_CT0, P_CT1 = range(9, 14)
 P_RISE, P_FALL, P_HOLD, P_AMP, P_SHAPE = range(14, 19)
 P_SERVO, P_W0, P_TSTALL, P_BW = range(19, 23)
 P_NRISE, P_NHOLD, P_NFALL, P_CYCLES, P_TOL, P_ERR_RATE, P_INFLOW, P_FRAME_ACC = range(23, 31)
+P_INFLOW_X, P_FRAME_ACC_X, P_SPIN, P_SPIN_ACC, P_CENT_XX, P_CENT_XZ, P_CENT_ZZ, P_UP_X, P_UP_Z = range(31, 40)
+#: The fields of a chain riding a moving frame, and their values on a fixed rig (a row's default).
+FRAME_FIELDS = {"inflow": 0.0, "frame_acceleration": 0.0, "inflow_radial": 0.0, "frame_acceleration_radial": 0.0,
+                "frame_spin": 0.0, "frame_spin_acceleration": 0.0, "frame_centripetal_xx": 0.0,
+                "frame_centripetal_xz": 0.0, "frame_centripetal_zz": 0.0, "up_radial": 0.0, "up_axial": 1.0}
 N_PARAMS = len(ChainRow._fields)
 
 OUT_FX, OUT_FZ, OUT_THRUST, OUT_TORQUE, OUT_ANGLE, OUT_RATE, OUT_TIME = range(7)

@@ -148,8 +148,7 @@ def kernel_inputs(feather: FeatherParams, stroke: Stroke, opts: SimulationOption
         cycles=opts.cycles,
         tolerance=ROSW_TOLERANCE * opts.dt_scale**3,
         error_rate_scale=mode_frequency(feather, medium, ERROR_RATE_MODE, opts.added_mass),
-        inflow=opts.inflow,
-        frame_acceleration=0.0,
+        **{**layout.FRAME_FIELDS, "inflow": opts.inflow},
     )
     if drag.kind == KIND_TABLE:
         if drag.table is None:

@@ -1,6 +1,7 @@
 """A coupled swim (``SwimOptions.feathers == "flexible"``): run ``featherstar.swim.flexible``'s
-kernel and return the trajectory Dataset of ``featherstar.swim.simulate.swim``, with each layer's
-feather root force and tip position and the body's acceleration added."""
+kernel (the rod) or ``featherstar.swim.flexible_free``'s (free) and return the trajectory Dataset
+of ``featherstar.swim.simulate.swim``, with each layer's (rod) or feather's (free) root force and
+tip position and the body's acceleration added."""
 
 from __future__ import annotations
 
@@ -12,9 +13,9 @@ import xarray as xr
 from featherstar.errors import SimulationDiverged
 from featherstar.integrate.compile_notice import announce_compile
 from featherstar.robot.configuration import Configuration
-from featherstar.swim import flexible, layout
+from featherstar.swim import flexible, flexible_free, layout
 from featherstar.swim.events import Event
-from featherstar.swim.start import STARTS, robot_radius, tank_bounds
+from featherstar.swim.start import STARTS, robot_radius, tank_bounds, tilted
 from featherstar.swim.trajectory import trajectory_dataset
 
 log = logging.getLogger(__name__)
@@ -38,10 +39,61 @@ def run_rod(config: Configuration, opts, events: list[Event], held_speed: float 
     return samples, y, stop, plan
 
 
-def swim_flexible(config: Configuration, opts, events: list[Event]) -> xr.Dataset:
-    """The coupled rod swim of ``config`` (see ``featherstar.swim.simulate.swim``)."""
+def run_free(config: Configuration, opts, events: list[Event], plan_only: bool = False):
+    """(samples (k, columns of ``featherstar.swim.flexible_free``), final state, stop flag, plan)
+    of a free coupled run; ``plan_only``: the plan alone, nothing run."""
+    radius = robot_radius(config)
+    lo, hi, p0 = tank_bounds(opts, radius)
+    q0 = tilted(STARTS[opts.start or "horizontal"], opts.start_tilt_deg)
+    plan = flexible_free.plan_free(config, opts, events, lo, hi, radius, p0, q0)
+    if plan_only:
+        return plan
+    total = flexible.step_at(opts.duration, plan.steps_per_period, plan.period, plan.inputs.rows[0])
+    mean_step = plan.period / plan.steps_per_period
+    every = max(1, int(round(opts.sample_dt / mean_step)))
+    with announce_compile(flexible_free.integrate_free, "the free coupled swimming kernel"):
+        samples, y, stop = flexible_free.integrate_free(plan.y0, plan.n, plan.m, plan.inputs, total, every)
+    log.debug("free coupled: %d steps of %.3g ms on average, stop %s", total, 1e3 * mean_step, STOP_REASONS[stop])
+    return samples, y, stop, plan
+
+
+def _applied(config: Configuration, events: list[Event], t_end: float):
+    """(the events applied before t_end, the configuration after them)."""
+    applied = [e for e in events if e.time <= t_end + 1e-9]
+    final = config
+    for e in applied:
+        final = final.shed([(e.layer, e.slot)])
+    return applied, final
+
+
+def _attached_counts(t, counts, applied, plan) -> np.ndarray:
+    """Attached feathers at each sample time; counts (E + 1, ...) per stage."""
+    n_att = np.full(len(t), int(counts[0].sum()))
+    for k, e in enumerate(applied):
+        n_att[t >= e.time - 0.5 * plan.period / plan.steps_per_period] = int(counts[k + 1].sum())
+    return n_att
+
+
+def _mean_thrust(config, opts):
     from featherstar.swim.thrust import layer_thrust
 
+    return [layer_thrust(layer, "mean", "feather", opts.servo, False, opts.servo_speed_scale, opts.model)
+            for layer in config.robot.layers]
+
+
+def _plane_attrs(ds: xr.Dataset, what: str) -> None:
+    ds["plane"].attrs.update(units="1", long_name="direction in a feather's plane: radial (along the feather at "
+                             "rest, outwards), axial (its slot's thrust direction)")
+    ds["feather_root_force"].attrs.update(units="N", long_name=f"force of {what} on the body at its root (its own "
+                                          "weight, buoyancy and inertia included)")
+    ds["feather_tip_position"].attrs.update(units="m", long_name=f"tip of {what} relative to its root, in the "
+                                            "feather's plane")
+
+
+def swim_flexible(config: Configuration, opts, events: list[Event]) -> xr.Dataset:
+    """The coupled swim of ``config`` on the rod or free (see ``featherstar.swim.simulate.swim``)."""
+    if opts.mode == "free":
+        return swim_flexible_free(config, opts, events)
     samples, _, stop, plan = run_rod(config, opts, events)
     if stop == flexible.STOP_DIVERGED:
         raise SimulationDiverged(f"coupled swim of {config} diverged before t = {samples[-1, 0]:.3f} s")
@@ -52,29 +104,50 @@ def swim_flexible(config: Configuration, opts, events: list[Event]) -> xr.Datase
     data[:, 3] = body[flexible.R_Z0] + body[flexible.R_AXIS] * samples[:, flexible.S_X]
     data[:, 4:8] = STARTS[opts.start or "down"]
     data[:, 8 + 2] = samples[:, flexible.S_V]           # along the body's z axis, its thrust axis
-    applied = [e for e in events if e.time <= t[-1] + 1e-9]
-    counts = plan.inputs.counts
-    n_att = np.full(len(t), int(counts[0].sum()))
-    for k, e in enumerate(applied):
-        n_att[t >= e.time - 0.5 * plan.period / plan.steps_per_period] = int(counts[k + 1].sum())
-    final = config
-    for e in applied:
-        final = final.shed([(e.layer, e.slot)])
-    th = [layer_thrust(layer, "mean", "feather", opts.servo, False, opts.servo_speed_scale, opts.model)
-          for layer in config.robot.layers]
-    ds = trajectory_dataset(data, n_att, config, final, applied, opts, th, stop, plan.period / plan.steps_per_period)
+    applied, final = _applied(config, events, float(t[-1]))
+    n_att = _attached_counts(t, plan.inputs.counts, applied, plan)
+    ds = trajectory_dataset(data, n_att, config, final, applied, opts, _mean_thrust(config, opts), stop,
+                            plan.period / plan.steps_per_period)
     L = config.robot.n_layers
     cols = samples[:, flexible.N_HEAD:].reshape(len(t), L, flexible.N_LAYER_COLS)
     ds = ds.assign_coords(plane=["radial", "axial"])
     ds["feather_root_force"] = (("time", "layer", "plane"), cols[:, :, [flexible.L_FX, flexible.L_FZ]])
     ds["feather_tip_position"] = (("time", "layer", "plane"), cols[:, :, [flexible.L_TIPX, flexible.L_TIPZ]])
     ds["body_acceleration"] = (("time",), samples[:, flexible.S_A])
-    ds["plane"].attrs.update(units="1", long_name="direction in a feather's plane: radial (along the feather at "
-                             "rest, outwards), axial (its slot's thrust direction)")
-    ds["feather_root_force"].attrs.update(units="N", long_name="force of one feather of the layer on the body at "
-                                          "its root (its own weight, buoyancy and inertia included)")
-    ds["feather_tip_position"].attrs.update(units="m", long_name="tip of one feather of the layer relative to its "
-                                            "root, in the feather's plane")
+    _plane_attrs(ds, "one feather of the layer")
     ds["body_acceleration"].attrs.update(units="m s-2", long_name="acceleration of the body along its thrust axis")
+    ds.attrs.update(feathers="flexible", chain_elements=plan.n)
+    return ds
+
+
+def swim_flexible_free(config: Configuration, opts, events: list[Event]) -> xr.Dataset:
+    """The free coupled swim of ``config`` (see ``featherstar.swim.simulate.swim``): the trajectory
+    Dataset with every slot's feather root force and tip position (NaN once shed or never
+    attached) and the body's acceleration s = (dv/dt, dw/dt)."""
+    samples, _, stop, plan = run_free(config, opts, events)
+    if stop == flexible_free.STOP_DIVERGED:
+        raise SimulationDiverged(f"coupled swim of {config} diverged before t = {samples[-1, 0]:.3f} s")
+    t = samples[:, flexible_free.S_TIME]
+    applied, final = _applied(config, events, float(t[-1]))
+    n_att = _attached_counts(t, plan.inputs.active, applied, plan)
+    data = samples[:, :1 + layout.N_STATE]
+    ds = trajectory_dataset(data, n_att, config, final, applied, opts, _mean_thrust(config, opts), stop,
+                            plan.period / plan.steps_per_period)
+    K = len(plan.slots)
+    cols = samples[:, flexible_free.N_HEAD:].reshape(len(t), K, flexible_free.N_FEATHER_COLS).copy()
+    attached = np.ones((len(t), K), dtype=bool)
+    attached[:] = plan.inputs.active[0].astype(bool)
+    for k, e in enumerate(applied):
+        attached[t >= e.time - 0.5 * plan.period / plan.steps_per_period] = plan.inputs.active[k + 1].astype(bool)
+    cols[~attached] = np.nan
+    ds = ds.assign_coords(plane=["radial", "axial"],
+                          feather=[f"{layer}:{slot}" for layer, slot in plan.slots])
+    ds["feather"].attrs.update(long_name="slot LAYER:SLOT of the feather (1-based)")
+    ds["feather_root_force"] = (("time", "feather", "plane"), cols[:, :, :2])
+    ds["feather_tip_position"] = (("time", "feather", "plane"), cols[:, :, 2:])
+    _plane_attrs(ds, "the feather")
+    ds["body_acceleration"] = (("time", "axis6"), samples[:, flexible_free.S_ACC:flexible_free.S_ACC + 6])
+    ds["body_acceleration"].attrs.update(units="m s-2 / rad s-2", long_name="body-frame accelerations (dv/dt, "
+                                         "dw/dt): three linear [m s-2], three angular [rad s-2]")
     ds.attrs.update(feathers="flexible", chain_elements=plan.n)
     return ds

@@ -345,6 +345,14 @@ def layer_counts(config) -> np.ndarray:
     return counts
 
 
+def check_timing(config) -> None:
+    """ValueError unless every layer's stroke has the same timing (the chains share their steps)."""
+    timing = {(l.stroke.rise, l.stroke.fall, l.stroke.hold) for l in config.robot.layers}
+    if len(timing) > 1:
+        raise ValueError(f"the flexible feather model needs every layer's stroke on the same timing (rise, fall, "
+                         f"hold), got {sorted(timing)} s")
+
+
 def check_rod_robot(config, opts) -> float:
     """n . z_world of a robot that can ride the rod with flexible feathers; ValueError naming
     what is not so."""
@@ -354,10 +362,7 @@ def check_rod_robot(config, opts) -> float:
             if not np.allclose(slot.direction, (0.0, 0.0, 1.0), atol=1e-12):
                 raise ValueError(f"the flexible feather model on the rod needs every slot's thrust along the body's "
                                  f"z axis, got {list(slot.direction)} in layer {layer}")
-    timing = {(l.stroke.rise, l.stroke.fall, l.stroke.hold) for l in config.robot.layers}
-    if len(timing) > 1:
-        raise ValueError(f"the flexible feather model needs every layer's stroke on the same timing (rise, fall, "
-                         f"hold), got {sorted(timing)} s")
+    check_timing(config)
     w, x, y, z = STARTS[start]
     return float(1 - 2 * (x * x + y * y))        # the thrust axis's world z
 

@@ -128,10 +128,7 @@ class SwimOptions:
 
 def _check_flexible(opts: SwimOptions) -> None:
     """ValueError naming what the flexible feather model cannot do in this version."""
-    if opts.mode != "rod":
-        raise ValueError(f"the flexible feather model swims on the rod only in this version (mode 'rod'), got mode "
-                         f"{opts.mode!r}; free swimming takes the feather tables (--feathers tables)")
-    if (opts.start or "down") not in ("down", "up") or opts.start_tilt_deg != 0.0:
+    if opts.mode == "rod" and ((opts.start or "down") not in ("down", "up") or opts.start_tilt_deg != 0.0):
         raise ValueError(f"the flexible feather model on the rod needs the thrust axis along the rod (start 'down' or "
                          f"'up', no tilt), got start {opts.start!r}, tilt {opts.start_tilt_deg!r} deg")
     if opts.thrust_source != "feather":

@@ -1,0 +1,166 @@
+"""Coupled free swimming (``--mode free --feathers flexible``): every feather its own chain riding
+the free body, against independent truths: the coupled rod for a symmetric ring (which cannot
+turn), conservation of linear and angular momentum in vacuum (computed here from the state with
+numpy), mirror symmetry, and convergence in the time step."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from featherstar.feather.layout import N_OUT, OUT_ANGLE, OUT_RATE, P_LE, P_M, P_MA, P_RHO, P_WNET
+from featherstar.feather.chain import N_WORK, body_constants
+from featherstar.stroke import Stroke
+from featherstar.swim import SwimOptions, flexible, flexible_free as ff
+from featherstar.swim.coupled import run_free, run_rod
+from featherstar.swim.experiments import CONTROLLERS, model_robot, ring_configuration, with_feathers
+from featherstar.swim.kernel import quat_to_matrix
+
+STROKE = Stroke.from_deg(*CONTROLLERS["controller 1"])
+RING = ring_configuration(with_feathers(model_robot(), 0.040, 0.120, STROKE))
+
+
+@pytest.mark.validation
+def test_a_symmetric_ring_swims_as_the_coupled_rod():
+    # Independent truth: the coupled rod (one chain per layer, one degree of freedom). A full ring
+    # pointing up has no sideways force or turning moment by symmetry, so the free body with its
+    # six chains must climb exactly as the rod's does.
+    opts = SwimOptions(duration=3.0, mode="free", start="up", feathers="flexible", sample_dt=0.01)
+    free, _, stop, plan = run_free(RING, opts, [])
+    assert stop == ff.STOP_NONE
+    rod, _, rstop, rplan = run_rod(RING, dataclasses.replace(opts, mode="rod"), [])
+    assert rstop == flexible.STOP_NONE and rplan.steps_per_period == plan.steps_per_period
+    np.testing.assert_array_equal(free[:, ff.S_TIME], rod[:, flexible.S_TIME])
+    z = free[:, 3] - free[0, 3]
+    assert np.ptp(z) > 0.01                                    # it climbs several cm
+    np.testing.assert_allclose(z, rod[:, flexible.S_X], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(free[:, 10], rod[:, flexible.S_V], rtol=0, atol=1e-9)   # body z = world z
+    assert np.abs(free[:, 1:3]).max() < 1e-9                   # no sideways drift ...
+    np.testing.assert_allclose(free[:, 4:8], [[1.0, 0.0, 0.0, 0.0]] * len(free), atol=1e-9)   # ... or turn
+
+
+def _vacuum_plan(config, dt):
+    """The free plan of ``config`` in vacuum without gravity or body damping: no drag, added mass
+    or net weight in the chains, the body's rigid mass matrix alone."""
+    opts = SwimOptions(duration=1.0, mode="free", start="up", feathers="flexible", dt=dt)
+    plan = run_free(config, opts, [], plan_only=True)
+    rows = plan.inputs.rows
+    rows[:, P_RHO] = 0.0
+    rows[:, P_MA] = 0.0
+    rows[:, P_WNET] = 0.0
+    body = plan.inputs.body
+    body[:] = 0.0
+    M = plan.inputs.M
+    added = np.asarray(config.robot.body.added_mass, dtype=float)
+    M -= np.diag(added)
+    return plan
+
+
+def _root_motion(plan, Y, seg, tloc):
+    """(K,) root angles and rates of the chains at (seg, tloc): the kernel's own root motion."""
+    inp = plan.inputs
+    K = inp.rows.shape[0]
+    w = np.empty((K, N_WORK, plan.n))
+    for k in range(K):
+        body_constants(inp.rows[k], plan.n, w[k])
+    o = np.zeros((K, 4, N_OUT))
+    ff.free_rhs(seg, tloc, Y, np.zeros_like(Y), inp, inp.active[0], plan.n, plan.m, w, np.zeros((K, 4, plan.m)), o,
+                np.zeros((6, 6)), np.zeros(6), np.zeros(6), np.zeros(6), np.zeros((K, 2)))
+    return o[:, 0, OUT_ANGLE], o[:, 0, OUT_RATE]
+
+
+def _momenta(plan, Y, phi, phid):
+    """World linear momentum (3,) and angular momentum about the world origin (3,) of body and
+    chains, written from the model's description: the body's rigid mass matrix at its origin;
+    each chain body a point mass at its centre with rotary inertia m l^2 / 12 about its plane's
+    normal (vacuum: no added mass)."""
+    inp = plan.inputs
+    R = quat_to_matrix(Y[3:7])
+    x, v, w = Y[:3], Y[7:10], Y[10:13]
+    Mb = inp.M
+    lin_b = Mb[:3, :3] @ v + Mb[:3, 3:] @ w
+    ang_b = Mb[3:, :3] @ v + Mb[3:, 3:] @ w
+    P = R @ lin_b
+    L = np.cross(x, R @ lin_b) + R @ ang_b
+    n = plan.n
+    for k in range(inp.rows.shape[0]):
+        if not inp.active[0][k]:
+            continue
+        p, e, t, nn = inp.frames[k]
+        le, me = inp.rows[k, P_LE], inp.rows[k, P_M]
+        y = Y[ff.N_BODY_STATE + k * plan.m:ff.N_BODY_STATE + (k + 1) * plan.m]
+        # (length, mass, angle, rate) of the root half-element and the n bodies
+        parts = [(0.5 * le, 0.5 * me, phi[k], phid[k])]
+        parts += [((0.5 if i == n - 1 else 1.0) * le, (0.5 if i == n - 1 else 1.0) * me, y[i], y[n + i])
+                  for i in range(n)]
+        pin = np.zeros(2)
+        pin_v = np.zeros(2)
+        for li, mi, th, om in parts:
+            d = np.array([np.cos(th), -np.sin(th)])          # along the body, in (radial, axial)
+            dn = np.array([-np.sin(th), -np.cos(th)])        # its rate's direction
+            c, cv = pin + 0.5 * li * d, pin_v + 0.5 * li * om * dn
+            r_b = p + c[0] * e + c[1] * nn
+            v_b = v + np.cross(w, r_b) + cv[0] * e + cv[1] * nn
+            r, vw = x + R @ r_b, R @ v_b
+            P += mi * vw
+            L += mi * np.cross(r, vw) + mi * li ** 2 / 12.0 * (om + w @ t) * (R @ t)
+            pin, pin_v = pin + li * d, pin_v + li * om * dn
+    return P, L
+
+
+@pytest.mark.validation
+def test_vacuum_conserves_linear_and_angular_momentum_of_a_turning_asymmetric_robot():
+    # Two feathers shed, the body already moving and turning about all three axes: the strokes
+    # make it surge, sway and turn, but nothing outside acts, so body and chains together keep
+    # their momentum and angular momentum (computed here from the state, independently of the
+    # kernel's equations).
+    config = RING.shed([(1, 1), (1, 2)])
+    plan = _vacuum_plan(config, dt=1.85e-4)
+    y0 = plan.y0.copy()
+    y0[ff.N_BODY_STATE:] = 0.0                       # chains straight and still (their sag was the weight's)
+    y0[3:7] = [np.cos(0.2), np.sin(0.2) * 0.6, 0.0, np.sin(0.2) * 0.8]
+    y0[7:13] = [0.01, -0.02, 0.005, 0.3, -0.2, 0.5]
+    total = plan.steps_per_period + plan.steps_per_period // 3
+    _, y1, stop = ff.integrate_free(y0, plan.n, plan.m, plan.inputs, total, 50)
+    assert stop == ff.STOP_NONE
+    seg, tloc = flexible._segment_of(total, *_timing(plan))
+    P0, L0 = _momenta(plan, y0, *_root_motion(plan, y0, 0, 0.0))
+    P1, L1 = _momenta(plan, y1, *_root_motion(plan, y1, seg, tloc))
+    moved = np.linalg.norm(y1[7:13] - y0[7:13])
+    assert moved > 1e-3                              # the strokes did change the body's motion
+    np.testing.assert_allclose(P1, P0, rtol=0, atol=1e-9 * np.linalg.norm(P0) + 1e-12)
+    np.testing.assert_allclose(L1, L0, rtol=0, atol=1e-9 * np.linalg.norm(L0) + 1e-12)
+
+
+def _timing(plan):
+    r = plan.inputs.rows[0]
+    from featherstar.feather.layout import P_FALL, P_HOLD, P_NFALL, P_NHOLD, P_NRISE, P_RISE
+
+    return ((int(r[P_NRISE]), int(r[P_NHOLD]), int(r[P_NFALL]), int(r[P_NHOLD])),
+            (r[P_RISE], r[P_HOLD], r[P_FALL], r[P_HOLD]))
+
+
+def _mirror_y(samples):
+    """Samples of the run mirrored in the world x-z plane: y -> -y, the quaternion and the body
+    velocities as a reflection maps them."""
+    m = samples[:, :ff.S_ACC].copy()
+    m[:, 2] *= -1                                   # position y
+    m[:, 5] *= -1                                   # quaternion x, z change sign under y-reflection
+    m[:, 7] *= -1
+    m[:, 9] *= -1                                   # body v_y
+    m[:, 11] *= -1                                  # body w_x
+    m[:, 13] *= -1                                  # body w_z
+    return m
+
+
+@pytest.mark.validation
+def test_mirror_configurations_swim_mirror_paths():
+    # The ring's slots 1 and 3 lie mirrored in the body's x-z plane: shedding one or the other
+    # must give paths mirrored in the world's x-z plane (start up: the body's and world's agree).
+    opts = SwimOptions(duration=2.0, mode="free", start="up", feathers="flexible", sample_dt=0.05)
+    a, _, _, plan = run_free(RING.shed([(1, 1)]), opts, [])
+    b, _, _, _ = run_free(RING.shed([(1, 3)]), opts, [])
+    fr = plan.inputs.frames
+    assert np.allclose(fr[0, ff.FR_P] * [1, -1, 1], fr[2, ff.FR_P])   # slots 1 and 3 are mirrors
+    assert np.abs(a[:, 2]).max() > 1e-4             # it does drift sideways
+    np.testing.assert_allclose(a[:, :ff.S_ACC], _mirror_y(b), rtol=0, atol=1e-9)
