@@ -7,7 +7,9 @@ scipy.integrate.solve_ivp (RK45, rtol 1e-6) calling the same compiled right-hand
 Python, and their ratio; plus the agreement of the two final positions. Then the coupled model
 on the rod (``--feathers flexible``: the single ring's six flexible chains integrated with the
 body, 25 s) against the same rod run on the still-water tables (resolved thrust), in the same
-process.
+process. Last, the free coupled model (``--mode free --feathers flexible``: every one of the
+paper robot's 12 feathers its own chain riding the 6-DOF body, 25 s) against the same free run
+on the still-water tables (resolved thrust); the issue's target for it is 2 s.
 
     .venv/bin/python benchmarks/bench_swim.py
 """
@@ -53,6 +55,22 @@ def main() -> None:
               f"solve_ivp baseline {t_base * 1e3:7.1f} ms ({nfev} evaluations); ratio {t_base / t_ours:5.1f}x; "
               f"final positions differ by {1e3 * np.linalg.norm(p - p_base):.2f} mm")
     coupled_rod()
+    coupled_free()
+
+
+def coupled_free() -> None:
+    config = Configuration.full(paper_robot())
+    base = dict(duration=25.0, mode="free", start="horizontal")
+    runs = {"coupled": SwimOptions(**base, feathers="flexible"), "tables": SwimOptions(**base, thrust="resolved")}
+    times = {}
+    for name, opts in runs.items():
+        swim(config, opts)                                        # compile, fill the caches
+        times[name], ds = best_of(lambda: swim(config, opts), 2)
+        steps = round(25.0 / ds.attrs["time_step_s"])
+        print(f"free, 12 feathers, 25 s, {name:7s}: {times[name] * 1e3:8.1f} ms ({steps} steps, "
+              f"{times[name] / steps * 1e6:.2f} us per step)")
+    print(f"free coupled / tables (resolved): {times['coupled'] / times['tables']:.1f}x; the target: 2 s, "
+          f"{times['coupled'] / 2.0:.2f} of it")
 
 
 def coupled_rod() -> None:

@@ -191,26 +191,51 @@ def test_a_detachment_removes_a_feather_and_slows_the_climb():
 
 
 @pytest.mark.parametrize("opts, named", [
-    (dict(mode="free"), "rod only"),
     (dict(mode="rod", start="horizontal"), "start 'down' or"),
     (dict(mode="rod", thrust_source="robot"), "thrust source"),
+    (dict(mode="free", thrust_source="robot"), "thrust source"),
 ])
 def test_flexible_model_refuses_what_it_cannot_do(opts, named):
     with pytest.raises(ValueError, match=named):
         swim(RING, SwimOptions(duration=1.0, feathers="flexible", **opts))
 
 
-def test_layer_switches_are_refused_in_the_flexible_model():
+def test_layer_switches_need_the_servo_model_in_the_flexible_model():
     from featherstar.robot import paper_robot
 
-    with pytest.raises(ValueError, match="detachments as events"):
+    with pytest.raises(ValueError, match="needs the servo model"):
         swim(Configuration.full(paper_robot()), SwimOptions(duration=2.0, mode="rod", feathers="flexible"),
              [Event(1.0, "layer_off", 2, 0)])
+
+
+@pytest.mark.validation
+def test_a_layer_off_rests_its_feathers_and_back_on_it_flaps_on_the_running_stroke_clock():
+    # The firmware's semantics: off, the layer's servo goes to neutral (the feathers' rest angle);
+    # on, it joins the running stroke time. Truths: the servo's angle (its state) reaches the rest
+    # angle while the other layer flaps on; once on again, it follows the stroke clock as in the
+    # same robot never switched off (where the same servo, same stroke, differs only by its load).
+    from featherstar.robot import paper_robot
+
+    config = Configuration.full(paper_robot())
+    opts = SwimOptions(duration=2.5, mode="rod", feathers="flexible", servo=True)
+    off, on = Event(1.5, "layer_off", 2, 0), Event(3.0, "layer_on", 2, 0)
+
+    def servo_angles(o, events):
+        _, y, stop, plan = run_rod(config, o, events)
+        assert stop == flexible.STOP_NONE
+        return [y[2 + j * plan.m + 2 * plan.n] for j in range(2)]
+
+    flap, rest = servo_angles(opts, [off])                 # 2.5 s: 0.1 s into a stroke, at its top
+    assert abs(rest) < 1e-9 and flap > 0.3
+    late = dataclasses.replace(opts, duration=6.1)
+    switched, plain = servo_angles(late, [off, on]), servo_angles(late, [])
+    assert abs(switched[1] - plain[1]) < 0.01 and abs(plain[1]) > 0.1
+    assert abs(switched[1] - switched[0]) < 0.01             # in step with the layer never switched
 
 
 def test_swim_cli_flexible(capsys):
     assert main(["swim", "--mode", "rod", "--duration", "3", "--feathers", "flexible", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["feathers"] == "flexible" and out["mean_downward_speed_m_s"] > 0
-    assert main(["swim", "--duration", "3", "--feathers", "flexible"]) == 2
-    assert "rod only" in capsys.readouterr().err
+    assert main(["swim", "--mode", "rod", "--duration", "3", "--feathers", "flexible", "--layer-off", "1:2"]) == 2
+    assert "needs the servo model (--servo)" in capsys.readouterr().err

@@ -164,3 +164,60 @@ def test_mirror_configurations_swim_mirror_paths():
     assert np.allclose(fr[0, ff.FR_P] * [1, -1, 1], fr[2, ff.FR_P])   # slots 1 and 3 are mirrors
     assert np.abs(a[:, 2]).max() > 1e-4             # it does drift sideways
     np.testing.assert_allclose(a[:, :ff.S_ACC], _mirror_y(b), rtol=0, atol=1e-9)
+
+
+@pytest.mark.validation
+def test_a_detachment_drops_its_chain_without_a_jump_and_turns_the_robot():
+    # The feather leaves with its momentum: the body's velocity does not jump at the event; its
+    # root force is NaN from then on; the ring, symmetric before, now turns.
+    from featherstar.swim import Event, swim
+
+    opts = SwimOptions(duration=3.0, mode="free", start="up", feathers="flexible", sample_dt=0.002)
+    ds = swim(RING, opts, [Event(1.2, "detach", 1, 1)])
+    t = ds["time"].values
+    v = ds["velocity_body"].values
+    k = int(np.searchsorted(t, 1.2))
+    steps = np.abs(np.diff(v, axis=0)).max(axis=0)
+    assert np.all(np.abs(v[k] - v[k - 1]) <= 1.5 * steps + 1e-12)
+    f = ds["feather_root_force"].sel(feather="1:1").values
+    assert np.all(np.isfinite(f[t < 1.19])) and np.all(np.isnan(f[t > 1.21]))
+    assert ds["n_attached"].values[-1] == 5
+    w = v[:, 3:]                                     # body-frame rates p, q, r
+    assert np.abs(w[t < 1.19]).max() < 1e-9 and np.abs(w[t > 2.0]).max() > 1e-3
+
+
+@pytest.mark.validation
+def test_free_coupled_swim_converges_in_the_time_step():
+    # One feather shed, 7 strokes (4.2 s: the run ends on a step at every step size), lying
+    # horizontal, at the chains' step, half and a quarter of it: the final position's change
+    # shrinks by RK4's order (16x per halving; at least 8x asked) and is already a hundred-
+    # thousandth of the travel at the plan's own step.
+    config = RING.shed([(1, 2)])
+    base = dict(duration=4.2, mode="free", start="horizontal", feathers="flexible", sample_dt=0.1)
+    a, _, _, plan = run_free(config, SwimOptions(**base), [])
+    dt = plan.period / plan.steps_per_period
+    b, _, _, _ = run_free(config, SwimOptions(**base, dt=dt / 2), [])
+    c, _, _, _ = run_free(config, SwimOptions(**base, dt=dt / 4), [])
+    travel = np.linalg.norm(a[-1, 1:4] - a[0, 1:4])
+    gap1 = np.linalg.norm(a[-1, 1:4] - b[-1, 1:4])
+    gap2 = np.linalg.norm(b[-1, 1:4] - c[-1, 1:4])
+    turn = 2 * np.degrees(np.arccos(min(1.0, abs(float(a[-1, 4:8] @ c[-1, 4:8])))))
+    print(f"free coupled, 4.2 s: travel {1e3 * travel:.2f} mm; final position dt vs dt/2 {1e6 * gap1:.3f} um, "
+          f"dt/2 vs dt/4 {1e6 * gap2:.3f} um ({gap1 / gap2:.1f}x); attitude dt vs dt/4 {turn:.2e} deg")
+    assert travel > 0.05 and gap1 < 1e-5 * travel and gap2 < gap1 / 8 and turn < 1e-3
+
+
+def test_swim_cli_free_flexible(capsys, tmp_path):
+    from featherstar.cli import main
+
+    assert main(["swim", "--duration", "1.5", "--feathers", "flexible", "--detach", "0.5:1:1", "--json",
+                 "--out", str(tmp_path)]) == 0
+    import json
+
+    out = json.loads(capsys.readouterr().out)
+    assert out["feathers"] == "flexible" and out["attached_end"] != out["attached_start"]
+    import xarray as xr
+
+    with xr.open_dataset(tmp_path / "trajectory.nc") as ds:
+        assert ds["feather_root_force"].dims == ("time", "feather", "plane")
+        assert ds["feather_root_force"].attrs["units"] == "N"

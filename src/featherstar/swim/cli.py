@@ -57,10 +57,25 @@ def _check_work(args, config, opts) -> None:
     """Refuse before it starts a swim (or a plan's swims) estimated above --max-steps."""
     from featherstar.work import check_work
 
+    runs = 1 + getattr(args, "max_detach", 0) * getattr(args, "times", 0) * config.n_attached
+    what = "this plan's swims" if runs > 1 else "this swim"
+    if opts.feathers == "flexible":
+        # the chains' own steps, each of them costing a chain step per feather (free: four, one for
+        # the body's known motion and one per unit of its acceleration) or per layer (rod: two)
+        from featherstar.feather.layout import P_FALL, P_HOLD, P_NFALL, P_NHOLD, P_NRISE, P_RISE
+        from featherstar.swim.flexible import chain_rows
+
+        r = chain_rows(config, opts, 1.0)[0][0]
+        dt = (r[P_RISE] + r[P_FALL] + 2 * r[P_HOLD]) / (r[P_NRISE] + r[P_NFALL] + 2 * r[P_NHOLD])
+        if opts.dt is not None:
+            dt = min(dt, opts.dt)
+        per_step = 4 * config.n_attached if opts.mode == "free" else 2 * config.robot.n_layers
+        check_work(runs * per_step * opts.duration / dt, args.max_steps, what,
+                   f"--duration {opts.duration:g} s on the chains' steps of {dt:.3g} s, {per_step} chain steps each")
+        return
     ramp = min(min(layer.stroke.rise, layer.stroke.fall) for layer in config.robot.layers)
     dt = opts.dt or (0.01 if opts.thrust == "mean" else min(0.01, ramp / 25))  # swim.simulate's own rule
-    runs = 1 + getattr(args, "max_detach", 0) * getattr(args, "times", 0) * config.n_attached
-    check_work(runs * opts.duration / dt, args.max_steps, "this plan's swims" if runs > 1 else "this swim",
+    check_work(runs * opts.duration / dt, args.max_steps, what,
                f"--duration {opts.duration:g} s at --dt {dt:g} s" + (f", {runs} swims" if runs > 1 else ""))
 
 
@@ -162,7 +177,7 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--feathers", choices=FEATHERS, default="tables",
                    help="the feathers: tables (default: each layer's thrust simulated beforehand, the drag by "
                         "--feather-drag) or flexible (every feather a flexible chain riding the body, integrated "
-                        "with it; --mode rod only in this version)")
+                        "with it, free or on the rod)")
     p.add_argument("--elements", type=int_at_least(2, 80, "a chain of more elements resolves nothing a 0.5 mm thick "
                                                         "feather shows"), default=10,
                    help="chain elements of each flexible feather (--feathers flexible; default 10)")

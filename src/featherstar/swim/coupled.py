@@ -62,7 +62,8 @@ def _applied(config: Configuration, events: list[Event], t_end: float):
     applied = [e for e in events if e.time <= t_end + 1e-9]
     final = config
     for e in applied:
-        final = final.shed([(e.layer, e.slot)])
+        if e.kind == "detach":
+            final = final.shed([(e.layer, e.slot)])
     return applied, final
 
 
@@ -146,8 +147,8 @@ def swim_flexible_free(config: Configuration, opts, events: list[Event]) -> xr.D
     ds["feather_root_force"] = (("time", "feather", "plane"), cols[:, :, :2])
     ds["feather_tip_position"] = (("time", "feather", "plane"), cols[:, :, 2:])
     _plane_attrs(ds, "the feather")
-    ds["body_acceleration"] = (("time", "axis6"), samples[:, flexible_free.S_ACC:flexible_free.S_ACC + 6])
-    ds["body_acceleration"].attrs.update(units="m s-2 / rad s-2", long_name="body-frame accelerations (dv/dt, "
-                                         "dw/dt): three linear [m s-2], three angular [rad s-2]")
+    ds["body_acceleration"] = (("time", "dof"), samples[:, flexible_free.S_ACC:flexible_free.S_ACC + 6])
+    ds["body_acceleration"].attrs.update(units="m s-2 (u, v, w); rad s-2 (p, q, r)",
+                                         long_name="rate of the body-frame velocity: linear, angular")
     ds.attrs.update(feathers="flexible", chain_elements=plan.n)
     return ds

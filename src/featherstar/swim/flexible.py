@@ -37,7 +37,8 @@ from featherstar import constants
 from featherstar.feather.chain import N_WORK, W_L, body_constants, rhs
 from featherstar.feather.kernel import DIVERGED_RATE
 from featherstar.feather.layout import (
-    N_OUT, OUT_ANGLE, OUT_FX, OUT_FZ, P_FALL, P_FRAME_ACC, P_HOLD, P_INFLOW, P_LE, P_NFALL, P_NHOLD, P_NRISE, P_RISE,
+    N_OUT, OUT_ANGLE, OUT_FX, OUT_FZ, P_AMP, P_FALL, P_FRAME_ACC, P_HOLD, P_INFLOW, P_LE, P_NFALL, P_NHOLD, P_NRISE,
+    P_RISE,
 )
 from featherstar.integrate.rk4 import K1, N_WORK_ROWS, make_step
 from featherstar.swim.kernel import STOP_DIVERGED, STOP_FLOOR, STOP_NONE, STOP_WALL
@@ -71,6 +72,7 @@ class RodInputs(NamedTuple):
             in place (inflow, frame acceleration) while it runs.
         tables: (L, 2, TABLE_POINTS) their drag tables.
         counts: (E + 1, L) attached feathers per layer from the start and after each event.
+        amps: (E + 1, L) each layer's stroke amplitude [rad] from the start and after each event.
         event_steps: (E,) int64 global step index at which each event applies (increasing).
     """
 
@@ -78,6 +80,7 @@ class RodInputs(NamedTuple):
     rows: np.ndarray
     tables: np.ndarray
     counts: np.ndarray
+    amps: np.ndarray
     event_steps: np.ndarray
 
 
@@ -171,6 +174,7 @@ def integrate_rod(Y0, n, m, data, total_steps, sample_every):
     scratch = np.zeros((L, 2))
     ev = 0
     counts = data.counts[0]
+    rows[:, P_AMP] = data.amps[0]
     step = 0
     kout = 0
     flag = STOP_NONE
@@ -188,6 +192,7 @@ def integrate_rod(Y0, n, m, data, total_steps, sample_every):
                 while ev < data.event_steps.shape[0] and data.event_steps[ev] <= step:
                     ev += 1
                     counts = data.counts[ev]
+                    rows[:, P_AMP] = data.amps[ev]
                 tloc = jstep * h
                 A = rod_rhs(seg, tloc, Y, k[K1], data, counts, n, m, w, wm, d0, d1, o0, o1, forces)
                 if step % sample_every == 0:
@@ -298,13 +303,12 @@ def chain_rows(config, opts, sign: float):
     from featherstar.swim.thrust import feather_inputs
 
     rows, tables, states = [], [], []
-    on = _layers_on(config, opts)
     for j, layer in enumerate(config.robot.layers):
         feather, fopts, _ = feather_inputs(layer.feather_width, layer.feather_length, layer.stroke, opts.servo,
                                            opts.servo_speed_scale, opts.model, samples_per_cycle=4)
         feather = dataclasses.replace(feather, drag_scale=opts.feather_drag_scale, elements=opts.elements)
         fopts = dataclasses.replace(fopts, integrator="rk4", gravity=sign * fopts.gravity)
-        stroke = layer.stroke if on[j] else dataclasses.replace(layer.stroke, amplitude=0.0)
+        stroke = layer.stroke
         plan = feather_plan.plan_design(feather, layer.stroke, fopts)
         p, table = kernel_inputs(feather, stroke, fopts, plan)
         rows.append(p)
@@ -313,6 +317,33 @@ def chain_rows(config, opts, sign: float):
         state[:feather.elements] = static_equilibrium(feather, fopts.medium, 0.0, fopts.gravity).angles
         states.append(state)
     return np.array(rows), np.array(tables), states
+
+
+def stage_amplitudes(config, opts, events, amplitude: np.ndarray) -> tuple[np.ndarray, list]:
+    """((E + 1, L) each layer's stroke amplitude [rad] from the start and after each event, the
+    detachment pairs of each event (empty for a switch)): a layer off (``opts.layers_on``, or a
+    ``layer_off`` event) has amplitude 0, its feathers commanded to their rest angle as the
+    firmware sends the servo to neutral; ``layer_on`` gives it back its stroke, which runs on the
+    common stroke clock (the firmware's layer joins the running stroke time). A switch mid-run
+    needs the servo model: an exact root would jump to the new angle in no time."""
+    on = _layers_on(config, opts)
+    stages = [np.where(on, amplitude, 0.0)]
+    sheds: list = []
+    for e in events:
+        if e.kind == "detach":
+            sheds.append([(e.layer, e.slot)])
+            stages.append(stages[-1].copy())
+            continue
+        if not opts.servo:
+            raise ValueError(f"a layer switch in the flexible feather model ({e.kind} of layer {e.layer} at "
+                             f"{e.time:g} s) needs the servo model (--servo): the exact root would jump to the new "
+                             f"angle in no time")
+        a = stages[-1].copy()
+        j = config.robot.layer_position(e.layer)
+        a[j] = amplitude[j] if e.kind == "layer_on" else 0.0
+        stages.append(a)
+        sheds.append([])
+    return np.array(stages), sheds
 
 
 def _layers_on(config, opts) -> np.ndarray:
@@ -399,19 +430,17 @@ def plan_rod(config, opts, events, bounds: tuple[float, float], radius: float, z
     vec[R_HELD] = ROD_FREE if held_speed is None else ROD_HELD
     vec[R_AXIS] = sign
     vec[R_Z0], vec[R_LO], vec[R_HI], vec[R_RADIUS] = z0, bounds[0], bounds[1], radius
+    amps, sheds = stage_amplitudes(config, opts, events, rows[:, P_AMP].copy())
     counts = [layer_counts(config)]
     steps = []
     cur = config
-    for e in events:
-        if e.kind != "detach":
-            raise ValueError(f"the flexible feather model takes detachments as events, not {e.kind!r} (at "
-                             f"{e.time:g} s): switch layers with the feather tables (--feathers tables)")
-        cur = cur.shed([(e.layer, e.slot)])
+    for e, shed in zip(events, sheds):
+        cur = cur.shed(shed)
         counts.append(layer_counts(cur))
         steps.append(step_at(e.time, per, period, rows[0]))
     y0 = np.concatenate([[0.0, held_speed or 0.0], *states])
     inputs = RodInputs(body=vec, rows=np.ascontiguousarray(rows), tables=np.ascontiguousarray(tables),
-                       counts=np.ascontiguousarray(counts, dtype=float),
+                       counts=np.ascontiguousarray(counts, dtype=float), amps=np.ascontiguousarray(amps),
                        event_steps=np.array(steps, dtype=np.int64))
     return RodPlan(inputs, y0, n, m, period, per)
 

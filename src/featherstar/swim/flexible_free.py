@@ -25,7 +25,9 @@ added mass, as ``featherstar.swim.model`` gives it for the robot with every feat
 net buoyancy, buoyancy moment, damping and Kirchhoff terms, and the chains' loads.
 
 A detachment stops and drops its feather's chain at the event (its momentum leaves with it); the
-body's mass, buoyancy and inertia change with it, since the chain carried them.
+body's mass, buoyancy and inertia change with it, since the chain carried them. A layer switch
+sets its feathers' stroke amplitude (0: commanded to their rest angle) at the event, on the
+common stroke clock, through the servo model (``featherstar.swim.flexible.stage_amplitudes``).
 """
 
 from __future__ import annotations
@@ -40,7 +42,7 @@ import numpy as np
 from featherstar.feather.chain import N_WORK, W_C, W_CX, W_CZ, W_J, W_L, W_M, W_S, W_WN, body_constants, rhs
 from featherstar.feather.kernel import DIVERGED_RATE
 from featherstar.feather.layout import (
-    N_OUT, OUT_ANGLE, OUT_FX, OUT_FZ, OUT_RATE, OUT_TORQUE, P_CENT_XX, P_CENT_XZ, P_CENT_ZZ, P_FALL, P_FRAME_ACC,
+    N_OUT, OUT_ANGLE, OUT_FX, OUT_FZ, OUT_RATE, OUT_TORQUE, P_AMP, P_CENT_XX, P_CENT_XZ, P_CENT_ZZ, P_FALL, P_FRAME_ACC,
     P_FRAME_ACC_X, P_HOLD, P_INFLOW, P_INFLOW_X, P_LE, P_M, P_MA, P_NFALL, P_NHOLD, P_NRISE, P_RISE, P_SPIN, P_SPIN_ACC,
     P_UP_X, P_UP_Z, P_WNET,
 )
@@ -75,6 +77,7 @@ class FreeInputs(NamedTuple):
         rows: (K, N_PARAMS) the chains' rows (their layer's), whose frame fields change as it runs.
         tables: (K, 2, TABLE_POINTS) their drag tables.
         active: (E + 1, K) 1 where feather k is attached, from the start and after each event.
+        amps: (E + 1, K) its stroke amplitude [rad] then (0 while its layer is off).
         event_steps: (E,) global step at which each event applies (increasing).
         lo, hi: (3,) the body origin's bounds [m]; radius: the robot's [m].
     """
@@ -85,6 +88,7 @@ class FreeInputs(NamedTuple):
     rows: np.ndarray
     tables: np.ndarray
     active: np.ndarray
+    amps: np.ndarray
     event_steps: np.ndarray
     lo: np.ndarray
     hi: np.ndarray
@@ -348,6 +352,7 @@ def integrate_free(Y0, n, m, data, total_steps, sample_every):
     scratch = np.zeros((K, 2))
     ev = 0
     active = data.active[0]
+    rows[:, P_AMP] = data.amps[0]
     step = 0
     kout = 0
     flag = STOP_NONE
@@ -365,6 +370,7 @@ def integrate_free(Y0, n, m, data, total_steps, sample_every):
                 while ev < data.event_steps.shape[0] and data.event_steps[ev] <= step:
                     ev += 1
                     active = data.active[ev]
+                    rows[:, P_AMP] = data.amps[ev]
                 tloc = jstep * h
                 free_rhs(seg, tloc, Y, k[K1], data, active, n, m, w, d, o, Mt, F, G, s, forces)
                 if step % sample_every == 0:
@@ -480,7 +486,7 @@ def plan_free(config, opts, events, lo, hi, radius: float, p0, q0) -> FreePlan:
     ``events`` (validated), the body origin's bounds lo, hi (3,) [m], robot radius [m], start
     position p0 (3,) [m] and attitude q0 (4,)."""
     from featherstar.feather.layout import state_size
-    from featherstar.swim.flexible import check_timing
+    from featherstar.swim.flexible import check_timing, stage_amplitudes
 
     check_timing(config)
     layer_rows, layer_tables, layer_states = chain_rows(config, opts, 1.0)
@@ -499,19 +505,20 @@ def plan_free(config, opts, events, lo, hi, radius: float, p0, q0) -> FreePlan:
     tables = np.array([layer_tables[j] for j, _, _ in flat])
     states = [layer_states[j] for j, _, _ in flat]
     body, M = body_inputs(config, opts)
+    layer_amps, sheds = stage_amplitudes(config, opts, events, layer_rows[:, P_AMP].copy())
+    layer_of = [j for j, _, _ in flat]
+    amps = layer_amps[:, layer_of]
     active = [np.asarray(config.attached, dtype=float)]
     steps = []
     cur = config
-    for e in events:
-        if e.kind != "detach":
-            raise ValueError(f"the flexible feather model takes detachments as events, not {e.kind!r} (at "
-                             f"{e.time:g} s): switch layers with the feather tables (--feathers tables)")
-        cur = cur.shed([(e.layer, e.slot)])
+    for e, shed in zip(events, sheds):
+        cur = cur.shed(shed)
         active.append(np.asarray(cur.attached, dtype=float))
         steps.append(step_at(e.time, per, period, rows[0]))
     y0 = np.concatenate([np.asarray(p0, dtype=float), np.asarray(q0, dtype=float), np.zeros(6), *states])
     inputs = FreeInputs(body=body, M=M, frames=np.ascontiguousarray(feather_frames(config)),
                         rows=np.ascontiguousarray(rows), tables=np.ascontiguousarray(tables),
-                        active=np.ascontiguousarray(active), event_steps=np.array(steps, dtype=np.int64),
+                        active=np.ascontiguousarray(active), amps=np.ascontiguousarray(amps),
+                        event_steps=np.array(steps, dtype=np.int64),
                         lo=np.asarray(lo, dtype=float), hi=np.asarray(hi, dtype=float), radius=float(radius))
     return FreePlan(inputs, y0, n, m, period, per, tuple(config.robot.slot_numbers))
