@@ -12,7 +12,8 @@ force of each chain acts on the body. Body and chains are integrated together, o
 stroke segment, as ``featherstar feather`` does).
 
 The joint solution is exact, not split: a chain's accelerations and root force are affine in A,
-so each right-hand side evaluates every chain at A = 0 and at A = 1, and solves the body's
+so each right-hand side evaluates every chain at A = 0, takes its change per unit of A from the
+same factor (``featherstar.feather.frame_response``), and solves the body's
 (m_b + m_a,b) A = F_b(V) + sum_j K_j f_j(A) for A, the chains' inertia included. m_b, m_a,b,
 F_b: the body without its attached feathers (their plastic, displaced water and added mass are
 the chains'): net buoyancy along n, linear and quadratic damping of the body's heave.
@@ -35,6 +36,7 @@ import numpy as np
 
 from featherstar import constants
 from featherstar.feather.chain import N_WORK, W_L, body_constants, rhs
+from featherstar.feather.frame_response import UNIT_Z, frame_unit_response
 from featherstar.feather.kernel import DIVERGED_RATE
 from featherstar.feather.layout import (
     N_OUT, OUT_ANGLE, OUT_FX, OUT_FZ, P_AMP, P_FALL, P_FRAME_ACC, P_HOLD, P_INFLOW, P_LE, P_NFALL, P_NHOLD, P_NRISE,
@@ -112,24 +114,23 @@ def rod_rhs(seg, tloc, Y, dY, data, counts, n, m, w, wm, d0, d1, o0, o1, forces)
         p[P_FRAME_ACC] = 0.0
         rhs(seg, tloc, y, p, tables[j], n, d0[j], o0[j], w[j], wm)
         if not held:
-            p[P_FRAME_ACC] = 1.0
-            rhs(seg, tloc, y, p, tables[j], n, d1[j], o1[j], w[j], wm)
-            p[P_FRAME_ACC] = 0.0
+            # the change per unit of A, from the same state's factor
+            frame_unit_response(n, w[j], p, o0[j], UNIT_Z, d1[j], o1[j])
             F += counts[j] * o0[j, OUT_FZ]
-            meff -= counts[j] * (o1[j, OUT_FZ] - o0[j, OUT_FZ])
+            meff -= counts[j] * o1[j, OUT_FZ]
     A = 0.0 if held else F / meff
     dY[0] = V
     dY[1] = A
     for j in range(L):
         base = 2 + j * m
         for i in range(m):
-            dY[base + i] = d0[j, i] + A * (d1[j, i] - d0[j, i]) if not held else d0[j, i]
+            dY[base + i] = d0[j, i] + A * d1[j, i] if not held else d0[j, i]
         if held:
             forces[j, 0] = o0[j, OUT_FX]
             forces[j, 1] = o0[j, OUT_FZ]
         else:
-            forces[j, 0] = o0[j, OUT_FX] + A * (o1[j, OUT_FX] - o0[j, OUT_FX])
-            forces[j, 1] = o0[j, OUT_FZ] + A * (o1[j, OUT_FZ] - o0[j, OUT_FZ])
+            forces[j, 0] = o0[j, OUT_FX] + A * o1[j, OUT_FX]
+            forces[j, 1] = o0[j, OUT_FZ] + A * o1[j, OUT_FZ]
     return A
 
 

@@ -18,11 +18,12 @@ the in-plane relative velocity. That is the model's assumption.
 
 Joint, not split: a chain's accelerations, root force and torque are affine in its frame's
 in-plane acceleration (a_e, a_n) and spin acceleration, which are linear in the body's (dv/dt,
-dw/dt). So each right-hand side evaluates every chain at its known frame motion and at a unit
-step of each of the three, and solves the 6 x 6 system (M_b + chains' inertia) s = F for
-s = (dv/dt, dw/dt) exactly. M_b: the body without its attached feathers (rigid + the body's own
-added mass, as ``featherstar.swim.model`` gives it for the robot with every feather shed); F: its
-net buoyancy, buoyancy moment, damping and Kirchhoff terms, and the chains' loads.
+dw/dt). So each right-hand side evaluates every chain at its known frame motion, takes its change
+per unit of each of the three from the same factor (``featherstar.feather.frame_response``), and
+solves the 6 x 6 system (M_b + chains' inertia) s = F for s = (dv/dt, dw/dt) exactly. M_b: the
+body without its attached feathers (rigid + the body's own added mass, as ``featherstar.swim.model``
+gives it for the robot with every feather shed); F: its net buoyancy, buoyancy moment, damping and
+Kirchhoff terms, and the chains' loads.
 
 A detachment stops and drops its feather's chain at the event (its momentum leaves with it); the
 body's mass, buoyancy and inertia change with it, since the chain carried them. A layer switch
@@ -40,6 +41,7 @@ import numba
 import numpy as np
 
 from featherstar.feather.chain import N_WORK, W_C, W_CX, W_CZ, W_J, W_L, W_M, W_S, W_WN, body_constants, rhs
+from featherstar.feather.frame_response import frame_unit_response
 from featherstar.feather.kernel import DIVERGED_RATE
 from featherstar.feather.layout import (
     N_OUT, OUT_ANGLE, OUT_FX, OUT_FZ, OUT_RATE, OUT_TORQUE, P_AMP, P_CENT_XX, P_CENT_XZ, P_CENT_ZZ, P_FALL, P_FRAME_ACC,
@@ -206,16 +208,17 @@ def free_rhs(seg, tloc, Y, dY, data, active, n, m, w, d, o, Mt, F, G, s, forces)
         ake = akx * ex + aky * ey + akz * ez
         akn = akx * nx + aky * ny + akz * nz
         y = Y[N_BODY_STATE + k * m:N_BODY_STATE + (k + 1) * m]
-        # units: 1 a_e, 2 a_n, 3 spin acceleration; 0 the known motion (last: w's rows are then its)
-        for u in (1, 2, 3, 0):
-            p[P_FRAME_ACC_X] = ake + (1.0 if u == 1 else 0.0)
-            p[P_FRAME_ACC] = akn + (1.0 if u == 2 else 0.0)
-            p[P_SPIN_ACC] = 1.0 if u == 3 else 0.0
-            rhs(seg, tloc, y, p, tables[k], n, d[k, u], o[k, u], wk, wk)
+        # The known motion (u = 0), then the change per unit of a_e, a_n and the spin acceleration
+        # (u = 1, 2, 3), from the same state's factor.
+        p[P_FRAME_ACC_X] = ake
+        p[P_FRAME_ACC] = akn
         p[P_SPIN_ACC] = 0.0
+        rhs(seg, tloc, y, p, tables[k], n, d[k, 0], o[k, 0], wk, wk)
+        for u in range(1, 4):
+            frame_unit_response(n, wk, p, o[k, 0], u, d[k, u], o[k, u])
         # The chain's wrench on the body about its origin: force fx e + fz n at the pivot and the
-        # reaction -tau t of the actuator's torque. Each unit's change goes to the left side, times
-        # the unit's coefficients in s: a_e = e.dv/dt + (p x e).dw/dt + ..., spin_acc = t.dw/dt.
+        # reaction -tau t of the actuator's torque. Each unit's goes to the left side, times the
+        # unit's coefficients in s: a_e = e.dv/dt + (p x e).dw/dt + ..., spin_acc = t.dw/dt.
         for u in range(4):
             fx, fz, tau = o[k, u, OUT_FX], o[k, u, OUT_FZ], o[k, u, OUT_TORQUE]
             f0 = fx * ex + fz * nx
@@ -228,9 +231,8 @@ def free_rhs(seg, tloc, Y, dY, data, active, n, m, w, d, o, Mt, F, G, s, forces)
         for a in range(6):
             F[a] += Wr[0, a]
             for u in range(3):
-                dw_ = Wr[u + 1, a] - Wr[0, a]
                 for b in range(6):
-                    Mt[a, b] -= dw_ * coef[u, b]
+                    Mt[a, b] -= Wr[u + 1, a] * coef[u, b]
         # Out of the plane: the chain's bodies as point masses, root half-element first.
         phi, phid = o[k, 0, OUT_ANGLE], o[k, 0, OUT_RATE]
         ake_t = akx * tx + aky * ty + akz * tz
@@ -291,11 +293,9 @@ def free_rhs(seg, tloc, Y, dY, data, active, n, m, w, d, o, Mt, F, G, s, forces)
             c2 += coef[1, b] * s[b]
             c3 += coef[2, b] * s[b]
         for i in range(m):
-            d0 = d[k, 0, i]
-            dY[base + i] = d0 + c1 * (d[k, 1, i] - d0) + c2 * (d[k, 2, i] - d0) + c3 * (d[k, 3, i] - d0)
+            dY[base + i] = d[k, 0, i] + c1 * d[k, 1, i] + c2 * d[k, 2, i] + c3 * d[k, 3, i]
         for j, col in ((0, OUT_FX), (1, OUT_FZ)):
-            o0 = o[k, 0, col]
-            forces[k, j] = o0 + c1 * (o[k, 1, col] - o0) + c2 * (o[k, 2, col] - o0) + c3 * (o[k, 3, col] - o0)
+            forces[k, j] = o[k, 0, col] + c1 * o[k, 1, col] + c2 * o[k, 2, col] + c3 * o[k, 3, col]
 
 
 @numba.njit(cache=True)
