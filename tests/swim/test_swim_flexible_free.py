@@ -15,28 +15,32 @@ from featherstar.swim import SwimOptions, flexible, flexible_free as ff
 from featherstar.swim.coupled import run_free, run_rod
 from featherstar.swim.experiments import CONTROLLERS, model_robot, ring_configuration, with_feathers
 from featherstar.swim.kernel import quat_to_matrix
+from featherstar.swim.start import STARTS
 
 STROKE = Stroke.from_deg(*CONTROLLERS["controller 1"])
 RING = ring_configuration(with_feathers(model_robot(), 0.040, 0.120, STROKE))
 
 
 @pytest.mark.validation
-def test_a_symmetric_ring_swims_as_the_coupled_rod():
+@pytest.mark.parametrize("start", ["up", "down"])
+def test_a_symmetric_ring_swims_as_the_coupled_rod(start):
     # Independent truth: the coupled rod (one chain per layer, one degree of freedom). A full ring
-    # pointing up has no sideways force or turning moment by symmetry, so the free body with its
-    # six chains must climb exactly as the rod's does.
-    opts = SwimOptions(duration=3.0, mode="free", start="up", feathers="flexible", sample_dt=0.01)
+    # pointing up (or down: gravity then along the chains' thrust axis) has no sideways force or
+    # turning moment by symmetry, so the free body with its six chains must move exactly as the
+    # rod's does.
+    opts = SwimOptions(duration=3.0, mode="free", start=start, feathers="flexible", sample_dt=0.01)
     free, _, stop, plan = run_free(RING, opts, [])
     assert stop == ff.STOP_NONE
     rod, _, rstop, rplan = run_rod(RING, dataclasses.replace(opts, mode="rod"), [])
     assert rstop == flexible.STOP_NONE and rplan.steps_per_period == plan.steps_per_period
     np.testing.assert_array_equal(free[:, ff.S_TIME], rod[:, flexible.S_TIME])
+    sign = 1.0 if start == "up" else -1.0                     # world z of the body's thrust axis
     z = free[:, 3] - free[0, 3]
-    assert np.ptp(z) > 0.01                                    # it climbs several cm
-    np.testing.assert_allclose(z, rod[:, flexible.S_X], rtol=0, atol=1e-9)
-    np.testing.assert_allclose(free[:, 10], rod[:, flexible.S_V], rtol=0, atol=1e-9)   # body z = world z
+    assert np.ptp(z) > 0.005                                   # it moves several mm
+    np.testing.assert_allclose(sign * z, rod[:, flexible.S_X], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(free[:, 10], rod[:, flexible.S_V], rtol=0, atol=1e-9)   # along the body's z
     assert np.abs(free[:, 1:3]).max() < 1e-9                   # no sideways drift ...
-    np.testing.assert_allclose(free[:, 4:8], [[1.0, 0.0, 0.0, 0.0]] * len(free), atol=1e-9)   # ... or turn
+    np.testing.assert_allclose(free[:, 4:8], [STARTS[start]] * len(free), atol=1e-9)   # ... or turn
 
 
 def _vacuum_plan(config, dt):

@@ -294,9 +294,13 @@ class RodPlan:
     steps_per_period: int
 
 
-def chain_rows(config, opts, sign: float):
+def chain_rows(config, opts, sign: float, up_axial=None):
     """Each layer's chain row, drag table and start state, as ``featherstar feather`` plans it
-    (RK4), in the body's gravity (``sign`` = n . z_world) with the swim's drag scale."""
+    (RK4), in the body's gravity (``sign`` = n . z_world) with the swim's drag scale.
+    ``up_axial``: (L,) list of per-chain world-up components along the thrust axis, one start
+    state per entry of ``up_axial[j]`` for layer j (the free model's slots); then ``states[j]``
+    is that list. At the rest angle a chain lies along its radial axis, so only gravity's axial
+    component bends it: its static equilibrium under that component is the rest state."""
     from featherstar.feather import plan as feather_plan
     from featherstar.feather.simulate import kernel_inputs
     from featherstar.feather.statics import static_equilibrium
@@ -314,9 +318,13 @@ def chain_rows(config, opts, sign: float):
         p, table = kernel_inputs(feather, stroke, fopts, plan)
         rows.append(p)
         tables.append(table)
-        state = np.zeros(flayout.state_size(feather.elements, fopts.servo is not None))
-        state[:feather.elements] = static_equilibrium(feather, fopts.medium, 0.0, fopts.gravity).angles
-        states.append(state)
+
+        def rest(g):
+            state = np.zeros(flayout.state_size(feather.elements, fopts.servo is not None))
+            state[:feather.elements] = static_equilibrium(feather, fopts.medium, 0.0, g).angles
+            return state
+
+        states.append(rest(fopts.gravity) if up_axial is None else [rest(u * fopts.gravity) for u in up_axial[j]])
     return np.array(rows), np.array(tables), states
 
 

@@ -50,7 +50,7 @@ from featherstar.feather.layout import (
 )
 from featherstar.integrate.rk4 import K1, N_WORK_ROWS, make_step
 from featherstar.swim.flexible import DIVERGED_SPEED, _segment_of, _time_of, _tip, chain_rows, step_at
-from featherstar.swim.kernel import STOP_DIVERGED, STOP_NONE, STOP_WALL
+from featherstar.swim.kernel import STOP_DIVERGED, STOP_NONE, STOP_WALL, quat_to_matrix
 
 #: Body vector: net buoyancy minus weight [N] (along world up), buoyancy m_w g [N] and its centre
 #: (3,) [m], linear (6,) and quadratic (6,) damping of the body frame's velocity.
@@ -489,7 +489,14 @@ def plan_free(config, opts, events, lo, hi, radius: float, p0, q0) -> FreePlan:
     from featherstar.swim.flexible import check_timing, stage_amplitudes
 
     check_timing(config)
-    layer_rows, layer_tables, layer_states = chain_rows(config, opts, 1.0)
+    frames = feather_frames(config)
+    flat = config.robot.flat_slots
+    R0 = quat_to_matrix(np.asarray(q0, dtype=float))
+    up = frames[:, FR_N] @ R0[2]                    # each slot's thrust axis . world up at the start
+    up_axial: list[list[float]] = [[] for _ in config.robot.layers]
+    for (j, _, _), u in zip(flat, up):
+        up_axial[j].append(float(u))
+    layer_rows, layer_tables, layer_states = chain_rows(config, opts, 1.0, up_axial)
     n = int(round(config.robot.layers[0].feather_length / layer_rows[0][0]))
     m = state_size(n, opts.servo)
     for c in (P_NRISE, P_NHOLD, P_NFALL):
@@ -500,10 +507,13 @@ def plan_free(config, opts, events, lo, hi, radius: float, p0, q0) -> FreePlan:
                 layer_rows[:, c] = np.maximum(layer_rows[:, c], math.ceil(layer_rows[0, dur] / opts.dt))
     per = int(layer_rows[0, P_NRISE] + 2 * layer_rows[0, P_NHOLD] + layer_rows[0, P_NFALL])
     period = float(layer_rows[0, P_RISE] + 2 * layer_rows[0, P_HOLD] + layer_rows[0, P_FALL])
-    flat = config.robot.flat_slots
     rows = np.array([layer_rows[j] for j, _, _ in flat])
     tables = np.array([layer_tables[j] for j, _, _ in flat])
-    states = [layer_states[j] for j, _, _ in flat]
+    taken = [0] * len(config.robot.layers)
+    states = []
+    for j, _, _ in flat:
+        states.append(layer_states[j][taken[j]])
+        taken[j] += 1
     body, M = body_inputs(config, opts)
     layer_amps, sheds = stage_amplitudes(config, opts, events, layer_rows[:, P_AMP].copy())
     layer_of = [j for j, _, _ in flat]
@@ -516,7 +526,7 @@ def plan_free(config, opts, events, lo, hi, radius: float, p0, q0) -> FreePlan:
         active.append(np.asarray(cur.attached, dtype=float))
         steps.append(step_at(e.time, per, period, rows[0]))
     y0 = np.concatenate([np.asarray(p0, dtype=float), np.asarray(q0, dtype=float), np.zeros(6), *states])
-    inputs = FreeInputs(body=body, M=M, frames=np.ascontiguousarray(feather_frames(config)),
+    inputs = FreeInputs(body=body, M=M, frames=np.ascontiguousarray(frames),
                         rows=np.ascontiguousarray(rows), tables=np.ascontiguousarray(tables),
                         active=np.ascontiguousarray(active), amps=np.ascontiguousarray(amps),
                         event_steps=np.array(steps, dtype=np.int64),
