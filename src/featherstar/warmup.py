@@ -54,6 +54,11 @@ def warm_swim() -> dict[str, float]:
     t0 = time.perf_counter()
     run_rod(ring, SwimOptions(duration=0.05, mode="rod", feathers="flexible"), [])
     took["coupled"] = time.perf_counter() - t0
+    from featherstar.swim.coupled import run_free
+
+    t0 = time.perf_counter()
+    run_free(ring, SwimOptions(duration=0.05, mode="free", feathers="flexible"), [])
+    took["coupled free"] = time.perf_counter() - t0
     return took
 
 

@@ -135,13 +135,13 @@ def test_swim_section_quick(tmp_path):
     # the stream model is the findings' first column, and its rod runs are slower than the
     # still-water tables' (the feather's thrust falls with the speed)
     assert all(isinstance(r["stream_holds"], bool) and r["stream_result"] for r in rows)
-    assert [r["coupled_holds"] is None for r in rows] == [False] * 5 + [True] * 5   # free swims: not coupled
+    assert all(isinstance(r["coupled_holds"], bool) for r in rows)   # the coupled model swims free too
     speeds = s.data["rod"]["speeds_m_s"]
     for key, v in speeds.items():
         for model in ("stream, servo on", "coupled, servo on"):
             if key.startswith(model + " |"):
                 assert 0 < v < speeds[key.replace(model, "servo on", 1)]
-    assert set(s.data["stream"]) == {"ring", "options"}
+    assert set(s.data["stream"]) == {"ring", "options"} == set(s.data["coupled"])
     for name in ("swim_fig9_detach_3d.png", "swim_fig10_options_3d.png"):
         assert (tmp_path / name).stat().st_size > 1000
 

@@ -225,3 +225,18 @@ def test_swim_cli_free_flexible(capsys, tmp_path):
     with xr.open_dataset(tmp_path / "trajectory.nc") as ds:
         assert ds["feather_root_force"].dims == ("time", "feather", "plane")
         assert ds["feather_root_force"].attrs["units"] == "N"
+
+
+def test_stroke_mean_velocity_removes_a_surge_of_the_stroke_period():
+    # x(t) = U t + A sin(2 pi t / T): over any window of one period the surge integrates to 0, so
+    # the stroke-mean velocity is U (to the linear interpolation between samples).
+    from featherstar.swim.simulate import stroke_mean_velocity
+
+    T, U, A = 0.6, np.array([0.02, -0.01, 0.005]), 0.004
+    t = np.linspace(0.0, 6.0, 6001)
+    pos = U * t[:, None] + A * np.sin(2 * np.pi * t / T)[:, None] * [1.0, 0.5, -2.0]
+    tm, v = stroke_mean_velocity(t, pos, T)
+    assert tm[0] >= 0.3 - 1e-12 and tm[-1] <= 5.7 + 1e-12
+    np.testing.assert_allclose(v, np.broadcast_to(U, v.shape), rtol=0, atol=1e-6)
+    raw = np.diff(pos, axis=0) / np.diff(t)[:, None]
+    assert np.abs(raw - U).max() > 0.04                 # the surge itself is twice U

@@ -176,6 +176,25 @@ def _stream_runs(quick: bool, model=None) -> tuple[dict, dict]:
     return ring, opt
 
 
+def _coupled_runs(quick: bool, model=None) -> tuple[dict, dict]:
+    """The single-ring and two-layer runs under the coupled model (free swimming, servo on): (ring
+    data, options data) in the forms of ``_ring`` and ``_options``."""
+    duration = 15.0 if quick else 25.0
+    fixed, detach = ring_experiment(duration, model=model, feathers="flexible", servo=True)
+    ring: dict[str, dict] = {}
+    _ring_rows(fixed, [], ring)
+    _ring_rows(detach, [], ring)
+    res = options_experiment(duration=duration, model=model, feathers="flexible", servo=True)
+    opt = {k: res[k] for k in ("option1", "option2", "speed_gain", "early_speed_gain", "displacement_gain")}
+    opt["mean_speeds_m_s"] = {k: v["mean_speed_m_s"] for k, v in res["summary"].items()}
+    return ring, opt
+
+
+def _option_key(opt: dict, k: int) -> str:
+    """The mean-speed key of option ``k`` (1 or 2) in an options experiment's data."""
+    return next(name for name in opt["mean_speeds_m_s"] if name.startswith(f"option {k} "))
+
+
 def _servo_reach_deg(model=None) -> float:
     """Largest root angle [deg] of the 120 x 40 mm feather with controller 1 through the servo model
     (``model``: a model file or None)."""
@@ -190,17 +209,18 @@ def _servo_reach_deg(model=None) -> float:
 
 
 def _findings(d_rod: dict, d_ring: dict, d_opt: dict, reach_deg: float, d_ring_stream: dict,
-              d_opt_stream: dict) -> tuple[str, list[dict]]:
+              d_opt_stream: dict, d_ring_coupled: dict, d_opt_coupled: dict) -> tuple[str, list[dict]]:
     """The source's findings, one row each, under the coupled model (flexible chains riding the
-    body: the rod only), the stream model (both nominal, servo on) and the still-water tables
-    (seeded means, servo on): (markdown table, rows)."""
+    body), the stream model (both nominal, servo on) and the still-water tables (seeded means,
+    servo on): (markdown table, rows)."""
     speeds = [1e3 * v["mean_m_s"] for k, v in d_rod["spread"]["servo on, seeded"].items() if k != "draws"]
     tables = _finding_rows(d_rod["findings"]["servo on, seeded"], speeds, d_ring, d_opt, reach_deg, "seeded means")
 
     def nominal(series):
         return [1e3 * v for k, v in d_rod["speeds_m_s"].items() if k.startswith(series + " |")]
 
-    coupled = _finding_rows(d_rod["findings"][COUPLED], nominal(COUPLED), None, None, reach_deg, "nominal runs")
+    coupled = _finding_rows(d_rod["findings"][COUPLED], nominal(COUPLED), d_ring_coupled, d_opt_coupled, reach_deg,
+                            "nominal runs")
     stream = _finding_rows(d_rod["findings"][STREAM], nominal(STREAM), d_ring_stream, d_opt_stream, reach_deg,
                            "nominal runs")
     out, lines = [], ["| finding (source) | section | coupled model | holds | stream model | holds | still-water "
@@ -309,15 +329,17 @@ def reproduce_section(out_dir: Path, quick: bool, model=None) -> Section:
     t_ring, d_ring = _ring(out_dir, quick, model)
     t_opt, d_opt = _options(out_dir, quick, model)
     d_ring_stream, d_opt_stream = _stream_runs(quick, model)
-    t_find, d_find = _findings(d_rod, d_ring, d_opt, _servo_reach_deg(model), d_ring_stream, d_opt_stream)
+    d_ring_coupled, d_opt_coupled = _coupled_runs(quick, model)
+    t_find, d_find = _findings(d_rod, d_ring, d_opt, _servo_reach_deg(model), d_ring_stream, d_opt_stream,
+                               d_ring_coupled, d_opt_coupled)
     draws = d_rod["spread"]["servo on, seeded"]["draws"]
     md = f"""
 Three feather models (`docs/swim.md`), on a Fossen-form body with the preset's estimated
 hydrodynamics. The **coupled model** (`--feathers flexible`, first column): every feather is the
 flexible chain of `featherstar feather`, riding the body and integrated with it; its loads come
 from its velocity relative to the water and it feels the body's acceleration, and its root force
-drives the body. It runs on the rod in this version, so the free-swimming findings have no
-coupled result yet. The **stream model** (`--feather-drag stream`) reads each feather's
+drives the body, on the rod and swimming free (each feather its own chain on the 6-DOF body).
+The **stream model** (`--feather-drag stream`) reads each feather's
 stroke-mean thrust from the chain flapping in a steady stream of the body's speed (the
 thrust-speed tables of `featherstar feather curve`, 16 speeds from -50 to 100 mm/s); the
 **still-water tables** (the default) take each feather's stroke-mean thrust in still water and
@@ -340,6 +362,12 @@ most (its added mass is 1.6 times the baseline's, {100 * coupled['opt_over_base_
 controller 1); the speeds ({coupled_lo:.1f}-{coupled_hi:.1f} mm/s) are bounded by each design's
 zero-thrust speed in the stream, not by its still-water thrust. Both rest on the strip-theory
 added mass of a flexible feather and the body's estimated heave added mass.
+
+Swimming free under the coupled model (two layers, horizontal start, {d_opt_coupled['option1']} vs
+{d_opt_coupled['option2']}): option 1 {1e3 * d_opt_coupled['mean_speeds_m_s'][_option_key(d_opt_coupled, 1)]:.1f} mm/s,
+option 2 {1e3 * d_opt_coupled['mean_speeds_m_s'][_option_key(d_opt_coupled, 2)]:.1f} mm/s
+({100 * d_opt_coupled['speed_gain']:+.0f} %; still-water tables {100 * d_opt['speed_gain']:+.0f} %, stream model
+{100 * d_opt_stream['speed_gain']:+.0f} %).
 
 Criteria for "holds" are in the result column where the source's wording is loose. No default
 was tuned to match. Where a finding holds under other plausible feather parameters, the
@@ -434,4 +462,5 @@ the real robot the body's drag dominated, or that option 1 lost speed to its tur
 """
     return Section(title="Swimming: rod, single ring and two-layer experiments", markdown=md,
                    data={"rod": d_rod, "ring": d_ring, "options": d_opt, "findings": d_find,
-                         "stream": {"ring": d_ring_stream, "options": d_opt_stream}})
+                         "stream": {"ring": d_ring_stream, "options": d_opt_stream},
+                         "coupled": {"ring": d_ring_coupled, "options": d_opt_coupled}})

@@ -117,7 +117,7 @@ def swim_flexible(config: Configuration, opts, events: list[Event]) -> xr.Datase
     ds["body_acceleration"] = (("time",), samples[:, flexible.S_A])
     _plane_attrs(ds, "one feather of the layer")
     ds["body_acceleration"].attrs.update(units="m s-2", long_name="acceleration of the body along its thrust axis")
-    ds.attrs.update(feathers="flexible", chain_elements=plan.n)
+    ds.attrs.update(feathers="flexible", chain_elements=plan.n, stroke_period_s=plan.period)
     return ds
 
 
@@ -150,5 +150,5 @@ def swim_flexible_free(config: Configuration, opts, events: list[Event]) -> xr.D
     ds["body_acceleration"] = (("time", "dof"), samples[:, flexible_free.S_ACC:flexible_free.S_ACC + 6])
     ds["body_acceleration"].attrs.update(units="m s-2 (u, v, w); rad s-2 (p, q, r)",
                                          long_name="rate of the body-frame velocity: linear, angular")
-    ds.attrs.update(feathers="flexible", chain_elements=plan.n)
+    ds.attrs.update(feathers="flexible", chain_elements=plan.n, stroke_period_s=plan.period)
     return ds

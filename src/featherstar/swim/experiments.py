@@ -182,15 +182,16 @@ def fig9_picks(signed: bool = False) -> list[dict]:
 
 
 def ring_experiment(duration: float = 25.0, signed: bool = False, model=None,
-                    feather_drag: str = "quasi-steady") -> tuple[dict[str, xr.Dataset], dict[str, xr.Dataset]]:
+                    feather_drag: str = "quasi-steady", feathers: str = "tables",
+                    servo: bool = False) -> tuple[dict[str, xr.Dataset], dict[str, xr.Dataset]]:
     """Single-ring runs: (fixed configurations, eq. 8 detachment runs), each name -> trajectory.
 
     Detachment runs start in the pick's start configuration and shed exactly eq. 8's feathers at
     0.4 x duration (10 ms apart, in slot order). ``model``: a model file or None;
-    ``feather_drag``: ``SwimOptions.feather_drag``."""
+    ``feather_drag``, ``feathers``, ``servo``: SwimOptions' feather model."""
     robot = model_robot(model)
     opts = SwimOptions(duration=duration, buoyancy_centre=NEUTRAL_TRIM, feather_drag=feather_drag,
-                       **model_options(model))
+                       feathers=feathers, servo=servo, **model_options(model))
     fixed = {s: swim(ring_configuration(robot, s), opts) for s in ("111111", "011011", "110011", "010101")}
     t = duration * 0.4
     detach = {}
@@ -203,15 +204,16 @@ def ring_experiment(duration: float = 25.0, signed: bool = False, model=None,
 
 def options_experiment(start: str = "111111,011111", duration: float = 25.0,
                        trim: tuple[float, float, float] | None = NEUTRAL_TRIM, model=None,
-                       feather_drag: str = "quasi-steady") -> dict:
+                       feather_drag: str = "quasi-steady", feathers: str = "tables", servo: bool = False) -> dict:
     """Option 1 (eq. 9) vs option 2 (eq. 8 [1, -1, -1]) from ``start``, horizontal start
-    (``model``: a model file or None; ``feather_drag``: ``SwimOptions.feather_drag``)."""
+    (``model``: a model file or None; ``feather_drag``, ``feathers``, ``servo``: SwimOptions'
+    feather model)."""
     robot = model_robot(model)
     c0 = Configuration.parse(robot, start)
     o1 = detach_for_controllability(c0, "paper").after
     o2 = detach_for_thrust(c0, (1.0, -1.0, -1.0)).after
     opts = SwimOptions(duration=duration, start="horizontal", buoyancy_centre=trim, feather_drag=feather_drag,
-                       **model_options(model))
+                       feathers=feathers, servo=servo, **model_options(model))
     runs = {f"start {c0}": swim(c0, opts), f"option 1 (eq. 9) {o1}": swim(o1, opts),
             f"option 2 (eq. 8) {o2}": swim(o2, opts)}
     s = {k: summary(v) for k, v in runs.items()}

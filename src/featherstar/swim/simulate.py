@@ -244,14 +244,23 @@ def summary(ds: xr.Dataset) -> dict:
     moves horizontally; ``vertical_turn_deg`` the change of the climb angle and ``total_turn_deg``
     the angle swept by the 3-D direction of travel. ``yaw_turn_deg`` is the body's rotation about
     the world vertical (:func:`yaw_turn`), which is not a heading while the thrust axis is near
-    vertical."""
+    vertical.
+
+    A coupled run (``feathers`` flexible) surges to and fro within every stroke, so its path,
+    mean speed and turns are those of the stroke-mean motion (``stroke_mean_velocity``) over the
+    part of the run a whole stroke window covers; ``stroke_mean`` says so."""
     t = ds["time"].values
     pos = ds["position"].values
     elapsed = float(t[-1] - t[0]) if len(t) > 1 else 0.0
     path = float(np.sum(np.linalg.norm(np.diff(pos, axis=0), axis=1)))
     disp = pos[-1] - pos[0]
     yaw = ds["yaw_turn"].values
-    turns = travel_turns(ds["velocity_world"].values).as_dict()
+    period = ds.attrs.get("stroke_period_s")
+    velocity = ds["velocity_world"].values
+    if period and elapsed > period:
+        tm, velocity = stroke_mean_velocity(t, pos, float(period))
+        path = float(np.sum(np.linalg.norm(velocity[:-1], axis=1) * np.diff(tm))) * elapsed / (tm[-1] - tm[0])
+    turns = travel_turns(velocity).as_dict()
     events = [{"time_s": float(a), "kind": str(k), "layer": int(l), **({"slot": int(s)} if k == "detach" else {})}
               for a, k, l, s in zip(ds.event_time.values, ds.event_kind.values, ds.event_layer.values,
                                     ds.event_slot.values)]
@@ -276,4 +285,16 @@ def summary(ds: xr.Dataset) -> dict:
                                         for v in ds["layer_zero_thrust_speed"].values]
         if "layer_zero_thrust_speed" in ds else [],
         "events": events,
+        "stroke_mean": bool(period and elapsed > period),
     }
+
+
+def stroke_mean_velocity(t: np.ndarray, pos: np.ndarray, period: float) -> tuple[np.ndarray, np.ndarray]:
+    """(times (k,), world velocities (k, 3) [m/s]) of the stroke-mean motion: at each sample time t
+    with a whole stroke window [t - T/2, t + T/2] inside the run, (x(t + T/2) - x(t - T/2)) / T,
+    positions interpolated linearly between samples (t (n,) [s], pos (n, 3) [m], T [s])."""
+    inside = (t >= t[0] + 0.5 * period) & (t <= t[-1] - 0.5 * period)
+    tm = t[inside]
+    ahead = np.column_stack([np.interp(tm + 0.5 * period, t, pos[:, a]) for a in range(3)])
+    behind = np.column_stack([np.interp(tm - 0.5 * period, t, pos[:, a]) for a in range(3)])
+    return tm, (ahead - behind) / period
