@@ -215,17 +215,19 @@ def test_import_featherstar_needs_no_web_stack():
     assert r.stdout.strip() == "[]"
 
 
-def test_dry_run_simulates_and_sends_nothing(tmp_path):
+@pytest.mark.parametrize("feathers", ["tables", "flexible"])
+def test_dry_run_simulates_and_sends_nothing(tmp_path, feathers):
     f = tmp_path / "m.toml"
     f.write_text("[[event]]\ntime_s = 1.0\ndetach = [2, 4]\n[[event]]\ntime_s = 2.0\nlayer_off = 1\n")
     # a port that does not exist: the dry run never opens it
     r = subprocess.run([sys.executable, "-m", "featherstar", "device", "mission", "--events", str(f), "--port",
-                        "/dev/does-not-exist", "--duration", "3", "--dry-run", "--json"],
+                        "/dev/does-not-exist", "--duration", "3", "--dry-run", "--json", "--feathers", feathers],
                        capture_output=True, text=True, check=False, timeout=300)
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout)
     assert out["dry_run"] and [e["kind"] for e in out["events"]] == ["detach", "layer_off"]
     pred = out["predicted"]
+    assert out["feathers"] == feathers == pred["summary"]["feathers"]
     assert [e["kind"] for e in pred["summary"]["events"]] == ["detach", "layer_off"]
     assert pred["path_t_xyz_m"][0][0] == 0.0 and pred["path_t_xyz_m"][-1][0] > 2.5
 

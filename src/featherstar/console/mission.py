@@ -209,9 +209,11 @@ def events_from_record(path: str | Path) -> list[dict]:
     return [r["event"] for r in read_session(path) if r["kind"] == "mission" and r.get("phase") == "event"]
 
 
-def predict(mission: Mission, robot: str = "paper", attached: str | None = None) -> dict:
+def predict(mission: Mission, robot: str = "paper", attached: str | None = None, feathers: str = "tables") -> dict:
     """``featherstar swim`` of the mission (free swimming, the mission's stroke on every layer):
-    the predicted path, sampled every 0.5 s, and the swim summary."""
+    the predicted path, sampled every 0.5 s, and the swim summary. ``feathers``: the feather model
+    (``flexible``: every feather a chain riding the body, driven through the servo model as the
+    robot's are, so that layer switches take the firmware's path)."""
     from featherstar.robot.configuration import Configuration
     from featherstar.robot.description import load_robot
     from featherstar.swim.events import Event
@@ -222,7 +224,8 @@ def predict(mission: Mission, robot: str = "paper", attached: str | None = None)
                                             for layer in r.layers))
     config = Configuration.parse(r, attached) if attached else Configuration.full(r)
     events = [Event(e.time, e.kind, e.layer, e.slot) for e in mission.events]
-    ds = swim(config, SwimOptions(duration=mission.duration, layers_on=mission.layers_on), events)
+    ds = swim(config, SwimOptions(duration=mission.duration, layers_on=mission.layers_on, feathers=feathers,
+                                  servo=feathers == "flexible"), events)
     t = ds["time"].values
     step = max(1, round(0.5 / float(t[1] - t[0]))) if len(t) > 1 else 1
     path = [[float(t), *(float(v) for v in p)] for t, p in

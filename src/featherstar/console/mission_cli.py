@@ -26,6 +26,9 @@ def add_mission_flags(p) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.add_argument("--dry-run", action="store_true",
                    help="check the file and simulate it with `featherstar swim` (predicted path); nothing is sent")
+    p.add_argument("--feathers", choices=("tables", "flexible"), default="tables",
+                   help="with --dry-run: the feather model of the prediction, as `featherstar swim --feathers` "
+                        "(flexible: every feather a chain riding the body, through the servo model)")
     p.add_argument("--preset", type=int, choices=(1, 2, 3), help="stroke: the report's controller 1, 2 or 3 "
                                                                  "(default 1 unless --rise/--fall/--hold)")
     p.add_argument("--rise", type=quantity("rise_s"), help="custom stroke: power-stroke time [s]")
@@ -78,9 +81,9 @@ def run_mission_cli(args) -> int:
     stroke = _stroke_from_args(args)
     mission = load_mission(args.events, stroke, args.duration, _layers_on(args.layers_on))
     if args.dry_run:
-        pred = predict(mission)
-        obj = {"dry_run": True, "events_file": str(args.events), "duration_s": mission.duration,
-               "stroke": stroke.as_dict(), "layers_on": list(mission.layers_on),
+        pred = predict(mission, feathers=args.feathers)
+        obj = {"dry_run": True, "feathers": args.feathers, "events_file": str(args.events),
+               "duration_s": mission.duration, "stroke": stroke.as_dict(), "layers_on": list(mission.layers_on),
                "events": [dataclasses.asdict(e) for e in mission.events], "predicted": pred}
         if args.json:
             print_json(obj)
