@@ -240,3 +240,18 @@ def test_stroke_mean_velocity_removes_a_surge_of_the_stroke_period():
     np.testing.assert_allclose(v, np.broadcast_to(U, v.shape), rtol=0, atol=1e-6)
     raw = np.diff(pos, axis=0) / np.diff(t)[:, None]
     assert np.abs(raw - U).max() > 0.04                 # the surge itself is twice U
+
+
+def test_animation_draws_each_feather_to_its_bending_chains_tip(tmp_path):
+    from featherstar.swim import Event, swim
+    from featherstar.swim.figures import _robot_shape, animate
+
+    ds = swim(RING, SwimOptions(duration=1.2, mode="free", start="up", feathers="flexible", sample_dt=0.02),
+              [Event(0.6, "detach", 1, 1)])
+    _, lines, times = _robot_shape(ds, RING.robot)
+    assert len(lines) == 6 and all(seg.shape == (ds.sizes["time"], 2, 3) for seg in lines)
+    chord = np.linalg.norm(lines[1][:, 1] - lines[1][:, 0], axis=1)
+    assert chord.max() <= 0.120 + 1e-9 and np.ptp(chord) > 1e-3          # it bends as it flaps
+    assert times[0] == pytest.approx(0.6) and np.isinf(times[1])
+    gif = animate(ds, tmp_path / "a.gif", frames=4, robot=RING.robot)
+    assert gif.read_bytes()[:6] in (b"GIF87a", b"GIF89a")

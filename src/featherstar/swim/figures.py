@@ -149,7 +149,8 @@ def animate(ds: xr.Dataset, path: str | Path, frames: int = 60, fps: int = 15, r
     """GIF of the top view, ``frames`` frames: the path so far and the robot drawn at its attitude
     (the body disc and every attached feather, projected on the x-y plane; ``robot`` is the run's
     ``featherstar.robot.layout.Robot``, default the preset named in the run's attrs), or only the
-    body axis when the robot cannot be found."""
+    body axis when the robot cannot be found. In a coupled run (``--feathers flexible``) each
+    feather is drawn from its root to its chain's tip as it bends; otherwise at rest, radially."""
     plt = pyplot()
     from matplotlib.animation import FuncAnimation, PillowWriter
 
@@ -185,7 +186,7 @@ def animate(ds: xr.Dataset, path: str | Path, frames: int = 60, fps: int = 15, r
                 if t_all[i] >= t_off:
                     ln.set_data([], [])
                     continue
-                s = p[i] + seg @ R.T
+                s = p[i] + (seg if seg.ndim == 2 else seg[i]) @ R.T    # (time, 2, 3): a chain's root to tip
                 ln.set_data(s[:, 0], s[:, 1])
             a = ax_w[i] * 0.06
         else:
@@ -231,6 +232,19 @@ def _robot_shape(ds: xr.Dataset, robot=None):
         root = np.asarray(slot.position, dtype=float)
         e = root - np.dot(root, slot.direction) * np.asarray(slot.direction)
         e = e / (np.linalg.norm(e) or 1.0)
-        lines.append(np.stack([root, root + layer.feather_length * e]))
+        tip = _chain_tips(ds, ln, sn, root, e, np.asarray(slot.direction, dtype=float))
+        lines.append(np.stack([root, root + layer.feather_length * e]) if tip is None else
+                     np.stack([np.broadcast_to(root, tip.shape), tip], axis=1))
         times.append(shed.get((ln, sn), np.inf))
     return disc, lines, times
+
+
+def _chain_tips(ds: xr.Dataset, layer: int, slot: int, root, e, n):
+    """(time, 3) body-frame tip of the flexible chain of slot ``layer``:``slot`` in a coupled run
+    (``feather_tip_position``: per feather when free, per layer on the rod), or None otherwise."""
+    if "feather_tip_position" not in ds:
+        return None
+    tip = ds["feather_tip_position"]
+    tip = tip.sel(feather=f"{layer}:{slot}") if "feather" in tip.dims else tip.sel(layer=layer)
+    xz = np.nan_to_num(tip.transpose("time", "plane").values)
+    return root + xz[:, :1] * e + xz[:, 1:] * n
