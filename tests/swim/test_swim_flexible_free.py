@@ -127,7 +127,7 @@ def test_vacuum_conserves_linear_and_angular_momentum_of_a_turning_asymmetric_ro
     total = plan.steps_per_period + plan.steps_per_period // 3
     _, y1, stop = ff.integrate_free(y0, plan.n, plan.m, plan.inputs, total, 50)
     assert stop == ff.STOP_NONE
-    seg, tloc = flexible._segment_of(total, *_timing(plan))
+    seg, tloc = flexible.segment_of(total, *_timing(plan))
     P0, L0 = _momenta(plan, y0, *_root_motion(plan, y0, 0, 0.0))
     P1, L1 = _momenta(plan, y1, *_root_motion(plan, y1, seg, tloc))
     moved = np.linalg.norm(y1[7:13] - y0[7:13])

@@ -87,7 +87,7 @@ class RodInputs(NamedTuple):
 
 
 @numba.njit(cache=True)
-def _tip(y, phi, p_le, n, w):
+def chain_tip(y, phi, p_le, n, w):
     """Tip of a chain in its frame (radial, axial) [m] for angles y[:n] and root angle phi."""
     x = 0.5 * p_le * math.cos(phi)
     z = -0.5 * p_le * math.sin(phi)
@@ -212,8 +212,8 @@ def integrate_rod(Y0, n, m, data, total_steps, sample_every):
             seg_start += seg_time[seg]
         cycle += 1
     # the final state, at the time the last step ended
-    t_end = _time_of(step, seg_steps, seg_time, period)
-    seg, tloc = _segment_of(step, seg_steps, seg_time)
+    t_end = time_of(step, seg_steps, seg_time, period)
+    seg, tloc = segment_of(step, seg_steps, seg_time)
     if flag != STOP_DIVERGED:
         A = rod_rhs(seg, tloc, Y, k[K1], data, counts, n, m, w, wm, d0, d1, o0, o1, forces)
         _sample(out, kout, t_end, Y, A, forces, o0, rows, n, m, w)
@@ -244,13 +244,13 @@ def _sample(out, kout, t, Y, A, forces, o, rows, n, m, w):
         c = N_HEAD + N_LAYER_COLS * j
         out[kout, c + L_FX] = forces[j, 0]
         out[kout, c + L_FZ] = forces[j, 1]
-        tx, tz = _tip(Y[2 + j * m:2 + (j + 1) * m], o[j, OUT_ANGLE], rows[j, P_LE], n, w[j])
+        tx, tz = chain_tip(Y[2 + j * m:2 + (j + 1) * m], o[j, OUT_ANGLE], rows[j, P_LE], n, w[j])
         out[kout, c + L_TIPX] = tx
         out[kout, c + L_TIPZ] = tz
 
 
 @numba.njit(cache=True)
-def _time_of(step, seg_steps, seg_time, period):
+def time_of(step, seg_steps, seg_time, period):
     """Start time [s] of global step ``step``."""
     per = seg_steps[0] + seg_steps[1] + seg_steps[2] + seg_steps[3]
     c = step // per
@@ -265,7 +265,7 @@ def _time_of(step, seg_steps, seg_time, period):
 
 
 @numba.njit(cache=True)
-def _segment_of(step, seg_steps, seg_time):
+def segment_of(step, seg_steps, seg_time):
     per = seg_steps[0] + seg_steps[1] + seg_steps[2] + seg_steps[3]
     r = step % per
     for s in range(4):

@@ -49,7 +49,7 @@ from featherstar.feather.layout import (
     P_UP_X, P_UP_Z, P_WNET,
 )
 from featherstar.integrate.rk4 import K1, N_WORK_ROWS, make_step
-from featherstar.swim.flexible import DIVERGED_SPEED, _segment_of, _time_of, _tip, chain_rows, step_at
+from featherstar.swim.flexible import DIVERGED_SPEED, chain_rows, chain_tip, segment_of, step_at, time_of
 from featherstar.swim.kernel import STOP_DIVERGED, STOP_NONE, STOP_WALL, quat_to_matrix
 
 #: Body vector: net buoyancy minus weight [N] (along world up), buoyancy m_w g [N] and its centre
@@ -389,8 +389,8 @@ def integrate_free(Y0, n, m, data, total_steps, sample_every):
                 step += 1
             seg_start += seg_time[seg]
         cycle += 1
-    t_end = _time_of(step, seg_steps, seg_time, period)
-    seg, tloc = _segment_of(step, seg_steps, seg_time)
+    t_end = time_of(step, seg_steps, seg_time, period)
+    seg, tloc = segment_of(step, seg_steps, seg_time)
     if flag != STOP_DIVERGED:
         free_rhs(seg, tloc, Y, k[K1], data, active, n, m, w, d, o, Mt, F, G, s, forces)
         _sample(out, kout, t_end, Y, s, forces, o, rows, n, m, w)
@@ -420,7 +420,8 @@ def _sample(out, kout, t, Y, s, forces, o, rows, n, m, w):
         c = N_HEAD + N_FEATHER_COLS * j
         out[kout, c] = forces[j, 0]
         out[kout, c + 1] = forces[j, 1]
-        tx, tz = _tip(Y[N_BODY_STATE + j * m:N_BODY_STATE + (j + 1) * m], o[j, 0, OUT_ANGLE], rows[j, P_LE], n, w[j])
+        y = Y[N_BODY_STATE + j * m:N_BODY_STATE + (j + 1) * m]
+        tx, tz = chain_tip(y, o[j, 0, OUT_ANGLE], rows[j, P_LE], n, w[j])
         out[kout, c + 2] = tx
         out[kout, c + 3] = tz
 
