@@ -255,3 +255,33 @@ def test_animation_draws_each_feather_to_its_bending_chains_tip(tmp_path):
     assert times[0] == pytest.approx(0.6) and np.isinf(times[1])
     gif = animate(ds, tmp_path / "a.gif", frames=4, robot=RING.robot)
     assert gif.read_bytes()[:6] in (b"GIF87a", b"GIF89a")
+
+
+@pytest.mark.validation
+def test_a_turning_body_with_still_feathers_is_damped_by_the_water_they_sweep():
+    # No stroke (every layer off), no gravity, no body damping, the body started turning about a
+    # tilted axis and drifting along and across its axis: only the chains meet the water, moving
+    # through it with the body (the pivots' radial and axial inflow, and the spin's own flow along
+    # each chain). The fluid takes energy and gives none (drag dissipates; the added mass's rate
+    # form does no net work): the body's rate and its axial drift, which the feathers meet face
+    # on, must die away, not grow. A sign error in any of these flows would feed the motion
+    # instead. (The drift across the axis meets the feathers edgewise or along their length,
+    # where the model gives them no drag: it hardly decays, as the model says.) With the spin's
+    # flow along the chains of the wrong sign, the rate grew from 0.70 to 0.90 rad/s.
+    opts = SwimOptions(duration=6.0, mode="free", start="up", feathers="flexible", layers_on=(), sample_dt=0.05)
+    plan = run_free(RING, opts, [], plan_only=True)
+    plan.inputs.rows[:, P_WNET] = 0.0
+    plan.inputs.body[:] = 0.0
+    y0 = plan.y0.copy()
+    y0[ff.N_BODY_STATE:] = 0.0
+    y0[7:13] = [0.02, -0.01, 0.03, 0.6, -0.3, 0.2]
+    total = flexible.step_at(opts.duration, plan.steps_per_period, plan.period, plan.inputs.rows[0])
+    samples, _, stop = ff.integrate_free(y0, plan.n, plan.m, plan.inputs, total, 20)
+    assert stop == ff.STOP_NONE
+    t = samples[:, ff.S_TIME]
+    w = np.linalg.norm(samples[:, 11:14], axis=1)
+    v = np.abs(samples[:, 10])                          # along the body's axis
+    print(f"rate {w[0]:.3f} -> {w[-1]:.4f} rad/s, axial drift {1e3 * v[0]:.1f} -> {1e3 * v[-1]:.2f} mm/s in "
+          f"{t[-1]:.0f} s")
+    assert w[-1] < 0.4 * w[0] and v[-1] < 0.4 * v[0]
+    assert w[t > 3.0].max() < 0.5 * w[0]              # (|w| of a free body need not fall monotonically)
