@@ -136,6 +136,8 @@ def test_swim_section_quick(tmp_path):
     # still-water tables' (the feather's thrust falls with the speed)
     assert all(isinstance(r["stream_holds"], bool) and r["stream_result"] for r in rows)
     assert all(isinstance(r["coupled_holds"], bool) for r in rows)   # the coupled model swims free too
+    assert all((r["coupled_reason"] is None) == r["coupled_holds"] and (r["coupled_holds"] or r["coupled_reason"])
+               for r in rows)
     speeds = s.data["rod"]["speeds_m_s"]
     for key, v in speeds.items():
         for model in ("stream, servo on", "coupled, servo on"):

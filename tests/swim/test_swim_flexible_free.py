@@ -285,3 +285,23 @@ def test_a_turning_body_with_still_feathers_is_damped_by_the_water_they_sweep():
           f"{t[-1]:.0f} s")
     assert w[-1] < 0.4 * w[0] and v[-1] < 0.4 * v[0]
     assert w[t > 3.0].max() < 0.5 * w[0]              # (|w| of a free body need not fall monotonically)
+
+
+@pytest.mark.validation
+def test_a_symmetric_ring_lying_horizontal_swims_straight_without_gravity():
+    # Symmetry: with gravity off nothing distinguishes the feathers above the axis from those
+    # below, so a full ring started horizontal swims straight along its axis (with gravity the
+    # lighter-than-water feathers flap differently above and below, and it pitches: the report).
+    opts = SwimOptions(duration=8.0, mode="free", start="horizontal", feathers="flexible", sample_dt=0.02)
+    plan = run_free(RING, opts, [], plan_only=True)
+    plan.inputs.rows[:, P_WNET] = 0.0
+    plan.inputs.body[ff.F_NET] = plan.inputs.body[ff.F_BUOY] = 0.0
+    y0 = plan.y0.copy()
+    y0[ff.N_BODY_STATE:] = np.concatenate([np.zeros(plan.m)] * 6)   # straight: no sag without gravity
+    total = flexible.step_at(opts.duration, plan.steps_per_period, plan.period, plan.inputs.rows[0])
+    samples, _, stop = ff.integrate_free(y0, plan.n, plan.m, plan.inputs, total, 10)
+    assert stop == ff.STOP_NONE
+    pos = samples[:, 1:4]
+    assert pos[-1, 0] > 0.05                                     # it swims along world x, its axis
+    assert np.abs(pos[:, 1:]).max() < 1e-9 * pos[-1, 0] + 1e-12  # and nowhere else
+    np.testing.assert_allclose(samples[:, 4:8], [STARTS["horizontal"]] * len(samples), atol=1e-9)

@@ -187,6 +187,7 @@ def _coupled_runs(quick: bool, model=None) -> tuple[dict, dict]:
     res = options_experiment(duration=duration, model=model, feathers="flexible", servo=True)
     opt = {k: res[k] for k in ("option1", "option2", "speed_gain", "early_speed_gain", "displacement_gain")}
     opt["mean_speeds_m_s"] = {k: v["mean_speed_m_s"] for k, v in res["summary"].items()}
+    opt["final_position_m"] = {k: v["final_position_m"] for k, v in res["summary"].items()}
     return ring, opt
 
 
@@ -223,21 +224,55 @@ def _findings(d_rod: dict, d_ring: dict, d_opt: dict, reach_deg: float, d_ring_s
                             "nominal runs")
     stream = _finding_rows(d_rod["findings"][STREAM], nominal(STREAM), d_ring_stream, d_opt_stream, reach_deg,
                            "nominal runs")
-    out, lines = [], ["| finding (source) | section | coupled model | holds | stream model | holds | still-water "
-                      "tables | holds | physical reason if not (tables) |", "|---|---|---|---|---|---|---|---|---|"]
+    out, lines = [], ["| finding (source) | section | coupled model | holds | physical reason if not (coupled) | "
+                      "stream model | holds | still-water tables | holds | physical reason if not (tables) |",
+                      "|---|---|---|---|---|---|---|---|---|---|"]
 
     def verdict(h):
         return "n/a" if h is None else ("holds" if h else "does not hold")
 
-    for (text, sec, ours_c, holds_c, _), (_, _, ours_s, holds_s, _), (_, _, ours, holds, why) in zip(
+    why_coupled = _coupled_reasons(d_ring_coupled, d_opt_coupled)
+    for (text, sec, ours_c, holds_c, why_c), (_, _, ours_s, holds_s, _), (_, _, ours, holds, why) in zip(
             coupled, stream, tables):
         holds = bool(holds)
+        why_c = why_coupled.get(text, why_c)
         out.append({"finding": text, "section": sec, "coupled_result": ours_c,
-                    "coupled_holds": None if holds_c is None else bool(holds_c), "stream_result": ours_s,
+                    "coupled_holds": None if holds_c is None else bool(holds_c),
+                    "coupled_reason": None if holds_c else why_c, "stream_result": ours_s,
                     "stream_holds": bool(holds_s), "result": ours, "holds": holds, "reason": None if holds else why})
-        lines.append(f"| {text} | {sec} | {ours_c} | {verdict(holds_c)} | {ours_s} | {verdict(holds_s)} | {ours} | "
-                     f"{verdict(holds)} | {'' if holds else why} |")
+        lines.append(f"| {text} | {sec} | {ours_c} | {verdict(holds_c)} | {'' if holds_c else why_c} | {ours_s} | "
+                     f"{verdict(holds_s)} | {ours} | {verdict(holds)} | {'' if holds else why} |")
     return "\n".join(lines), out
+
+
+def _coupled_reasons(d_ring: dict, d_opt: dict) -> dict[str, str]:
+    """What keeps each finding from holding under the coupled model, where that differs from the
+    tables' reason (finding text -> reason), with the runs' own numbers."""
+    eq8 = {k: v for k, v in d_ring.items() if k.startswith("(") and "(signed)" not in k}
+    worst = max(eq8.values(), key=lambda v: v.get("total_turn_before_event_deg", 0.0), default={})
+    o1 = _option_key(d_opt, 1)
+    sink = d_opt.get("final_position_m", {}).get(o1, [0.0, 0.0, 0.0])[2]
+    return {
+        "optimised 120 x 40 beats the 192 x 25 baseline by > 60 % in speed, controllers 1 and 2":
+            "the wider optimised feather's added mass (1.6 times the baseline's) makes the light body surge more "
+            "within each stroke, and the chains meet water moving with the surge",
+        "controller 2 about 10 % slower than controller 1":
+            "the surge costs the fast 0.1 s power stroke most; controller 2's slow return surges less",
+        "speeds 5-20 mm/s":
+            "each design's zero-thrust speed in the stream bounds the speed; body and feather drag are estimates",
+        "symmetric rings, or thrust through the centre, swim straight":
+            "under gravity the lighter-than-water feathers' net weight has a component across each feather that "
+            "helps the strokes on one side of the axis and opposes the other's, which pitches a horizontal ring "
+            "(without gravity a symmetric ring swims straight: tests/swim/test_swim_flexible_free.py)",
+        "detaching mid-run (eq. 8's pick) changes the heading with the same controller":
+            f"the runs from an asymmetric start already turn before the event (up to "
+            f"{worst.get('total_turn_before_event_deg', 0.0):.0f} deg before, "
+            f"{worst.get('total_turn_after_event_deg', 0.0):.0f} deg after), so 'twice as much as before' fails",
+        "option 2 (eq. 8 [1, -1, -1]) over 60 % faster than option 1 (eq. 9)":
+            f"option 1 sheds seven lighter-than-water feathers and sinks ({sink:+.2f} m in z over the run): its mean "
+            "speed is mostly the sink",
+        "option 1 accelerates less": "option 1 sinks from the start (previous row), which its speed counts",
+    }
 
 
 def _finding_rows(f: dict, speeds: list[float], d_ring: dict | None, d_opt: dict | None, reach_deg: float,
