@@ -252,6 +252,8 @@ def _coupled_reasons(d_ring: dict, d_opt: dict) -> dict[str, str]:
     worst = max(eq8.values(), key=lambda v: v.get("total_turn_before_event_deg", 0.0), default={})
     o1 = _option_key(d_opt, 1)
     sink = d_opt.get("final_position_m", {}).get(o1, [0.0, 0.0, 0.0])[2]
+    start = next((k.split()[-1] for k in d_opt["mean_speeds_m_s"] if k.startswith("start ")), "")
+    shed = start.count("1") - str(d_opt["option1"]).count("1")
     return {
         "optimised 120 x 40 beats the 192 x 25 baseline by > 60 % in speed, controllers 1 and 2":
             "the wider optimised feather's added mass (1.6 times the baseline's) makes the light body surge more "
@@ -269,8 +271,8 @@ def _coupled_reasons(d_ring: dict, d_opt: dict) -> dict[str, str]:
             f"{worst.get('total_turn_before_event_deg', 0.0):.0f} deg before, "
             f"{worst.get('total_turn_after_event_deg', 0.0):.0f} deg after), so 'twice as much as before' fails",
         "option 2 (eq. 8 [1, -1, -1]) over 60 % faster than option 1 (eq. 9)":
-            f"option 1 sheds seven lighter-than-water feathers and sinks ({sink:+.2f} m in z over the run): its mean "
-            "speed is mostly the sink",
+            f"option 1 sheds {shed} lighter-than-water feathers and sinks ({sink:+.2f} m in z over the run): its "
+            "mean speed is mostly the sink",
         "option 1 accelerates less": "option 1 sinks from the start (previous row), which its speed counts",
     }
 
