@@ -53,7 +53,8 @@ def test_swim_rod_resolved_layers(run):
     (["--detach", "1:1:7"], "unknown slot 7"),
     (["--detach", "1:1:1", "2:1:1"], "slot 1 of layer 1 is already detached at 2.0 s"),
     (["--attached", ""], "--attached: expected a non-empty value, got ''"),
-    (["--duration", "0.001"], "0.001 s is shorter"),
+    (["--duration", "0.001", "--feathers", "tables"], "0.001 s is shorter"),
+    (["--duration", "0.0001"], "0.0001 s is shorter than the chains' time step"),
     (["--animate"], "--out"),
 ])
 def test_bad_input_named(run, argv, named):

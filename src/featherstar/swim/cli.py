@@ -35,22 +35,36 @@ def _setup(args):
     if model is not None:
         robot = dataclasses.replace(robot, body=model.apply_body(robot.body))
     config = Configuration.parse(robot, args.attached) if args.attached is not None else Configuration.full(robot)
-    opts = SwimOptions(
-        duration=args.duration, mode=args.mode, thrust=args.thrust, thrust_source=args.thrust_source,
-        servo=args.servo, layers_on=_layers(args.layers_on) if args.layers_on else None,
-        start=args.start, tank=numbers(args.tank, "--tank", 3, within="tank_m") if args.tank else None, dt=args.dt,
-        buoyancy_centre=(numbers(args.buoyancy_centre, "--buoyancy-centre", 3, within="robot_offset_m")
-                         if args.buoyancy_centre else None),
-        radial_force=args.radial_force, feather_drag=args.feather_drag, feathers=args.feathers,
-        elements=args.elements, model=model,
-        feather_drag_scale=model.value("drag_scale", 1.0) if model is not None else 1.0)
     events = [parse_detach(t) for t in (getattr(args, "detach", None) or [])]
     events += [parse_layer_switch(t, False) for t in (getattr(args, "layer_off", None) or [])]
     events += [parse_layer_switch(t, True) for t in (getattr(args, "layer_on", None) or [])]
     if getattr(args, "events", None):
         events += load_events(args.events)
+    opts = SwimOptions(
+        duration=args.duration, mode=args.mode, thrust=args.thrust or "mean", thrust_source=args.thrust_source,
+        servo=args.servo, layers_on=_layers(args.layers_on) if args.layers_on else None,
+        start=args.start, tank=numbers(args.tank, "--tank", 3, within="tank_m") if args.tank else None, dt=args.dt,
+        buoyancy_centre=(numbers(args.buoyancy_centre, "--buoyancy-centre", 3, within="robot_offset_m")
+                         if args.buoyancy_centre else None),
+        radial_force=args.radial_force, feather_drag=args.feather_drag or "quasi-steady",
+        feathers=args.feathers or default_feathers(args, events), elements=args.elements, model=model,
+        feather_drag_scale=model.value("drag_scale", 1.0) if model is not None else 1.0)
     _check_work(args, config, opts)
     return config, opts, events
+
+
+def default_feathers(args, events) -> str:
+    """The feather model when ``--feathers`` is not given: ``flexible`` (the coupled model) for
+    ``swim``, ``tables`` for ``plan`` (its search runs many swims) and for a swim given an option
+    only the tables take (``--thrust``, ``--feather-drag``, ``--thrust-source robot``,
+    ``--radial-force``) or a layer switch without ``--servo`` (the coupled model switches a layer
+    through the servo model only)."""
+    if args.command != "swim":
+        return "tables"
+    tables_only = (args.thrust is not None or args.feather_drag is not None or args.thrust_source == "robot"
+                   or args.radial_force)
+    switch = any(e.kind != "detach" for e in events) and not args.servo
+    return "tables" if tables_only or switch else "flexible"
 
 
 def _check_work(args, config, opts) -> None:
@@ -159,8 +173,8 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--robot", type=nonempty_str, default="paper", help="robot TOML file or preset (default: paper)")
     p.add_argument("--layers-on", type=nonempty_str, help="layers that flap, e.g. 1,2 (default: all)")
     p.add_argument("--duration", type=quantity("duration_s"), default=25.0, help="run length [s] (default 25)")
-    p.add_argument("--thrust", choices=("mean", "resolved"), default="mean",
-                   help="stroke-mean thrust (fast) or time-resolved root force (default mean)")
+    p.add_argument("--thrust", choices=("mean", "resolved"),
+                   help="the tables' thrust: stroke-mean (fast) or time-resolved root force (default mean)")
     p.add_argument("--thrust-source", choices=("feather", "robot"), default="feather",
                    help="thrust from the feather simulator (default) or the robot file's thrust_N")
     p.add_argument("--mode", choices=("free", "rod"), default="free", help="free swimming or along a rod")
@@ -170,14 +184,17 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--buoyancy-centre", type=nonempty_str,
                    help="override the centre of buoyancy X,Y,Z [m] (e.g. 0,0,0)")
     p.add_argument("--radial-force", action="store_true", help="also apply the feathers' radial root force")
-    p.add_argument("--feather-drag", choices=FEATHER_DRAG, default="quasi-steady",
-                   help="how the feathers meet the body's motion: quasi-steady (default: still-water thrust and "
-                        "face-on drag), flapping (plus the flapping cross term) or stream (thrust and drag of the "
-                        "flexible chain in the stream the body's motion makes; tables at 16 speeds per design)")
-    p.add_argument("--feathers", choices=FEATHERS, default="tables",
-                   help="the feathers: tables (default: each layer's thrust simulated beforehand, the drag by "
-                        "--feather-drag) or flexible (every feather a flexible chain riding the body, integrated "
-                        "with it, free or on the rod)")
+    p.add_argument("--feather-drag", choices=FEATHER_DRAG,
+                   help="the tables' model of how the feathers meet the body's motion: quasi-steady (default: "
+                        "still-water thrust and face-on drag), flapping (plus the flapping cross term) or stream "
+                        "(thrust and drag of the flexible chain in the stream the body's motion makes; tables at 16 "
+                        "speeds per design)")
+    p.add_argument("--feathers", choices=FEATHERS,
+                   help="the feathers: flexible (every feather a flexible chain riding the body, integrated with "
+                        "it, free or on the rod: swim's default) or tables (each layer's thrust simulated "
+                        "beforehand, the drag by --feather-drag: plan's default, and swim's when an option only the "
+                        "tables take is given: --thrust, --feather-drag, --thrust-source robot, --radial-force, or a "
+                        "layer switch without --servo)")
     p.add_argument("--elements", type=int_at_least(2, 80, "a chain of more elements resolves nothing a 0.5 mm thick "
                                                         "feather shows"), default=10,
                    help="chain elements of each flexible feather (--feathers flexible; default 10)")

@@ -30,13 +30,23 @@ def run_rod(config: Configuration, opts, events: list[Event], held_speed: float 
     radius = robot_radius(config)
     lo, hi, p0 = tank_bounds(opts, radius)
     plan = flexible.plan_rod(config, opts, events, (float(lo[2]), float(hi[2])), radius, float(p0[2]), held_speed)
-    total = flexible.step_at(opts.duration, plan.steps_per_period, plan.period, plan.inputs.rows[0])
-    mean_step = plan.period / plan.steps_per_period
+    total, mean_step = _total_steps(opts, plan)
     every = max(1, int(round(opts.sample_dt / mean_step)))
     with announce_compile(flexible.integrate_rod, "the coupled swimming kernel"):
         samples, y, stop = flexible.integrate_rod(plan.y0, plan.n, plan.m, plan.inputs, total, every)
     log.debug("coupled rod: %d steps of %.3g ms on average, stop %s", total, 1e3 * mean_step, STOP_REASONS[stop])
     return samples, y, stop, plan
+
+
+def _total_steps(opts, plan) -> tuple[int, float]:
+    """(the run's steps of the chains' plan, their mean length [s]); ValueError when the run is
+    shorter than one step."""
+    total = flexible.step_at(opts.duration, plan.steps_per_period, plan.period, plan.inputs.rows[0])
+    mean_step = plan.period / plan.steps_per_period
+    if total < 1:
+        raise ValueError(f"swim duration {opts.duration:g} s is shorter than the chains' time step "
+                         f"{mean_step:.3g} s (--feathers flexible)")
+    return total, mean_step
 
 
 def run_free(config: Configuration, opts, events: list[Event], plan_only: bool = False):
@@ -48,8 +58,7 @@ def run_free(config: Configuration, opts, events: list[Event], plan_only: bool =
     plan = flexible_free.plan_free(config, opts, events, lo, hi, radius, p0, q0)
     if plan_only:
         return plan
-    total = flexible.step_at(opts.duration, plan.steps_per_period, plan.period, plan.inputs.rows[0])
-    mean_step = plan.period / plan.steps_per_period
+    total, mean_step = _total_steps(opts, plan)
     every = max(1, int(round(opts.sample_dt / mean_step)))
     with announce_compile(flexible_free.integrate_free, "the free coupled swimming kernel"):
         samples, y, stop = flexible_free.integrate_free(plan.y0, plan.n, plan.m, plan.inputs, total, every)
@@ -143,7 +152,7 @@ def swim_flexible_free(config: Configuration, opts, events: list[Event]) -> xr.D
     cols[~attached] = np.nan
     ds = ds.assign_coords(plane=["radial", "axial"],
                           feather=[f"{layer}:{slot}" for layer, slot in plan.slots])
-    ds["feather"].attrs.update(long_name="slot LAYER:SLOT of the feather (1-based)")
+    ds["feather"].attrs.update(units="1", long_name="slot LAYER:SLOT of the feather (1-based)")
     ds["feather_root_force"] = (("time", "feather", "plane"), cols[:, :, :2])
     ds["feather_tip_position"] = (("time", "feather", "plane"), cols[:, :, 2:])
     _plane_attrs(ds, "the feather")
