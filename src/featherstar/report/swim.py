@@ -249,7 +249,7 @@ def _coupled_reasons(d_ring: dict, d_opt: dict) -> dict[str, str]:
     """What keeps each finding from holding under the coupled model, where that differs from the
     tables' reason (finding text -> reason), with the runs' own numbers."""
     eq8 = {k: v for k, v in d_ring.items() if k.startswith("(") and "(signed)" not in k}
-    worst = max(eq8.values(), key=lambda v: v.get("total_turn_before_event_deg", 0.0), default={})
+    worst: dict = max(eq8.values(), key=lambda v: v.get("total_turn_before_event_deg", 0.0), default={})
     o1 = _option_key(d_opt, 1)
     sink = d_opt.get("final_position_m", {}).get(o1, [0.0, 0.0, 0.0])[2]
     start = next((k.split()[-1] for k in d_opt["mean_speeds_m_s"] if k.startswith("start ")), "")
