@@ -143,21 +143,33 @@ def test_mission_commands_need_control_and_a_loaded_mission(make_session):
     assert s.device.actions() == ["HELLO", "SET_SAFETY"]
 
 
-def test_preview_is_the_dry_run_path(make_session, tmp_path):
-    """The page's preview equals ``predict`` of the same mission (what ``--dry-run`` prints)."""
+@pytest.mark.parametrize("feathers", [None, "flexible"])
+def test_preview_is_the_dry_run_path(make_session, tmp_path, feathers):
+    """The page's preview equals ``predict`` of the same mission (what ``--dry-run`` prints), on
+    the tables by default or with the coupled model."""
     from featherstar.console.mission import predict
 
     s = make_session()
     c = "page"
     assert s.connect(c) == "controller"
     assert _load(s, c, duration_s=2.0)["ok"]
-    assert s.command(c, {"type": "mission_preview"})["ok"]
+    assert s.command(c, {"type": "mission_preview", **({"feathers": feathers} if feathers else {})})["ok"]
     wait_for(lambda: s.snapshot(c)["mission"]["preview"]["state"] != "running", timeout=120)
     p = s.snapshot(c)["mission"]["preview"]
     assert p["state"] == "done", p["error"]
-    ref = predict(s.missions.mission)
+    ref = predict(s.missions.mission, feathers=feathers or "tables")
+    assert p["summary"]["feathers"] == (feathers or "tables")
     assert p["path_t_xyz_m"] == ref["path_t_xyz_m"] and p["path_t_xyz_m"][0][0] == 0.0
     assert s.device.actions() == ["HELLO", "SET_SAFETY"]  # a preview sends nothing
+
+
+def test_preview_refuses_an_unknown_feather_model(make_session):
+    s = make_session()
+    c = "page"
+    assert s.connect(c) == "controller"
+    assert _load(s, c, duration_s=2.0)["ok"]
+    r = s.command(c, {"type": "mission_preview", "feathers": "rigid"})
+    assert not r["ok"] and "must be 'tables' or 'flexible', got 'rigid'" in r["error"]
 
 
 def test_mission_control_clock_stands_still_while_paused():

@@ -151,7 +151,7 @@ class CommandSurface:
                        "refit": self._cmd_refit,
                        "release_control": self._cmd_release,
                        "mission_load": self.missions.load,
-                       "mission_preview": lambda c, m: self.missions.start_preview(c),
+                       "mission_preview": lambda c, m: self.missions.start_preview(c, m.get("feathers", "tables")),
                        "mission_run": lambda c, m: self.missions.run(c),
                        "mission_pause": lambda c, m: self.missions.pause(c),
                        "mission_resume": lambda c, m: self.missions.resume(c),

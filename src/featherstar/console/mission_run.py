@@ -170,8 +170,11 @@ class ConsoleMissions:
                            source=client)
         return {"ok": True, "mission": self.snapshot()}
 
-    def start_preview(self, client: str) -> dict:
-        """``featherstar swim`` of the loaded mission, in the background (seconds)."""
+    def start_preview(self, client: str, feathers: str = "tables") -> dict:
+        """``featherstar swim`` of the loaded mission, in the background (seconds): ``feathers``
+        ``tables`` (fast) or ``flexible`` (the coupled model, about 2 s per 25 s of mission)."""
+        if feathers not in ("tables", "flexible"):
+            raise Refused(f"the preview's feathers must be 'tables' or 'flexible', got {feathers!r:.40}")
         with self._lock:
             mission, gen = self._loaded(), self._generation
             if self.preview_state == "running":
@@ -180,7 +183,7 @@ class ConsoleMissions:
 
         def work() -> None:
             try:
-                pred = predict(mission, self.session.robot)
+                pred = predict(mission, self.session.robot, feathers=feathers)
             except Exception as exc:  # noqa: BLE001 - the page shows why the simulation failed
                 log.warning("mission preview failed: %s", exc)
                 with self._lock:

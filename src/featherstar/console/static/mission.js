@@ -11,7 +11,8 @@ $("#mission-load").addEventListener("click", async () => {
   if ($("#mission-duration").value !== "") fields.duration_s = num($("#mission-duration"));
   command("mission_load", fields, `load mission ${f.name}`);
 });
-$("#mission-preview").addEventListener("click", () => command("mission_preview", {}, "mission preview"));
+$("#mission-preview").addEventListener("click", () => command(
+  "mission_preview", {feathers: $("#mission-preview-feathers").value}, "mission preview"));
 $("#mission-run").addEventListener("click", () => command("mission_run", {}, "run mission"));
 $("#mission-pause").addEventListener("click", () => {
   const paused = state && state.mission && state.mission.state === "paused";
