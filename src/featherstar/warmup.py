@@ -95,7 +95,8 @@ def _warmup(args: argparse.Namespace) -> int:
                     "coupled_kernel_s": took["swim"]["coupled"], "total_s": total})
     else:
         parts = [f"feather {k}: {v:.1f} s" for k, v in took["feather"].items()]
-        parts.append(f"swim: {took['swim']['swim']:.1f} s, coupled: {took['swim']['coupled']:.1f} s")
+        parts.append(f"swim: {took['swim']['swim']:.1f} s, coupled rod: {took['swim']['coupled']:.1f} s, "
+                     f"coupled free: {took['swim']['coupled free']:.1f} s")
         print(f"kernels ready in {total:.1f} s ({', '.join(parts)}"
               f"{'' if args.serial else '; families compiled side by side'})")
     return 0
