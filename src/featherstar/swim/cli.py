@@ -74,8 +74,8 @@ def _check_work(args, config, opts) -> None:
     runs = 1 + getattr(args, "max_detach", 0) * getattr(args, "times", 0) * config.n_attached
     what = "this plan's swims" if runs > 1 else "this swim"
     if opts.feathers == "flexible":
-        # the chains' own steps, each of them costing a chain step per feather (free: four, one for
-        # the body's known motion and one per unit of its acceleration) or per layer (rod: two)
+        # the chains' own steps, each costing per feather (free) or per layer (rod) one chain step and
+        # the unit responses to the body's acceleration (three free, one on the rod), counted as steps
         from featherstar.feather.layout import P_FALL, P_HOLD, P_NFALL, P_NHOLD, P_NRISE, P_RISE
         from featherstar.swim.flexible import chain_rows
 
