@@ -305,3 +305,144 @@ def test_a_symmetric_ring_lying_horizontal_swims_straight_without_gravity():
     assert pos[-1, 0] > 0.05                                     # it swims along world x, its axis
     assert np.abs(pos[:, 1:]).max() < 1e-9 * pos[-1, 0] + 1e-12  # and nowhere else
     np.testing.assert_allclose(samples[:, 4:8], [STARTS["horizontal"]] * len(samples), atol=1e-9)
+
+
+def _balance_state(plan, seed, rates, spread):
+    """A state off every symmetry: a random attitude, body velocity ``rates`` (6,), random chain
+    angles and rates (normal, ``spread``)."""
+    rng = np.random.default_rng(seed)
+    Y = plan.y0.copy()
+    Y[0:3] = [0.1, -0.2, 0.3]
+    q = rng.normal(size=4)
+    Y[3:7] = q / np.linalg.norm(q)
+    Y[7:13] = rates
+    for k in range(plan.inputs.rows.shape[0]):
+        base = ff.N_BODY_STATE + k * plan.m
+        Y[base:base + 2 * plan.n] = rng.normal(0.0, spread, 2 * plan.n)
+    return Y
+
+
+def _momentum_rate(plan, Y, seg, tloc, eps=1e-6):
+    """d/dt of the world momentum and angular momentum (``_momenta``) along the kernel's own dY
+    (central difference, the root's time advanced with it)."""
+    inp = plan.inputs
+    K = inp.rows.shape[0]
+    w = np.empty((K, N_WORK, plan.n))
+    for k in range(K):
+        body_constants(inp.rows[k], plan.n, w[k])
+    dY = np.zeros_like(Y)
+    ff.free_rhs(seg, tloc, Y, dY, inp, inp.active[0], plan.n, plan.m, w, np.zeros((K, 4, plan.m)),
+                np.zeros((K, 4, N_OUT)), np.zeros((6, 6)), np.zeros(6), np.zeros(6), np.zeros(6), np.zeros((K, 2)))
+    Pp, Lp = _momenta(plan, Y + eps * dY, *_root_motion(plan, Y + eps * dY, seg, tloc + eps))
+    Pm, Lm = _momenta(plan, Y - eps * dY, *_root_motion(plan, Y - eps * dY, seg, tloc - eps))
+    return (Pp - Pm) / (2 * eps), (Lp - Lm) / (2 * eps), dY
+
+
+def _chain_parts(plan, Y, seg, tloc):
+    """Every attached chain body in the world, from the state: its slot k, length, added mass, net
+    weight, centre, velocity, absolute rate about its plane's normal, its direction and normal,
+    and its slot's axes e, n, t (world)."""
+    inp = plan.inputs
+    phi, phid = _root_motion(plan, Y, seg, tloc)
+    R = quat_to_matrix(Y[3:7])
+    x, v, w = Y[:3], Y[7:10], Y[10:13]
+    n, out = plan.n, []
+    for k in range(inp.rows.shape[0]):
+        if not inp.active[0][k]:
+            continue
+        p, e, t, nn = inp.frames[k]
+        le, ma, wn = inp.rows[k, P_LE], inp.rows[k, P_MA], inp.rows[k, P_WNET]
+        y = Y[ff.N_BODY_STATE + k * plan.m:ff.N_BODY_STATE + (k + 1) * plan.m]
+        bodies = [(0.5, phi[k], phid[k])] + [((0.5 if i == n - 1 else 1.0), y[i], y[n + i]) for i in range(n)]
+        pin, pin_v = np.zeros(2), np.zeros(2)
+        for f, th, om in bodies:
+            li = f * le
+            d, dn = np.array([np.cos(th), -np.sin(th)]), np.array([-np.sin(th), -np.cos(th)])
+            c, cv = pin + 0.5 * li * d, pin_v + 0.5 * li * om * dn
+            rb = p + c[0] * e + c[1] * nn
+            vb = v + np.cross(w, rb) + cv[0] * e + cv[1] * nn
+            out.append(dict(k=k, li=li, ma=f * ma, wn=f * wn, r=x + R @ rb, v=R @ vb, om=om + w @ t,
+                            d=R @ (d[0] * e + d[1] * nn), n=R @ (dn[0] * e + dn[1] * nn), E=R @ e, N=R @ nn,
+                            t=R @ t))
+            pin, pin_v = pin + li * d, pin_v + li * om * dn
+    return out
+
+
+def _body_loads(plan, Y):
+    """The body's own external loads (world): net buoyancy, and buoyancy's moment about its origin."""
+    b = plan.inputs.body
+    R = quat_to_matrix(Y[3:7])
+    z = np.array([0.0, 0.0, 1.0])
+    F = b[ff.F_NET] * z
+    L = np.cross(Y[:3], F) + R @ np.cross(b[ff.F_RB:ff.F_RB + 3], b[ff.F_BUOY] * (R.T @ z))
+    return F, L
+
+
+@pytest.mark.validation
+def test_momentum_balance_under_gravity_at_any_attitude():
+    # Vacuum (no drag or added mass), gravity on, a random attitude with the body moving and turning
+    # and the chains bent and moving: the rate of the system's momentum and angular momentum
+    # (differentiated here along the kernel's dY) equals the external loads written in the world
+    # frame: the body's net buoyancy and its moment, and every chain body's net weight at its
+    # centre. This checks the weight's direction in each chain's axes (up_radial, up_axial) and out
+    # of its plane, which starts pointing up or down never reach.
+    plan = run_free(RING.shed([(1, 1), (1, 2)]), SwimOptions(duration=1.0, mode="free", feathers="flexible"), [],
+                    plan_only=True)
+    inp = plan.inputs
+    inp.rows[:, P_RHO] = 0.0
+    inp.rows[:, P_MA] = 0.0
+    inp.body[ff.F_LIN:] = 0.0
+    inp.M[:] -= np.diag(np.asarray(RING.robot.body.added_mass, dtype=float))
+    Y = _balance_state(plan, 3, [0.01, -0.02, 0.005, 0.3, -0.2, 0.5], 0.2)
+    dP, dL, _ = _momentum_rate(plan, Y, 0, 0.05)
+    F, L = _body_loads(plan, Y)
+    z = np.array([0.0, 0.0, 1.0])
+    for b in _chain_parts(plan, Y, 0, 0.05):
+        F = F - b["wn"] * z
+        L = L + np.cross(b["r"], -b["wn"] * z)
+    np.testing.assert_allclose(dP, F, rtol=0, atol=1e-7 * np.abs(F).max())
+    np.testing.assert_allclose(dL, L, rtol=0, atol=1e-7 * np.abs(L).max())
+
+
+@pytest.mark.validation
+def test_momentum_balance_in_water_at_any_attitude():
+    # In water, at a random attitude and motion: the rate of momentum and angular momentum (the
+    # body's with its own added mass, the chains' plastic) equals the loads computed here in the
+    # world frame from each chain body's velocity relative to still water: the drag law
+    # (featherstar.hydro's element_drag, fed world-frame velocities), the added mass's rate form
+    # -m_a (a.n - om V.e) n with a from a finite difference, its rotary part, net weights and the
+    # body's buoyancy. This checks the pivots' radial and axial inflow and the spin's flow along
+    # each chain in every direction.
+    from featherstar.feather.layout import P_CN0, P_CN1, P_CT0, P_CT1, P_DKIND, P_NU, P_WIDTH
+    from featherstar.hydro.drag_kernel import KIND_POWER_LAW, element_drag, power_law_speed_coefficient
+
+    plan = run_free(RING.shed([(1, 1), (1, 2)]), SwimOptions(duration=1.0, mode="free", feathers="flexible"), [],
+                    plan_only=True)
+    inp = plan.inputs
+    inp.body[ff.F_LIN:] = 0.0
+    Y = _balance_state(plan, 5, [0.03, -0.02, 0.05, 0.9, -0.7, 1.1], 0.3)
+    seg, tloc, eps = 0, 0.05, 1e-6
+    dP, dL, dY = _momentum_rate(plan, Y, seg, tloc, eps)
+    F, L = _body_loads(plan, Y)
+    row = inp.rows[0]
+    rho, width, kind = row[P_RHO], row[P_WIDTH], int(row[P_DKIND])
+    rps = width / row[P_NU]
+    cn1 = power_law_speed_coefficient(row[P_CN1], rps) if kind == KIND_POWER_LAW else row[P_CN1]
+    ct1 = power_law_speed_coefficient(row[P_CT1], rps) if kind == KIND_POWER_LAW else row[P_CT1]
+    z = np.array([0.0, 0.0, 1.0])
+    w_world = quat_to_matrix(Y[3:7]) @ Y[10:13]
+    now = _chain_parts(plan, Y, seg, tloc)
+    ahead = _chain_parts(plan, Y + eps * dY, seg, tloc + eps)
+    behind = _chain_parts(plan, Y - eps * dY, seg, tloc - eps)
+    for b, bp, bm in zip(now, ahead, behind):
+        acc, om_rate = (bp["v"] - bm["v"]) / (2 * eps), (bp["om"] - bm["om"]) / (2 * eps)
+        V, E, N = b["v"], b["E"], b["N"]
+        fx, fz, tau = element_drag(V @ E, V @ N, b["om"], b["d"] @ E, b["d"] @ N, b["n"] @ E, b["n"] @ N, b["li"],
+                                   rho, width * b["li"], rps, kind, row[P_CN0], cn1, row[P_CT0], ct1,
+                                   inp.tables[b["k"]])
+        f = fx * E + fz * N - b["ma"] * (acc @ b["n"] - b["om"] * (V @ b["d"])) * b["n"] - b["wn"] * z
+        ja = b["ma"] * b["li"] ** 2 / 12.0
+        F = F + f
+        L = L + np.cross(b["r"], f) + tau * b["t"] - ja * (om_rate * b["t"] + b["om"] * np.cross(w_world, b["t"]))
+    np.testing.assert_allclose(dP, F, rtol=0, atol=1e-7 * np.abs(F).max())
+    np.testing.assert_allclose(dL, L, rtol=0, atol=1e-7 * np.abs(L).max())

@@ -76,11 +76,22 @@ def _applied(config: Configuration, events: list[Event], t_end: float):
     return applied, final
 
 
+def _event_starts(plan) -> np.ndarray:
+    """(E,) the start time [s] of the step at which each event applies in the kernel."""
+    from featherstar.feather.layout import P_FALL, P_HOLD, P_NFALL, P_NHOLD, P_NRISE, P_RISE
+
+    r = plan.inputs.rows[0]
+    seg_steps = (int(r[P_NRISE]), int(r[P_NHOLD]), int(r[P_NFALL]), int(r[P_NHOLD]))
+    seg_time = (float(r[P_RISE]), float(r[P_HOLD]), float(r[P_FALL]), float(r[P_HOLD]))
+    return np.array([flexible.time_of(int(k), seg_steps, seg_time, plan.period) for k in plan.inputs.event_steps])
+
+
 def _attached_counts(t, counts, applied, plan) -> np.ndarray:
     """Attached feathers at each sample time; counts (E + 1, ...) per stage."""
     n_att = np.full(len(t), int(counts[0].sum()))
-    for k, e in enumerate(applied):
-        n_att[t >= e.time - 0.5 * plan.period / plan.steps_per_period] = int(counts[k + 1].sum())
+    starts = _event_starts(plan)
+    for k, _ in enumerate(applied):
+        n_att[t >= starts[k] - 1e-12] = int(counts[k + 1].sum())
     return n_att
 
 
@@ -147,8 +158,9 @@ def swim_flexible_free(config: Configuration, opts, events: list[Event]) -> xr.D
     cols = samples[:, flexible_free.N_HEAD:].reshape(len(t), K, flexible_free.N_FEATHER_COLS).copy()
     attached = np.ones((len(t), K), dtype=bool)
     attached[:] = plan.inputs.active[0].astype(bool)
-    for k, e in enumerate(applied):
-        attached[t >= e.time - 0.5 * plan.period / plan.steps_per_period] = plan.inputs.active[k + 1].astype(bool)
+    starts = _event_starts(plan)
+    for k, _ in enumerate(applied):
+        attached[t >= starts[k] - 1e-12] = plan.inputs.active[k + 1].astype(bool)
     cols[~attached] = np.nan
     ds = ds.assign_coords(plane=["radial", "axial"],
                           feather=[f"{layer}:{slot}" for layer, slot in plan.slots])
