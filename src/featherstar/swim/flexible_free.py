@@ -50,7 +50,7 @@ from featherstar.feather.layout import (
 )
 from featherstar.integrate.rk4 import K1, N_WORK_ROWS, make_step
 from featherstar.swim.flexible import DIVERGED_SPEED, chain_rows, chain_tip, segment_of, step_at, time_of
-from featherstar.swim.kernel import STOP_DIVERGED, STOP_NONE, STOP_WALL, quat_to_matrix
+from featherstar.swim.kernel import STOP_DIVERGED, STOP_NONE, STOP_WALL, body_kinematics, quat_to_matrix
 
 #: Body vector: net buoyancy minus weight [N] (along world up), buoyancy m_w g [N] and its centre
 #: (3,) [m], linear (6,) and quadratic (6,) damping of the body frame's velocity.
@@ -267,13 +267,7 @@ def free_rhs(seg, tloc, Y, dY, data, active, n, m, w, d, o, Mt, F, G, s, forces)
         F[5] -= gyro * gz_
     rhs_b = F.copy()
     _solve6(Mt, rhs_b, s)
-    dY[0] = (1 - 2 * (qy * qy + qz * qz)) * vx + 2 * (qx * qy - qw * qz) * vy + 2 * (qx * qz + qw * qy) * vz
-    dY[1] = 2 * (qx * qy + qw * qz) * vx + (1 - 2 * (qx * qx + qz * qz)) * vy + 2 * (qy * qz - qw * qx) * vz
-    dY[2] = 2 * (qx * qz - qw * qy) * vx + 2 * (qy * qz + qw * qx) * vy + (1 - 2 * (qx * qx + qy * qy)) * vz
-    dY[3] = 0.5 * (-qx * wx - qy * wy - qz * wz)
-    dY[4] = 0.5 * (qw * wx + qy * wz - qz * wy)
-    dY[5] = 0.5 * (qw * wy + qz * wx - qx * wz)
-    dY[6] = 0.5 * (qw * wz + qx * wy - qy * wx)
+    body_kinematics(Y, dY)
     for a in range(6):
         dY[7 + a] = s[a]
     for k in range(K):

@@ -175,6 +175,19 @@ def rhs_into(y, t, mode, data, dy, F):
         dy[8] = sdot * e1
         dy[9] = sdot * e2
         return
+    body_kinematics(y, dy)
+    for i in range(6):
+        acc = 0.0
+        for j in range(6):
+            acc += Minv[i, j] * F[j]
+        dy[7 + i] = acc
+
+
+@numba.njit(cache=True, inline="always")
+def body_kinematics(y, dy):
+    """dy[0:7]: the rates of the body's world position and attitude quaternion [w, x, y, z] from
+    its state y (position, quaternion, body-frame velocity y[7:10] [m/s] and rate y[10:13] [rad/s])."""
+    qw, qx, qy, qz = y[3], y[4], y[5], y[6]
     u, v, w, p, q, r = y[7], y[8], y[9], y[10], y[11], y[12]
     dy[0] = (1 - 2 * (qy * qy + qz * qz)) * u + 2 * (qx * qy - qw * qz) * v + 2 * (qx * qz + qw * qy) * w
     dy[1] = 2 * (qx * qy + qw * qz) * u + (1 - 2 * (qx * qx + qz * qz)) * v + 2 * (qy * qz - qw * qx) * w
@@ -183,11 +196,6 @@ def rhs_into(y, t, mode, data, dy, F):
     dy[4] = 0.5 * (qw * p + qy * r - qz * q)
     dy[5] = 0.5 * (qw * q + qz * p - qx * r)
     dy[6] = 0.5 * (qw * r + qx * q - qy * p)
-    for i in range(6):
-        acc = 0.0
-        for j in range(6):
-            acc += Minv[i, j] * F[j]
-        dy[7 + i] = acc
 
 
 @numba.njit(cache=True)
