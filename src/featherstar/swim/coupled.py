@@ -30,23 +30,22 @@ def run_rod(config: Configuration, opts, events: list[Event], held_speed: float 
     radius = robot_radius(config)
     lo, hi, p0 = tank_bounds(opts, radius)
     plan = flexible.plan_rod(config, opts, events, (float(lo[2]), float(hi[2])), radius, float(p0[2]), held_speed)
-    total, mean_step = _total_steps(opts, plan)
-    every = max(1, int(round(opts.sample_dt / mean_step)))
-    with announce_compile(flexible.integrate_rod, "the coupled swimming kernel"):
-        samples, y, stop = flexible.integrate_rod(plan.y0, plan.n, plan.m, plan.inputs, total, every)
-    log.debug("coupled rod: %d steps of %.3g ms on average, stop %s", total, 1e3 * mean_step, STOP_REASONS[stop])
-    return samples, y, stop, plan
+    return _run(flexible.integrate_rod, "the coupled swimming kernel", opts, plan)
 
 
-def _total_steps(opts, plan) -> tuple[int, float]:
-    """(the run's steps of the chains' plan, their mean length [s]); ValueError when the run is
-    shorter than one step."""
+def _run(kernel, what: str, opts, plan):
+    """(samples, final state, stop flag, plan) of ``kernel`` over ``opts.duration`` on the chains'
+    plan; ValueError when the run is shorter than one step."""
     total = flexible.step_at(opts.duration, plan.steps_per_period, plan.period, plan.inputs.rows[0])
     mean_step = plan.period / plan.steps_per_period
     if total < 1:
         raise ValueError(f"swim duration {opts.duration:g} s is shorter than the chains' time step "
                          f"{mean_step:.3g} s (--feathers flexible)")
-    return total, mean_step
+    every = max(1, int(round(opts.sample_dt / mean_step)))
+    with announce_compile(kernel, what):
+        samples, y, stop = kernel(plan.y0, plan.n, plan.m, plan.inputs, total, every)
+    log.debug("%s: %d steps of %.3g ms on average, stop %s", what, total, 1e3 * mean_step, STOP_REASONS[stop])
+    return samples, y, stop, plan
 
 
 def run_free(config: Configuration, opts, events: list[Event], plan_only: bool = False):
@@ -58,12 +57,7 @@ def run_free(config: Configuration, opts, events: list[Event], plan_only: bool =
     plan = flexible_free.plan_free(config, opts, events, lo, hi, radius, p0, q0)
     if plan_only:
         return plan
-    total, mean_step = _total_steps(opts, plan)
-    every = max(1, int(round(opts.sample_dt / mean_step)))
-    with announce_compile(flexible_free.integrate_free, "the free coupled swimming kernel"):
-        samples, y, stop = flexible_free.integrate_free(plan.y0, plan.n, plan.m, plan.inputs, total, every)
-    log.debug("free coupled: %d steps of %.3g ms on average, stop %s", total, 1e3 * mean_step, STOP_REASONS[stop])
-    return samples, y, stop, plan
+    return _run(flexible_free.integrate_free, "the free coupled swimming kernel", opts, plan)
 
 
 def _applied(config: Configuration, events: list[Event], t_end: float):

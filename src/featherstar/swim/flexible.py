@@ -385,6 +385,19 @@ def layer_counts(config) -> np.ndarray:
     return counts
 
 
+def shared_steps(rows: np.ndarray, dt: float | None) -> tuple[int, float]:
+    """Put every chain row (L, N_PARAMS) on the steps of the finest (all share the stroke's timing),
+    and at most ``dt`` [s] long when given; returns (steps per period, period [s])."""
+    for c in (P_NRISE, P_NHOLD, P_NFALL):
+        rows[:, c] = rows[:, c].max()
+    if dt is not None:
+        for c, d in ((P_NRISE, P_RISE), (P_NHOLD, P_HOLD), (P_NFALL, P_FALL)):
+            if rows[0, d] > 0:
+                rows[:, c] = np.maximum(rows[:, c], math.ceil(rows[0, d] / dt))
+    per = int(rows[0, P_NRISE] + 2 * rows[0, P_NHOLD] + rows[0, P_NFALL])
+    return per, float(rows[0, P_RISE] + 2 * rows[0, P_HOLD] + rows[0, P_FALL])
+
+
 def check_timing(config) -> None:
     """ValueError unless every layer's stroke has the same timing (the chains share their steps)."""
     timing = {(l.stroke.rise, l.stroke.fall, l.stroke.hold) for l in config.robot.layers}
@@ -419,15 +432,7 @@ def plan_rod(config, opts, events, bounds: tuple[float, float], radius: float, z
     rows, tables, states = chain_rows(config, opts, sign)
     n = int(round(config.robot.layers[0].feather_length / rows[0][0]))
     m = state_size(n, opts.servo)
-    # every layer on the steps of the finest (all share the timing)
-    for c in (P_NRISE, P_NHOLD, P_NFALL):
-        rows[:, c] = rows[:, c].max()
-    if opts.dt is not None:
-        for c, d in ((P_NRISE, P_RISE), (P_NHOLD, P_HOLD), (P_NFALL, P_FALL)):
-            if rows[0, d] > 0:
-                rows[:, c] = np.maximum(rows[:, c], math.ceil(rows[0, d] / opts.dt))
-    per = int(rows[0, P_NRISE] + 2 * rows[0, P_NHOLD] + rows[0, P_NFALL])
-    period = float(rows[0, P_RISE] + 2 * rows[0, P_HOLD] + rows[0, P_FALL])
+    per, period = shared_steps(rows, opts.dt)
     m_b, mw_b = body_alone(config)
     body = config.robot.body
     scale = opts.body_drag_scale

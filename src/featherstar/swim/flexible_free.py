@@ -481,7 +481,7 @@ def plan_free(config, opts, events, lo, hi, radius: float, p0, q0) -> FreePlan:
     ``events`` (validated), the body origin's bounds lo, hi (3,) [m], robot radius [m], start
     position p0 (3,) [m] and attitude q0 (4,)."""
     from featherstar.feather.layout import state_size
-    from featherstar.swim.flexible import check_timing, stage_amplitudes
+    from featherstar.swim.flexible import check_timing, shared_steps, stage_amplitudes
 
     check_timing(config)
     frames = feather_frames(config)
@@ -494,14 +494,7 @@ def plan_free(config, opts, events, lo, hi, radius: float, p0, q0) -> FreePlan:
     layer_rows, layer_tables, layer_states = chain_rows(config, opts, 1.0, up_axial)
     n = int(round(config.robot.layers[0].feather_length / layer_rows[0][0]))
     m = state_size(n, opts.servo)
-    for c in (P_NRISE, P_NHOLD, P_NFALL):
-        layer_rows[:, c] = layer_rows[:, c].max()
-    if opts.dt is not None:
-        for c, dur in ((P_NRISE, P_RISE), (P_NHOLD, P_HOLD), (P_NFALL, P_FALL)):
-            if layer_rows[0, dur] > 0:
-                layer_rows[:, c] = np.maximum(layer_rows[:, c], math.ceil(layer_rows[0, dur] / opts.dt))
-    per = int(layer_rows[0, P_NRISE] + 2 * layer_rows[0, P_NHOLD] + layer_rows[0, P_NFALL])
-    period = float(layer_rows[0, P_RISE] + 2 * layer_rows[0, P_HOLD] + layer_rows[0, P_FALL])
+    per, period = shared_steps(layer_rows, opts.dt)
     rows = np.array([layer_rows[j] for j, _, _ in flat])
     tables = np.array([layer_tables[j] for j, _, _ in flat])
     taken = [0] * len(config.robot.layers)
