@@ -6,9 +6,13 @@ drag, figures on). Prints wall time and peak resident memory of each run (os.wai
 child), the warm/cold ratio and, as the baseline in the same run, the raw kernel: the same 384
 designs as one ``simulate`` batch in this process (so cold / baseline is the sweep's overhead:
 chunking, hashing, storing, dataset, figures, interpreter start). Targets: cold < 60 s, warm < 2 s
-on a 2-core machine. Not a test: it prints figures and never fails on time.
+on a 2-core machine; issue 22: the cold run within 1.3x the baseline. Then the split of a third,
+cold run under cProfile (``--no-split`` skips it): the kernel, the per-design Python around it,
+the work estimate, the store, the Dataset, the netCDF file, the figures and the imports (the
+profiler inflates the Python parts; the parts overlap where an import happens inside one).
+Not a test: it prints figures and never fails on time.
 
-    .venv/bin/python benchmarks/bench_sweep.py [--keep DIR] [--no-baseline]
+    .venv/bin/python benchmarks/bench_sweep.py [--keep DIR] [--no-baseline] [--no-split]
 """
 
 from __future__ import annotations
@@ -59,16 +63,57 @@ def baseline() -> float:
     return time.perf_counter() - t0
 
 
+#: The split's parts: (label, how to sum them) over cProfile's (file, function) entries.
+SPLIT = (
+    ("kernel (compiled batches)", "tottime", lambda f, fn: f.endswith("feather/kernel.py") and fn.startswith("batch_")),
+    ("simulate around the kernel", "cumtime", lambda f, fn: f.endswith("feather/simulate.py")
+     and fn == "simulate_figures"),
+    ("work estimate", "cumtime", lambda f, fn: f.endswith("sweep/cli.py") and fn == "check_sweep_work"),
+    ("store writes", "cumtime", lambda f, fn: f.endswith("sweep/store.py") and fn == "put_many"),
+    ("Dataset from the store", "cumtime", lambda f, fn: f.endswith("sweep/dataset.py") and fn == "build_dataset"),
+    ("netCDF write", "cumtime", lambda f, fn: f.endswith("featherstar/netcdf.py") and fn == "write_netcdf"),
+    ("figures (with matplotlib's import)", "cumtime", lambda f, fn: f.endswith("sweep/figures.py")
+     and fn == "all_figures"),
+    ("imports (all, outermost)", "cumtime", lambda f, fn: f == "<frozen importlib._bootstrap>"
+     and fn == "_find_and_load"),
+)
+
+
+def split(out: Path) -> tuple[float, list[tuple[str, float]]]:
+    """(total [s], [(part, seconds)]) of one cold sweep under cProfile (``SPLIT``); 'simulate around
+    the kernel' is simulate_figures less the kernel."""
+    import pstats
+
+    prof = out.parent / (out.name + ".prof")
+    cmd = [sys.executable, "-m", "cProfile", "-o", str(prof), "-m", "featherstar", "sweep", "--grid", "paper",
+           "--out", str(out), "--json", "--quiet"]
+    t0 = time.perf_counter()
+    subprocess.run(cmd, check=True, capture_output=True)
+    total = time.perf_counter() - t0
+    stats = pstats.Stats(str(prof)).stats  # type: ignore[attr-defined]
+    parts = []
+    for label, column, match in SPLIT:
+        col = 2 if column == "tottime" else 3
+        # cumtime of a recursive entry (nested imports) already counts only the outermost calls
+        parts.append((label, sum(v[col] for (f, _, fn), v in stats.items() if match(f, fn))))
+    parts[1] = (parts[1][0], parts[1][1] - parts[0][1])
+    prof.unlink()
+    return total, parts
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--keep", metavar="DIR", help="run in DIR (emptied first) and keep it")
     parser.add_argument("--no-baseline", action="store_true", help="skip the in-process kernel baseline")
+    parser.add_argument("--no-split", action="store_true", help="skip the profiled run and its split")
     args = parser.parse_args()
     out = Path(args.keep) if args.keep else Path(tempfile.mkdtemp(prefix="bench-sweep-"))
     shutil.rmtree(out, ignore_errors=True)
     try:
         cold = run_cli(out)
         warm = run_cli(out)
+        shutil.rmtree(out)
+        profiled = None if args.no_split else split(out)
     finally:
         if not args.keep:
             shutil.rmtree(out, ignore_errors=True)
@@ -82,8 +127,13 @@ def main() -> int:
           f"(target < {WARM_TARGET_S:g} s: {'met' if warm['wall_s'] < WARM_TARGET_S else 'MISSED'})")
     print(f"warm / cold: {warm['wall_s'] / cold['wall_s']:.3f}")
     if base is not None:
-        print(f"baseline, one simulate batch in-process: {base:6.2f} s; cold sweep / baseline: "
-              f"{cold['wall_s'] / base:.2f}")
+        print(f"baseline, one batch of the 384 designs in-process: {base:6.2f} s; cold sweep / baseline: "
+              f"{cold['wall_s'] / base:.2f} (issue 22's target: 1.3)")
+    if profiled is not None:
+        total, parts = profiled
+        print(f"split of a cold run under cProfile ({total:.2f} s wall with the profiler):")
+        for label, seconds in parts:
+            print(f"  {label:36s} {seconds:6.2f} s  {seconds / total:6.1%}")
     b = c["best"]
     print(f"best: w {b['width_mm']:g} mm, l {b['length_mm']:g} mm, [{b['rise_s']:g}, {b['fall_s']:g}, "
           f"{b['hold_s']:g}] s: {b['mean_thrust_N'] * 1e3:.2f} mN")

@@ -29,9 +29,10 @@ from featherstar.feather.linear import (
     element_added_mass, element_mass, element_net_weight, joint_stiffness, mode_frequency,
 )
 from featherstar.feather.params import FeatherParams
-from featherstar.feather.periodic import DRIFT_TOLERANCE, remaining_drift
+from featherstar.feather.periodic import DRIFT_TOLERANCE
 from featherstar.feather.plan import DesignPlan, plan_design
 from featherstar.feather.statics import node_positions, static_equilibrium
+from featherstar.feather.summary import last_cycle_figures
 from featherstar.hydro.medium import WATER, Medium
 from featherstar.stroke import ServoModel, Stroke, stroke_angle
 
@@ -267,9 +268,24 @@ def simulate(feathers: FeatherParams | Sequence[FeatherParams], strokes: Stroke 
     Raises:
         SimulationDiverged: a design's state blew up (names the design).
     """
+    opts = dataclasses.replace(options or SimulationOptions(), **kwargs)
+    fl, sl, speeds, single, raw = _run_designs(feathers, strokes, opts, inflows)
+    ds = _to_dataset(fl, sl, opts, raw, speeds)
+    # A 1-D index for selecting by time: one design's time itself; a batch's nominal cycle_phase
+    # (each design has its own time axis). Indexes are not stored in netCDF (docs/feather.md).
+    return ds.isel(design=0).set_xindex("time") if single else ds.set_xindex("cycle_phase")
+
+
+def _run_designs(feathers, strokes, opts: SimulationOptions, inflows: Sequence[float] | None):
+    """(feathers, strokes, inflows, single, raw) of a batch: its designs broadcast (one design at
+    several speeds repeated), run through the kernel one element count at a time, and each design's
+    raw arrays (``run_kernel``'s, one design's slice) in the order given.
+
+    Raises:
+        SimulationDiverged: a design's state blew up (names the design).
+    """
     from featherstar.feather.kernel import DIVERGED_RATE
 
-    opts = dataclasses.replace(options or SimulationOptions(), **kwargs)
     fl, sl, single = _broadcast(feathers, strokes)
     speeds = _inflows(inflows, len(fl), opts)
     if len(speeds) > len(fl):  # one design at several speeds
@@ -289,10 +305,33 @@ def simulate(feathers: FeatherParams | Sequence[FeatherParams], strokes: Stroke 
             )
         for j, i in enumerate(idx):
             raw[i] = {key: val[j] for key, val in res.items()}
-    ds = _to_dataset(fl, sl, opts, [raw[i] for i in range(len(fl))], speeds)
-    # A 1-D index for selecting by time: one design's time itself; a batch's nominal cycle_phase
-    # (each design has its own time axis). Indexes are not stored in netCDF (docs/feather.md).
-    return ds.isel(design=0).set_xindex("time") if single else ds.set_xindex("cycle_phase")
+    return fl, sl, speeds, single, [raw[i] for i in range(len(fl))]
+
+
+def simulate_figures(feathers: Sequence[FeatherParams], strokes: Sequence[Stroke],
+                     options: SimulationOptions | None = None) -> dict[str, np.ndarray]:
+    """The per-design figures of a batch (``featherstar.feather.summary.last_cycle_figures``, each
+    (designs,)) and cycle_mean_thrust (designs, cycles) [N], without building ``simulate``'s Dataset
+    of every sample: for callers that keep only these (a sweep's store rows). Equal to the same
+    variables of ``simulate(feathers, strokes, options)``.
+
+    Raises:
+        SimulationDiverged: as ``simulate``.
+    """
+    opts = options or SimulationOptions()
+    fl, _, _, _, raw = _run_designs(list(feathers), list(strokes), opts, None)
+    cycle_thrust = np.stack([r["cycle_thrust"] for r in raw])
+    figures = _figures(fl, opts, np.stack([r["samples"] for r in raw]), cycle_thrust,
+                       np.stack([r["cycle_power"] for r in raw]))
+    figures["cycle_mean_thrust"] = cycle_thrust
+    return figures
+
+
+def _figures(fl: list[FeatherParams], opts: SimulationOptions, samples: np.ndarray, cycle_thrust: np.ndarray,
+             cycle_power: np.ndarray) -> dict[str, np.ndarray]:
+    """``last_cycle_figures`` of a batch's stacked raw arrays (each feather's static force from its net weight)."""
+    static_fz = np.array([-f.elements * element_net_weight(f, opts.medium, opts.gravity) for f in fl])
+    return last_cycle_figures(samples, cycle_thrust, cycle_power, static_fz, opts.samples_per_cycle)
 
 
 def _inflows(inflows: Sequence[float] | None, count: int, opts: SimulationOptions) -> list[float]:
@@ -333,14 +372,11 @@ def _to_dataset(fl: list[FeatherParams], sl: list[Stroke], opts: SimulationOptio
     cycle_thrust = np.stack([r["cycle_thrust"] for r in raw])
     cycle_power = np.stack([r["cycle_power"] for r in raw])
     last = slice(total - s_per, total)
-    static_fz = np.array([-f.elements * element_net_weight(f, opts.medium, opts.gravity) for f in fl])
-    dyn = samples[:, last, layout.OUT_FX] ** 2 + (samples[:, last, layout.OUT_FZ] - static_fz[:, None]) ** 2
-    mean_thrust = cycle_thrust[:, -1]
+    figures = _figures(fl, opts, samples, cycle_thrust, cycle_power)
+    mean_thrust = figures["mean_thrust"]
     speed = np.asarray(inflows, dtype=float)
     with np.errstate(divide="ignore", invalid="ignore"):
         efficiency = np.where(speed != 0.0, mean_thrust * speed / cycle_power[:, -1], np.nan)
-    drift = remaining_drift(cycle_thrust)
-    periodic = drift <= PERIODIC_TOLERANCE
     design = np.arange(count)
     ds = xr.Dataset(
         data_vars=dict(
@@ -359,15 +395,16 @@ def _to_dataset(fl: list[FeatherParams], sl: list[Stroke], opts: SimulationOptio
             cycle_mean_servo_power=(("design", "cycle"), cycle_power,
                                     {"units": "W", "long_name": "mean servo power of each cycle"}),
             mean_thrust=(("design",), mean_thrust, {"units": "N", "long_name": "mean thrust of the last cycle"}),
-            remaining_drift=(("design",), drift,
+            remaining_drift=(("design",), figures["remaining_drift"],
                              {"units": "1", "long_name": "estimated remaining drift of the cycle-mean thrust "
                                                          "(relative)"}),
-            periodic=(("design",), periodic, {"units": "1", "long_name": f"remaining drift <= {PERIODIC_TOLERANCE:g}"}),
-            peak_force=(("design",), np.sqrt(dyn.max(axis=1)),
+            periodic=(("design",), figures["periodic"],
+                      {"units": "1", "long_name": f"remaining drift <= {PERIODIC_TOLERANCE:g}"}),
+            peak_force=(("design",), figures["peak_force"],
                         {"units": "N", "long_name": "largest dynamic root force, last cycle"}),
-            peak_thrust=(("design",), samples[:, last, layout.OUT_THRUST].max(axis=1),
+            peak_thrust=(("design",), figures["peak_thrust"],
                          {"units": "N", "long_name": "largest thrust, last cycle"}),
-            mean_servo_power=(("design",), cycle_power[:, -1],
+            mean_servo_power=(("design",), figures["mean_servo_power"],
                               {"units": "W", "long_name": "mean servo power, last cycle"}),
             efficiency=(("design",), efficiency,
                         {"units": "1", "long_name": "propulsive efficiency T U / P, last cycle (NaN at U = 0)"}),

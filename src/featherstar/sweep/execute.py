@@ -1,10 +1,11 @@
 """Simulate one chunk of designs as one batch and reduce each to a store row.
 
 This is the unit of work of every executor (local cores, Dask workers): a plain function of
-picklable inputs. A chunk runs as one ``simulate`` batch (the kernel runs its designs in
-parallel on all cores); if the batch raises SimulationDiverged, its designs are rerun one by
-one so that only the diverging design is marked ``"diverged"`` (with NaN results, stored too:
-a rerun does not retry it).
+picklable inputs. A chunk runs as one batch (the kernel runs its designs in parallel on all
+cores) through ``simulate_figures``: the per-design figures of ``simulate`` without building its
+Dataset of every sample, which the rows do not keep; if the batch raises SimulationDiverged,
+its designs are rerun one by one so that only the diverging design is marked ``"diverged"``
+(with NaN results, stored too: a rerun does not retry it).
 """
 
 from __future__ import annotations
@@ -17,7 +18,8 @@ from typing import Any, Sequence
 import numpy as np
 
 from featherstar.errors import SimulationDiverged
-from featherstar.feather import MODEL_VERSION, FeatherParams, SimulationOptions, simulate
+from featherstar.feather import MODEL_VERSION, FeatherParams, SimulationOptions
+from featherstar.feather.simulate import simulate_figures
 from featherstar.stroke import Stroke
 from featherstar.sweep.schema import PER_CYCLE, RESULTS
 
@@ -36,21 +38,17 @@ class Task:
 
 
 def _rows(tasks: Sequence[Task], options: SimulationOptions) -> list[dict]:
-    ds = simulate([t.feather for t in tasks], [t.stroke for t in tasks], options)
-    spc = options.samples_per_cycle
-    last_angle = ds.root_angle.values[:, -spc:]
-    last_torque = ds.root_torque.values[:, -spc:]
+    fig = simulate_figures([t.feather for t in tasks], [t.stroke for t in tasks], options)
     rows = []
     for i, t in enumerate(tasks):
         amp = t.stroke.amplitude
         results = dict(
-            mean_thrust=float(ds.mean_thrust.values[i]), periodic=bool(ds.periodic.values[i]),
-            peak_force=float(ds.peak_force.values[i]), peak_thrust=float(ds.peak_thrust.values[i]),
-            servo_power=float(ds.mean_servo_power.values[i]),
-            peak_torque=float(np.abs(last_torque[i]).max()),
-            reach=float(last_angle[i].max() / amp) if amp > 0 else 1.0,
+            mean_thrust=float(fig["mean_thrust"][i]), periodic=bool(fig["periodic"][i]),
+            peak_force=float(fig["peak_force"][i]), peak_thrust=float(fig["peak_thrust"][i]),
+            servo_power=float(fig["mean_servo_power"][i]), peak_torque=float(fig["peak_torque"][i]),
+            reach=float(fig["peak_angle"][i] / amp) if amp > 0 else 1.0,
         )
-        rows.append(_row(t, "ok", results, ds.cycle_mean_thrust.values[i].astype(float)))
+        rows.append(_row(t, "ok", results, fig["cycle_mean_thrust"][i].astype(float)))
     return rows
 
 

@@ -31,9 +31,14 @@ MN = 1e3  # N -> mN for labels
 
 
 def save_figure(fig, stem: Path) -> list[Path]:
-    """Save ``fig`` as ``stem.png`` and ``stem.svg`` atomically; close it; return the paths."""
-    return [save_one(fig, stem.with_suffix(f".{fmt}"), dpi=150, tight=False, bbox_inches="tight", format=fmt)
-            for fmt in FORMATS]
+    """Save ``fig`` as ``stem.png`` and ``stem.svg`` atomically; close it; return the paths.
+
+    The layout is fitted once for both files (``tight_layout``, unless the figure has its own
+    layout engine), not per file: ``bbox_inches="tight"`` drew every figure twice per file, half
+    of the figures' time."""
+    if fig.get_layout_engine() is None:
+        fig.tight_layout()
+    return [save_one(fig, stem.with_suffix(f".{fmt}"), dpi=150, tight=False, format=fmt) for fmt in FORMATS]
 
 
 def heatmap(ds: xr.Dataset, stem: Path) -> list[Path]:
