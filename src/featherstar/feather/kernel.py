@@ -83,6 +83,13 @@ def _corner(y, seg, prev_rate, p, n, w, wm):
 
 
 @numba.njit(cache=True, fastmath=FASTMATH, inline="always")
+def _no_corner(y, seg, prev_rate, p, n, w, wm):
+    """``_corner`` of the families without corner impulses (cosine ramps, or a servo): nothing to
+    apply. A kernel built with it never compiles the impulse (about 4 s of a first run's compile)."""
+    return prev_rate
+
+
+@numba.njit(cache=True, fastmath=FASTMATH, inline="always")
 def _advance_rk4(seg, tloc, h, y, p, table, n, k, scratch, w, tmp, args):
     """One RK4 step (k[K1] holds the derivative at its start); False if it failed."""
     return _step(tloc, h, y, k, args)
@@ -95,10 +102,11 @@ def _advance_rosw(seg, tloc, h, y, p, table, n, k, scratch, w, tmp, args):
 
 
 @numba.njit(cache=True, fastmath=FASTMATH, inline="always")
-def _fixed_body(p, table, n, y0, samples, cycle_thrust, cycle_power, shapes, stats, advance, first_row):
+def _fixed_body(p, table, n, y0, samples, cycle_thrust, cycle_power, shapes, stats, advance, first_row, corner):
     """``cycles`` periods from y0 with fixed steps of one method: ``advance`` (_advance_rk4 or
     _advance_rosw) steps, row ``first_row`` (K1 or F0) of the work array takes the derivative at a
-    step's start; 0 on success, 1 if it diverged.
+    step's start, ``corner`` (_corner, or _no_corner where no design has linear corners) applies a
+    linear ramp's corner impulses; 0 on success, 1 if it diverged.
 
     samples: (cycles * S, N_OUT) at the start of steps spread evenly through each period;
     cycle_thrust, cycle_power: (cycles,) period means; shapes: (S, n) theta over the last period;
@@ -143,7 +151,7 @@ def _fixed_body(p, table, n, y0, samples, cycle_thrust, cycle_power, shapes, sta
                 continue
             h = seg_time[seg] / ns
             if linear_corners:
-                prev_rate = _corner(y, seg, prev_rate, p, n, w, wm)
+                prev_rate = corner(y, seg, prev_rate, p, n, w, wm)
             args = (seg, p, table, n, scratch, w, wm)
             for j in range(ns):
                 tloc = j * h
@@ -169,17 +177,32 @@ def _fixed_body(p, table, n, y0, samples, cycle_thrust, cycle_power, shapes, sta
     return 0
 
 
-# One compiled function per method, so that a command compiles only the method it runs. They are
-# plain functions, not made by a factory: numba keys a cached closure by a pickle of its values,
-# which differs from process to process for a compiled function, so a closure never loads.
+# One compiled function per method and corner handling, so that a command compiles only what it
+# runs. They are plain functions, not made by a factory: numba keys a cached closure by a pickle of
+# its values, which differs from process to process for a compiled function, so a closure never
+# loads.
 @numba.njit(cache=True, fastmath=FASTMATH)
 def _integrate_rk4(p, table, n, y0, samples, cycle_thrust, cycle_power, shapes, stats):
-    return _fixed_body(p, table, n, y0, samples, cycle_thrust, cycle_power, shapes, stats, _advance_rk4, K1)
+    return _fixed_body(p, table, n, y0, samples, cycle_thrust, cycle_power, shapes, stats, _advance_rk4, K1,
+                       _no_corner)
+
+
+@numba.njit(cache=True, fastmath=FASTMATH)
+def _integrate_rk4_corners(p, table, n, y0, samples, cycle_thrust, cycle_power, shapes, stats):
+    return _fixed_body(p, table, n, y0, samples, cycle_thrust, cycle_power, shapes, stats, _advance_rk4, K1,
+                       _corner)
 
 
 @numba.njit(cache=True, fastmath=FASTMATH)
 def _integrate_rosw(p, table, n, y0, samples, cycle_thrust, cycle_power, shapes, stats):
-    return _fixed_body(p, table, n, y0, samples, cycle_thrust, cycle_power, shapes, stats, _advance_rosw, F0)
+    return _fixed_body(p, table, n, y0, samples, cycle_thrust, cycle_power, shapes, stats, _advance_rosw, F0,
+                       _no_corner)
+
+
+@numba.njit(cache=True, fastmath=FASTMATH)
+def _integrate_rosw_corners(p, table, n, y0, samples, cycle_thrust, cycle_power, shapes, stats):
+    return _fixed_body(p, table, n, y0, samples, cycle_thrust, cycle_power, shapes, stats, _advance_rosw, F0,
+                       _corner)
 
 
 @numba.njit(cache=True, fastmath=FASTMATH)
@@ -194,8 +217,8 @@ def _record(samples, shapes, si, k, last_cycle, out, time, y, n):
             shapes[k, i] = y[i]
 
 
-@numba.njit(cache=True, fastmath=FASTMATH)
-def _integrate_adaptive(p, table, n, y0, samples, cycle_thrust, cycle_power, shapes, stats):
+@numba.njit(cache=True, fastmath=FASTMATH, inline="always")
+def _adaptive_body(p, table, n, y0, samples, cycle_thrust, cycle_power, shapes, stats, corner):
     """``cycles`` periods from y0 with ROS34PW2 under local error control (tolerance p[P_TOL]);
     0 on success, 1 if it diverged (or its step fell below MIN_STEP_FRACTION of the period).
 
@@ -203,7 +226,8 @@ def _integrate_adaptive(p, table, n, y0, samples, cycle_thrust, cycle_power, sha
     and a linear ramp's impulse applies). Output samples sit at their exact times
     k * period / S: a sample inside a step is the outputs at the cubic Hermite interpolant of
     the step's ends (y, f at both; error O(h^4), below the method's own), one right-hand side
-    each; a sample on a corner belongs to the segment it starts. Arrays as for _integrate_one.
+    each; a sample on a corner belongs to the segment it starts. Arrays as for _fixed_body, and
+    ``corner`` as there.
     """
     cycles = int(p[P_CYCLES])
     tol = p[P_TOL]
@@ -247,7 +271,7 @@ def _integrate_adaptive(p, table, n, y0, samples, cycle_thrust, cycle_power, sha
             if seg_len == 0.0:
                 continue
             if linear_corners:
-                prev_rate = _corner(y, seg, prev_rate, p, n, w, wm)
+                prev_rate = corner(y, seg, prev_rate, p, n, w, wm)
             seg_end_abs = seg_start + seg_len
             tloc = 0.0
             ta = 0.0
@@ -329,6 +353,16 @@ def _integrate_adaptive(p, table, n, y0, samples, cycle_thrust, cycle_power, sha
     return 0
 
 
+@numba.njit(cache=True, fastmath=FASTMATH)
+def _integrate_adaptive(p, table, n, y0, samples, cycle_thrust, cycle_power, shapes, stats):
+    return _adaptive_body(p, table, n, y0, samples, cycle_thrust, cycle_power, shapes, stats, _no_corner)
+
+
+@numba.njit(cache=True, fastmath=FASTMATH)
+def _integrate_adaptive_corners(p, table, n, y0, samples, cycle_thrust, cycle_power, shapes, stats):
+    return _adaptive_body(p, table, n, y0, samples, cycle_thrust, cycle_power, shapes, stats, _corner)
+
+
 # The batch kernels: kernel(params, tables, n, y0, samples, cycle_thrust, cycle_power, shapes,
 # status, stats, order, lanes) runs designs order[lanes[l]:lanes[l + 1]] one after another in lane
 # l, the lanes in parallel (one per thread, of about equal cost: ``balanced_lanes``) or, in the
@@ -387,22 +421,80 @@ def batch_adaptive_parallel(params, tables, n, y0, samples, cycle_thrust, cycle_
            order, lanes)
 
 
-#: Family codes: fixed-step RK4, fixed-step ROS34PW2, ROS34PW2 under error control.
+@numba.njit(cache=True, fastmath=FASTMATH)
+def batch_rk4_corners(params, tables, n, y0, samples, cycle_thrust, cycle_power, shapes, status, stats, order,
+                      lanes):
+    _lanes(_integrate_rk4_corners, params, tables, n, y0, samples, cycle_thrust, cycle_power, shapes, status,
+           stats, order, lanes)
+
+
+@numba.njit(cache=True, fastmath=FASTMATH, parallel=True)
+def batch_rk4_corners_parallel(params, tables, n, y0, samples, cycle_thrust, cycle_power, shapes, status,
+                               stats, order, lanes):
+    _lanes(_integrate_rk4_corners, params, tables, n, y0, samples, cycle_thrust, cycle_power, shapes, status,
+           stats, order, lanes)
+
+
+@numba.njit(cache=True, fastmath=FASTMATH)
+def batch_rosw_corners(params, tables, n, y0, samples, cycle_thrust, cycle_power, shapes, status, stats, order,
+                       lanes):
+    _lanes(_integrate_rosw_corners, params, tables, n, y0, samples, cycle_thrust, cycle_power, shapes, status,
+           stats, order, lanes)
+
+
+@numba.njit(cache=True, fastmath=FASTMATH, parallel=True)
+def batch_rosw_corners_parallel(params, tables, n, y0, samples, cycle_thrust, cycle_power, shapes, status,
+                                stats, order, lanes):
+    _lanes(_integrate_rosw_corners, params, tables, n, y0, samples, cycle_thrust, cycle_power, shapes, status,
+           stats, order, lanes)
+
+
+@numba.njit(cache=True, fastmath=FASTMATH)
+def batch_adaptive_corners(params, tables, n, y0, samples, cycle_thrust, cycle_power, shapes, status, stats, order,
+                           lanes):
+    _lanes(_integrate_adaptive_corners, params, tables, n, y0, samples, cycle_thrust, cycle_power, shapes, status,
+           stats, order, lanes)
+
+
+@numba.njit(cache=True, fastmath=FASTMATH, parallel=True)
+def batch_adaptive_corners_parallel(params, tables, n, y0, samples, cycle_thrust, cycle_power, shapes, status,
+                                    stats, order, lanes):
+    _lanes(_integrate_adaptive_corners, params, tables, n, y0, samples, cycle_thrust, cycle_power, shapes, status,
+           stats, order, lanes)
+
+
+#: Family codes: fixed-step RK4, fixed-step ROS34PW2, ROS34PW2 under error control; each again
+#: with linear ramps' corner impulses (+ CORNERS).
 FAMILY_RK4, FAMILY_ROSW, FAMILY_ADAPTIVE = 0, 1, 2
+CORNERS = 3
 FAMILY_NAMES = {FAMILY_RK4: "RK4", FAMILY_ROSW: "ROS34PW2", FAMILY_ADAPTIVE: "adaptive ROS34PW2"}
+FAMILY_NAMES.update({code + CORNERS: f"{name}, linear ramps" for code, name in list(FAMILY_NAMES.items())})
 #: The batch kernels, (family, parallel) -> kernel; each compiles (or loads) on its first use only, so
-#: a command compiles what it runs: one design runs serially, a batch in parallel lanes.
+#: a command compiles what it runs: one design runs serially, a batch in parallel lanes, and a
+#: cosine stroke never compiles the corner impulse.
 BATCH_KERNELS = {
     (FAMILY_RK4, False): batch_rk4, (FAMILY_RK4, True): batch_rk4_parallel,
     (FAMILY_ROSW, False): batch_rosw, (FAMILY_ROSW, True): batch_rosw_parallel,
     (FAMILY_ADAPTIVE, False): batch_adaptive, (FAMILY_ADAPTIVE, True): batch_adaptive_parallel,
+    (FAMILY_RK4 + CORNERS, False): batch_rk4_corners, (FAMILY_RK4 + CORNERS, True): batch_rk4_corners_parallel,
+    (FAMILY_ROSW + CORNERS, False): batch_rosw_corners, (FAMILY_ROSW + CORNERS, True): batch_rosw_corners_parallel,
+    (FAMILY_ADAPTIVE + CORNERS, False): batch_adaptive_corners,
+    (FAMILY_ADAPTIVE + CORNERS, True): batch_adaptive_corners_parallel,
 }
 
 
-def families(methods: np.ndarray, tolerances: np.ndarray) -> np.ndarray:
-    """Each design's family: METHOD_ROSW with a tolerance > 0 is adaptive, else its fixed method."""
+def families(methods: np.ndarray, tolerances: np.ndarray, corners: np.ndarray) -> np.ndarray:
+    """Each design's family: METHOD_ROSW with a tolerance > 0 is adaptive, else its fixed method;
+    plus CORNERS where ``corners`` (linear ramps without a servo: ``has_corners``)."""
     fam = np.where(methods == METHOD_RK4, FAMILY_RK4, FAMILY_ROSW)
-    return np.where((methods == METHOD_ROSW) & (tolerances > 0.0), FAMILY_ADAPTIVE, fam).astype(np.int64)
+    fam = np.where((methods == METHOD_ROSW) & (tolerances > 0.0), FAMILY_ADAPTIVE, fam)
+    return (fam + np.where(corners, CORNERS, 0)).astype(np.int64)
+
+
+def has_corners(params: np.ndarray) -> np.ndarray:
+    """(designs,) bool of parameter rows (designs, N_PARAMS): a linear ramp whose rate jumps reach
+    the chain (no servo between), so that the kernel applies corner impulses."""
+    return (params[:, P_SHAPE].astype(np.int64) == _LINEAR) & (params[:, P_SERVO] != SERVO_ON)
 
 
 def balanced_lanes(costs: np.ndarray, count: int) -> tuple[np.ndarray, np.ndarray]:

@@ -217,7 +217,7 @@ def run_kernel(feathers: Sequence[FeatherParams], strokes: Sequence[Stroke], opt
     methods_array = np.asarray(methods, dtype=np.int64)
     costs = np.array([plan.cost for plan in plans])
     y0_array = np.ascontiguousarray(y0)
-    family = kernel.families(methods_array, params[:, layout.P_TOL])
+    family = kernel.families(methods_array, params[:, layout.P_TOL], kernel.has_corners(params))
     # One kernel per integrator family, compiled on its first use only; a single design runs
     # serially (no parallel loop to compile for `feather thrust`).
     for fam in np.unique(family):
