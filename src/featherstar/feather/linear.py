@@ -101,9 +101,15 @@ def straight_frequencies(feather: FeatherParams, medium: Medium, added_mass: boo
     """(N,) natural angular frequencies [rad/s] of the linear chain about the straight shape,
     ascending. Cached (the parameters are frozen): choosing a design's integrator and steps asks
     for them about nine times, and a sweep's driver spent most of its time in these eigenproblems
-    (4 ms per design before, measured by profiling a 1000-design sweep)."""
-    import scipy.linalg
+    (4 ms per design before, measured by profiling a 1000-design sweep).
 
+    The generalised problem K v = omega^2 M v is reduced with M's Cholesky factor L to the
+    symmetric L^-1 K L^-T, in numpy: scipy.linalg's import (0.2-0.4 s) was the largest import of
+    a single ``feather thrust``."""
     k = stiffness_matrix(feather)
     m = straight_mass_matrix(feather, medium, added_mass)
-    return tuple(float(math.sqrt(max(v, 0.0))) for v in scipy.linalg.eigh(k, m, eigvals_only=True))
+    factor = np.linalg.cholesky(m)
+    half = np.linalg.solve(factor, k)  # L^-1 K
+    reduced = np.linalg.solve(factor, half.T)  # L^-1 (L^-1 K)^T = L^-1 K L^-T (K symmetric)
+    values = np.linalg.eigvalsh(0.5 * (reduced + reduced.T))
+    return tuple(float(math.sqrt(max(v, 0.0))) for v in values)
