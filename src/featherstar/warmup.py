@@ -33,7 +33,29 @@ def warm_feather() -> dict[str, float]:
         simulate(feather, stroke, cycles=1, samples_per_cycle=4, integrator=name)
         simulate([feather, feather], [stroke, stroke], cycles=1, samples_per_cycle=4, integrator=name)
         took[name] = time.perf_counter() - t0
+    took["lanes"] = warm_lanes(feather, stroke)
     return took
+
+
+def warm_lanes(feather, stroke) -> float:
+    """Compile (or load) the lock-step lane kernels (``featherstar.feather.lanes``), which a batch
+    of many designs runs: their serial and parallel forms, with RK4 and ROS34PW2 (one compiled
+    function each, whatever the method); seconds taken."""
+    import sys
+
+    from featherstar.feather import lanes
+    from featherstar.feather.simulate import simulate
+
+    sim = sys.modules["featherstar.feather.simulate"]
+    saved = sim.LANES
+    sim.LANES = "on"
+    t0 = time.perf_counter()
+    try:
+        for count in (2, 2 * lanes.DEFAULT_WIDTH + 1):  # one group (serial), then two (parallel)
+            simulate([feather] * count, [stroke] * count, cycles=1, samples_per_cycle=4, integrator="rk4")
+    finally:
+        sim.LANES = saved
+    return time.perf_counter() - t0
 
 
 def warm_swim() -> dict[str, float]:

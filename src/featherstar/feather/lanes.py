@@ -31,7 +31,11 @@ from featherstar.feather.layout import (
     N_OUT, N_PARAMS, OUT_TIME, P_CYCLES, P_ETA, P_FALL, P_HOLD, P_K, P_NFALL, P_NHOLD, P_NRISE, P_RISE,
 )
 from featherstar.feather.rosenbrock import A_T, C_STAGE, C_T, F0, FS, FT, FT_DELTA, G_STAGE, GAMMA, M_T, STAGE, STAGES
+from featherstar.integrate import noalias
 from featherstar.integrate.fastmath import FASTMATH
+
+#: The lane loops' decorator: noalias (``featherstar.integrate.noalias``), numpy error model.
+_LANE_JIT = noalias.njit(cache=True, fastmath=FASTMATH)
 
 #: Designs per lane group by default: 16 lanes are 4 AVX2 vectors per quantity; LLVM's loop
 #: vectoriser leaves loops of fewer iterations scalar (benchmarks/bench_lanes.py compares widths).
@@ -46,32 +50,81 @@ METHOD_RK4 = 0
 METHOD_ROSW = 1
 
 
+@_LANE_JIT
+def _axpy(dst, y, c, h, x):
+    """dst = y + c h x per lane ((nstate, L) rows that do not overlap; h (L,))."""
+    for q in range(y.shape[0]):
+        for l in range(y.shape[1]):
+            dst[q, l] = y[q, l] + c * h[l] * x[q, l]
+
+
+@_LANE_JIT
+def _rk4_combine(y, h, k1, k2, k3, k4, finite):
+    """y += h / 6 (k1 + 2 k2 + 2 k3 + k4) per lane; finite[l] False where lane l is not finite."""
+    for l in range(y.shape[1]):
+        finite[l] = True
+    for q in range(y.shape[0]):
+        for l in range(y.shape[1]):
+            v = y[q, l] + h[l] / 6.0 * (k1[q, l] + 2.0 * k2[q, l] + 2.0 * k3[q, l] + k4[q, l])
+            y[q, l] = v
+            if not math.isfinite(v):
+                finite[l] = False
+
+
 @numba.njit(cache=True, fastmath=FASTMATH)
 def _rk4_advance(seg, tloc, h, y, p, n, k, scr, w, acc, root, tst, finite):
     """One RK4 step of every lane (k[0] holds f at the step's start), as integrate.rk4's step."""
-    nstate = y.shape[0]
     lanes = y.shape[1]
     for l in range(lanes):
         tst[l] = tloc[l] + 0.5 * h[l]
-    for q in range(nstate):
-        for l in range(lanes):
-            k[_RK_STAGE, q, l] = y[q, l] + 0.5 * h[l] * k[0, q, l]
+    _axpy(k[_RK_STAGE], y, 0.5, h, k[0])
     rhs_lanes(seg, tst, k[_RK_STAGE], p, n, k[1], scr, w, acc, root)
-    for q in range(nstate):
-        for l in range(lanes):
-            k[_RK_STAGE, q, l] = y[q, l] + 0.5 * h[l] * k[1, q, l]
+    _axpy(k[_RK_STAGE], y, 0.5, h, k[1])
     rhs_lanes(seg, tst, k[_RK_STAGE], p, n, k[2], scr, w, acc, root)
     for l in range(lanes):
         tst[l] = tloc[l] + h[l]
-    for q in range(nstate):
-        for l in range(lanes):
-            k[_RK_STAGE, q, l] = y[q, l] + h[l] * k[2, q, l]
+    _axpy(k[_RK_STAGE], y, 1.0, h, k[2])
     rhs_lanes(seg, tst, k[_RK_STAGE], p, n, k[3], scr, w, acc, root)
-    for l in range(lanes):
+    _rk4_combine(y, h, k[0], k[1], k[2], k[3], finite)
+
+
+@_LANE_JIT
+def _stage_state(stage, y, st, u1, u2, u3):
+    """ROS34PW2's stage state y + sum_j A_T[st, j] u_j (j < st)."""
+    for q in range(y.shape[0]):
+        for l in range(y.shape[1]):
+            v = y[q, l] + A_T[st, 0] * u1[q, l]
+            if st > 1:
+                v += A_T[st, 1] * u2[q, l]
+            if st > 2:
+                v += A_T[st, 2] * u3[q, l]
+            stage[q, l] = v
+
+
+@_LANE_JIT
+def _stage_rhs(r, fs, ft, h, st, u1, u2, u3):
+    """ROS34PW2's stage right-hand side f + sum_j C_T[st, j] / h u_j + h G_STAGE[st] f_t."""
+    for q in range(r.shape[0]):
+        for l in range(r.shape[1]):
+            v = fs[q, l] + C_T[st, 0] / h[l] * u1[q, l]
+            if st > 1:
+                v += C_T[st, 1] / h[l] * u2[q, l]
+            if st > 2:
+                v += C_T[st, 2] / h[l] * u3[q, l]
+            r[q, l] = v + h[l] * G_STAGE[st] * ft[q, l]
+
+
+@_LANE_JIT
+def _rosw_combine(y, u1, u2, u3, u4, finite):
+    """y += sum_j M_T[j] u_j per lane; finite[l] False where lane l is not finite."""
+    for l in range(y.shape[1]):
         finite[l] = True
-    for q in range(nstate):
-        for l in range(lanes):
-            v = y[q, l] + h[l] / 6.0 * (k[0, q, l] + 2.0 * k[1, q, l] + 2.0 * k[2, q, l] + k[3, q, l])
+    for q in range(y.shape[0]):
+        for l in range(y.shape[1]):
+            v = y[q, l] + M_T[0] * u1[q, l]
+            v += M_T[1] * u2[q, l]
+            v += M_T[2] * u3[q, l]
+            v += M_T[3] * u4[q, l]
             y[q, l] = v
             if not math.isfinite(v):
                 finite[l] = False
@@ -122,37 +175,15 @@ def _rosw_advance(seg, tloc, h, y, p, n, k, scr, w, acc, root, tst, finite, lane
     for st in range(STAGES):
         r = k[_U[st]]
         if st == 0:
-            for q in range(nstate):
-                for l in range(lanes):
-                    r[q, l] = k[F0, q, l] + h[l] * G_STAGE[0] * ft[q, l]
+            _axpy(r, k[F0], G_STAGE[0], h, ft)
         else:
-            stage = k[STAGE]
-            for q in range(nstate):
-                for l in range(lanes):
-                    v = y[q, l]
-                    for j in range(st):
-                        v += A_T[st, j] * k[_U[j], q, l]
-                    stage[q, l] = v
+            _stage_state(k[STAGE], y, st, k[_U[0]], k[_U[1]], k[_U[2]])
             for l in range(lanes):
                 tst[l] = tloc[l] + C_STAGE[st] * h[l]
-            rhs_lanes(seg, tst, stage, p, n, k[FS], scr, w, acc, root)
-            for q in range(nstate):
-                for l in range(lanes):
-                    v = k[FS, q, l]
-                    for j in range(st):
-                        v += C_T[st, j] / h[l] * k[_U[j], q, l]
-                    r[q, l] = v + h[l] * G_STAGE[st] * ft[q, l]
+            rhs_lanes(seg, tst, k[STAGE], p, n, k[FS], scr, w, acc, root)
+            _stage_rhs(r, k[FS], ft, h, st, k[_U[0]], k[_U[1]], k[_U[2]])
         w_solve_lanes(n, lanew[1], lanew[3], lanew[4], p, r, w, tmp, acc)
-    for l in range(lanes):
-        finite[l] = True
-    for q in range(nstate):
-        for l in range(lanes):
-            v = y[q, l]
-            for j in range(STAGES):
-                v += M_T[j] * k[_U[j], q, l]
-            y[q, l] = v
-            if not math.isfinite(v):
-                finite[l] = False
+    _rosw_combine(y, k[_U[0]], k[_U[1]], k[_U[2]], k[_U[3]], finite)
 
 
 @numba.njit(cache=True, fastmath=FASTMATH)

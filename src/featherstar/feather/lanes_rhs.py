@@ -30,6 +30,7 @@ from featherstar.feather.chain import (
     W_BX, W_BZ, W_C, W_C0, W_CX, W_CZ, W_FAC, W_FX, W_FZ, W_J, W_L, W_M, W_MA, W_Q, W_QF, W_RX, W_RZ, W_S, W_S0,
     W_SFAC, W_TAU, W_WN,
 )
+from featherstar.feather import layout
 from featherstar.feather.layout import (
     OUT_ANGLE, OUT_FX, OUT_FZ, OUT_RATE, OUT_THRUST, OUT_TORQUE, P_AMP, P_CENT_XX, P_CENT_XZ, P_CENT_ZZ, P_CN0,
     P_CN1, P_CT0, P_CT1, P_DKIND, P_ETA, P_FALL, P_FRAME_ACC, P_FRAME_ACC_X, P_INFLOW, P_INFLOW_X, P_K, P_LE, P_M,
@@ -41,7 +42,6 @@ from featherstar.integrate.fastmath import FASTMATH
 from featherstar.integrate.sincos import sincos_rows
 from featherstar.stroke.shapes import SHAPES
 
-noalias.register()
 
 _COSINE = SHAPES["cosine"]
 
@@ -53,15 +53,19 @@ N_ROOT = 21
 # Rows of acc (N_ACC, L): carried sums of the recursions.
 N_ACC = 10
 
-_OPTS = dict(cache=True, fastmath=FASTMATH, noalias=True, error_model="numpy")
+#: The lane loops' decorator: noalias (``featherstar.integrate.noalias``), numpy error model.
+_LANE_JIT = noalias.njit(cache=True, fastmath=FASTMATH)
 
 
 def lane_eligible(p: np.ndarray) -> bool:
-    """Whether a design (its row p) runs in the lanes: power-law drag, no servo, cosine ramps."""
-    return bool(p[P_DKIND] == KIND_POWER_LAW and p[P_SERVO] == SERVO_OFF and p[P_SHAPE] == _COSINE)
+    """Whether a design (its row p) runs in the lanes: power-law drag, no servo, cosine ramps, on
+    a fixed rig (every frame field of ``layout.FRAME_FIELDS`` at its default but the inflow)."""
+    row = layout.unpack(p)
+    rig = all(getattr(row, name) == value for name, value in layout.FRAME_FIELDS.items() if name != "inflow")
+    return bool(rig and p[P_DKIND] == KIND_POWER_LAW and p[P_SERVO] == SERVO_OFF and p[P_SHAPE] == _COSINE)
 
 
-@numba.njit(**_OPTS)
+@_LANE_JIT
 def body_constants_lanes(p, n, w, lane):
     """chain.body_constants for one lane of w (N_WORK, n, L) from its row p (N_PARAMS,)."""
     le = p[P_LE]
@@ -103,7 +107,7 @@ def _drag(vx, vz, om, ex, ez, nx, nz, length, rho, area, cn0, cn1, ct0, ct1):
     return fx, fz, tau
 
 
-@numba.njit(**_OPTS)
+@_LANE_JIT
 def root_motion_lanes(seg, tloc, p, root):
     """Each lane's stroke angle, rate and acceleration (stroke.compiled.segment_angle_rate_acc
     of the cosine ramp) into root's rows R_PHI, R_PHID, R_PHIDD."""
@@ -134,13 +138,23 @@ def root_motion_lanes(seg, tloc, p, root):
         root[R_PHIDD, l] = phidd
 
 
-@numba.njit(**_OPTS)
+@numba.njit(cache=True, fastmath=FASTMATH)
 def generalised_forces_lanes(seg, tloc, y, p, n, w, acc, root):
     """chain.generalised_forces for every lane: Q into w[W_Q], the rows rhs needs after the
     mass solve into w, the root half-element's motion and loads into root."""
+    _generalised_forces_lanes_rows(seg, tloc, y, p, n, acc, root, w[W_S], w[W_C], w[W_L], w[W_WN], w[W_J], w[W_M],
+                                   w[W_MA], w[W_RX], w[W_RZ], w[W_FX], w[W_FZ], w[W_BX], w[W_BZ], w[W_TAU], w[W_CX],
+                                   w[W_CZ], w[W_Q])
+
+
+@_LANE_JIT
+def _generalised_forces_lanes_rows(seg, tloc, y, p, n, acc, root, w0_, w1_, w2_, w3_, w4_, w5_, w6_, w7_, w8_, w9_,
+                                   w10_, w11_, w12_, w13_, w14_, w15_, w16_):
+    """generalised_forces_lanes on w's rows as separate arrays (W_S, W_C, W_L, W_WN, W_J, W_M, W_MA, W_RX, W_RZ, W_FX,
+    W_FZ, W_BX, W_BZ, W_TAU, W_CX, W_CZ, W_Q): no two alias."""
     lanes = y.shape[1]
     root_motion_lanes(seg, tloc, p, root)
-    sincos_rows(y, w[W_S], w[W_C], n)
+    sincos_rows(y, w0_, w1_, n)
     for l in range(lanes):
         root[R_ARG, l] = root[R_PHI, l]
     sincos_rows(root[R_ARG:R_ARG + 1], root[R_SIN:R_SIN + 1], root[R_COS:R_COS + 1], 1)
@@ -204,52 +218,43 @@ def generalised_forces_lanes(seg, tloc, y, p, n, w, acc, root):
         acc[3, l] = lr * (phidd * nnz - phid * phid * enz)  # pz_acc
         acc[4, l] = lr * enx  # cx_acc
         acc[5, l] = lr * enz  # cz_acc
+    # The bodies on a fixed rig (lane_eligible): the frame's acceleration, spin and radial
+    # inflow are 0 and up is +z, so their terms (each exactly 0 in chain.generalised_forces) go.
     for i in range(n):
         for l in range(lanes):
             om = y[n + i, l]
-            li = w[W_L, i, l]
-            sn = w[W_S, i, l]
-            cs = w[W_C, i, l]
+            li = w2_[i, l]
+            sn = w0_[i, l]
+            cs = w1_[i, l]
             nx = -sn
             nz = -cs
             ex = cs
             ez = -sn
-            spin = p[P_SPIN, l]
             cx = acc[4, l] + 0.5 * li * ex
             cz = acc[5, l] + 0.5 * li * ez
-            vx = acc[0, l] + 0.5 * li * om * nx
+            wx = acc[0, l] + 0.5 * li * om * nx
             vz = acc[1, l] + 0.5 * li * om * nz
-            axz = p[P_CENT_XZ, l] + p[P_SPIN_ACC, l]
-            azx = p[P_CENT_XZ, l] - p[P_SPIN_ACC, l]
-            bx = (acc[2, l] - 0.5 * li * om * om * ex + p[P_FRAME_ACC_X, l] + p[P_CENT_XX, l] * cx + axz * cz
-                  + 2.0 * spin * vz)
-            bz = (acc[3, l] - 0.5 * li * om * om * ez + p[P_FRAME_ACC, l] + azx * cx + p[P_CENT_ZZ, l] * cz
-                  - 2.0 * spin * vx)
-            wx = vx + p[P_INFLOW_X, l] + spin * cz
-            wz = vz + p[P_INFLOW, l] - spin * cx
-            fx = -w[W_WN, i, l] * p[P_UP_X, l]
-            fz = -w[W_WN, i, l] * p[P_UP_Z, l]
-            tau = -w[W_J, i, l] * p[P_SPIN_ACC, l]
-            dfx, dfz, dtau = _drag(wx, wz, om + spin, ex, ez, nx, nz, li, p[P_RHO, l], p[P_WIDTH, l] * li,
-                                   p[P_CN0, l], root[R_CN1, l], p[P_CT0, l], root[R_CT1, l])
-            fx += dfx
-            fz += dfz
-            tau += dtau
-            mi = w[W_M, i, l]
-            mai = w[W_MA, i, l]
+            bx = acc[2, l] - 0.5 * li * om * om * ex
+            bz = acc[3, l] - 0.5 * li * om * om * ez
+            wz = vz + p[P_INFLOW, l]
+            fx, fz, tau = _drag(wx, wz, om, ex, ez, nx, nz, li, p[P_RHO, l], p[P_WIDTH, l] * li, p[P_CN0, l],
+                                root[R_CN1, l], p[P_CT0, l], root[R_CT1, l])
+            fz -= w3_[i, l]
+            mi = w5_[i, l]
+            mai = w6_[i, l]
             vt = wx * ex + wz * ez
-            fx += mai * (om + spin) * vt * nx
-            fz += mai * (om + spin) * vt * nz
+            fx += mai * om * vt * nx
+            fz += mai * om * vt * nz
             nb = bx * nx + bz * nz
-            w[W_RX, i, l] = fx - (mi * bx + mai * nb * nx)
-            w[W_RZ, i, l] = fz - (mi * bz + mai * nb * nz)
-            w[W_FX, i, l] = fx
-            w[W_FZ, i, l] = fz
-            w[W_BX, i, l] = bx
-            w[W_BZ, i, l] = bz
-            w[W_TAU, i, l] = tau
-            w[W_CX, i, l] = cx
-            w[W_CZ, i, l] = cz
+            w7_[i, l] = fx - (mi * bx + mai * nb * nx)
+            w8_[i, l] = fz - (mi * bz + mai * nb * nz)
+            w9_[i, l] = fx
+            w10_[i, l] = fz
+            w11_[i, l] = bx
+            w12_[i, l] = bz
+            w13_[i, l] = tau
+            w14_[i, l] = cx
+            w15_[i, l] = cz
             acc[0, l] += li * om * nx
             acc[1, l] += li * om * nz
             acc[2, l] -= li * om * om * ex
@@ -262,25 +267,33 @@ def generalised_forces_lanes(seg, tloc, y, p, n, w, acc, root):
         acc[1, l] = 0.0
     for j in range(n - 1, -1, -1):
         for l in range(lanes):
-            lj = w[W_L, j, l]
-            rx = 0.5 * lj * w[W_RX, j, l] + lj * acc[0, l]
-            rz = 0.5 * lj * w[W_RZ, j, l] + lj * acc[1, l]
-            w[W_Q, j, l] = -w[W_S, j, l] * rx - w[W_C, j, l] * rz + w[W_TAU, j, l]
-            acc[0, l] += w[W_RX, j, l]
-            acc[1, l] += w[W_RZ, j, l]
+            lj = w2_[j, l]
+            rx = 0.5 * lj * w7_[j, l] + lj * acc[0, l]
+            rz = 0.5 * lj * w8_[j, l] + lj * acc[1, l]
+            w16_[j, l] = -w0_[j, l] * rx - w1_[j, l] * rz + w13_[j, l]
+            acc[0, l] += w7_[j, l]
+            acc[1, l] += w8_[j, l]
     for l in range(lanes):
         mom = p[P_K, l] * ((y[0, l] - root[R_PHI, l]) + p[P_ETA, l] * (y[n, l] - root[R_PHID, l]))
-        w[W_Q, 0, l] -= mom
+        w16_[0, l] -= mom
     for j in range(1, n):
         for l in range(lanes):
             mom = p[P_K, l] * ((y[j, l] - y[j - 1, l]) + p[P_ETA, l] * (y[n + j, l] - y[n + j - 1, l]))
-            w[W_Q, j, l] -= mom
-            w[W_Q, j - 1, l] += mom
+            w16_[j, l] -= mom
+            w16_[j - 1, l] += mom
 
 
-@numba.njit(**_OPTS)
+@numba.njit(cache=True, fastmath=FASTMATH)
 def mass_inward_lanes(n, w, rc, rs, x, acc):
     """chain._mass_inward for every lane (x (n, L) the right-hand side; acc's rows 0..4 scratch)."""
+    _mass_inward_lanes_rows(n, rc, rs, x, acc, w[W_L], w[rs], w[rc], w[W_M], w[W_MA], w[W_J], w[W_FAC], w[W_FAC + 1],
+                            w[W_FAC + 2], w[W_FAC + 3])
+
+
+@_LANE_JIT
+def _mass_inward_lanes_rows(n, rc, rs, x, acc, w0_, w1_, w2_, w3_, w4_, w5_, w6_, w7_, w8_, w9_):
+    """mass_inward_lanes on w's rows as separate arrays (W_L, rs, rc, W_M, W_MA, W_J, W_FAC, W_FAC + 1, W_FAC + 2, W_FAC
+    + 3): no two alias."""
     lanes = x.shape[1]
     for q in range(5):
         for l in range(lanes):
@@ -292,22 +305,22 @@ def mass_inward_lanes(n, w, rc, rs, x, acc):
             fzz = acc[2, l]
             bx = acc[3, l]
             bz = acc[4, l]
-            lj = w[W_L, j, l]
-            nx = -w[rs, j, l]
-            nz = -w[rc, j, l]
-            mj = w[W_M, j, l]
-            maj = w[W_MA, j, l]
+            lj = w0_[j, l]
+            nx = -w1_[j, l]
+            nz = -w2_[j, l]
+            mj = w3_[j, l]
+            maj = w4_[j, l]
             half = 0.5 * lj * (mj + maj)
             phnx = fxx * nx + fxz * nz
             phnz = fxz * nx + fzz * nz
             ex = lj * phnx + half * nx
             ez = lj * phnz + half * nz
-            inv = 1.0 / (lj * lj * (nx * phnx + nz * phnz + 0.25 * (mj + maj)) + w[W_J, j, l])
+            inv = 1.0 / (lj * lj * (nx * phnx + nz * phnz + 0.25 * (mj + maj)) + w5_[j, l])
             r = x[j, l] - lj * (nx * bx + nz * bz)
-            w[W_FAC, j, l] = ex
-            w[W_FAC + 1, j, l] = ez
-            w[W_FAC + 2, j, l] = inv
-            w[W_FAC + 3, j, l] = r
+            w6_[j, l] = ex
+            w7_[j, l] = ez
+            w8_[j, l] = inv
+            w9_[j, l] = r
             gx = ex * inv
             gz = ez * inv
             acc[0, l] = fxx + mj + maj * nx * nx - gx * ex
@@ -318,34 +331,71 @@ def mass_inward_lanes(n, w, rc, rs, x, acc):
             acc[4, l] = bz + ez * ri
 
 
-@numba.njit(**_OPTS)
-def mass_solve_lanes(n, w, rc, rs, x, acc):
-    """chain._mass_solve for every lane: x (n, L) in place."""
+@numba.njit(cache=True, fastmath=FASTMATH)
+def mass_outward_lanes(n, w, rc, rs, x, acc):
+    """The outward pass of chain._mass_solve for every lane, after mass_inward_lanes."""
+    _mass_outward_lanes_rows(n, rc, rs, x, acc, w[W_FAC + 3], w[W_FAC], w[W_FAC + 1], w[W_FAC + 2], w[W_L], w[rs],
+                             w[rc])
+
+
+@_LANE_JIT
+def _mass_outward_lanes_rows(n, rc, rs, x, acc, w0_, w1_, w2_, w3_, w4_, w5_, w6_):
+    """mass_outward_lanes on w's rows as separate arrays (W_FAC + 3, W_FAC, W_FAC + 1, W_FAC + 2, W_L, rs, rc): no two
+    alias."""
     lanes = x.shape[1]
-    mass_inward_lanes(n, w, rc, rs, x, acc)
     for l in range(lanes):
         acc[0, l] = 0.0
         acc[1, l] = 0.0
     for j in range(n):
         for l in range(lanes):
-            a = (w[W_FAC + 3, j, l] - (w[W_FAC, j, l] * acc[0, l] + w[W_FAC + 1, j, l] * acc[1, l])) \
-                * w[W_FAC + 2, j, l]
+            a = (w0_[j, l] - (w1_[j, l] * acc[0, l] + w2_[j, l] * acc[1, l])) \
+                * w3_[j, l]
             x[j, l] = a
-            lj = w[W_L, j, l]
-            acc[0, l] -= lj * w[rs, j, l] * a
-            acc[1, l] -= lj * w[rc, j, l] * a
+            lj = w4_[j, l]
+            acc[0, l] -= lj * w5_[j, l] * a
+            acc[1, l] -= lj * w6_[j, l] * a
 
 
-@numba.njit(**_OPTS)
+@numba.njit(cache=True, fastmath=FASTMATH)
+def mass_solve_lanes(n, w, rc, rs, x, acc):
+    """chain._mass_solve for every lane: x (n, L) in place."""
+    mass_inward_lanes(n, w, rc, rs, x, acc)
+    mass_outward_lanes(n, w, rc, rs, x, acc)
+
+
+@numba.njit(cache=True, fastmath=FASTMATH)
 def rhs_lanes(seg, tloc, y, p, n, dy, out, w, acc, root):
     """chain.rhs for every lane: dy (nstate, L) at y (nstate, L), outputs into out (N_OUT, L);
     w[W_QF] keeps the generalised forces, w[W_Q] the accelerations (as chain.rhs leaves them)."""
-    lanes = y.shape[1]
     generalised_forces_lanes(seg, tloc, y, p, n, w, acc, root)
-    for j in range(n):
-        for l in range(lanes):
-            w[W_QF, j, l] = w[W_Q, j, l]
+    copy_rows(w[W_Q], w[W_QF], n)
     mass_inward_lanes(n, w, W_C, W_S, w[W_QF], acc)
+    rhs_outward_lanes(y, p, n, dy, out, w, acc, root)
+
+
+@_LANE_JIT
+def copy_rows(src, dst, rows):
+    """dst[:rows] = src[:rows] ((rows, L) arrays that do not overlap)."""
+    lanes = src.shape[1]
+    for j in range(rows):
+        for l in range(lanes):
+            dst[j, l] = src[j, l]
+
+
+@numba.njit(cache=True, fastmath=FASTMATH)
+def rhs_outward_lanes(y, p, n, dy, out, w, acc, root):
+    """The outward pass of chain.rhs (accelerations, root force and torque) and dy, out."""
+    _rhs_outward_lanes_rows(y, p, n, dy, out, acc, root, w[W_S], w[W_C], w[W_L], w[W_FAC + 3], w[W_FAC], w[W_FAC + 1],
+                            w[W_FAC + 2], w[W_Q], w[W_BX], w[W_BZ], w[W_M], w[W_MA], w[W_FX], w[W_FZ], w[W_CX], w[W_CZ],
+                            w[W_J], w[W_TAU])
+
+
+@_LANE_JIT
+def _rhs_outward_lanes_rows(y, p, n, dy, out, acc, root, w0_, w1_, w2_, w3_, w4_, w5_, w6_, w7_, w8_, w9_, w10_, w11_,
+                            w12_, w13_, w14_, w15_, w16_, w17_):
+    """rhs_outward_lanes on w's rows as separate arrays (W_S, W_C, W_L, W_FAC + 3, W_FAC, W_FAC + 1, W_FAC + 2, W_Q,
+    W_BX, W_BZ, W_M, W_MA, W_FX, W_FZ, W_CX, W_CZ, W_J, W_TAU): no two alias."""
+    lanes = y.shape[1]
     for l in range(lanes):
         lr = root[R_LR, l]
         mr = root[R_MR, l]
@@ -361,27 +411,27 @@ def rhs_lanes(seg, tloc, y, p, n, dy, out, w, acc, root):
         acc[1, l] = 0.0  # az_acc
     for i in range(n):
         for l in range(lanes):
-            nx = -w[W_S, i, l]
-            nz = -w[W_C, i, l]
-            li = w[W_L, i, l]
+            nx = -w0_[i, l]
+            nz = -w1_[i, l]
+            li = w2_[i, l]
             ax_acc = acc[0, l]
             az_acc = acc[1, l]
-            a = (w[W_FAC + 3, i, l] - (w[W_FAC, i, l] * ax_acc + w[W_FAC + 1, i, l] * az_acc)) * w[W_FAC + 2, i, l]
-            w[W_Q, i, l] = a
-            ax = ax_acc + 0.5 * li * a * nx + w[W_BX, i, l]
-            az = az_acc + 0.5 * li * a * nz + w[W_BZ, i, l]
+            a = (w3_[i, l] - (w4_[i, l] * ax_acc + w5_[i, l] * az_acc)) * w6_[i, l]
+            w7_[i, l] = a
+            ax = ax_acc + 0.5 * li * a * nx + w8_[i, l]
+            az = az_acc + 0.5 * li * a * nz + w9_[i, l]
             na = ax * nx + az * nz
-            gx = w[W_M, i, l] * ax + w[W_MA, i, l] * na * nx - w[W_FX, i, l]
-            gz = w[W_M, i, l] * az + w[W_MA, i, l] * na * nz - w[W_FZ, i, l]
+            gx = w10_[i, l] * ax + w11_[i, l] * na * nx - w12_[i, l]
+            gz = w10_[i, l] * az + w11_[i, l] * na * nz - w13_[i, l]
             acc[5, l] -= gx
             acc[6, l] -= gz
-            acc[7, l] += -(w[W_CX, i, l] * gz - w[W_CZ, i, l] * gx) + w[W_J, i, l] * a - w[W_TAU, i, l]
+            acc[7, l] += -(w14_[i, l] * gz - w15_[i, l] * gx) + w16_[i, l] * a - w17_[i, l]
             acc[0, l] = ax_acc + li * a * nx
             acc[1, l] = az_acc + li * a * nz
     for i in range(n):
         for l in range(lanes):
             dy[i, l] = y[n + i, l]
-            dy[n + i, l] = w[W_Q, i, l]
+            dy[n + i, l] = w7_[i, l]
     for l in range(lanes):
         thrust = acc[6, l] + p[P_WNET, l] * p[P_UP_Z, l] * n
         phid = root[R_PHID, l]
@@ -395,9 +445,17 @@ def rhs_lanes(seg, tloc, y, p, n, dy, out, w, acc, root):
         out[OUT_RATE, l] = phid
 
 
-@numba.njit(**_OPTS)
+@numba.njit(cache=True, fastmath=FASTMATH)
 def chain_factor_lanes(n, w, rc, rs, kappa, fac, acc):
     """chain.chain_factor for every lane, kappa (L,) per lane; factor into w's rows fac.."""
+    _chain_factor_lanes_rows(n, rc, rs, kappa, fac, acc, w[W_L], w[rs], w[rc], w[W_M], w[W_MA], w[W_J], w[fac],
+                             w[fac + 1], w[fac + 2], w[fac + 3], w[fac + 4])
+
+
+@_LANE_JIT
+def _chain_factor_lanes_rows(n, rc, rs, kappa, fac, acc, w0_, w1_, w2_, w3_, w4_, w5_, w6_, w7_, w8_, w9_, w10_):
+    """chain_factor_lanes on w's rows as separate arrays (W_L, rs, rc, W_M, W_MA, W_J, fac, fac + 1, fac + 2, fac + 3,
+    fac + 4): no two alias."""
     lanes = kappa.shape[0]
     for q in range(9):
         for l in range(lanes):
@@ -414,11 +472,11 @@ def chain_factor_lanes(n, w, rc, rs, kappa, fac, acc):
             zz = acc[7, l]
             chi = acc[8, l]
             kap = kappa[l]
-            lj = w[W_L, j, l]
-            nx = -w[rs, j, l]
-            nz = -w[rc, j, l]
-            mj = w[W_M, j, l]
-            maj = w[W_MA, j, l]
+            lj = w0_[j, l]
+            nx = -w1_[j, l]
+            nz = -w2_[j, l]
+            mj = w3_[j, l]
+            maj = w4_[j, l]
             half = 0.5 * lj * (mj + maj)
             phnx = fxx * nx + fxz * nz
             phnz = fzx * nx + fzz * nz
@@ -427,15 +485,15 @@ def chain_factor_lanes(n, w, rc, rs, kappa, fac, acc):
             ex = lj * nphx + half * nx - zx
             ez = lj * nphz + half * nz - zz
             d = (lj * lj * (nx * phnx + nz * phnz) + lj * (nx * psx + nz * psz) + 0.25 * lj * lj * (mj + maj)
-                 + w[W_J, j, l] + kap - lj * (zx * nx + zz * nz) - chi)
+                 + w5_[j, l] + kap - lj * (zx * nx + zz * nz) - chi)
             fx = half * nx + lj * phnx + psx
             fz = half * nz + lj * phnz + psz
             inv = 1.0 / d
-            w[fac, j, l] = ex
-            w[fac + 1, j, l] = ez
-            w[fac + 2, j, l] = inv
-            w[fac + 3, j, l] = fx
-            w[fac + 4, j, l] = fz
+            w6_[j, l] = ex
+            w7_[j, l] = ez
+            w8_[j, l] = inv
+            w9_[j, l] = fx
+            w10_[j, l] = fz
             gx = fx * inv
             gz = fz * inv
             acc[0, l] = fxx + mj + maj * nx * nx - gx * ex
@@ -450,11 +508,20 @@ def chain_factor_lanes(n, w, rc, rs, kappa, fac, acc):
             acc[8, l] = kap * (ki - 1.0)
 
 
-@numba.njit(**_OPTS)
+@numba.njit(cache=True, fastmath=FASTMATH)
 def w_solve_lanes(n, s, inv_s2, kappa, p, r, w, tmp, acc):
     """rosenbrock.w_solve for every lane: r (nstate, L) in place; per lane (L,) s = 1 / (h gamma),
     inv_s2 = 1 / s^2 and kappa = (1 + eta s) k / s^2; the factor of chain_factor_lanes in w's
     rows W_SFAC..; tmp (n, L) scratch."""
+    _w_solve_lanes_rows(n, s, inv_s2, kappa, p, r, tmp, acc, w[W_L], w[W_S0], w[W_C0], w[W_FAC], w[W_FAC + 1], w[W_M],
+                        w[W_MA], w[W_J], w[W_SFAC + 2], w[W_SFAC + 3], w[W_SFAC + 4], w[W_SFAC], w[W_SFAC + 1])
+
+
+@_LANE_JIT
+def _w_solve_lanes_rows(n, s, inv_s2, kappa, p, r, tmp, acc, w0_, w1_, w2_, w3_, w4_, w5_, w6_, w7_, w8_, w9_, w10_,
+                        w11_, w12_):
+    """w_solve_lanes on w's rows as separate arrays (W_L, W_S0, W_C0, W_FAC, W_FAC + 1, W_M, W_MA, W_J, W_SFAC + 2,
+    W_SFAC + 3, W_SFAC + 4, W_SFAC, W_SFAC + 1): no two alias."""
     nstate = r.shape[0]
     lanes = r.shape[1]
     for l in range(lanes):
@@ -462,12 +529,12 @@ def w_solve_lanes(n, s, inv_s2, kappa, p, r, w, tmp, acc):
         acc[1, l] = 0.0
     for j in range(n):
         for l in range(lanes):
-            lj = w[W_L, j, l]
-            nx = -w[W_S0, j, l]
-            nz = -w[W_C0, j, l]
+            lj = w0_[j, l]
+            nx = -w1_[j, l]
+            nz = -w2_[j, l]
             v = r[n + j, l]
-            w[W_FAC, j, l] = acc[0, l] + 0.5 * lj * nx * v
-            w[W_FAC + 1, j, l] = acc[1, l] + 0.5 * lj * nz * v
+            w3_[j, l] = acc[0, l] + 0.5 * lj * nx * v
+            w4_[j, l] = acc[1, l] + 0.5 * lj * nz * v
             acc[0, l] += lj * nx * v
             acc[1, l] += lj * nz * v
     for q in range(5):
@@ -477,15 +544,15 @@ def w_solve_lanes(n, s, inv_s2, kappa, p, r, w, tmp, acc):
         for l in range(lanes):
             si = s[l]
             k = p[P_K, l]
-            lj = w[W_L, j, l]
-            nx = -w[W_S0, j, l]
-            nz = -w[W_C0, j, l]
-            mj = w[W_M, j, l]
-            maj = w[W_MA, j, l]
-            ax = w[W_FAC, j, l]
-            az = w[W_FAC + 1, j, l]
+            lj = w0_[j, l]
+            nx = -w1_[j, l]
+            nz = -w2_[j, l]
+            mj = w5_[j, l]
+            maj = w6_[j, l]
+            ax = w3_[j, l]
+            az = w4_[j, l]
             na = nx * ax + nz * az
-            m_r = lj * (nx * acc[0, l] + nz * acc[1, l]) + 0.5 * lj * (mj + maj) * na + w[W_J, j, l] * r[n + j, l]
+            m_r = lj * (nx * acc[0, l] + nz * acc[1, l]) + 0.5 * lj * (mj + maj) * na + w7_[j, l] * r[n + j, l]
             acc[0, l] += mj * ax + maj * na * nx
             acc[1, l] += mj * az + maj * na * nz
             spring = r[j, l] - (r[j - 1, l] if j > 0 else 0.0)
@@ -494,9 +561,9 @@ def w_solve_lanes(n, s, inv_s2, kappa, p, r, w, tmp, acc):
             x = (si * m_r - k * spring) * inv_s2[l]
             rr = x - lj * (nx * acc[2, l] + nz * acc[3, l]) + acc[4, l]
             tmp[j, l] = rr
-            ri = rr * w[W_SFAC + 2, j, l]
-            acc[2, l] += w[W_SFAC + 3, j, l] * ri
-            acc[3, l] += w[W_SFAC + 4, j, l] * ri
+            ri = rr * w8_[j, l]
+            acc[2, l] += w9_[j, l] * ri
+            acc[3, l] += w10_[j, l] * ri
             acc[4, l] = kappa[l] * ri
     for l in range(lanes):
         acc[0, l] = 0.0
@@ -505,14 +572,15 @@ def w_solve_lanes(n, s, inv_s2, kappa, p, r, w, tmp, acc):
     for j in range(n):
         for l in range(lanes):
             si = s[l]
-            a = (tmp[j, l] - (w[W_SFAC, j, l] * acc[0, l] + w[W_SFAC + 1, j, l] * acc[1, l]) + kappa[l] * acc[2, l]) \
-                * w[W_SFAC + 2, j, l]
+            a = (tmp[j, l] - (w11_[j, l] * acc[0, l] + w12_[j, l] * acc[1, l]) + kappa[l] * acc[2, l]) \
+                * w8_[j, l]
             acc[2, l] = a
-            lj = w[W_L, j, l]
-            acc[0, l] -= lj * w[W_S0, j, l] * a
-            acc[1, l] -= lj * w[W_C0, j, l] * a
+            lj = w0_[j, l]
+            acc[0, l] -= lj * w1_[j, l] * a
+            acc[1, l] -= lj * w2_[j, l] * a
             r[j, l] = (r[j, l] + a) / si
             r[n + j, l] = a
     for q in range(2 * n, nstate):
         for l in range(lanes):
             r[q, l] = r[q, l] / s[l]
+

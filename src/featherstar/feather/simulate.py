@@ -69,6 +69,12 @@ ERROR_RATE_MODE = 2
 #: Estimated remaining drift of the cycle means (``featherstar.feather.periodic``) above which a
 #: run is flagged not yet periodic.
 PERIODIC_TOLERANCE = DRIFT_TOLERANCE
+#: Lock-step lanes across designs (``featherstar.feather.lanes``) for the fixed-step families:
+#: "auto" (default) where at least LANE_MIN_DESIGNS designs of one family and element count can
+#: take them, "on" wherever a design can (tests), "off" never (the scalar kernels alone). Read at
+#: each call.
+LANES = "auto"
+LANE_MIN_DESIGNS = 8
 MAX_INFLOW = constants.MAX_INFLOW_M_S
 
 
@@ -222,6 +228,10 @@ def run_kernel(feathers: Sequence[FeatherParams], strokes: Sequence[Stroke], opt
     # serially (no parallel loop to compile for `feather thrust`).
     for fam in np.unique(family):
         members = np.nonzero(family == fam)[0]
+        members = _run_lanes(int(fam), members, params, n, y0_array, samples, cycle_thrust, cycle_power, shapes,
+                             status, stats, costs)
+        if members.size == 0:
+            continue
         order, lanes = kernel.balanced_lanes(costs[members], numba.get_num_threads())
         batch = kernel.BATCH_KERNELS[int(fam), bool(members.size > 1)]
         with announce_compile(batch, f"the feather kernel ({kernel.FAMILY_NAMES[int(fam)]})"):
@@ -231,6 +241,39 @@ def run_kernel(feathers: Sequence[FeatherParams], strokes: Sequence[Stroke], opt
                 rejected=stats[:, kernel.ST_REJECTED].astype(np.int64), samples=samples,
                 cycle_thrust=cycle_thrust, cycle_power=cycle_power, shapes=shapes, status=status,
                 methods=methods_array)
+
+
+def _run_lanes(fam: int, members: np.ndarray, params: np.ndarray, n: int, y0: np.ndarray, samples: np.ndarray,
+               cycle_thrust: np.ndarray, cycle_power: np.ndarray, shapes: np.ndarray, status: np.ndarray,
+               stats: np.ndarray, costs: np.ndarray) -> np.ndarray:
+    """Run the designs of ``members`` (one family) that the lanes take (``LANES``) in lock-step
+    lanes; return the members left for the scalar kernels."""
+    import math
+
+    import numba
+
+    from featherstar.feather import kernel
+    from featherstar.integrate.compile_notice import announce_compile
+
+    require_choice("LANES", LANES, ("auto", "on", "off"))
+    methods = {kernel.FAMILY_RK4: 0, kernel.FAMILY_ROSW: 1}
+    if LANES == "off" or fam not in methods:
+        return members
+    from featherstar.feather import lanes
+    from featherstar.feather.lanes_rhs import lane_eligible
+
+    ok = np.array([lane_eligible(params[m]) for m in members], dtype=bool)
+    taken = members[ok]
+    if taken.size == 0 or (LANES == "auto" and taken.size < LANE_MIN_DESIGNS):
+        return members
+    width = lanes.DEFAULT_WIDTH
+    groups = max(1, min(numba.get_num_threads(), math.ceil(taken.size / width)))
+    order, bounds = lanes.lane_groups(costs[taken], groups)
+    batch = lanes.lanes_batch_parallel if groups > 1 else lanes.lanes_batch
+    with announce_compile(batch, f"the feather lanes ({kernel.FAMILY_NAMES[fam]})"):
+        batch(methods[fam], params, n, y0, samples, cycle_thrust, cycle_power, shapes, status, stats, taken[order],
+              bounds, width)
+    return members[~ok]
 
 
 def simulate(feathers: FeatherParams | Sequence[FeatherParams], strokes: Stroke | Sequence[Stroke],

@@ -10,6 +10,10 @@ that no two of its array arguments overlap where either is written: each caller'
 
 from __future__ import annotations
 
+from typing import Any, Callable, TypeVar
+
+_F = TypeVar("_F", bound=Callable[..., Any])
+
 
 def register() -> None:
     """Make ``noalias`` a valid option of ``numba.njit`` (idempotent)."""
@@ -17,4 +21,14 @@ def register() -> None:
     from numba.core.options import TargetOptions
 
     if not isinstance(getattr(CPUTargetOptions, "noalias", None), TargetOptions.Mapping):
-        CPUTargetOptions.noalias = TargetOptions.Mapping("noalias")  # type: ignore[attr-defined]
+        CPUTargetOptions.noalias = TargetOptions.Mapping("noalias")
+
+
+def njit(**options: Any) -> Callable[[_F], _F]:
+    """``numba.njit(noalias=True, error_model="numpy", **options)``: the lane kernels' decorator
+    (numpy's error model: a division by zero gives inf instead of a branch that raises, which
+    would keep the loop scalar)."""
+    import numba
+
+    register()
+    return numba.njit(noalias=True, error_model="numpy", **options)  # type: ignore[call-overload]

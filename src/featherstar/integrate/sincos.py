@@ -24,7 +24,6 @@ import numba
 
 from featherstar.integrate import noalias
 
-noalias.register()
 
 # pi to 60 digits, and pi / 2 split into three doubles: P1, P2 with their low 20 bits clear.
 _PI = Fraction("3.14159265358979323846264338327950288419716939937510582097494")
@@ -67,7 +66,7 @@ def sincos(x):
     return sv, cv
 
 
-@numba.njit(cache=True, fastmath=_FLAGS, noalias=True, error_model="numpy")
+@noalias.njit(cache=True, fastmath=_FLAGS)
 def sincos_rows(x, s, c, rows):
     """s[i, l], c[i, l] = sin, cos of x[i, l] for i < rows (arrays (>= rows, lanes), C order;
     s and c must not overlap x or each other: the function is compiled ``noalias``)."""
