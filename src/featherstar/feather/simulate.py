@@ -201,14 +201,16 @@ def run_kernel(feathers: Sequence[FeatherParams], strokes: Sequence[Stroke], opt
     servo = opts.servo is not None
     plans = [plan_design(f, s, opts) for f, s in zip(feathers, strokes)]
     speeds = [opts.inflow] * len(feathers) if inflows is None else list(inflows)
+    rest: dict[FeatherParams, np.ndarray] = {}  # each feather's start shape, solved once (a grid repeats them)
     for f, s, plan, u in zip(feathers, strokes, plans, speeds):
         p, table = kernel_inputs(f, s, opts if u == opts.inflow else dataclasses.replace(opts, inflow=u), plan)
         methods.append(INTEGRATORS[plan.integrator])
         rows.append(p)
         tables.append(table)
-        shape = static_equilibrium(f, opts.medium, 0.0, opts.gravity)
+        if f not in rest:
+            rest[f] = static_equilibrium(f, opts.medium, 0.0, opts.gravity).angles
         state = np.zeros(layout.state_size(n, servo))
-        state[:n] = shape.angles
+        state[:n] = rest[f]
         y0.append(state)
     params = np.ascontiguousarray(rows)
     table_array = np.ascontiguousarray(tables)
