@@ -156,7 +156,7 @@ def main() -> None:
     for label, mode, width in (("scalar", "off", 16), ("lanes 8", "on", 8), ("lanes 16", "on", 16),
                                ("lanes 32", "on", 32)):
         SIM.LANES = mode
-        saved, lanes.DEFAULT_WIDTH = lanes.DEFAULT_WIDTH, width
+        saved, lanes.DEFAULT_WIDTH = lanes.DEFAULT_WIDTH, width  # the most per group: group_width
         try:
             wall, cpu, grid = best(lambda: simulate(feathers, strokes, cycles=10), args.repeats)
         finally:

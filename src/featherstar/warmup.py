@@ -43,18 +43,17 @@ def warm_lanes(feather, stroke) -> float:
     function each, whatever the method); seconds taken."""
     import sys
 
-    from featherstar.feather import lanes
     from featherstar.feather.simulate import simulate
 
-    sim = sys.modules["featherstar.feather.simulate"]
-    saved = sim.LANES
-    sim.LANES = "on"
+    settings = vars(sys.modules["featherstar.feather.simulate"])  # the module (the package exports the function)
+    saved = settings["LANES"]
+    settings["LANES"] = "on"
     t0 = time.perf_counter()
     try:
-        for count in (2, 2 * lanes.DEFAULT_WIDTH + 1):  # one group (serial), then two (parallel)
+        for count in (2, 17):  # one lane group (the serial kernel), then two (the parallel one)
             simulate([feather] * count, [stroke] * count, cycles=1, samples_per_cycle=4, integrator="rk4")
     finally:
-        sim.LANES = saved
+        settings["LANES"] = saved
     return time.perf_counter() - t0
 
 

@@ -37,9 +37,11 @@ from featherstar.integrate.fastmath import FASTMATH
 #: The lane loops' decorator: noalias (``featherstar.integrate.noalias``), numpy error model.
 _LANE_JIT = noalias.njit(cache=True, fastmath=FASTMATH)
 
-#: Designs per lane group by default: 16 lanes are 4 AVX2 vectors per quantity; LLVM's loop
-#: vectoriser leaves loops of fewer iterations scalar (benchmarks/bench_lanes.py compares widths).
-DEFAULT_WIDTH = 16
+#: Designs per lane group at most (``group_width``): 32 lanes are 8 AVX2 vectors per quantity.
+#: LLVM's loop vectoriser leaves loops of fewer than 8 iterations scalar; on the paper grid (one
+#: busy core of this 2-core EPYC) widths 8, 16, 32 ran 2.1x, 2.8x, 3.0x the scalar kernels
+#: (benchmarks/bench_lanes.py).
+DEFAULT_WIDTH = 32
 #: Rows of the integrators' work array (lanes' K (rows, nstate, L)): RK4's K1..K4, its stage
 #: state in row 4; ROS34PW2's rows are rosenbrock's (F0, U1..U4, STAGE, FS, FT).
 K_ROWS = 8
@@ -387,6 +389,13 @@ def lanes_batch(method, params, n, y0, samples, cycle_thrust, cycle_power, shape
                order[bounds[g]:bounds[g + 1]], width)
 
 
+def group_width(designs: int, groups: int) -> int:
+    """Lanes per group for ``designs`` designs in ``groups`` groups: DEFAULT_WIDTH, less (in steps
+    of 8, at least 8) where a group would have fewer than two designs per lane to give them."""
+    per_group = -(-designs // max(1, groups))
+    return int(min(DEFAULT_WIDTH, max(8, 8 * (per_group // 16))))
+
+
 def lane_groups(costs: np.ndarray, groups: int) -> tuple[np.ndarray, np.ndarray]:
     """(order, bounds): designs dealt into ``groups`` queues of about equal cost, each queue
     dearest first (so that the lanes' last designs are the cheapest)."""
@@ -395,5 +404,5 @@ def lane_groups(costs: np.ndarray, groups: int) -> tuple[np.ndarray, np.ndarray]
     return balanced_lanes(costs, groups)
 
 
-__all__ = ["DEFAULT_WIDTH", "METHOD_RK4", "METHOD_ROSW", "N_STATS", "lane_groups", "lanes_batch",
+__all__ = ["DEFAULT_WIDTH", "group_width", "METHOD_RK4", "METHOD_ROSW", "N_STATS", "lane_groups", "lanes_batch",
            "lanes_batch_parallel"]

@@ -268,8 +268,8 @@ def _run_lanes(fam: int, members: np.ndarray, params: np.ndarray, n: int, y0: np
     taken = members[ok]
     if taken.size == 0 or (LANES == "auto" and taken.size < LANE_MIN_DESIGNS):
         return members
-    width = lanes.DEFAULT_WIDTH
-    groups = max(1, min(numba.get_num_threads(), math.ceil(taken.size / width)))
+    groups = max(1, min(numba.get_num_threads(), math.ceil(taken.size / 8)))
+    width = lanes.group_width(taken.size, groups)
     order, bounds = lanes.lane_groups(costs[taken], groups)
     batch = lanes.lanes_batch_parallel if groups > 1 else lanes.lanes_batch
     with announce_compile(batch, f"the feather lanes ({kernel.FAMILY_NAMES[fam]})"):
