@@ -137,6 +137,7 @@ def main() -> None:
           f"{cores} x {ghz:.2f} GHz x 16 = {cores * ghz * 16:.1f} GFLOP/s (one core {ghz * 16:.1f}); load average "
           f"{os.getloadavg()[0]:.2f}")
     feathers, strokes = paper_grid()
+    default_lanes = SIM.LANES
     t0 = time.perf_counter()
     for mode in ("off", "on"):
         SIM.LANES = mode
@@ -172,7 +173,7 @@ def main() -> None:
                 base[2].mean_thrust.values).max()
             print(f"  {label}: {base[0] / wall:.2f}x the scalar wall time, {base[1] / cpu:.2f}x its CPU time; "
                   f"mean thrust within {diff:.1e} of the scalar's (relative to the largest); target grid <= 2.5 s")
-    SIM.LANES = "auto"
+    SIM.LANES = default_lanes
 
     label = min((k for k in results if k != "scalar"), key=lambda k: results[k][0])
     wall, cpu, grid = results[label]

@@ -33,7 +33,10 @@ def warm_feather() -> dict[str, float]:
         simulate(feather, stroke, cycles=1, samples_per_cycle=4, integrator=name)
         simulate([feather, feather], [stroke, stroke], cycles=1, samples_per_cycle=4, integrator=name)
         took[name] = time.perf_counter() - t0
-    took["lanes"] = warm_lanes(feather, stroke)
+    import sys
+
+    if vars(sys.modules["featherstar.feather.simulate"])["LANES"] != "off":  # the lanes run only when on
+        took["lanes"] = warm_lanes(feather, stroke)
     return took
 
 

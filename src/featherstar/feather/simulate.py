@@ -70,10 +70,13 @@ ERROR_RATE_MODE = 2
 #: run is flagged not yet periodic.
 PERIODIC_TOLERANCE = DRIFT_TOLERANCE
 #: Lock-step lanes across designs (``featherstar.feather.lanes``) for the fixed-step families:
-#: "auto" (default) where at least LANE_MIN_DESIGNS designs of one family and element count can
-#: take them, "on" wherever a design can (tests), "off" never (the scalar kernels alone). Read at
-#: each call.
-LANES = "auto"
+#: "auto" where at least LANE_MIN_DESIGNS designs of one family and element count can take them,
+#: "on" wherever a design can (tests), "off" (default) never: the scalar kernels alone. Read at
+#: each call. The lanes equal the scalar kernels to round-off (1e-13), not bit for bit, so with
+#: them a batch no longer equals its designs run one at a time to the last bit, which the sweep's
+#: chunking, kill-and-rerun and dask tests require (tests/sweep); hence off until that contract
+#: is relaxed. On the paper grid "auto" is 3.0x faster (benchmarks/bench_lanes.py).
+LANES = "off"
 LANE_MIN_DESIGNS = 8
 MAX_INFLOW = constants.MAX_INFLOW_M_S
 
