@@ -1,12 +1,16 @@
 """Speed of `calibrate feather --posterior` (issue 9: "a posterior of 2,000 samples under 15
-minutes; say how many designs per second it sustained"): E and drag scale from 15 designs (the
-source's 5 experimental geometries x 3 controllers) at N = 10 elements and 10 cycles, 8 walkers,
-2000 kept samples, after the least-squares fit (timed apart). Baseline in the same process: the
-designs of 16 likelihood evaluations (240) as one plain simulate batch, run before and after the
-posterior (the shared machine's load drifts); the ratio is the posterior's designs per second
-over the baseline's.
+minutes; say how many designs per second it sustained"; issue 22: under 3 minutes): E and drag
+scale from 15 designs (the source's 5 experimental geometries x 3 controllers) at N = 10 elements
+and 10 cycles, 8 walkers, 2000 kept samples, after the least-squares fit (timed apart). Baseline
+in the same process: the designs of 16 likelihood evaluations (240) as one plain simulate batch
+(every design for all its cycles), run before and after the posterior (the shared machine's load
+drifts); the ratio is the posterior's designs per second over the baseline's (above 1 where
+settled designs run fewer cycles). "Plain-batch equivalent" is the posterior's time in units of
+the baseline's time per design, so runs under different loads compare; x BASELINE_IDLE gives
+minutes on the idle 2-core machine. ``--plain``: no delayed acceptance and no settled cycles
+(every proposal simulated for all its cycles: the sampler before issue 22).
 
-    .venv/bin/python benchmarks/bench_posterior.py [--samples 2000] [--walkers 8] [--cycles 10]
+    .venv/bin/python benchmarks/bench_posterior.py [--samples 2000] [--walkers 8] [--cycles 10] [--plain]
 """
 
 from __future__ import annotations
@@ -30,6 +34,8 @@ from featherstar.calibrate.predict import predict  # noqa: E402
 from featherstar.feather import SimulationOptions  # noqa: E402
 
 NAMES = ("modulus_gpa", "drag_scale")
+#: The plain batch's designs per second on the idle 2-core machine (docs/calibrate.md, issue 14's kernels).
+BASELINE_IDLE = 76.6
 
 
 def baseline(data, opts, count: int = 16) -> float:
@@ -45,6 +51,7 @@ def main() -> None:
     ap.add_argument("--samples", type=int, default=2000)
     ap.add_argument("--walkers", type=int, default=8)
     ap.add_argument("--cycles", type=int, default=10)
+    ap.add_argument("--plain", action="store_true", help="no delayed acceptance, no settled cycles (before issue 22)")
     a = ap.parse_args()
     opts = SimulationOptions(cycles=a.cycles)
     rows = simulator_csv_rows(TRUTH, GEOMETRIES, CONTROLLERS, cycles=a.cycles)  # also compiles the kernel
@@ -61,6 +68,7 @@ def main() -> None:
               f"drag scale {res.best[1]:.4f} +- {res.std[1]:.4f}", flush=True)
         t = time.perf_counter()
         post = posterior(data, NAMES, res, options=opts, cache=cache, walkers=a.walkers, samples=a.samples, seed=0,
+                         screen=not a.plain, settle=not a.plain,
                          progress=lambda m: print(f"  {time.perf_counter() - t:7.1f} s {m}", flush=True))
         t_post = time.perf_counter() - t
         after = baseline(data, opts)
@@ -70,7 +78,17 @@ def main() -> None:
     print(f"posterior: {len(post.samples)} samples in {t_post:.1f} s ({t_post / 60:.1f} min), {post.walkers} walkers x "
           f"{post.steps} steps, {post.evaluations} evaluations, {post.simulations} simulations, {rate:.1f} designs/s; "
           f"ratio to the plain batch {rate / base:.2f}x (designs/s)")
-    print(f"  acceptance {post.acceptance:.3f}, tau {np.round(post.tau, 2).tolist()} steps, {post.burn_rule}")
+    equiv = t_post * base
+    print(f"  plain-batch equivalent: {equiv:.0f} designs' time, {equiv / BASELINE_IDLE / 60:.2f} min at the idle "
+          f"machine's {BASELINE_IDLE} designs/s")
+    print(f"  acceptance {post.acceptance:.3f}, tau {np.round(post.tau, 2).tolist()} steps, effective samples "
+          f"{post.effective_samples:.0f}, {post.burn_rule}")
+    if post.screen_from is not None:
+        print(f"  delayed acceptance from step {post.screen_from}: {post.screened} proposals screened out "
+              f"unsimulated, second-stage acceptance {post.screen_confirmed:.3f}")
+    if post.settle is not None:
+        print(f"  settled cycles per design {post.settle['cycles']}: {post.settle['short']} designs run short, "
+              f"{post.settle['fallbacks']} rerun with every cycle")
     for n, m, s, q0, q1, j in zip(post.names, post.mean, post.std, post.q025, post.q975, res.std):
         print(f"  {n}: mean {m:.4f}, std {s:.4f} (Jacobian {j:.4f}), 95 % [{q0:.4f}, {q1:.4f}], truth {TRUTH[n]}")
 

@@ -36,7 +36,7 @@ from featherstar.calibrate.least_squares import (COV_HALF_WIDTH, COV_NOISE_WARN,
                                                  pick_starts, stencil_jacobian)
 from featherstar.calibrate.observations import DEFAULT_USE, UNITS, Item, item_key, layout
 from featherstar.calibrate.parameters import FIT_PARAMETERS
-from featherstar.calibrate.predict import predict
+from featherstar.calibrate.predict import Settle, predict
 from featherstar.feather import MODEL_VERSION, SimulationOptions
 from featherstar.feather.params import DEFAULT_ELEMENTS
 
@@ -88,9 +88,11 @@ class Evaluator:
     use)``) with a memo (and an optional JSON-lines cache file for resuming)."""
 
     def __init__(self, measurements: Sequence[Item], names: Sequence[str], model, options: SimulationOptions,
-                 cache: Path | None = None, use: Sequence[str] | None = None, elements: int = DEFAULT_ELEMENTS):
+                 cache: Path | None = None, use: Sequence[str] | None = None, elements: int = DEFAULT_ELEMENTS,
+                 settle: Settle | None = None):
         self.measurements, self.names, self.model, self.options = list(measurements), tuple(names), model, options
         self.elements = int(elements)
+        self.settle = settle if settle is not None and settle.active else None
         self.use = layout(self.measurements, use).use
         self.memo: dict[tuple, np.ndarray] = {}
         self.simulations = 0
@@ -99,6 +101,8 @@ class Evaluator:
                      [item_key(m) for m in self.measurements], list(self.use)]
         if self.elements != DEFAULT_ELEMENTS:  # the default keeps the key it had, so old caches still resume
             key.append(self.elements)
+        if self.settle is not None:  # settled cycles predict within their tolerance, not exactly: their own points
+            key.append(self.settle.key())
         self.ident = hashlib.sha256(json.dumps(key).encode()).hexdigest()
         if cache is not None and cache.is_file():
             for line in cache.read_text(encoding="utf-8").splitlines():
@@ -115,8 +119,9 @@ class Evaluator:
         keys = [tuple(float(v) for v in t) for t in thetas]
         todo = [i for i, k in enumerate(keys) if k not in self.memo]
         if todo:
+            extra = {} if self.settle is None else {"settle": self.settle}  # the fit's calls as they were
             pred = predict(self.measurements, self.names, thetas[todo], self.model, self.options, self.use,
-                           self.elements)
+                           self.elements, **extra)
             self.simulations += len(todo) * len(self.measurements)
             lines = []
             for i, p in zip(todo, pred):

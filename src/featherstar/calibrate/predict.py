@@ -79,10 +79,13 @@ class Cycle:
 
 def _cycles(ds, feathers: Sequence[FeatherParams], opts: SimulationOptions) -> list[Cycle]:
     per = opts.samples_per_cycle
-    thrust = np.asarray(ds.thrust.values)[:, -per:]
-    phase = np.asarray(ds.phase.values)[:, -per:]
-    shape = np.asarray(ds.shape.values)
-    period = np.asarray(ds.period.values)
+    return _cycles_of(np.asarray(ds.thrust.values)[:, -per:], np.asarray(ds.phase.values)[:, -per:],
+                      np.asarray(ds.shape.values), np.asarray(ds.period.values), feathers)
+
+
+def _cycles_of(thrust: np.ndarray, phase: np.ndarray, shape: np.ndarray, period: np.ndarray,
+               feathers: Sequence[FeatherParams]) -> list[Cycle]:
+    """Cycles from the last period's thrust and phase (D, S), node positions (D, S, >= N + 2, 2), periods (D,)."""
     out = []
     for d, f in enumerate(feathers):
         frac = phase[d] - np.floor(phase[d])
@@ -224,11 +227,17 @@ class SeriesModel:
 def _reduce(ds, measurements: Sequence[Item], count: int, opts: SimulationOptions,
             lay: Layout | None = None, feathers: Sequence[FeatherParams] | None = None) -> np.ndarray:
     """(count, R) predicted observations from a batch Dataset of ``count`` x len(measurements) designs."""
-    n = len(measurements)
     lay = lay if lay is not None else layout(measurements)
     if feathers is None:
         feathers = [FeatherParams.from_mm(m.width_mm, m.length_mm) for m in measurements] * count
-    cycles = _cycles(ds, feathers, opts)
+    return _observe(_cycles(ds, feathers, opts), np.asarray(ds.mean_thrust.values), measurements, count, lay)
+
+
+def _observe(cycles: Sequence[Cycle], mean_thrust: np.ndarray, measurements: Sequence[Item], count: int,
+             lay: Layout) -> np.ndarray:
+    """(count, R) predicted observations from each design's last cycle and its mean thrust [N]
+    (count x len(measurements) designs, parameter set by parameter set)."""
+    n = len(measurements)
     out = np.empty((count, lay.measured.size))
     for d in range(count * n):
         t, i = divmod(d, n)
@@ -236,7 +245,7 @@ def _reduce(ds, measurements: Sequence[Item], count: int, opts: SimulationOption
         if isinstance(m, Measurement):
             at = _at_samples(m, c) if m.phases is not None else None
             if "thrust" in sl:
-                out[t, sl["thrust"]] = float(np.mean(ds.mean_thrust.values[d])) if at is None else float(at.mean())
+                out[t, sl["thrust"]] = float(mean_thrust[d]) if at is None else float(at.mean())
             if "profile" in sl and at is not None and m.profile_bin is not None and m.profile_dev_N is not None:
                 nb = m.profile_dev_N.size
                 cnt = np.bincount(m.profile_bin, minlength=nb).astype(float)
@@ -252,16 +261,188 @@ def _reduce(ds, measurements: Sequence[Item], count: int, opts: SimulationOption
     return out
 
 
+@dataclasses.dataclass
+class Settle:
+    """Settled cycles (the posterior's shortcut, ``settle_plan``): per item the stroke periods its
+    designs run (None: the options' cycles), and how often the guard sent a design back to all
+    of them (``fallbacks``, of ``short`` designs run short).
+
+    A design whose cycle means converge within a few periods (a hold in which the chain comes to
+    rest makes every period start almost where the last one did) has, after k periods, the last
+    period of a run of ``cycles`` to far below its noise. Each short run is checked where it ran:
+    from its last three periods, the change still to come is bounded by the geometric tail
+    d_k rho / (1 - rho) (d_k the last change of the cycle mean, and for a rig file's phase samples
+    of the whole period's thrust; rho the ratio of the last two changes, at least
+    SETTLE_RATIO_FLOOR); above SETTLE_TOLERANCE x the item's smallest sigma, or with rho >=
+    SETTLE_RATIO_MAX, the design is rerun with every period. Shape series always run every period
+    (only the last period's shape is recorded, so its change cannot be checked).
+    """
+
+    cycles: tuple[int | None, ...]
+    short: int = 0
+    fallbacks: int = 0
+    planned: int = 0  # designs ``settle_plan`` simulated to choose the cycles
+
+    @property
+    def active(self) -> bool:
+        return any(c is not None for c in self.cycles)
+
+    def key(self) -> list:
+        """What the shortcut adds to an evaluation cache's key (the cycles per item and the tolerance)."""
+        return ["settle", list(self.cycles), SETTLE_TOLERANCE]
+
+
+#: Settled cycles (``Settle``): the bound on the change still to come, as a fraction of an item's
+#: smallest observation sigma (its effect on log L is at most this x sum |r|); the factor below it
+#: that the reference point must reach (the shortcut is chosen there, and used a few sigma away);
+#: the fewest periods run; the floor on and the largest accepted ratio of successive changes.
+SETTLE_TOLERANCE = 1e-4
+SETTLE_MARGIN = 10.0
+SETTLE_MIN_CYCLES = 3
+SETTLE_RATIO_FLOOR = 0.1
+SETTLE_RATIO_MAX = 0.5
+#: The settled items share one count of periods, at most this fraction of the cycles (the others run all).
+SETTLE_MAX_FRACTION = 0.6
+
+
+def _tail(changes: np.ndarray) -> float:
+    """Bound on the change still to come after a sequence whose last two changes are ``changes`` (2,) (>= 0)."""
+    d0, d1 = float(changes[0]), float(changes[1])
+    if d1 == 0.0:
+        return 0.0
+    rho = max(d1 / d0 if d0 > 0 else math.inf, SETTLE_RATIO_FLOOR)
+    return math.inf if rho >= SETTLE_RATIO_MAX else d1 * rho / (1.0 - rho)
+
+
+def _settle_bound(cycle_thrust: np.ndarray, thrust: np.ndarray | None, per: int, k: int) -> float:
+    """The change still to come [N] after period k (>= 3) of a design: its cycle means (>= k,)
+    and, where its item reads the period's samples, its thrust samples (>= k * per,)."""
+    bound = _tail(np.abs(np.diff(cycle_thrust[k - 3:k])))
+    if thrust is not None:
+        w = thrust[(k - 3) * per:k * per].reshape(3, per)
+        bound = max(bound, _tail(np.max(np.abs(np.diff(w, axis=0)), axis=1)))
+    return bound
+
+
+def _item_sigma(lay: Layout) -> np.ndarray:
+    """Each item's smallest observation sigma (inf where it has no observation)."""
+    return np.array([min((float(np.min(lay.sigma[sl])) for sl in slices.values() if lay.sigma[sl].size),
+                         default=math.inf) for slices in lay.slices])
+
+
+def settle_plan(measurements: Sequence[Item], names: Sequence[str], theta, model=None,
+                options: SimulationOptions | None = None, use: Sequence[str] | None = None,
+                elements: int = DEFAULT_ELEMENTS) -> Settle:
+    """The settled cycles of each item (``Settle``), chosen at ``theta`` (the least-squares point)
+    from one run of every period: the fewest periods k (SETTLE_MIN_CYCLES or more, below the
+    options' cycles) after which the guard's bound and the actual difference from the last
+    period are both within SETTLE_TOLERANCE / SETTLE_MARGIN of the item's sigma; then every item
+    whose k is at most SETTLE_MAX_FRACTION x cycles runs the largest such k, the others (None) all."""
+    from featherstar.feather import layout as kernel_layout
+    from featherstar.feather.simulate import run_kernel
+
+    opts = options or SimulationOptions()
+    if model is not None:
+        opts = model.apply_options(opts)
+    lay = layout(measurements, use)
+    if opts.cycles <= SETTLE_MIN_CYCLES:
+        return Settle((None,) * len(measurements))
+    feathers, strokes = _designs(measurements, names, np.atleast_2d(np.asarray(theta, float)), model, elements)
+    if len({f.elements for f in feathers}) > 1:
+        return Settle((None,) * len(measurements))
+    raw = run_kernel(feathers, strokes, opts)
+    if np.any(raw["status"]):
+        return Settle((None,) * len(measurements))
+    per, total = opts.samples_per_cycle, opts.cycles
+    sigma = _item_sigma(lay)
+    out: list[int | None] = []
+    for i, m in enumerate(measurements):
+        chosen = None
+        if isinstance(m, Measurement) and math.isfinite(sigma[i]):
+            ct = raw["cycle_thrust"][i]
+            thrust = raw["samples"][i, :, kernel_layout.OUT_THRUST] if m.phases is not None else None
+            limit = SETTLE_TOLERANCE / SETTLE_MARGIN * sigma[i]
+            for k in range(SETTLE_MIN_CYCLES, total):
+                err = abs(ct[k - 1] - ct[-1])
+                if thrust is not None:
+                    err = max(err, float(np.max(np.abs(thrust[(k - 1) * per:k * per] - thrust[-per:]))))
+                if err <= limit and _settle_bound(ct, thrust, per, k) <= limit:
+                    chosen = k
+                    break
+        out.append(chosen)
+    # one short count for all (the largest one needs, SETTLE_MAX_FRACTION of the cycles at most):
+    # two kernel batches per evaluation, not one per count, each large enough for every thread
+    level = max((k for k in out if k is not None and k <= SETTLE_MAX_FRACTION * total), default=None)
+    return Settle(tuple(level if k is not None and level is not None and k <= level else None for k in out),
+                  planned=len(feathers))
+
+
+def _predict_settled(measurements: Sequence[Item], feathers: list[FeatherParams], strokes: list, count: int,
+                     opts: SimulationOptions, lay: Layout, settle: Settle) -> np.ndarray:
+    """``predict``'s observations with settled cycles: designs grouped by their periods, one kernel
+    batch per group (arrays, no Dataset), short designs the guard refuses rerun with every period."""
+    from featherstar.feather import layout as kernel_layout
+    from featherstar.feather.kernel import DIVERGED_RATE
+    from featherstar.feather.simulate import run_kernel
+    from featherstar.feather.statics import node_positions
+
+    n, per, total = len(measurements), opts.samples_per_cycle, opts.cycles
+    sigma = _item_sigma(lay)
+    wants = [settle.cycles[d % n] or total for d in range(len(feathers))]
+    d_count = len(feathers)
+    thrust = np.empty((d_count, per))
+    phase = np.empty((d_count, per))
+    angle = np.empty((d_count, per))
+    nmax = max(f.elements for f in feathers)
+    shapes = np.full((d_count, per, nmax + 2, 2), np.nan)
+    mean = np.empty(d_count)
+    todo = {c: [d for d in range(d_count) if wants[d] == c] for c in sorted(set(wants))}
+    redo: list[int] = []
+    while todo:
+        c, idx = todo.popitem()
+        by_n: dict[int, list[int]] = {}
+        for d in idx:
+            by_n.setdefault(feathers[d].elements, []).append(d)
+        for group in by_n.values():
+            raw = run_kernel([feathers[d] for d in group], [strokes[d] for d in group], dataclasses.replace(opts,
+                                                                                                             cycles=c))
+            for j, d in enumerate(group):
+                if raw["status"][j]:
+                    raise SimulationDiverged(f"design {d} ({feathers[d]}, {strokes[d]}) diverged: the state became "
+                                             f"non-finite or exceeded {DIVERGED_RATE} rad/s")
+                samples = raw["samples"][j]
+                if c < total:
+                    settle.short += 1
+                    m = measurements[d % n]
+                    wave = samples[:, kernel_layout.OUT_THRUST] if isinstance(m, Measurement) and \
+                        m.phases is not None else None
+                    if not _settle_bound(raw["cycle_thrust"][j], wave, per, c) <= SETTLE_TOLERANCE * sigma[d % n]:
+                        settle.fallbacks += 1
+                        redo.append(d)
+                        continue
+                f = feathers[d]
+                thrust[d] = samples[-per:, kernel_layout.OUT_THRUST]
+                phase[d] = samples[-per:, kernel_layout.OUT_TIME] / strokes[d].period
+                angle[d] = samples[-per:, kernel_layout.OUT_ANGLE]
+                shapes[d, :, : f.elements + 2] = node_positions(raw["shapes"][j], f.element_length, angle[d])
+                mean[d] = raw["cycle_thrust"][j][-1]
+        if not todo and redo:
+            todo, redo = {total: redo}, []
+    period = np.array([s.period for s in strokes])
+    return _observe(_cycles_of(thrust, phase, shapes, period, feathers), mean, measurements, count, lay)
+
+
 def predict(measurements: Sequence[Item], names: Sequence[str], thetas, model=None,
             options: SimulationOptions | None = None, use: Sequence[str] | None = None,
-            elements: int = DEFAULT_ELEMENTS) -> np.ndarray:
+            elements: int = DEFAULT_ELEMENTS, settle: Settle | None = None) -> np.ndarray:
     """Predicted observations (len(thetas), R) for parameter sets ``thetas`` (rows of values of
     ``names`` in their edge units), on top of ``model`` (a Model or None); R and the order of the
     entries as ``observations.layout(measurements, use)`` (a list of thrust measurements alone:
     one thrust [N] per measurement, as before shapes were accepted).
 
     One simulate batch for all; a set whose simulation diverges gets NaN (the others are rerun).
-    ``elements``: the chain's N for every design.
+    ``elements``: the chain's N for every design. ``settle``: settled cycles (``Settle``, from
+    ``settle_plan``; its counters are updated), or None: every design runs the options' cycles.
     """
     thetas = np.atleast_2d(np.asarray(thetas, float))
     opts = options or SimulationOptions()
@@ -270,12 +451,15 @@ def predict(measurements: Sequence[Item], names: Sequence[str], thetas, model=No
     lay = layout(measurements, use)
     feathers, strokes = _designs(measurements, names, thetas, model, elements)
     try:
+        if settle is not None and settle.active:
+            return _predict_settled(measurements, feathers, strokes, len(thetas), opts, lay, settle)
         return _reduce(simulate(feathers, strokes, opts), measurements, len(thetas), opts, lay, feathers)
     except SimulationDiverged as exc:
         if len(thetas) == 1:
             log.warning("calibrate: parameters %s diverged (%s)", dict(zip(names, thetas[0])), exc)
             return np.full((1, lay.measured.size), np.nan)
-        return np.vstack([predict(measurements, names, t[None], model, options, use, elements) for t in thetas])
+        return np.vstack([predict(measurements, names, t[None], model, options, use, elements, settle)
+                          for t in thetas])
 
 
 def model_cycles(measurements: Sequence[Item], names: Sequence[str], theta, model=None,
