@@ -11,6 +11,10 @@ from featherstar.cli import main
 from featherstar.sweep import ResultStore, build_dataset, load_config, load_dataset, run_sweep
 from featherstar.sweep import runner as runner_mod
 
+#: A batch run in lock-step lanes equals its designs run alone to round-off, not bit for bit
+#: (featherstar.feather.simulate.LANES; tests/feather/test_lanes.py).
+ROUND_OFF = 1e-12
+
 distributed = pytest.importorskip("distributed")
 
 
@@ -43,7 +47,10 @@ def test_dask_results_equal_the_local_run(cluster, small_toml, write_toml, tmp_p
     remote = load_dataset(out / "sweep.nc")
     for name in ("cycle_mean_thrust", "mean_thrust", "peak_force", "peak_thrust", "servo_power", "peak_torque",
                  "reach", "periodic"):
-        np.testing.assert_array_equal(remote[name].values, local[name].values, err_msg=name)
+        if name == "periodic":
+            np.testing.assert_array_equal(remote[name].values, local[name].values, err_msg=name)
+        else:
+            np.testing.assert_allclose(remote[name].values, local[name].values, rtol=ROUND_OFF, atol=0, err_msg=name)
     # Rerun against the cluster: everything comes from the store, nothing is submitted.
     assert main(["sweep", "--config", str(config), "--out", str(out), "--scheduler", cluster.scheduler_address,
                  "--no-figures", "--json", "--quiet"]) == 0

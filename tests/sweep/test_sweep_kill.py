@@ -16,6 +16,10 @@ import pytest
 
 from featherstar.sweep import ResultStore, build_dataset, load_config, load_dataset, run_sweep
 
+#: A batch run in lock-step lanes equals its designs run alone to round-off, not bit for bit
+#: (featherstar.feather.simulate.LANES; tests/feather/test_lanes.py).
+ROUND_OFF = 1e-12
+
 #: 96 designs at 5 cycles: a few seconds of simulation, so the kill lands mid-sweep.
 KILL_TOML = """
 [grid]
@@ -97,7 +101,7 @@ def test_kill_9_loses_at_most_a_chunk_and_reruns_only_the_missing(write_toml, tm
         run_sweep(spec, store)
         clean = build_dataset(spec, store)
     resumed = load_dataset(out / "sweep.nc")
-    np.testing.assert_array_equal(resumed.cycle_mean_thrust.values, clean.cycle_mean_thrust.values)
+    np.testing.assert_allclose(resumed.cycle_mean_thrust.values, clean.cycle_mean_thrust.values, rtol=ROUND_OFF, atol=0)
     leftovers = [p.name for p in out.iterdir() if p.name.startswith(".")]
     assert leftovers == [], f"temporary files left behind: {leftovers}"
 
@@ -136,4 +140,4 @@ def test_two_sweeps_sharing_one_store(write_toml, small_toml, tmp_path):
         alone = build_dataset(spec, s)
     for name in "ab":
         ds = load_dataset(tmp_path / name / "sweep.nc")
-        np.testing.assert_array_equal(ds.cycle_mean_thrust.values, alone.cycle_mean_thrust.values)
+        np.testing.assert_allclose(ds.cycle_mean_thrust.values, alone.cycle_mean_thrust.values, rtol=ROUND_OFF, atol=0)

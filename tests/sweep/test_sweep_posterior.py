@@ -28,6 +28,10 @@ from featherstar.sweep.analysis import best_design, design_view
 from featherstar.sweep.posterior import (build_posterior_dataset, p_best, ranks, run_posterior_sweep, select_draws,
                                          uncertain_ranking)
 
+#: A batch run in lock-step lanes equals its designs run alone to round-off, not bit for bit
+#: (featherstar.feather.simulate.LANES; tests/feather/test_lanes.py).
+ROUND_OFF = 1e-12
+
 #: 4 designs whose best changes between E = 1.2 GPa (40 x 120 mm) and 1.3 GPa (40 x 100 mm) at
 #: 2 cycles of a 4-element chain (measured when the test was written; the test checks it holds).
 GRID = Grid(axes=(Axis("width_mm", (30.0, 40.0)), Axis("length_mm", (100.0, 120.0))))
@@ -154,7 +158,8 @@ def test_p_best_counts_the_best_of_two_plain_sweeps(tmp_path):
     # Two distinct values: 8 simulations for the 20 (design, draw) pairs.
     assert prun.run.computed == 8
     for d, (e,) in enumerate(samples):
-        np.testing.assert_array_equal(ds.mean_thrust.isel(draw=d).values, plains[e].mean_thrust.values)
+        np.testing.assert_allclose(ds.mean_thrust.isel(draw=d).values, plains[e].mean_thrust.values, rtol=ROUND_OFF,
+                                   atol=0)
     counts = np.zeros(ds.p_best.shape)
     for (e,) in samples:
         counts[best[e]] += 1
@@ -267,8 +272,10 @@ def test_killed_posterior_sweep_resumes_without_resimulating(tmp_path):
     with ResultStore(tmp_path / "clean.sqlite") as store:
         clean = build_posterior_dataset(run_posterior_sweep(spec, store), store)
     resumed = load_dataset(out / "sweep.nc")
-    for name in ("cycle_mean_thrust", "thrust_mean", "thrust_std", "p_best", "rank_mean"):
-        np.testing.assert_array_equal(resumed[name].values, clean[name].values)
+    for name in ("cycle_mean_thrust", "thrust_mean", "thrust_std"):
+        np.testing.assert_allclose(resumed[name].values, clean[name].values, rtol=ROUND_OFF, atol=0, err_msg=name)
+    for name in ("p_best", "rank_mean"):  # counts and ranks: exact unless two designs tie to round-off
+        np.testing.assert_array_equal(resumed[name].values, clean[name].values, err_msg=name)
 
 
 # (5) ----------------------------------------------------------------------------------------------

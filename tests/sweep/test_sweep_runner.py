@@ -14,6 +14,10 @@ from featherstar.sweep import Axis, Grid, ResultStore, build_dataset, load_datas
 from featherstar.sweep import execute as execute_mod
 from featherstar.sweep.runner import iter_chunks, missing_keys
 
+#: A batch run in lock-step lanes equals its designs run alone to round-off, not bit for bit
+#: (featherstar.feather.simulate.LANES; tests/feather/test_lanes.py).
+ROUND_OFF = 1e-12
+
 
 def test_sweep_equals_direct_simulation(small_spec, tmp_path):
     with ResultStore(tmp_path / "store.sqlite") as store:
@@ -42,7 +46,7 @@ def test_chunk_size_does_not_change_results(small_spec, tmp_path):
         with ResultStore(tmp_path / f"s{size}.sqlite") as store:
             run_sweep(small_spec, store, chunk_size=size)
             out.append(build_dataset(small_spec, store))
-    np.testing.assert_array_equal(out[0].cycle_mean_thrust.values, out[1].cycle_mean_thrust.values)
+    np.testing.assert_allclose(out[0].cycle_mean_thrust.values, out[1].cycle_mean_thrust.values, rtol=ROUND_OFF, atol=0)
 
 
 def test_rerun_and_grown_grid_compute_only_missing(small_spec, tmp_path):

@@ -5,7 +5,8 @@ static equilibrium at the stroke's start for ``cycles`` periods with fixed steps
 linearly implicit ROS34PW2 (``SimulationOptions.integrator``, "auto" by default), and returns
 root force, thrust, torque and shape over time with per-cycle means. Lists of feathers and
 strokes (broadcast against each other) run as one parallel batch with a leading ``design`` axis;
-a batched result equals the one-at-a-time result.
+a batched result equals the one-at-a-time result (to round-off where the batch runs in lock-step
+lanes, ``LANES``; bit for bit otherwise).
 
 Each design is planned once (``featherstar.feather.plan.plan_design``: integrator, step, whole
 steps per segment, cost), and the kernel's inputs and thread lanes read the plan.
@@ -70,13 +71,13 @@ ERROR_RATE_MODE = 2
 #: run is flagged not yet periodic.
 PERIODIC_TOLERANCE = DRIFT_TOLERANCE
 #: Lock-step lanes across designs (``featherstar.feather.lanes``) for the fixed-step families:
-#: "auto" where at least LANE_MIN_DESIGNS designs of one family and element count can take them,
-#: "on" wherever a design can (tests), "off" (default) never: the scalar kernels alone. Read at
-#: each call. The lanes equal the scalar kernels to round-off (1e-13), not bit for bit, so with
-#: them a batch no longer equals its designs run one at a time to the last bit, which the sweep's
-#: chunking, kill-and-rerun and dask tests require (tests/sweep); hence off until that contract
-#: is relaxed. On the paper grid "auto" is 3.0x faster (benchmarks/bench_lanes.py).
-LANES = "off"
+#: "auto" (default) where at least LANE_MIN_DESIGNS designs of one family and element count can
+#: take them, "on" wherever a design can (tests), "off" never: the scalar kernels alone. Read at
+#: each call. The lanes equal the scalar kernels to round-off (1e-13 relative on the paper grid,
+#: tests/feather/test_lanes.py), not bit for bit: a batch of LANE_MIN_DESIGNS or more equals its
+#: designs run one at a time to round-off (a smaller batch, or "off": bit for bit). On the paper
+#: grid "auto" is 3.0x faster than "off" (benchmarks/bench_lanes.py).
+LANES = "auto"
 LANE_MIN_DESIGNS = 8
 MAX_INFLOW = constants.MAX_INFLOW_M_S
 
