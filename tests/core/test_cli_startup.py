@@ -133,15 +133,16 @@ def test_every_subcommand_is_probed():
 
 
 def test_probe_sees_a_heavy_import():
-    # The probe can fail: a command that computes imports what it needs (modes: scipy.linalg).
-    assert "scipy" in _heavy_imports(["feather", "modes", "--width-mm", "40", "--length-mm", "120"])
+    # The probe can fail: a command that computes imports what it needs (thrust: the compiled kernel).
+    assert "numba" in _heavy_imports(["feather", "thrust", "--width-mm", "40", "--length-mm", "120", "--rise", "0.1",
+                                      "--fall", "0.5", "--hold", "0", "--cycles", "1"])
 
 
 def test_probe_of_each_command_line_names_the_one_that_imports():
     # ... and names the command line that loaded it, not the helps before or after it
     modes = ["feather", "modes", "--width-mm", "40", "--length-mm", "120", "--json"]
     loaded = _first_loaded_by([["feather", "--help"], modes, ["feather", "sag", "--help"]], ("numpy", "scipy"))
-    assert loaded == {"feather --help": [], " ".join(modes): ["numpy", "scipy"], "feather sag --help": []}
+    assert loaded == {"feather --help": [], " ".join(modes): ["numpy"], "feather sag --help": []}
 
 
 @pytest.mark.parametrize(("argv", "command"), [
