@@ -40,10 +40,11 @@ def test_nothing_is_said_when_the_kernel_is_compiled_or_cached(caplog):
     assert caplog.records == []
 
 
-def test_warmup_compiles_both_integrators(capsys):
+def test_warmup_compiles_both_integrators_and_the_lanes(capsys):
     assert main(["warmup", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
-    assert set(out["feather_kernel_s"]) == {"rk4", "rosw"}
-    from featherstar.feather import kernel
+    assert set(out["feather_kernel_s"]) == {"rk4", "rosw", "lanes"}  # the lanes are on by default
+    from featherstar.feather import kernel, lanes
 
     assert is_cached(kernel.BATCH_KERNELS[kernel.FAMILY_RK4, False])
+    assert is_cached(lanes.lanes_batch) and is_cached(lanes.lanes_batch_parallel)
