@@ -4,11 +4,10 @@ scale from 15 designs (the source's 5 experimental geometries x 3 controllers) a
 and 10 cycles, 8 walkers, 2000 kept samples, after the least-squares fit (timed apart). Baseline
 in the same process: the designs of 16 likelihood evaluations (240) as one plain simulate batch
 (every design for all its cycles), run before and after the posterior (the shared machine's load
-drifts); the ratio is the posterior's designs per second over the baseline's (above 1 where
-settled designs run fewer cycles). "Plain-batch equivalent" is the posterior's time in units of
-the baseline's time per design, so runs under different loads compare; x BASELINE_IDLE gives
-minutes on the idle 2-core machine. ``--plain``: no delayed acceptance and no settled cycles
-(every proposal simulated for all its cycles: the sampler before issue 22).
+drifts); the ratio is the posterior's designs per second over the baseline's. "Plain-batch
+equivalent" is the posterior's time in units of the baseline's time per design, so that runs
+under different loads compare. ``--plain``: no delayed acceptance and no settled cycles (every
+proposal simulated for all its cycles: the sampler before issue 22).
 
     .venv/bin/python benchmarks/bench_posterior.py [--samples 2000] [--walkers 8] [--cycles 10] [--plain]
 """
@@ -34,8 +33,6 @@ from featherstar.calibrate.predict import predict  # noqa: E402
 from featherstar.feather import SimulationOptions  # noqa: E402
 
 NAMES = ("modulus_gpa", "drag_scale")
-#: The plain batch's designs per second on the idle 2-core machine (docs/calibrate.md, issue 14's kernels).
-BASELINE_IDLE = 76.6
 
 
 def baseline(data, opts, count: int = 16) -> float:
@@ -57,6 +54,7 @@ def main() -> None:
     rows = simulator_csv_rows(TRUTH, GEOMETRIES, CONTROLLERS, cycles=a.cycles)  # also compiles the kernel
     with tempfile.TemporaryDirectory() as tmp:
         data = load_data([write_csv(Path(tmp) / "d.csv", rows, std_N=4e-4, rng=np.random.default_rng(0))])
+        baseline(data, opts, 4)  # compiles (or loads) what the first batch of each size needs (the lanes)
         before = baseline(data, opts)
         print(f"baseline before: {before:.1f} designs/s (240 designs, one batch); load {os.getloadavg()[0]:.1f}",
               flush=True)
@@ -78,9 +76,7 @@ def main() -> None:
     print(f"posterior: {len(post.samples)} samples in {t_post:.1f} s ({t_post / 60:.1f} min), {post.walkers} walkers x "
           f"{post.steps} steps, {post.evaluations} evaluations, {post.simulations} simulations, {rate:.1f} designs/s; "
           f"ratio to the plain batch {rate / base:.2f}x (designs/s)")
-    equiv = t_post * base
-    print(f"  plain-batch equivalent: {equiv:.0f} designs' time, {equiv / BASELINE_IDLE / 60:.2f} min at the idle "
-          f"machine's {BASELINE_IDLE} designs/s")
+    print(f"  plain-batch equivalent: the time of {t_post * base:.0f} designs of the baseline batch")
     print(f"  acceptance {post.acceptance:.3f}, tau {np.round(post.tau, 2).tolist()} steps, effective samples "
           f"{post.effective_samples:.0f}, {post.burn_rule}")
     if post.screen_from is not None:

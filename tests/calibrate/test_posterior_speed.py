@@ -116,3 +116,28 @@ def test_settled_cycles_predict_within_their_tolerance_and_fall_back_exactly(set
     np.testing.assert_array_equal(pr.predict(settle_data, names, thetas[:1], options=opts, settle=forced)[0, :],
                                   pr.predict(settle_data, names, thetas[:1], options=opts, settle=plan)[0, :])
     assert forced.fallbacks == len(settle_data) - len(held)
+
+
+def test_posterior_with_settled_cycles_resumes_without_simulating(tmp_path):
+    # The settled cycles are chosen once (a record in the evaluations cache beside the points), so a
+    # rerun with the same seed replays everything: no simulation, the same samples.
+    from featherstar.calibrate.fit import fit
+    from featherstar.calibrate.posterior.sampler import posterior
+    from featherstar.calibrate.readers import load_data
+    from featherstar.feather import SimulationOptions
+    from featherstar.model.modelfile import model_from_dict
+
+    cycles = 10
+    rows = simulator_csv_rows(TRUTH, [GEOMETRIES[0]], CONTROLLERS[::2], cycles=cycles)
+    data = load_data([write_csv(tmp_path / "d.csv", rows, std_N=4e-4, rng=np.random.default_rng(2))])
+    model = model_from_dict({"feather": {"drag_scale": TRUTH["drag_scale"]}}, None)
+    opts = SimulationOptions(cycles=cycles)
+    cache = tmp_path / "evaluations.jsonl"
+    res = fit(data, ("modulus_gpa",), model=model, options=opts, start=[1.8], scan=False, cache=cache)
+    runs = [posterior(data, ("modulus_gpa",), res, model=model, options=opts, cache=cache, walkers=4, samples=None,
+                      steps=30, seed=3) for _ in range(2)]
+    first, again = runs
+    assert first.settle is not None and first.settle["cycles"][1] < cycles  # the held stroke runs short
+    assert first.simulations > 0 and again.simulations == 0
+    np.testing.assert_array_equal(first.samples, again.samples)
+    assert first.summary()["settled_cycles"]["cycles"] == first.settle["cycles"]

@@ -100,6 +100,13 @@ def text_lines(post) -> list[str]:
     """The plain-text report of a posterior (without --json)."""
     lines = [f"posterior {n}: mean {m:.5g}, std {s:.2g}, 95 % [{a:.5g}, {b:.5g}]"
              for n, m, s, a, b in zip(post.names, post.mean, post.std, post.q025, post.q975)]
-    lines.append(f"posterior: {len(post.samples)} samples, {post.walkers} walkers x {post.steps} steps, acceptance "
-                 f"{post.acceptance:.2f}; {post.burn_rule}; {post.simulations} simulations")
+    lines.append(f"posterior: {len(post.samples)} samples (effective {post.effective_samples:.0f}), {post.walkers} "
+                 f"walkers x {post.steps} steps, acceptance {post.acceptance:.2f}; {post.burn_rule}; "
+                 f"{post.simulations} simulations")
+    if post.screen_from is not None:
+        lines.append(f"posterior: delayed acceptance from step {post.screen_from}: {post.screened} proposals screened "
+                     f"out unsimulated, second-stage acceptance {post.screen_confirmed:.3f}")
+    if post.settle is not None:
+        lines.append(f"posterior: settled cycles per item {post.settle['cycles']}: {post.settle['short']} designs run "
+                     f"short, {post.settle['fallbacks']} rerun with every cycle")
     return lines + [f"warning: {w}" for w in post.warnings]

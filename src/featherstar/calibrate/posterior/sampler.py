@@ -167,9 +167,11 @@ class PosteriorResult:
             return {n: (float(v) if math.isfinite(v) else None) for n, v in zip(self.names, a)}
 
         ess = self.effective_samples
-        screen = None if self.screen_from is None else {
-            "from_step": self.screen_from, "screened": self.screened,
-            "second_stage_acceptance": self.screen_confirmed if math.isfinite(self.screen_confirmed) else None}
+        screen: dict[str, Any] | None = None
+        if self.screen_from is not None:  # (no nulls inside: the model file's [fit] is TOML)
+            screen = {"from_step": self.screen_from, "screened": self.screened}
+            if math.isfinite(self.screen_confirmed):
+                screen["second_stage_acceptance"] = self.screen_confirmed
         return {"samples": int(len(self.samples)), "walkers": self.walkers, "steps": self.steps,
                 "burn_in": self.burn_in, "thin": self.thin, "burn_rule": self.burn_rule,
                 "mean": per(self.mean), "std": per(self.std), "q2_5": per(self.q025), "q97_5": per(self.q975),
