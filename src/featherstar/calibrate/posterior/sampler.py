@@ -22,16 +22,18 @@ one ``Evaluator`` batch (one simulate call). Moves, mixed per step:
   variant (0.2), emcee's recommendation for such posteriors.
 
 Delayed acceptance (Christen & Fox 2005, "Markov chain Monte Carlo using an approximation"):
-after SCREEN_WARMUP_STEPS steps of the plain moves, a quadratic model of log L (least squares on
-the points evaluated so far whose log L is within SCREEN_WINDOW of the best; used only if it is
-full rank and concave) screens every proposal before it is simulated: stage 1 accepts y from x
-with min(1, pi~(y) q(x | y) / (pi~(x) q(y | x))) on the model alone, and only the survivors are
-simulated, stage 2 accepting with min(1, pi(y) pi~(x) / (pi(x) pi~(y))). The chain's stationary
+after SCREEN_WARMUP_STEPS steps of the plain moves, a quadratic model in the parameters of each
+weighted residual (``posterior``; of log L where the likelihood gives no residuals) -- least
+squares on the points evaluated so far whose log L is within SCREEN_WINDOW of the best, weighted
+by pi^SCREEN_WEIGHT, used only if full rank (and, of log L, concave) -- screens every proposal
+before it is simulated: stage 1 accepts y from x with min(1, pi~(y) q(x | y) / (pi~(x) q(y | x)))
+on the model alone, and only the survivors are simulated, stage 2 accepting with
+min(1, pi(y) pi~(x) / (pi(x) pi~(y))). The chain's stationary
 distribution is the exact posterior whatever the model (a poor model only wastes simulations, and
 the second stage's acceptance, reported, says how good it is); the model is fitted once and kept,
 a finite adaptation (Roberts & Rosenthal 2007). Every chain state still costs at most one
-simulation; a proposal the first stage refuses costs none, and with the independence proposal's
-acceptance near one half that halves the simulations per kept sample without changing tau.
+likelihood evaluation; a proposal the first stage refuses costs none, and with the independence
+proposal's acceptance near one half that halves the evaluations per kept sample without changing tau.
 
 Settled cycles (``settle``; ``predict.Settle``): a design whose cycle means have converged after
 k < cycles periods at the least-squares point runs k periods, each run checked for the change
@@ -253,6 +255,9 @@ class _Screen:
         self.coef, self.of_residuals, self.points, self.from_step = coef, r is not None, len(idx), step
         return True
 
+    def modelled(self) -> str:
+        return "the weighted residuals" if self.of_residuals else "log L"
+
     def __call__(self, x: np.ndarray) -> np.ndarray:
         assert self.coef is not None
         out = self._features(x) @ self.coef
@@ -415,8 +420,8 @@ def sample(log_likelihood: Callable[[np.ndarray], np.ndarray], low: Sequence[flo
         walkers: ensemble size (default ``default_walkers``); samples: kept samples (extend until
             reached) or steps: exactly this many steps (one of the two).
         seed: the start ball's and the sampler's random state.
-        screen: delayed acceptance (module docstring) once a concave quadratic model of log L fits
-            the evaluated points; False: every proposal is evaluated.
+        screen: delayed acceptance (module docstring) once a quadratic model fits the evaluated
+            points; False: every proposal is evaluated.
     """
     import emcee
 
@@ -466,8 +471,8 @@ def sample(log_likelihood: Callable[[np.ndarray], np.ndarray], low: Sequence[flo
             state, done = None, done + n
             if screen and scr.coef is None and done >= SCREEN_WARMUP_STEPS and done < target and fit_screen(done) \
                     and progress:
-                progress(f"posterior: delayed acceptance from step {done}: a quadratic model of log L on "
-                         f"{scr.points} evaluated points screens the proposals")
+                progress(f"posterior: delayed acceptance from step {done}: a quadratic model of "
+                         f"{scr.modelled()} on {scr.points} evaluated points screens the proposals")
             if progress:
                 progress(f"posterior: {done} / {target} steps of {walkers} walkers, acceptance "
                          f"{float(np.mean(sampler.acceptance_fraction)):.2f}"
@@ -493,7 +498,7 @@ def sample(log_likelihood: Callable[[np.ndarray], np.ndarray], low: Sequence[flo
         log.warning("posterior: %s", warnings[-1])
     evaluations = int(sum(len(e[1]) for e in evaluated))
     if scr.coef is not None:
-        moves_text += (f"; delayed acceptance from step {scr.from_step} (a quadratic model of log L on "
+        moves_text += (f"; delayed acceptance from step {scr.from_step} (a quadratic model of {scr.modelled()} on "
                        f"{scr.points} evaluated points screens each proposal before it is simulated)")
     return PosteriorResult(names, chain, lp, chain.mean(axis=0),
                            chain.std(axis=0, ddof=1) if len(chain) > 1 else np.full(p, np.nan),
