@@ -65,7 +65,9 @@ def baseline() -> float:
 
 #: The split's parts: (label, how to sum them) over cProfile's (file, function) entries.
 SPLIT = (
-    ("kernel (compiled batches)", "tottime", lambda f, fn: f.endswith("feather/kernel.py") and fn.startswith("batch_")),
+    ("kernel (compiled batches, lanes)", "tottime", lambda f, fn: (f.endswith("feather/kernel.py")
+                                                                and fn.startswith("batch_"))
+     or (f.endswith("feather/lanes.py") and fn.startswith("lanes_batch"))),
     ("simulate around the kernel", "cumtime", lambda f, fn: f.endswith("feather/simulate.py")
      and fn == "simulate_figures"),
     ("work estimate", "cumtime", lambda f, fn: f.endswith("sweep/cli.py") and fn == "check_sweep_work"),

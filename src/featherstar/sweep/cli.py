@@ -28,7 +28,7 @@ from featherstar.cli_types import (add_max_steps, input_file, int_at_least, none
                                    quantity)
 from featherstar.model.arguments import add_model_file_argument, model_from_args
 from featherstar.sweep.arguments import add_inflow_argument
-from featherstar.sweep.defaults import DEFAULT_CHUNK_SIZE, DEFAULT_CONTROLLERS
+from featherstar.sweep.defaults import DEFAULT_CHUNK_SIZE, DEFAULT_CONTROLLERS, DISTRIBUTED_CHUNK_SIZE
 
 if TYPE_CHECKING:
     from featherstar.sweep.config import SweepSpec
@@ -111,6 +111,8 @@ def _run(args: argparse.Namespace) -> int:
         raise ValueError(f"--suggest K must be >= 1, got {args.suggest}")
     if args.controllers < 1:
         raise ValueError(f"--controllers N must be >= 1, got {args.controllers}")
+    if args.chunk_size is None:
+        args.chunk_size = DISTRIBUTED_CHUNK_SIZE if args.scheduler else DEFAULT_CHUNK_SIZE
     if args.chunk_size < 1:
         raise ValueError(f"--chunk-size must be >= 1, got {args.chunk_size}")
     out = Path(args.out)
@@ -210,8 +212,9 @@ def register(subparsers) -> None:
                    default=DEFAULT_CONTROLLERS, metavar="N",
                    help=f"top controllers per suggested geometry (default {DEFAULT_CONTROLLERS}, as the source)")
     p.add_argument("--chunk-size", type=int_at_least(1, 100_000, "a chunk is held in memory and written in one "
-                                                             "transaction"), default=DEFAULT_CHUNK_SIZE, metavar="N",
-                   help=f"designs per simulate batch and per store transaction (default {DEFAULT_CHUNK_SIZE})")
+                                                             "transaction"), metavar="N",
+                   help=f"designs per simulate batch and per store transaction (default {DEFAULT_CHUNK_SIZE}, "
+                        f"{DISTRIBUTED_CHUNK_SIZE} with --scheduler)")
     p.add_argument("--cycles", type=quantity("cycles"), help="override the stroke periods per design")
     p.add_argument("--elements", type=quantity("elements"), help="override the chain elements per feather")
     p.add_argument("--servo", action="store_true", help="simulate the servo model between command and root")
