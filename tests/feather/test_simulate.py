@@ -197,3 +197,21 @@ def test_balanced_lanes_deal_every_design_once_in_lanes_of_about_equal_cost():
     assert abs(a - b) / (a + b) < 0.01
     order, lanes = balanced_lanes(costs[:2], 8)  # more threads than designs: one lane per design
     assert len(lanes) == 3
+
+
+def test_simulate_figures_equal_the_datasets_variables():
+    # The sweep's store rows come from simulate_figures (no Dataset); each figure is simulate's own.
+    from featherstar.feather import SimulationOptions
+    from featherstar.feather.simulate import simulate_figures
+
+    feathers = [FeatherParams(0.02, 0.08), FeatherParams(0.04, 0.12)]
+    strokes = [Stroke.from_deg(0.1, 0.5, 0.0), Stroke.from_deg(0.5, 1.0, 0.5)]
+    opts = SimulationOptions(cycles=3)
+    ds = simulate(feathers, strokes, opts)
+    fig = simulate_figures(feathers, strokes, opts)
+    for name in ("mean_thrust", "mean_servo_power", "remaining_drift", "periodic", "peak_force", "peak_thrust",
+                 "cycle_mean_thrust"):
+        np.testing.assert_array_equal(fig[name], ds[name].values, err_msg=name)
+    last = slice(-opts.samples_per_cycle, None)
+    np.testing.assert_array_equal(fig["peak_torque"], np.abs(ds.root_torque.values[:, last]).max(axis=1))
+    np.testing.assert_array_equal(fig["peak_angle"], ds.root_angle.values[:, last].max(axis=1))

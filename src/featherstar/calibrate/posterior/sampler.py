@@ -320,7 +320,9 @@ def _screened_moves(emcee):
             state = move.update(state, State(q, log_prob=lp), accepted, s1)
         return state, accepted
 
-    class ScreenedDE(emcee.moves.DEMove):
+    class ScreenedRedBlue:
+        """Mixin for emcee's red-blue moves (DE, snooker): the screen between proposal and likelihood."""
+
         def __init__(self, screen: _Screen):
             super().__init__()
             self.screen = screen
@@ -328,13 +330,11 @@ def _screened_moves(emcee):
         def propose(self, model, state):
             return super().propose(model, state) if self.screen.coef is None else red_blue(self, model, state)
 
-    class ScreenedSnooker(emcee.moves.DESnookerMove):
-        def __init__(self, screen: _Screen):
-            super().__init__()
-            self.screen = screen
+    class ScreenedDE(ScreenedRedBlue, emcee.moves.DEMove):
+        pass
 
-        def propose(self, model, state):
-            return super().propose(model, state) if self.screen.coef is None else red_blue(self, model, state)
+    class ScreenedSnooker(ScreenedRedBlue, emcee.moves.DESnookerMove):
+        pass
 
     return ScreenedMH, ScreenedDE, ScreenedSnooker
 
