@@ -29,7 +29,7 @@ def warm_feather() -> dict[str, float]:
     took = {}
     for name in INTEGRATORS:
         t0 = time.perf_counter()
-        # one design (the serial kernel) and two (the parallel one) of each integrator
+        # one design (the one-design kernel) and two (the batch kernel) of each integrator
         simulate(feather, stroke, cycles=1, samples_per_cycle=4, integrator=name)
         simulate([feather, feather], [stroke, stroke], cycles=1, samples_per_cycle=4, integrator=name)
         took[name] = time.perf_counter() - t0

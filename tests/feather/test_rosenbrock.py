@@ -18,7 +18,7 @@ from featherstar.feather.layout import N_OUT
 from featherstar.feather.plan import design_integrator, rosw_step, time_step
 from featherstar.feather.simulate import ADAPTIVE_TOLERANCE, INTEGRATORS, kernel_inputs
 from featherstar.hydro import VACUUM, WATER, ConstantDrag
-from featherstar.stroke import ServoModel, Stroke
+from featherstar.stroke import ServoModel, Stroke, stroke_angle
 
 pytestmark = pytest.mark.validation
 
@@ -310,7 +310,8 @@ def test_samples_sit_at_exact_times_and_match_fixed_steps(monkeypatch):
     peak = float(np.abs(fixed.thrust).max())
     diff = np.abs(adaptive.thrust.values - fixed.thrust.values)
     assert diff.max() < 0.01 * peak and np.median(diff) < 0.002 * peak
-    np.testing.assert_allclose(adaptive.root_angle.values, adaptive.commanded_angle.values, atol=1e-12)
+    np.testing.assert_allclose(adaptive.root_angle.values, stroke_angle(s, adaptive.time.values), atol=1e-12)
+    np.testing.assert_allclose(adaptive.commanded_angle.values, stroke_angle(s, adaptive.time.values), atol=1e-12)
 
 
 def test_adaptive_steps_do_not_grow_with_elements(monkeypatch):

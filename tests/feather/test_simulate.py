@@ -12,7 +12,7 @@ import pytest
 from featherstar.errors import SimulationDiverged
 from featherstar.feather import FeatherParams, simulate
 from featherstar.hydro import AIR, VACUUM, ConstantDrag, TableDrag
-from featherstar.stroke import ServoModel, Stroke
+from featherstar.stroke import ServoModel, Stroke, stroke_angle
 
 P_STAR = FeatherParams(0.04, 0.12)
 C1 = Stroke.from_deg(0.1, 0.5, 0.0)
@@ -44,9 +44,17 @@ def test_outputs_have_documented_shapes_and_units():
     # The tip's reach never exceeds the feather's length.
     reach = np.hypot(ds.shape.values[:, -1, 0], ds.shape.values[:, -1, 1])
     assert np.all(reach <= 0.12 + 1e-12)
-    # The root follows the command exactly without a servo model.
-    np.testing.assert_allclose(ds.root_angle.values, ds.commanded_angle.values, atol=1e-12)
+    # The root follows the command exactly without a servo model (the stroke evaluated apart).
+    np.testing.assert_allclose(ds.root_angle.values, stroke_angle(C1, ds.time.values), atol=1e-12)
+    np.testing.assert_allclose(ds.commanded_angle.values, stroke_angle(C1, ds.time.values), atol=1e-12)
     assert float(ds.mean_thrust) == float(ds.cycle_mean_thrust[-1])
+
+
+def test_commanded_angle_is_the_stroke_and_a_servo_lags_it():
+    """With a servo the commanded angle is still the stroke's (evaluated apart), and the root lags it."""
+    ds = simulate(P_STAR, C1, cycles=2, samples_per_cycle=20, servo=ServoModel())
+    np.testing.assert_allclose(ds.commanded_angle.values, stroke_angle(C1, ds.time.values), atol=1e-12)
+    assert np.abs(ds.root_angle.values - ds.commanded_angle.values).max() > 1e-3
 
 
 def test_cycle_means_are_the_time_average_of_the_thrust_samples():

@@ -230,19 +230,24 @@ def run_kernel(feathers: Sequence[FeatherParams], strokes: Sequence[Stroke], opt
     costs = np.array([plan.cost for plan in plans])
     y0_array = np.ascontiguousarray(y0)
     family = kernel.families(methods_array, params[:, layout.P_TOL], kernel.has_corners(params))
-    # One kernel per integrator family, compiled on its first use only; a single design runs
-    # serially (no parallel loop to compile for `feather thrust`).
+    # One kernel per integrator family, compiled on its first use only; a lone design runs on the
+    # one-design kernel (no batch loop, serial or parallel, to compile for `feather thrust`).
     for fam in np.unique(family):
         members = np.nonzero(family == fam)[0]
         members = _run_lanes(int(fam), members, params, n, y0_array, samples, cycle_thrust, cycle_power, shapes,
                              status, stats, costs)
-        if members.size == 0:
-            continue
-        order, lanes = kernel.balanced_lanes(costs[members], numba.get_num_threads())
-        batch = kernel.BATCH_KERNELS[int(fam), bool(members.size > 1)]
-        with announce_compile(batch, f"the feather kernel ({kernel.FAMILY_NAMES[int(fam)]})"):
-            batch(params, table_array, n, y0_array, samples, cycle_thrust, cycle_power, shapes, status, stats,
-                  members[order], lanes)
+        what = f"the feather kernel ({kernel.FAMILY_NAMES[int(fam)]})"
+        if members.size == 1:
+            one, d = kernel.DESIGN_KERNELS[int(fam)], int(members[0])
+            with announce_compile(one, what):
+                status[d] = one(params[d], table_array[d], n, y0_array[d], samples[d], cycle_thrust[d],
+                                cycle_power[d], shapes[d], stats[d])
+        elif members.size > 1:
+            order, lanes = kernel.balanced_lanes(costs[members], numba.get_num_threads())
+            batch = kernel.BATCH_KERNELS[int(fam)]
+            with announce_compile(batch, what):
+                batch(params, table_array, n, y0_array, samples, cycle_thrust, cycle_power, shapes, status, stats,
+                      members[order], lanes)
     return dict(params=params, dts=stats[:, kernel.ST_MAX_STEP], steps=stats[:, kernel.ST_STEPS].astype(np.int64),
                 rejected=stats[:, kernel.ST_REJECTED].astype(np.int64), samples=samples,
                 cycle_thrust=cycle_thrust, cycle_power=cycle_power, shapes=shapes, status=status,
@@ -413,11 +418,15 @@ def _to_dataset(fl: list[FeatherParams], sl: list[Stroke], opts: SimulationOptio
     time = samples[:, :, layout.OUT_TIME]
     phase = time / periods[:, None]
     shape = np.full((count, s_per, nmax + 2, 2), np.nan)
-    commanded = np.empty((count, total))
+    # Without a servo the root follows the stroke: the kernel's root angle is the commanded one
+    # (the same compiled profile at the same instants), so the stroke is not evaluated again
+    # (a first run compiles no array form of the profile: about 0.7 s).
+    commanded = samples[:, :, layout.OUT_ANGLE].copy() if opts.servo is None else np.empty((count, total))
     for d, (f, s, r) in enumerate(zip(fl, sl, raw)):
         root = r["samples"][total - s_per:, layout.OUT_ANGLE]
         shape[d, :, : f.elements + 2] = node_positions(r["shapes"], f.element_length, root)
-        commanded[d] = stroke_angle(s, time[d])
+        if opts.servo is not None:
+            commanded[d] = stroke_angle(s, time[d])
     cycle_thrust = np.stack([r["cycle_thrust"] for r in raw])
     cycle_power = np.stack([r["cycle_power"] for r in raw])
     last = slice(total - s_per, total)
