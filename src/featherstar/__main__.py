@@ -1,3 +1,3 @@
-from featherstar.cli import main
+from featherstar.cli import run
 
-raise SystemExit(main())
+run()

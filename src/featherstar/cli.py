@@ -157,3 +157,25 @@ def main(argv: Sequence[str] | None = None) -> int:
 
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 141
+
+
+def run() -> None:
+    """The console script (and ``python -m featherstar``): ``main``, then exit without the
+    interpreter's teardown.
+
+    The Python exit handlers run (log handlers flushed, ``atexit`` callbacks) and the standard
+    streams are flushed; what is skipped is the unloading of some 1,900 modules and of the
+    compiled kernels, which took 0.5-0.6 s after every sweep (``benchmarks/bench_sweep.py``).
+    Every file a command writes is closed (and renamed into place) before ``main`` returns.
+    """
+    import atexit
+    import os
+
+    code = main()
+    atexit._run_exitfuncs()
+    try:
+        sys.stdout.flush()
+        sys.stderr.flush()
+    except (OSError, ValueError):  # a closed or broken stream: leave it to the normal exit
+        raise SystemExit(code)
+    os._exit(code)
