@@ -8,7 +8,8 @@ designs as one ``simulate`` batch in this process (so cold / baseline is the swe
 chunking, hashing, storing, dataset, figures, interpreter start). Targets: cold < 60 s, warm < 2 s
 on a 2-core machine; issue 22: the cold run within 1.3x the baseline. Then the split of a third,
 cold run under cProfile (``--no-split`` skips it): the kernel, the per-design Python around it,
-the work estimate, the store, the Dataset, the netCDF file, the figures and the imports (the
+the work estimate, the store, the Dataset, the netCDF file, the figures (drawn in worker processes
+while this one writes the netCDF file: what this process spends on them) and the imports (the
 profiler inflates the Python parts; the parts overlap where an import happens inside one).
 Not a test: it prints figures and never fails on time.
 
@@ -74,8 +75,8 @@ SPLIT = (
     ("store writes", "cumtime", lambda f, fn: f.endswith("sweep/store.py") and fn == "put_many"),
     ("Dataset from the store", "cumtime", lambda f, fn: f.endswith("sweep/dataset.py") and fn == "build_dataset"),
     ("netCDF write", "cumtime", lambda f, fn: f.endswith("featherstar/netcdf.py") and fn == "write_netcdf"),
-    ("figures (with matplotlib's import)", "cumtime", lambda f, fn: f.endswith("sweep/figures.py")
-     and fn == "all_figures"),
+    ("figures (matplotlib's import, the fork, the wait for the workers)", "cumtime",
+     lambda f, fn: f.endswith("sweep/figures.py") and fn in ("__init__", "result")),
     ("imports (all, outermost)", "cumtime", lambda f, fn: f == "<frozen importlib._bootstrap>"
      and fn == "_find_and_load"),
 )
@@ -135,7 +136,7 @@ def main() -> int:
         total, parts = profiled
         print(f"split of a cold run under cProfile ({total:.2f} s wall with the profiler):")
         for label, seconds in parts:
-            print(f"  {label:36s} {seconds:6.2f} s  {seconds / total:6.1%}")
+            print(f"  {label:66s} {seconds:6.2f} s  {seconds / total:6.1%}")
     b = c["best"]
     print(f"best: w {b['width_mm']:g} mm, l {b['length_mm']:g} mm, [{b['rise_s']:g}, {b['fall_s']:g}, "
           f"{b['hold_s']:g}] s: {b['mean_thrust_N'] * 1e3:.2f} mN")

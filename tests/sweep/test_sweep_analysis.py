@@ -113,3 +113,32 @@ def test_controller_figure_names_best_and_worst(synthetic, tmp_path, monkeypatch
     assert title.startswith("best [0.1, 0.5, 0]") and "worst [0.5, 0.5, 1]" in title, title
     assert [t.get_text() for t in ax.get_xticklabels()] == ["[0.1, 0.5, 0]", "[0.1, 0.5, 1]", "[0.5, 0.5, 0]",
                                                              "[0.5, 0.5, 1]"]
+
+
+def test_figures_drawn_by_workers_equal_those_drawn_here(synthetic, tmp_path):
+    """FigureJobs' forked workers write the same files, listed in the same order, as all_figures in
+    this process (the PNGs byte for byte)."""
+    from featherstar.sweep.figures import FigureJobs
+
+    here = all_figures(synthetic, tmp_path / "here")
+    with FigureJobs(synthetic, tmp_path / "workers", workers=2) as jobs:
+        drawn = jobs.result()
+    assert [p.name for p in drawn] == [p.name for p in here]
+    assert [p.parent for p in drawn] == [tmp_path / "workers"] * len(here)
+    for a, b in zip(here, drawn):
+        if a.suffix == ".png":
+            assert a.read_bytes() == b.read_bytes()
+        assert b.stat().st_size > 1000
+
+
+def test_a_workers_error_reaches_the_caller(synthetic, tmp_path):
+    """A figure that cannot be written (its folder is a file) raises in result(), not in silence."""
+    from featherstar.sweep.figures import FigureJobs
+
+    blocker = tmp_path / "figures"
+    blocker.write_text("not a folder")
+    with pytest.raises(OSError):
+        with FigureJobs(synthetic, blocker, workers=2) as jobs:
+            jobs.result()
+    with pytest.raises(OSError):
+        FigureJobs(synthetic, blocker, workers=1).result()

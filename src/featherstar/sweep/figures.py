@@ -14,6 +14,8 @@ posterior mean of every design).
 from __future__ import annotations
 
 import logging
+import multiprocessing
+import os
 from pathlib import Path
 
 import numpy as np
@@ -187,10 +189,86 @@ def parameters(ds: xr.Dataset, stem: Path) -> list[Path]:
     return save_figure(fig, stem)
 
 
+#: The sweep's figures, (file stem, drawing function), in the order their files are listed.
+FIGURES = (("heatmap", heatmap), ("controllers", controllers), ("parameters", parameters))
+#: The order the workers take them in: the dearest first (parameters 0.59 s, heat map 0.51 s,
+#: controllers 0.37 s on the paper grid), so that two workers finish about together.
+_DEAREST_FIRST = (2, 0, 1)
+
+
 def all_figures(ds: xr.Dataset, folder: str | Path) -> list[Path]:
-    """Every figure of the sweep into ``folder`` (``heatmap``, ``controllers``, ``parameters``)."""
+    """Every figure of the sweep into ``folder`` (``FIGURES``), one after another; their paths."""
     folder = Path(folder)
     paths = []
-    for name, fn in (("heatmap", heatmap), ("controllers", controllers), ("parameters", parameters)):
+    for name, fn in FIGURES:
         paths += fn(ds, folder / name)
     return paths
+
+
+#: What the forked workers draw: (dataset, folder), inherited through the fork, never pickled.
+_JOB: tuple[xr.Dataset, Path] | None = None
+
+
+def _draw(index: int) -> list[Path]:
+    """A worker's job: figure ``FIGURES[index]`` of the inherited ``_JOB``."""
+    assert _JOB is not None, "_draw runs in a worker forked by FigureJobs"
+    ds, folder = _JOB
+    name, fn = FIGURES[index]
+    return fn(ds, folder / name)
+
+
+def figure_workers() -> int:
+    """How many worker processes draw the figures: one per core this process may use, at most one
+    per figure; 1 (no workers: drawn in this process) where the platform cannot fork."""
+    if "fork" not in multiprocessing.get_all_start_methods():
+        return 1
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    return max(1, min(cores, len(FIGURES)))
+
+
+class FigureJobs:
+    """The sweep's figures drawn in forked worker processes while this process goes on (it writes
+    the netCDF file meanwhile); ``result()`` waits for them and returns the paths in ``FIGURES``
+    order, as ``all_figures`` does.
+
+    The workers are forked once matplotlib is imported here, so they share its import and the
+    Dataset (nothing is pickled but the figures' indices and paths); each writes its files
+    atomically, and a worker's error (a full disk: ``OutputError``) is raised by ``result()``.
+    With one worker (``figure_workers``) nothing is forked and ``result()`` draws them here.
+    Use as a context manager, so that the workers are stopped on an error or an interrupt.
+    """
+
+    def __init__(self, ds: xr.Dataset, folder: str | Path, workers: int | None = None) -> None:
+        global _JOB
+        self._ds, self._folder = ds, Path(folder)
+        self._workers = figure_workers() if workers is None else max(1, int(workers))
+        self._pool = None
+        self._pending = None
+        if self._workers > 1:
+            pyplot()  # imported once, before the fork: the workers inherit it
+            _JOB = (ds, self._folder)
+            try:
+                self._pool = multiprocessing.get_context("fork").Pool(self._workers)  # forks them now
+            finally:
+                _JOB = None
+            self._pending = self._pool.map_async(_draw, _DEAREST_FIRST, chunksize=1)
+
+    def result(self) -> list[Path]:
+        """The figures' paths (``FIGURES`` order), once every one is written."""
+        if self._pool is None:
+            return all_figures(self._ds, self._folder)
+        assert self._pending is not None
+        drawn = dict(zip(_DEAREST_FIRST, self._pending.get()))
+        self._pool.close()
+        self._pool.join()
+        self._pool = None
+        return [path for index in range(len(FIGURES)) for path in drawn[index]]
+
+    def __enter__(self) -> "FigureJobs":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self._pool is not None:  # an error or an interrupt before result(): stop the workers
+            self._pool.terminate()
+            self._pool.join()
+            self._pool = None

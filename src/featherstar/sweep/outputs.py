@@ -73,11 +73,15 @@ def write_outputs(study: Study, store: ResultStore, out: Path, figures: bool,
             # Rebuilt from the store rather than read back: no netCDF library to import (faster).
             return build(), files, True
     ds = build()
-    files = [save_dataset(ds, ds_path, history=history)]
     if figures:
-        from featherstar.sweep.figures import all_figures
+        from featherstar.sweep.figures import FigureJobs
 
-        files += all_figures(ds, out / "figures")
+        # The figures are drawn in worker processes while the netCDF file is written here.
+        with FigureJobs(ds, out / "figures") as jobs:
+            files = [save_dataset(ds, ds_path, history=history)]
+            files += jobs.result()
+    else:
+        files = [save_dataset(ds, ds_path, history=history)]
     entries = [dict(zip(("name", "size", "mtime_ns"), [f.relative_to(out).as_posix(), *(_stat(f) or ())]))
                | {"sha256": _digest(f)} for f in files]
     write_json_atomic(manifest_path, {"fingerprint": fp, "figures": figures, "files": entries})
