@@ -166,12 +166,15 @@ def run() -> None:
     The Python exit handlers run (log handlers flushed, ``atexit`` callbacks) and the standard
     streams are flushed; what is skipped is the unloading of some 1,900 modules and of the
     compiled kernels, which took 0.5-0.6 s after every sweep (``benchmarks/bench_sweep.py``).
-    Every file a command writes is closed (and renamed into place) before ``main`` returns.
+    Every file a command writes is closed (and renamed into place) before ``main`` returns. Under
+    a profiler or a tracer (cProfile, coverage) the normal exit runs, so that they write their data.
     """
     import atexit
     import os
 
     code = main()
+    if sys.getprofile() is not None or sys.gettrace() is not None:
+        raise SystemExit(code)  # a profiler or coverage (python -m cProfile -m featherstar) writes at exit
     atexit._run_exitfuncs()
     try:
         sys.stdout.flush()

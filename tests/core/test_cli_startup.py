@@ -167,3 +167,13 @@ def test_unknown_name_for_build_parser_is_refused():
 def test_global_flags_before_the_command(capsys):
     assert cli.main(["-q", "robot", "analyze", "--attached", "111111,111111", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["rank"] >= 1
+
+
+def test_a_profiled_command_still_writes_its_profile(tmp_path):
+    """The console script skips the interpreter's teardown, but not under a profiler: cProfile's
+    file is written at exit (cProfile itself swallows the command's exit code)."""
+    prof = tmp_path / "cli.prof"
+    proc = subprocess.run([sys.executable, "-m", "cProfile", "-o", str(prof), "-m", "featherstar", "feather",
+                           "thrust", "--width-mm", "0"], capture_output=True, text=True)
+    assert "--width-mm" in proc.stderr
+    assert prof.is_file() and prof.stat().st_size > 0
