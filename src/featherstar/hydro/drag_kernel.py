@@ -28,10 +28,14 @@ from featherstar.integrate.fastmath import FASTMATH
 GAUSS = 0.5 / math.sqrt(3.0)
 
 
-@numba.njit(cache=True, fastmath=FASTMATH, inline="always")
+@numba.njit(cache=True, fastmath=FASTMATH)
 def coefficient(re: float, kind: int, c0: float, c1: float, table: np.ndarray, row: int) -> float:
     """Drag coefficient at Reynolds number re >= 0: the power law (c0, c1) or row ``row`` of the
-    (2, TABLE_POINTS) table (0 normal, 1 longitudinal), by ``kind``."""
+    (2, TABLE_POINTS) table (0 normal, 1 longitudinal), by ``kind``.
+
+    Called, not inlined into numba's IR: ``element_drag`` reaches it 3 times, and the chain twice
+    per element, so inlining copied it 6 times into ``generalised_forces`` (0.8-1.0 s of a first
+    run's compile); the power law, the default, never calls it."""
     if kind == KIND_POWER_LAW:
         if c1 == 0.0 or re <= 0.0:
             return c0
