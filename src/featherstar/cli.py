@@ -167,14 +167,19 @@ def run() -> None:
     streams are flushed; what is skipped is the unloading of some 1,900 modules and of the
     compiled kernels, which took 0.5-0.6 s after every sweep (``benchmarks/bench_sweep.py``).
     Every file a command writes is closed (and renamed into place) before ``main`` returns. Under
-    a profiler or a tracer (cProfile, coverage) the normal exit runs, so that they write their data.
+    a profiler or a tracer (cProfile, coverage) the normal exit runs, so that they write their data,
+    and so it does while a thread other than the main one is running (the normal exit joins it).
     """
     import atexit
     import os
 
+    import threading
+
     code = main()
     if sys.getprofile() is not None or sys.gettrace() is not None:
         raise SystemExit(code)  # a profiler or coverage (python -m cProfile -m featherstar) writes at exit
+    if any(t is not threading.main_thread() and not t.daemon for t in threading.enumerate()):
+        raise SystemExit(code)  # a thread still running: the normal exit joins it
     atexit._run_exitfuncs()
     try:
         sys.stdout.flush()

@@ -1,8 +1,9 @@
 """``featherstar warmup``: compile the numba kernels once (the README's set-up step), so that no
 first simulation waits silently for the compiler. scripts/reproduce.sh and scripts/test.sh run it.
 
-It runs each compiled family once: one short design of the feather with each integrator (the
-feather kernel is one compiled function, whatever the design), a short swim (the 6-DOF swim
+It runs each compiled family once: one short design and a batch of two of the feather with each
+integrator (the one-design and the batch kernel of its family, cosine strokes), the feather's
+lock-step lanes, a short swim (the 6-DOF swim
 kernel) and a short coupled rod run (``featherstar.swim.flexible``), and reports how long each
 took. numba compiles while holding the GIL, so the families compile in separate processes side
 by side (one per core); each writes numba's on-disk cache, which every later process loads in

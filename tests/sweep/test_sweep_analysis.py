@@ -132,13 +132,33 @@ def test_figures_drawn_by_workers_equal_those_drawn_here(synthetic, tmp_path):
 
 
 def test_a_workers_error_reaches_the_caller(synthetic, tmp_path):
-    """A figure that cannot be written (its folder is a file) raises in result(), not in silence."""
+    """A figure that cannot be written (its folder is a file) raises in result(), not in silence,
+    and the worker's error comes back as the error drawing it here raises."""
     from featherstar.sweep.figures import FigureJobs
 
     blocker = tmp_path / "figures"
     blocker.write_text("not a folder")
-    with pytest.raises(OSError):
+    with pytest.raises(OSError) as here:
+        FigureJobs(synthetic, blocker, workers=1).result()
+    with pytest.raises(OSError) as workers:
         with FigureJobs(synthetic, blocker, workers=2) as jobs:
             jobs.result()
-    with pytest.raises(OSError):
-        FigureJobs(synthetic, blocker, workers=1).result()
+    assert type(workers.value) is type(here.value)
+
+
+def _die(ds, stem):
+    import os
+
+    os._exit(3)  # a worker killed mid-figure (out of memory, a signal)
+
+
+def test_a_worker_that_dies_raises_instead_of_hanging(synthetic, tmp_path, monkeypatch):
+    from concurrent.futures.process import BrokenProcessPool
+
+    from featherstar.sweep import figures
+
+    monkeypatch.setattr(figures, "FIGURES", (("heatmap", figures.heatmap), ("controllers", _die),
+                                             ("parameters", figures.parameters)))
+    with pytest.raises(BrokenProcessPool):
+        with figures.FigureJobs(synthetic, tmp_path / "figures", workers=2) as jobs:
+            jobs.result()

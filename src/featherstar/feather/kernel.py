@@ -10,8 +10,9 @@ out in ``featherstar.feather.layout``.
 
 The chain's mass solves are O(n) (``featherstar.feather.chain.chain_solve``), so neither method
 forms or factors a matrix. numba's cache of these kernels is keyed by this file alone: after
-changing a function they call (chain.py, impulse.py, rosenbrock.py, stroke/compiled.py) delete
-feather/__pycache__/kernel.*.nb* or edit this file, or the old compiled code is loaded.
+changing a function they call (chain.py, impulse.py, rosenbrock.py, stroke/compiled.py,
+hydro/drag_kernel.py) delete feather/__pycache__/kernel.*.nb* or edit this file, or the old
+compiled code is loaded.
 """
 
 from __future__ import annotations

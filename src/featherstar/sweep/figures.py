@@ -16,6 +16,10 @@ from __future__ import annotations
 import logging
 import multiprocessing
 import os
+import signal
+import sys
+import warnings
+from concurrent.futures import Future, ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -205,13 +209,23 @@ def all_figures(ds: xr.Dataset, folder: str | Path) -> list[Path]:
     return paths
 
 
-#: What the forked workers draw: (dataset, folder), inherited through the fork, never pickled.
+#: A worker's input, (dataset, folder): set by ``_start_worker`` from the initializer's arguments,
+#: which a forked worker inherits (nothing is pickled but the figures' indices and paths).
 _JOB: tuple[xr.Dataset, Path] | None = None
 
 
+def _start_worker(ds: xr.Dataset, folder: Path) -> None:
+    """A worker's initializer: keep its input; ignore Ctrl-C (the parent lets running figures
+    finish, so that no half-written file is left, and stops the rest)."""
+    global _JOB
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _JOB = (ds, folder)
+
+
 def _draw(index: int) -> list[Path]:
-    """A worker's job: figure ``FIGURES[index]`` of the inherited ``_JOB``."""
-    assert _JOB is not None, "_draw runs in a worker forked by FigureJobs"
+    """A worker's job: figure ``FIGURES[index]`` of its ``_JOB``."""
+    if _JOB is None:
+        raise RuntimeError("_draw runs in a worker started by FigureJobs")
     ds, folder = _JOB
     name, fn = FIGURES[index]
     return fn(ds, folder / name)
@@ -219,8 +233,11 @@ def _draw(index: int) -> list[Path]:
 
 def figure_workers() -> int:
     """How many worker processes draw the figures: one per core this process may use, at most one
-    per figure; 1 (no workers: drawn in this process) where the platform cannot fork."""
-    if "fork" not in multiprocessing.get_all_start_methods():
+    per figure; 1 (drawn in this process) unless this is Linux, whose fork is safe here, and
+    matplotlib draws on Agg (a session's GUI backend is not forked)."""
+    if not sys.platform.startswith("linux") or "fork" not in multiprocessing.get_all_start_methods():
+        return 1
+    if "matplotlib" in sys.modules and sys.modules["matplotlib"].get_backend().lower() != "agg":
         return 1
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
     return max(1, min(cores, len(FIGURES)))
@@ -232,35 +249,35 @@ class FigureJobs:
     order, as ``all_figures`` does.
 
     The workers are forked once matplotlib is imported here, so they share its import and the
-    Dataset (nothing is pickled but the figures' indices and paths); each writes its files
-    atomically, and a worker's error (a full disk: ``OutputError``) is raised by ``result()``.
+    Dataset. They draw with matplotlib only, never numba or HDF5: forking after numba's threads
+    started is safe for that (``warmup`` compiles in spawned processes, where it would not be).
+    Each writes its files atomically; a worker's error (a full disk: ``OutputError``) is raised
+    by ``result()``, and a worker that dies raises ``BrokenProcessPool`` there instead of hanging.
     With one worker (``figure_workers``) nothing is forked and ``result()`` draws them here.
-    Use as a context manager, so that the workers are stopped on an error or an interrupt.
+    Use as a context manager: on an error or Ctrl-C the figures being drawn finish and the others
+    are cancelled.
     """
 
     def __init__(self, ds: xr.Dataset, folder: str | Path, workers: int | None = None) -> None:
-        global _JOB
         self._ds, self._folder = ds, Path(folder)
         self._workers = figure_workers() if workers is None else max(1, int(workers))
-        self._pool = None
-        self._pending = None
+        self._pool: ProcessPoolExecutor | None = None
+        self._futures: list[Future] = []
         if self._workers > 1:
             pyplot()  # imported once, before the fork: the workers inherit it
-            _JOB = (ds, self._folder)
-            try:
-                self._pool = multiprocessing.get_context("fork").Pool(self._workers)  # forks them now
-            finally:
-                _JOB = None
-            self._pending = self._pool.map_async(_draw, _DEAREST_FIRST, chunksize=1)
+            self._pool = ProcessPoolExecutor(self._workers, mp_context=multiprocessing.get_context("fork"),
+                                             initializer=_start_worker, initargs=(ds, self._folder))
+            with warnings.catch_warnings():
+                # Python >= 3.12 warns of fork in a process with threads (numba's); see above.
+                warnings.filterwarnings("ignore", message=".*fork.*", category=DeprecationWarning)
+                self._futures = [self._pool.submit(_draw, index) for index in _DEAREST_FIRST]
 
     def result(self) -> list[Path]:
         """The figures' paths (``FIGURES`` order), once every one is written."""
         if self._pool is None:
             return all_figures(self._ds, self._folder)
-        assert self._pending is not None
-        drawn = dict(zip(_DEAREST_FIRST, self._pending.get()))
-        self._pool.close()
-        self._pool.join()
+        drawn = {index: future.result() for index, future in zip(_DEAREST_FIRST, self._futures)}
+        self._pool.shutdown()
         self._pool = None
         return [path for index in range(len(FIGURES)) for path in drawn[index]]
 
@@ -268,7 +285,6 @@ class FigureJobs:
         return self
 
     def __exit__(self, *exc) -> None:
-        if self._pool is not None:  # an error or an interrupt before result(): stop the workers
-            self._pool.terminate()
-            self._pool.join()
+        if self._pool is not None:  # an error or Ctrl-C before result(): cancel what has not started
+            self._pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None
