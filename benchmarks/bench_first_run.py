@@ -2,7 +2,7 @@
 
 Runs ``featherstar feather thrust`` (p*-like design, the default RK4 integrator, one design) as a
 subprocess with an empty numba cache (``NUMBA_CACHE_DIR`` set to a fresh folder), so it compiles
-what it needs: since the kernel was split into families, the one-design RK4 kernel only. As the
+what it needs: since the kernel was split into families, the serial RK4 kernel only. As the
 baseline, in the same run: a subprocess with another empty cache compiles every integrator the
 first command compiled before the split, now as the three parallel kernels (RK4, fixed and
 adaptive ROS34PW2). That is more than the old single kernel was (it shared one parallel loop:

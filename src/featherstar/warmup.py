@@ -2,7 +2,7 @@
 first simulation waits silently for the compiler. scripts/reproduce.sh and scripts/test.sh run it.
 
 It runs each compiled family once: one short design and a batch of two of the feather with each
-integrator (the one-design and the batch kernel of its family, cosine strokes), the feather's
+integrator (the serial and the parallel kernel of its family, cosine strokes), the feather's
 lock-step lanes, a short swim (the 6-DOF swim
 kernel) and a short coupled rod run (``featherstar.swim.flexible``), and reports how long each
 took. numba compiles while holding the GIL, so the families compile in separate processes side
@@ -30,7 +30,7 @@ def warm_feather() -> dict[str, float]:
     took = {}
     for name in INTEGRATORS:
         t0 = time.perf_counter()
-        # one design (the one-design kernel) and two (the batch kernel) of each integrator
+        # one design (the serial kernel) and two (the parallel one) of each integrator
         simulate(feather, stroke, cycles=1, samples_per_cycle=4, integrator=name)
         simulate([feather, feather], [stroke, stroke], cycles=1, samples_per_cycle=4, integrator=name)
         took[name] = time.perf_counter() - t0

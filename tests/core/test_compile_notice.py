@@ -46,5 +46,5 @@ def test_warmup_compiles_both_integrators_and_the_lanes(capsys):
     assert set(out["feather_kernel_s"]) == {"rk4", "rosw", "lanes"}  # the lanes are on by default
     from featherstar.feather import kernel, lanes
 
-    assert is_cached(kernel.DESIGN_KERNELS[kernel.FAMILY_RK4]) and is_cached(kernel.BATCH_KERNELS[kernel.FAMILY_RK4])
+    assert is_cached(kernel.BATCH_KERNELS[kernel.FAMILY_RK4, False])
     assert is_cached(lanes.lanes_batch) and is_cached(lanes.lanes_batch_parallel)

@@ -51,7 +51,7 @@ def _run_both(n, integrator, designs, width, groups=1, **opts):
     fam = kernel.FAMILY_RK4 if integrator == "rk4" else kernel.FAMILY_ROSW
     order, bounds = kernel.balanced_lanes(np.ones(count), 1)
     samples, ct, cp, shapes, status, stats = scalar
-    kernel.BATCH_KERNELS[fam](params, tables, n, y0, samples, ct, cp, shapes, status, stats, order, bounds)
+    kernel.BATCH_KERNELS[fam, False](params, tables, n, y0, samples, ct, cp, shapes, status, stats, order, bounds)
     method = lanes.METHOD_RK4 if integrator == "rk4" else lanes.METHOD_ROSW
     order, bounds = lanes.lane_groups(np.array([float(p[layout.P_NRISE] + p[layout.P_NFALL]) for p in params]),
                                       groups)
@@ -104,7 +104,7 @@ def test_lanes_parallel_groups_and_divergence():
     count = params.shape[0]
     scalar, lane = _outputs(count, 8, o), _outputs(count, 8, o)
     order, bounds = kernel.balanced_lanes(np.ones(count), 1)
-    kernel.batch_rk4_parallel(params, np.zeros((count, 2, 1001)), 8, y0, *scalar, order, bounds)
+    kernel.batch_rk4(params, np.zeros((count, 2, 1001)), 8, y0, *scalar, order, bounds)
     order, bounds = lanes.lane_groups(np.arange(count, dtype=float), 2)
     lanes.lanes_batch_parallel(lanes.METHOD_RK4, params, 8, y0, *lane, order, bounds, 4)
     assert scalar[4][1] == 1 and np.array_equal(scalar[4], lane[4])

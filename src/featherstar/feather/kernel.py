@@ -366,7 +366,8 @@ def _integrate_adaptive_corners(p, table, n, y0, samples, cycle_thrust, cycle_po
 
 # The batch kernels: kernel(params, tables, n, y0, samples, cycle_thrust, cycle_power, shapes,
 # status, stats, order, lanes) runs designs order[lanes[l]:lanes[l + 1]] one after another in lane
-# l, the lanes in parallel (one per thread, of about equal cost: ``balanced_lanes``).
+# l, the lanes in parallel (one per thread, of about equal cost: ``balanced_lanes``) or, in the
+# serial kernels, one after another.
 #
 # params: (designs, N_PARAMS) rows; tables: (designs, 2, TABLE_POINTS) drag tables;
 # y0: (designs, nstate) initial states; status: (designs,) int64, 1 where a design diverged;
@@ -382,10 +383,22 @@ def _lanes(integrate, params, tables, n, y0, samples, cycle_thrust, cycle_power,
                                   shapes[d], stats[d])
 
 
+@numba.njit(cache=True, fastmath=FASTMATH)
+def batch_rk4(params, tables, n, y0, samples, cycle_thrust, cycle_power, shapes, status, stats, order, lanes):
+    _lanes(_integrate_rk4, params, tables, n, y0, samples, cycle_thrust, cycle_power, shapes, status, stats, order,
+           lanes)
+
+
 @numba.njit(cache=True, fastmath=FASTMATH, parallel=True)
 def batch_rk4_parallel(params, tables, n, y0, samples, cycle_thrust, cycle_power, shapes, status, stats, order,
                        lanes):
     _lanes(_integrate_rk4, params, tables, n, y0, samples, cycle_thrust, cycle_power, shapes, status, stats, order,
+           lanes)
+
+
+@numba.njit(cache=True, fastmath=FASTMATH)
+def batch_rosw(params, tables, n, y0, samples, cycle_thrust, cycle_power, shapes, status, stats, order, lanes):
+    _lanes(_integrate_rosw, params, tables, n, y0, samples, cycle_thrust, cycle_power, shapes, status, stats, order,
            lanes)
 
 
@@ -396,11 +409,24 @@ def batch_rosw_parallel(params, tables, n, y0, samples, cycle_thrust, cycle_powe
            lanes)
 
 
+@numba.njit(cache=True, fastmath=FASTMATH)
+def batch_adaptive(params, tables, n, y0, samples, cycle_thrust, cycle_power, shapes, status, stats, order, lanes):
+    _lanes(_integrate_adaptive, params, tables, n, y0, samples, cycle_thrust, cycle_power, shapes, status, stats,
+           order, lanes)
+
+
 @numba.njit(cache=True, fastmath=FASTMATH, parallel=True)
 def batch_adaptive_parallel(params, tables, n, y0, samples, cycle_thrust, cycle_power, shapes, status, stats, order,
                             lanes):
     _lanes(_integrate_adaptive, params, tables, n, y0, samples, cycle_thrust, cycle_power, shapes, status, stats,
            order, lanes)
+
+
+@numba.njit(cache=True, fastmath=FASTMATH)
+def batch_rk4_corners(params, tables, n, y0, samples, cycle_thrust, cycle_power, shapes, status, stats, order,
+                      lanes):
+    _lanes(_integrate_rk4_corners, params, tables, n, y0, samples, cycle_thrust, cycle_power, shapes, status,
+           stats, order, lanes)
 
 
 @numba.njit(cache=True, fastmath=FASTMATH, parallel=True)
@@ -410,10 +436,24 @@ def batch_rk4_corners_parallel(params, tables, n, y0, samples, cycle_thrust, cyc
            stats, order, lanes)
 
 
+@numba.njit(cache=True, fastmath=FASTMATH)
+def batch_rosw_corners(params, tables, n, y0, samples, cycle_thrust, cycle_power, shapes, status, stats, order,
+                       lanes):
+    _lanes(_integrate_rosw_corners, params, tables, n, y0, samples, cycle_thrust, cycle_power, shapes, status,
+           stats, order, lanes)
+
+
 @numba.njit(cache=True, fastmath=FASTMATH, parallel=True)
 def batch_rosw_corners_parallel(params, tables, n, y0, samples, cycle_thrust, cycle_power, shapes, status,
                                 stats, order, lanes):
     _lanes(_integrate_rosw_corners, params, tables, n, y0, samples, cycle_thrust, cycle_power, shapes, status,
+           stats, order, lanes)
+
+
+@numba.njit(cache=True, fastmath=FASTMATH)
+def batch_adaptive_corners(params, tables, n, y0, samples, cycle_thrust, cycle_power, shapes, status, stats, order,
+                           lanes):
+    _lanes(_integrate_adaptive_corners, params, tables, n, y0, samples, cycle_thrust, cycle_power, shapes, status,
            stats, order, lanes)
 
 
@@ -430,22 +470,17 @@ FAMILY_RK4, FAMILY_ROSW, FAMILY_ADAPTIVE = 0, 1, 2
 CORNERS = 3
 FAMILY_NAMES = {FAMILY_RK4: "RK4", FAMILY_ROSW: "ROS34PW2", FAMILY_ADAPTIVE: "adaptive ROS34PW2"}
 FAMILY_NAMES.update({code + CORNERS: f"{name}, linear ramps" for code, name in list(FAMILY_NAMES.items())})
-#: The batch kernels, family -> kernel, run designs in parallel lanes; each compiles (or loads) on
-#: its first use only, so that a command compiles what it runs, and a cosine stroke never compiles
-#: the corner impulse.
+#: The batch kernels, (family, parallel) -> kernel; each compiles (or loads) on its first use only, so
+#: a command compiles what it runs: one design runs serially, a batch in parallel lanes, and a
+#: cosine stroke never compiles the corner impulse.
 BATCH_KERNELS = {
-    FAMILY_RK4: batch_rk4_parallel, FAMILY_ROSW: batch_rosw_parallel, FAMILY_ADAPTIVE: batch_adaptive_parallel,
-    FAMILY_RK4 + CORNERS: batch_rk4_corners_parallel, FAMILY_ROSW + CORNERS: batch_rosw_corners_parallel,
-    FAMILY_ADAPTIVE + CORNERS: batch_adaptive_corners_parallel,
-}
-#: One design's kernels, family -> kernel(p, table, n, y0, samples, cycle_thrust, cycle_power,
-#: shapes, stats) -> status (0, or 1 if it diverged), on one design's rows of the batch arrays: the
-#: functions each batch kernel runs per design, called from Python for a lone design (``feather
-#: thrust``'s first run compiles no batch around it: about 1 s less).
-DESIGN_KERNELS = {
-    FAMILY_RK4: _integrate_rk4, FAMILY_ROSW: _integrate_rosw, FAMILY_ADAPTIVE: _integrate_adaptive,
-    FAMILY_RK4 + CORNERS: _integrate_rk4_corners, FAMILY_ROSW + CORNERS: _integrate_rosw_corners,
-    FAMILY_ADAPTIVE + CORNERS: _integrate_adaptive_corners,
+    (FAMILY_RK4, False): batch_rk4, (FAMILY_RK4, True): batch_rk4_parallel,
+    (FAMILY_ROSW, False): batch_rosw, (FAMILY_ROSW, True): batch_rosw_parallel,
+    (FAMILY_ADAPTIVE, False): batch_adaptive, (FAMILY_ADAPTIVE, True): batch_adaptive_parallel,
+    (FAMILY_RK4 + CORNERS, False): batch_rk4_corners, (FAMILY_RK4 + CORNERS, True): batch_rk4_corners_parallel,
+    (FAMILY_ROSW + CORNERS, False): batch_rosw_corners, (FAMILY_ROSW + CORNERS, True): batch_rosw_corners_parallel,
+    (FAMILY_ADAPTIVE + CORNERS, False): batch_adaptive_corners,
+    (FAMILY_ADAPTIVE + CORNERS, True): batch_adaptive_corners_parallel,
 }
 
 

@@ -230,24 +230,23 @@ def run_kernel(feathers: Sequence[FeatherParams], strokes: Sequence[Stroke], opt
     costs = np.array([plan.cost for plan in plans])
     y0_array = np.ascontiguousarray(y0)
     family = kernel.families(methods_array, params[:, layout.P_TOL], kernel.has_corners(params))
-    # One kernel per integrator family, compiled on its first use only; a lone design runs on the
-    # one-design kernel (no batch loop, serial or parallel, to compile for `feather thrust`).
+    # One kernel per integrator family, compiled on its first use only; a single design runs
+    # serially (no parallel loop to compile for `feather thrust`). A lone design goes through the
+    # serial batch kernel, not through its per-design function called from Python (1 s less to
+    # compile): called so, it differed from the same design in a batch by 1e-14 in some process and
+    # cache states (a test order) and not in others; through the batch kernel it equals a batch's
+    # result bit for bit whatever was compiled before.
     for fam in np.unique(family):
         members = np.nonzero(family == fam)[0]
         members = _run_lanes(int(fam), members, params, n, y0_array, samples, cycle_thrust, cycle_power, shapes,
                              status, stats, costs)
-        what = f"the feather kernel ({kernel.FAMILY_NAMES[int(fam)]})"
-        if members.size == 1:
-            one, d = kernel.DESIGN_KERNELS[int(fam)], int(members[0])
-            with announce_compile(one, what):
-                status[d] = one(params[d], table_array[d], n, y0_array[d], samples[d], cycle_thrust[d],
-                                cycle_power[d], shapes[d], stats[d])
-        elif members.size > 1:
-            order, lanes = kernel.balanced_lanes(costs[members], numba.get_num_threads())
-            batch = kernel.BATCH_KERNELS[int(fam)]
-            with announce_compile(batch, what):
-                batch(params, table_array, n, y0_array, samples, cycle_thrust, cycle_power, shapes, status, stats,
-                      members[order], lanes)
+        if members.size == 0:
+            continue
+        order, lanes = kernel.balanced_lanes(costs[members], numba.get_num_threads())
+        batch = kernel.BATCH_KERNELS[int(fam), bool(members.size > 1)]
+        with announce_compile(batch, f"the feather kernel ({kernel.FAMILY_NAMES[int(fam)]})"):
+            batch(params, table_array, n, y0_array, samples, cycle_thrust, cycle_power, shapes, status, stats,
+                  members[order], lanes)
     return dict(params=params, dts=stats[:, kernel.ST_MAX_STEP], steps=stats[:, kernel.ST_STEPS].astype(np.int64),
                 rejected=stats[:, kernel.ST_REJECTED].astype(np.int64), samples=samples,
                 cycle_thrust=cycle_thrust, cycle_power=cycle_power, shapes=shapes, status=status,
