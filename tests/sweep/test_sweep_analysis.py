@@ -162,3 +162,20 @@ def test_a_worker_that_dies_raises_instead_of_hanging(synthetic, tmp_path, monke
     with pytest.raises(BrokenProcessPool):
         with figures.FigureJobs(synthetic, tmp_path / "figures", workers=2) as jobs:
             jobs.result()
+
+
+def test_figures_are_forked_only_on_linux_with_agg(monkeypatch):
+    """figure_workers: no fork (1, drawn here) off Linux or when a session chose another backend."""
+    import sys
+
+    import matplotlib
+
+    from featherstar.sweep import figures
+
+    monkeypatch.setattr(sys, "platform", "darwin")
+    assert figures.figure_workers() == 1
+    monkeypatch.setattr(sys, "platform", "linux")
+    monkeypatch.setattr(matplotlib, "get_backend", lambda: "QtAgg")
+    assert figures.figure_workers() == 1
+    monkeypatch.setattr(matplotlib, "get_backend", lambda: "agg")
+    assert 1 <= figures.figure_workers() <= len(figures.FIGURES)
