@@ -172,7 +172,6 @@ def run() -> None:
     """
     import atexit
     import os
-
     import threading
 
     code = main()

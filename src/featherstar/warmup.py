@@ -3,8 +3,8 @@ first simulation waits silently for the compiler. scripts/reproduce.sh and scrip
 
 It runs each compiled family once: one short design and a batch of two of the feather with each
 integrator (the serial and the parallel kernel of its family, cosine strokes), the feather's
-lock-step lanes, a short swim (the 6-DOF swim
-kernel) and a short coupled rod run (``featherstar.swim.flexible``), and reports how long each
+lock-step lanes, a short swim (the 6-DOF swim kernel) and a short coupled rod run
+(``featherstar.swim.flexible``), and reports how long each
 took. numba compiles while holding the GIL, so the families compile in separate processes side
 by side (one per core); each writes numba's on-disk cache, which every later process loads in
 well under a second.

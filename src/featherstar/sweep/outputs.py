@@ -8,6 +8,7 @@ SHA-256. A run that computed nothing and whose outputs still match the manifest 
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import logging
@@ -73,15 +74,13 @@ def write_outputs(study: Study, store: ResultStore, out: Path, figures: bool,
             # Rebuilt from the store rather than read back: no netCDF library to import (faster).
             return build(), files, True
     ds = build()
-    if figures:
-        from featherstar.sweep.figures import FigureJobs
+    from featherstar.sweep.figures import FigureJobs
 
-        # The figures are drawn in worker processes while the netCDF file is written here.
-        with FigureJobs(ds, out / "figures") as jobs:
-            files = [save_dataset(ds, ds_path, history=history)]
-            files += jobs.result()
-    else:
+    # The figures are drawn in worker processes while the netCDF file is written here.
+    with FigureJobs(ds, out / "figures") if figures else contextlib.nullcontext() as jobs:
         files = [save_dataset(ds, ds_path, history=history)]
+        if jobs is not None:
+            files += jobs.result()
     entries = [dict(zip(("name", "size", "mtime_ns"), [f.relative_to(out).as_posix(), *(_stat(f) or ())]))
                | {"sha256": _digest(f)} for f in files]
     write_json_atomic(manifest_path, {"fingerprint": fp, "figures": figures, "files": entries})
