@@ -259,7 +259,7 @@ def test_p_star_at_40_elements_agrees_with_rk4():
 
 
 def test_auto_takes_rosw_where_rk4_is_held_by_stability():
-    # p* at N = 10: RK4's stability step (1.86 ms) is close to the ramp's 2 ms: RK4. At N = 40
+    # p* at N = 10: RK4's stability step (2.48 ms) is longer than ROS34PW2's ramp-held 2.22 ms: RK4. At N = 40
     # RK4 would need 0.12 ms: ROS34PW2 at its accuracy step.
     s = Stroke.from_deg(0.1, 0.5, 0.0)
     opts = SimulationOptions()

@@ -8,6 +8,7 @@ import sys
 
 import numpy as np
 import pytest
+import xarray as xr
 
 from featherstar.errors import SimulationDiverged
 from featherstar.feather import FeatherParams, simulate
@@ -26,6 +27,17 @@ def test_batched_results_equal_one_at_a_time():
         one = simulate(f, s, cycles=3)
         np.testing.assert_array_equal(batch.cycle_mean_thrust.values[i], one.cycle_mean_thrust.values)
         np.testing.assert_array_equal(batch.thrust.values[i], one.thrust.values)
+
+
+def test_one_design_dataset_is_the_batch_dataset_at_design_0():
+    # simulate builds one design's Dataset directly; it must be what selecting design 0 of the
+    # same run's batch Dataset gives: every variable, coordinate, attribute and dtype.
+    sim = importlib.import_module("featherstar.feather.simulate")
+    for opts in (sim.SimulationOptions(cycles=2), sim.SimulationOptions(cycles=2, servo=ServoModel(), inflow=0.01)):
+        fl, sl, speeds, single, raw = sim._run_designs(P_STAR, C1, opts, None)
+        assert single
+        batch = sim._to_dataset(fl, sl, opts, raw, speeds).isel(design=0).set_xindex("time")
+        xr.testing.assert_identical(simulate(P_STAR, C1, opts), batch)
 
 
 def test_one_stroke_broadcasts_over_many_feathers():

@@ -6,8 +6,8 @@ kernel's inputs and thread lanes (``featherstar.feather.simulate``), a sweep's c
 
 Time step (``time_step``): the largest of the chain's natural frequencies, omega_max, bounds RK4's
 stable step (|h omega| < rk4.IMAGINARY_AXIS_LIMIT = 2.83); RK4 takes
-h <= STABILITY_FRACTION * 2.83 / omega_max (a margin for large deflections, which change the mass
-matrix), h <= min(rise, fall) / STEPS_PER_RAMP so every ramp is resolved, and with structural
+h <= STABILITY_FRACTION * 2.83 / omega_max (a margin below the limit; bending only lowers
+omega_max), h <= min(rise, fall) / STEPS_PER_RAMP so every ramp is resolved, and with structural
 damping also h <= STABILITY_FRACTION * 2.78 / (damping_time omega_max^2), the real-axis limit
 (rk4.REAL_AXIS_LIMIT) of its overdamped modes. ROS34PW2's step (``rosw_step``) is set by accuracy
 alone (docs/feather.md). ``dt_scale`` shrinks h further for convergence studies. Each of the
@@ -30,9 +30,16 @@ from featherstar.stroke import Stroke
 if TYPE_CHECKING:
     from featherstar.feather.simulate import SimulationOptions
 
-#: Fraction of RK4's stability limits taken (``featherstar.integrate.rk4``); the margin covers
-#: large deflections, which change the mass matrix.
-STABILITY_FRACTION = 0.6
+#: Fraction of RK4's stability limits taken (``featherstar.integrate.rk4``). Bending lowers the
+#: chain's highest frequency (tests/feather/test_rk4_step.py), so the straight chain's omega_max
+#: bounds it; the margin covers the velocity forces' share of the Jacobian. On the paper grid
+#: (384 designs, each forced to RK4, 10 cycles, amplitude 40 and 80 deg, against RK4 at a quarter
+#: of the step) every fraction up to 0.9 was stable in air and up to 1.0 in water; in air at 1.0
+#: (|h omega| = 2.83, just past 2 sqrt(2)) the 45 x 80 mm, 0.1/0.5/0.5 s design grew without
+#: bound. At 0.8 the worst design was 0.014 % off in water and 0.023 % in air (at 0.6, the value
+#: before: 0.014 % and 0.022 %; the worst designs are held by their ramps), and p* takes 25 % fewer
+#: steps (2430 against 3230).
+STABILITY_FRACTION = 0.8
 #: RK4 time steps per ramp (rise, fall) at least.
 STEPS_PER_RAMP = 40
 #: ROS34PW2 steps per ramp at least, and the largest phase [rad] per step (h omega) of wet mode

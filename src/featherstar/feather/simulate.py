@@ -49,8 +49,9 @@ log = logging.getLogger(__name__)
 
 #: Changes whenever a change to the model changes results (part of every stored design's key).
 # 4: linear ramps' corner impulses; 5: added mass on d(v.n)/dt; 6: auto takes RK4 for linear ramps
-# (ROS34PW2 was up to 7.5 % off there), and faster kernels move every number by up to 0.16 %.
-MODEL_VERSION = "feather-chain-6"
+# (ROS34PW2 was up to 7.5 % off there), and faster kernels move every number by up to 0.16 %;
+# 7: RK4 takes 0.8 of its stability limit, not 0.6 (RK4 designs move by up to 0.03 %).
+MODEL_VERSION = "feather-chain-7"
 
 _NAMES = {code: name for name, code in INTEGRATORS.items()}
 #: Local error tolerance of ROS34PW2's optional step-size control (``featherstar.feather.
@@ -323,10 +324,10 @@ def simulate(feathers: FeatherParams | Sequence[FeatherParams], strokes: Stroke 
     """
     opts = dataclasses.replace(options or SimulationOptions(), **kwargs)
     fl, sl, speeds, single, raw = _run_designs(feathers, strokes, opts, inflows)
-    ds = _to_dataset(fl, sl, opts, raw, speeds)
+    ds = _to_dataset(fl, sl, opts, raw, speeds, single)
     # A 1-D index for selecting by time: one design's time itself; a batch's nominal cycle_phase
     # (each design has its own time axis). Indexes are not stored in netCDF (docs/feather.md).
-    return ds.isel(design=0).set_xindex("time") if single else ds.set_xindex("cycle_phase")
+    return ds.set_xindex("time") if single else ds.set_xindex("cycle_phase")
 
 
 def _run_designs(feathers, strokes, opts: SimulationOptions, inflows: Sequence[float] | None):
@@ -403,7 +404,10 @@ def _inflows(inflows: Sequence[float] | None, count: int, opts: SimulationOption
 
 
 def _to_dataset(fl: list[FeatherParams], sl: list[Stroke], opts: SimulationOptions, raw: list[dict],
-                inflows: list[float]) -> xr.Dataset:
+                inflows: list[float], single: bool = False) -> xr.Dataset:
+    """The batch's Dataset (``simulate``'s variables, a leading ``design`` axis); with ``single``
+    (one design) that of design 0 alone, equal to ``isel(design=0)`` of the batch's (``design``
+    and the per-design coordinates scalars) without building the batch's first."""
     import xarray as xr
 
     from featherstar.hydro.drag import default_drag
@@ -435,75 +439,81 @@ def _to_dataset(fl: list[FeatherParams], sl: list[Stroke], opts: SimulationOptio
     with np.errstate(divide="ignore", invalid="ignore"):
         efficiency = np.where(speed != 0.0, mean_thrust * speed / cycle_power[:, -1], np.nan)
     design = np.arange(count)
-    ds = xr.Dataset(
-        data_vars=dict(
-            root_force=(("design", "sample", "axis"), samples[:, :, [layout.OUT_FX, layout.OUT_FZ]],
-                        {"units": "N", "long_name": "force of the feather on its root"}),
-            thrust=(("design", "sample"), samples[:, :, layout.OUT_THRUST],
-                    {"units": "N", "long_name": "upward root force less the static net weight"}),
-            root_torque=(("design", "sample"), samples[:, :, layout.OUT_TORQUE],
-                         {"units": "N m", "long_name": "actuator torque on the feather"}),
-            root_angle=(("design", "sample"), samples[:, :, layout.OUT_ANGLE],
-                        {"units": "rad", "long_name": "root angle of the feather"}),
-            commanded_angle=(("design", "sample"), commanded,
-                             {"units": "rad", "long_name": "root angle commanded by the stroke"}),
-            cycle_mean_thrust=(("design", "cycle"), cycle_thrust,
-                               {"units": "N", "long_name": "mean thrust of each cycle"}),
-            cycle_mean_servo_power=(("design", "cycle"), cycle_power,
-                                    {"units": "W", "long_name": "mean servo power of each cycle"}),
-            mean_thrust=(("design",), mean_thrust, {"units": "N", "long_name": "mean thrust of the last cycle"}),
-            remaining_drift=(("design",), figures["remaining_drift"],
-                             {"units": "1", "long_name": "estimated remaining drift of the cycle-mean thrust "
-                                                         "(relative)"}),
-            periodic=(("design",), figures["periodic"],
-                      {"units": "1", "long_name": f"remaining drift <= {PERIODIC_TOLERANCE:g}"}),
-            peak_force=(("design",), figures["peak_force"],
-                        {"units": "N", "long_name": "largest dynamic root force, last cycle"}),
-            peak_thrust=(("design",), figures["peak_thrust"],
-                         {"units": "N", "long_name": "largest thrust, last cycle"}),
-            mean_servo_power=(("design",), figures["mean_servo_power"],
-                              {"units": "W", "long_name": "mean servo power, last cycle"}),
-            efficiency=(("design",), efficiency,
-                        {"units": "1", "long_name": "propulsive efficiency T U / P, last cycle (NaN at U = 0)"}),
-            shape=(("design", "frame", "node", "axis"), shape,
-                   {"units": "m", "long_name": "node positions, last cycle"}),
-            time_step=(("design",), np.array([r["dts"] for r in raw]),
-                       {"units": "s", "long_name": "largest time step"}),
-            steps=(("design",), np.array([r["steps"] for r in raw]),
-                   {"units": "1", "long_name": "time steps taken (accepted)"}),
-            rejected_steps=(("design",), np.array([r["rejected"] for r in raw]),
-                            {"units": "1", "long_name": "time steps rejected by the error control"}),
-            integrator=(("design",), np.array([_NAMES[int(r["methods"])] for r in raw]),
-                        {"units": "1", "long_name": "time stepping: rk4 or rosw (ROS34PW2)"}),
-        ),
-        coords=dict(
-            design=("design", design, {"units": "1", "long_name": "design index, 0-based, in the order given"}),
-            sample=("sample", np.arange(total), {"units": "1", "long_name": "output sample index"}),
-            cycle_phase=("sample", np.arange(total) / s_per,
-                         {"units": "1", "long_name": "nominal stroke phase of the sample (sample / samples per "
-                                                     "cycle), common to every design; each design's own phase "
-                                                     "differs from it by less than one time step"}),
-            phase=(("design", "sample"), phase,
-                   {"units": "1", "long_name": "stroke phase: time / period (cycles since the start)"}),
-            time=(("design", "sample"), time, {"units": "s", "long_name": "time since the stroke started"}),
-            frame_time=(("design", "frame"), time[:, last], {"units": "s", "long_name": "time of each shape frame"}),
-            cycle=("cycle", np.arange(1, opts.cycles + 1), {"units": "1", "long_name": "stroke cycle, 1-based"}),
-            axis=("axis", ["x", "z"], {"units": "1", "long_name": "axis: x along the feather at rest, z up"}),
-            width=(("design",), [f.width for f in fl], {"units": "m", "long_name": "feather width"}),
-            length=(("design",), [f.length for f in fl], {"units": "m", "long_name": "feather length"}),
-            thickness=(("design",), [f.thickness for f in fl], {"units": "m", "long_name": "sheet thickness"}),
-            youngs_modulus=(("design",), [f.youngs_modulus for f in fl],
-                            {"units": "Pa", "long_name": "Young's modulus of the sheet"}),
-            elements=(("design",), [f.elements for f in fl],
-                      {"units": "1", "long_name": "rigid elements of the chain"}),
-            rise=(("design",), [s.rise for s in sl], {"units": "s", "long_name": "stroke rise time"}),
-            fall=(("design",), [s.fall for s in sl], {"units": "s", "long_name": "stroke fall time"}),
-            hold=(("design",), [s.hold for s in sl], {"units": "s", "long_name": "stroke hold time"}),
-            amplitude=(("design",), [s.amplitude for s in sl], {"units": "rad", "long_name": "stroke amplitude"}),
-            period=(("design",), periods, {"units": "s", "long_name": "stroke period"}),
-            inflow=(("design",), speed, {"units": "m s-1", "long_name": "speed of the stream against the thrust "
-                                                                     "(the swimming speed it stands for)"}),
-        ),
+    data_vars = dict(
+        root_force=(("design", "sample", "axis"), samples[:, :, [layout.OUT_FX, layout.OUT_FZ]],
+                    {"units": "N", "long_name": "force of the feather on its root"}),
+        thrust=(("design", "sample"), samples[:, :, layout.OUT_THRUST],
+                {"units": "N", "long_name": "upward root force less the static net weight"}),
+        root_torque=(("design", "sample"), samples[:, :, layout.OUT_TORQUE],
+                     {"units": "N m", "long_name": "actuator torque on the feather"}),
+        root_angle=(("design", "sample"), samples[:, :, layout.OUT_ANGLE],
+                    {"units": "rad", "long_name": "root angle of the feather"}),
+        commanded_angle=(("design", "sample"), commanded,
+                         {"units": "rad", "long_name": "root angle commanded by the stroke"}),
+        cycle_mean_thrust=(("design", "cycle"), cycle_thrust,
+                           {"units": "N", "long_name": "mean thrust of each cycle"}),
+        cycle_mean_servo_power=(("design", "cycle"), cycle_power,
+                                {"units": "W", "long_name": "mean servo power of each cycle"}),
+        mean_thrust=(("design",), mean_thrust, {"units": "N", "long_name": "mean thrust of the last cycle"}),
+        remaining_drift=(("design",), figures["remaining_drift"],
+                         {"units": "1", "long_name": "estimated remaining drift of the cycle-mean thrust "
+                                                     "(relative)"}),
+        periodic=(("design",), figures["periodic"],
+                  {"units": "1", "long_name": f"remaining drift <= {PERIODIC_TOLERANCE:g}"}),
+        peak_force=(("design",), figures["peak_force"],
+                    {"units": "N", "long_name": "largest dynamic root force, last cycle"}),
+        peak_thrust=(("design",), figures["peak_thrust"],
+                     {"units": "N", "long_name": "largest thrust, last cycle"}),
+        mean_servo_power=(("design",), figures["mean_servo_power"],
+                          {"units": "W", "long_name": "mean servo power, last cycle"}),
+        efficiency=(("design",), efficiency,
+                    {"units": "1", "long_name": "propulsive efficiency T U / P, last cycle (NaN at U = 0)"}),
+        shape=(("design", "frame", "node", "axis"), shape,
+               {"units": "m", "long_name": "node positions, last cycle"}),
+        time_step=(("design",), np.array([r["dts"] for r in raw]),
+                   {"units": "s", "long_name": "largest time step"}),
+        steps=(("design",), np.array([r["steps"] for r in raw]),
+               {"units": "1", "long_name": "time steps taken (accepted)"}),
+        rejected_steps=(("design",), np.array([r["rejected"] for r in raw]),
+                        {"units": "1", "long_name": "time steps rejected by the error control"}),
+        integrator=(("design",), np.array([_NAMES[int(r["methods"])] for r in raw]),
+                    {"units": "1", "long_name": "time stepping: rk4 or rosw (ROS34PW2)"}),
+    )
+    coords = dict(
+        design=("design", design, {"units": "1", "long_name": "design index, 0-based, in the order given"}),
+        sample=("sample", np.arange(total), {"units": "1", "long_name": "output sample index"}),
+        cycle_phase=("sample", np.arange(total) / s_per,
+                     {"units": "1", "long_name": "nominal stroke phase of the sample (sample / samples per "
+                                                 "cycle), common to every design; each design's own phase "
+                                                 "differs from it by less than one time step"}),
+        phase=(("design", "sample"), phase,
+               {"units": "1", "long_name": "stroke phase: time / period (cycles since the start)"}),
+        time=(("design", "sample"), time, {"units": "s", "long_name": "time since the stroke started"}),
+        frame_time=(("design", "frame"), time[:, last], {"units": "s", "long_name": "time of each shape frame"}),
+        cycle=("cycle", np.arange(1, opts.cycles + 1), {"units": "1", "long_name": "stroke cycle, 1-based"}),
+        axis=("axis", ["x", "z"], {"units": "1", "long_name": "axis: x along the feather at rest, z up"}),
+        width=(("design",), [f.width for f in fl], {"units": "m", "long_name": "feather width"}),
+        length=(("design",), [f.length for f in fl], {"units": "m", "long_name": "feather length"}),
+        thickness=(("design",), [f.thickness for f in fl], {"units": "m", "long_name": "sheet thickness"}),
+        youngs_modulus=(("design",), [f.youngs_modulus for f in fl],
+                        {"units": "Pa", "long_name": "Young's modulus of the sheet"}),
+        elements=(("design",), [f.elements for f in fl],
+                  {"units": "1", "long_name": "rigid elements of the chain"}),
+        rise=(("design",), [s.rise for s in sl], {"units": "s", "long_name": "stroke rise time"}),
+        fall=(("design",), [s.fall for s in sl], {"units": "s", "long_name": "stroke fall time"}),
+        hold=(("design",), [s.hold for s in sl], {"units": "s", "long_name": "stroke hold time"}),
+        amplitude=(("design",), [s.amplitude for s in sl], {"units": "rad", "long_name": "stroke amplitude"}),
+        period=(("design",), periods, {"units": "s", "long_name": "stroke period"}),
+        inflow=(("design",), speed, {"units": "m s-1", "long_name": "speed of the stream against the thrust "
+                                                                 "(the swimming speed it stands for)"}),
+    )
+    if single:
+        # isel(design=0) by hand: about 1 ms of a p* run's 15 (tests/feather/test_simulate.py).
+        data_vars = {name: _first_design(*spec) for name, spec in data_vars.items()}
+        coords = {name: _first_design(*spec) for name, spec in coords.items()}
+    return xr.Dataset(
+        data_vars=data_vars,
+        coords=coords,
         attrs=dict(
             model_version=MODEL_VERSION,
             medium=opts.medium.name,
@@ -514,4 +524,11 @@ def _to_dataset(fl: list[FeatherParams], sl: list[Stroke], opts: SimulationOptio
             cycles=opts.cycles,
         ),
     )
-    return ds
+
+
+def _first_design(dims: str | Sequence[str], data, attrs: dict) -> tuple:
+    """A variable's (dims, data, attrs) at design 0: without the design axis where it leads."""
+    dims = (dims,) if isinstance(dims, str) else tuple(dims)
+    if dims[:1] != ("design",):
+        return dims, data, attrs
+    return dims[1:], np.asarray(data)[0], attrs
