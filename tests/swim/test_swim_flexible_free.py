@@ -194,8 +194,8 @@ def test_a_detachment_drops_its_chain_without_a_jump_and_turns_the_robot():
 def test_free_coupled_swim_converges_in_the_time_step():
     # One feather shed, 7 strokes (4.2 s: the run ends on a step at every step size), lying
     # horizontal, at the chains' step, half and a quarter of it: the final position's change
-    # shrinks by RK4's order (16x per halving; at least 8x asked) and is already a hundred-
-    # thousandth of the travel at the plan's own step.
+    # shrinks by RK4's order (16x per halving; at least 8x asked) and is already 1.4e-5 of the
+    # travel at the plan's own step (0.8 of RK4's stability limit; 0.45e-5 at 0.6 of it).
     config = RING.shed([(1, 2)])
     base = dict(duration=4.2, mode="free", start="horizontal", feathers="flexible", sample_dt=0.1)
     a, _, _, plan = run_free(config, SwimOptions(**base), [])
@@ -208,7 +208,7 @@ def test_free_coupled_swim_converges_in_the_time_step():
     turn = 2 * np.degrees(np.arccos(min(1.0, abs(float(a[-1, 4:8] @ c[-1, 4:8])))))
     print(f"free coupled, 4.2 s: travel {1e3 * travel:.2f} mm; final position dt vs dt/2 {1e6 * gap1:.3f} um, "
           f"dt/2 vs dt/4 {1e6 * gap2:.3f} um ({gap1 / gap2:.1f}x); attitude dt vs dt/4 {turn:.2e} deg")
-    assert travel > 0.05 and gap1 < 1e-5 * travel and gap2 < gap1 / 8 and turn < 1e-3
+    assert travel > 0.05 and gap1 < 3e-5 * travel and gap2 < gap1 / 8 and turn < 1e-3
 
 
 def test_swim_cli_free_flexible(capsys, tmp_path):

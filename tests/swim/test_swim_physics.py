@@ -182,8 +182,9 @@ def test_resolved_table_averages_to_the_stroke_mean_and_layers_can_differ():
     for layer in robot.layers:
         mean = layer_thrust(layer, "mean").axial[0]
         res = layer_thrust(layer, "resolved")
-        # sample mean of 100 samples per cycle vs the simulator's exact per-cycle quadrature: 2 %
-        assert res.axial.mean() == pytest.approx(mean, rel=0.02)
+        # the table's mean vs the simulator's exact per-cycle quadrature: 0.35 % and 0.42 % (the
+        # samples read as evenly spaced, without swim.thrust.on_even_phases: 0.69 % and 2.06 %)
+        assert res.axial.mean() == pytest.approx(mean, rel=0.01)
         assert res.period == pytest.approx(layer.stroke.period)
     ds = swim(Configuration.full(robot), SwimOptions(duration=6, thrust="resolved", buoyancy_centre=NEUTRAL))
     t1, t2 = ds["layer_mean_thrust"].values
@@ -384,3 +385,19 @@ def test_heading_change_is_the_rotation_about_the_vertical():
         else:
             assert np.abs(turn).max() < 1e-12
             assert np.ptp(heading(q)) > 3.0                  # the azimuth is no measure of yaw here
+
+
+def test_uneven_samples_move_onto_even_phases():
+    from featherstar.swim.thrust import on_even_phases
+
+    period, count = 0.6, 300
+    even = 5.0 + np.arange(count) * period / count
+    signal = lambda t: np.sin(2 * np.pi * t / period) + 0.3 * np.cos(6 * np.pi * t / period)  # noqa: E731
+    # Even samples pass through unchanged; samples up to 0.9 of a spacing late (jitter as the
+    # kernel's step starts have) come back as the signal at the even instants, to second order.
+    np.testing.assert_allclose(on_even_phases(even, signal(even), period), signal(even), atol=1e-12)
+    late = even + 0.9 * (period / count) * np.random.default_rng(3).random(count) * (np.arange(count) > 0)
+    spacing = period / count
+    worst = 0.5 * (2 * np.pi / period * 3) ** 2 * 1.3 * spacing**2  # |f''| max times h^2 / 2 (h <= 2 spacings)
+    np.testing.assert_allclose(on_even_phases(late, signal(late), period), signal(even), atol=4 * worst)
+    assert np.abs(signal(late) - signal(even)).max() > 10 * worst  # reading them as even would not do

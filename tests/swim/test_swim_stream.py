@@ -42,7 +42,10 @@ def test_stream_tables_at_rest_are_the_still_water_tables():
     still = layer_thrust(LAYER, "resolved")
     stream = layer_thrust(LAYER, "resolved", stream=True)
     assert stream.axial.shape == (len(STREAM_SPEEDS), still.axial.shape[1])
-    np.testing.assert_allclose(stream.axial[STREAM_SPEEDS.index(0.0)], still.axial[0], rtol=1e-12, atol=1e-15)
+    # the stream's batch runs in lock-step lanes, equal to the lone run to round-off (of the peak:
+    # the tables are interpolated onto even phases, which mixes neighbouring samples)
+    np.testing.assert_allclose(stream.axial[STREAM_SPEEDS.index(0.0)], still.axial[0], rtol=1e-12,
+                               atol=1e-12 * np.abs(still.axial).max())
     assert stream.mean == pytest.approx(still.mean, rel=1e-12)
     # the thrust falls with the stream, as a drag-based paddle's does
     means = layer_thrust(LAYER, stream=True).axial[:, 0]

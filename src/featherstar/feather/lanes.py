@@ -77,16 +77,13 @@ def _rk4_combine(y, h, k1, k2, k3, k4, finite):
 def _rk4_advance(seg, tloc, h, y, p, n, k, scr, w, acc, root, tst, finite):
     """One RK4 step of every lane (k[0] holds f at the step's start), as integrate.rk4's step."""
     lanes = y.shape[1]
-    for l in range(lanes):
-        tst[l] = tloc[l] + 0.5 * h[l]
-    _axpy(k[_RK_STAGE], y, 0.5, h, k[0])
-    rhs_lanes(seg, tst, k[_RK_STAGE], p, n, k[1], scr, w, acc, root)
-    _axpy(k[_RK_STAGE], y, 0.5, h, k[1])
-    rhs_lanes(seg, tst, k[_RK_STAGE], p, n, k[2], scr, w, acc, root)
-    for l in range(lanes):
-        tst[l] = tloc[l] + h[l]
-    _axpy(k[_RK_STAGE], y, 1.0, h, k[2])
-    rhs_lanes(seg, tst, k[_RK_STAGE], p, n, k[3], scr, w, acc, root)
+    # The stages in a loop: one call site of the right-hand side, inlined once (as integrate.rk4).
+    for stage in range(3):
+        c = 1.0 if stage == 2 else 0.5
+        for l in range(lanes):
+            tst[l] = tloc[l] + c * h[l]
+        _axpy(k[_RK_STAGE], y, c, h, k[stage])
+        rhs_lanes(seg, tst, k[_RK_STAGE], p, n, k[stage + 1], scr, w, acc, root)
     _rk4_combine(y, h, k[0], k[1], k[2], k[3], finite)
 
 

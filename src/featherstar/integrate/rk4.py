@@ -45,15 +45,13 @@ def make_step(rhs: Callable) -> Callable:
     @numba.njit(cache=True, fastmath=FASTMATH)
     def step(t, h, y, k, args):
         nstate = y.shape[0]
-        for i in range(nstate):
-            k[STAGE, i] = y[i] + 0.5 * h * k[K1, i]
-        rhs(t + 0.5 * h, k[STAGE], k[K2], args)
-        for i in range(nstate):
-            k[STAGE, i] = y[i] + 0.5 * h * k[K2, i]
-        rhs(t + 0.5 * h, k[STAGE], k[K3], args)
-        for i in range(nstate):
-            k[STAGE, i] = y[i] + h * k[K3, i]
-        rhs(t + h, k[STAGE], k[K4], args)
+        # The three stages in a loop, so that the model's rhs has one call site (LLVM inlines it
+        # once, not three times: less to compile, the same arithmetic).
+        for stage in range(3):
+            c = 1.0 if stage == 2 else 0.5
+            for i in range(nstate):
+                k[STAGE, i] = y[i] + c * h * k[stage, i]
+            rhs(t + c * h, k[STAGE], k[stage + 1], args)
         finite = True
         for i in range(nstate):
             y[i] += h / 6.0 * (k[K1, i] + 2.0 * k[K2, i] + 2.0 * k[K3, i] + k[K4, i])
