@@ -50,12 +50,13 @@ def top_frequency(m: np.ndarray, k: np.ndarray) -> float:
                                        (FeatherParams(0.05, 0.14, elements=20), WATER)])
 def test_bending_never_raises_the_highest_frequency(f, medium):
     # RK4's step is set from the straight chain's omega_max; a bent chain (50 random shapes, each
-    # joint bent up to 0.4 rad, the whole feather turned up to 1.5 rad) must not ring faster.
+    # joint bent up to 0.4 rad, so bodies up to 4 rad apart) must not ring faster. (Turning the
+    # whole chain changes nothing: M depends on the bodies' angle differences alone.)
     straight = top_frequency(*mass_and_spring_matrices(f, medium, np.zeros(f.elements)))
     assert straight == pytest.approx(highest_frequency(f, medium), rel=1e-9)
     rng = np.random.default_rng(7)
     for _ in range(50):
-        theta = np.cumsum(rng.uniform(-0.4, 0.4, f.elements)) + rng.uniform(-1.5, 1.5)
+        theta = np.cumsum(rng.uniform(-0.4, 0.4, f.elements))
         assert top_frequency(*mass_and_spring_matrices(f, medium, theta)) <= straight * (1 + 1e-9)
 
 
@@ -73,7 +74,8 @@ def test_rk4_planned_step_is_stable_in_air_where_the_limit_is_not(monkeypatch):
     for amplitude in (40.0, 80.0):
         reference = _air_thrust(amplitude, dt_scale=0.25)
         assert _air_thrust(amplitude) == pytest.approx(reference, rel=1e-3)
-    # The check can fail: at the limit itself (|h omega| = 2.83) the same design is far off.
-    monkeypatch.setattr(plan, "STABILITY_FRACTION", 1.0)
+    # The check can fail: 10 % past the limit (|h omega| = 3.1 > 2 sqrt(2)) the same design is far
+    # off. (At 1.0 it also was, but its whole steps gave |h omega| = 2.8299, only 0.05 % past.)
+    monkeypatch.setattr(plan, "STABILITY_FRACTION", 1.1)
     assert not _air_thrust(40.0) == pytest.approx(_air_thrust(40.0, dt_scale=0.25), rel=0.1)
 

@@ -249,7 +249,7 @@ def test_step_does_not_shrink_with_elements():
 
 def test_p_star_at_40_elements_agrees_with_rk4():
     # The converged p* (N = 40), where auto takes ROS34PW2 at a 2 ms step: within the issue's
-    # 0.2 % of RK4 at its own (stability-held, 0.12 ms) step; measured -0.045 % (without the f_t
+    # 0.2 % of RK4 at its own (stability-held, 0.155 ms) step; measured -0.063 % (bench_feather; without the f_t
     # term -0.37 %: order reduction on the root-forced stiff modes).
     f, s = FeatherParams(0.04, 0.12, elements=40), Stroke.from_deg(0.1, 0.5, 0.0)
     new = simulate(f, s, samples_per_cycle=4)
@@ -260,7 +260,7 @@ def test_p_star_at_40_elements_agrees_with_rk4():
 
 def test_auto_takes_rosw_where_rk4_is_held_by_stability():
     # p* at N = 10: RK4's stability step (2.48 ms) is longer than ROS34PW2's ramp-held 2.22 ms: RK4. At N = 40
-    # RK4 would need 0.12 ms: ROS34PW2 at its accuracy step.
+    # RK4 would need 0.155 ms: ROS34PW2 at its accuracy step.
     s = Stroke.from_deg(0.1, 0.5, 0.0)
     opts = SimulationOptions()
     assert opts.integrator == "auto"

@@ -37,7 +37,9 @@ def test_one_design_dataset_is_the_batch_dataset_at_design_0():
         fl, sl, speeds, single, raw = sim._run_designs(P_STAR, C1, opts, None)
         assert single
         batch = sim._to_dataset(fl, sl, opts, raw, speeds).isel(design=0).set_xindex("time")
-        xr.testing.assert_identical(simulate(P_STAR, C1, opts), batch)
+        one = simulate(P_STAR, C1, opts)
+        xr.testing.assert_identical(one, batch)
+        assert {k: v.dtype for k, v in one.variables.items()} == {k: v.dtype for k, v in batch.variables.items()}
 
 
 def test_one_stroke_broadcasts_over_many_feathers():

@@ -195,7 +195,9 @@ def test_free_coupled_swim_converges_in_the_time_step():
     # One feather shed, 7 strokes (4.2 s: the run ends on a step at every step size), lying
     # horizontal, at the chains' step, half and a quarter of it: the final position's change
     # shrinks by RK4's order (16x per halving; at least 8x asked) and is already 1.4e-5 of the
-    # travel at the plan's own step (0.8 of RK4's stability limit; 0.45e-5 at 0.6 of it).
+    # travel at the plan's own step (0.8 of RK4's stability limit; 0.45e-5 at 0.6 of it). The body's
+    # finite mass frees the chains' roots a little; at 0.9 (its steps then held by the ramps, as
+    # at 1.0) the run still converged at RK4's order (2.07 um, 36x): stable.
     config = RING.shed([(1, 2)])
     base = dict(duration=4.2, mode="free", start="horizontal", feathers="flexible", sample_dt=0.1)
     a, _, _, plan = run_free(config, SwimOptions(**base), [])

@@ -391,13 +391,20 @@ def test_uneven_samples_move_onto_even_phases():
     from featherstar.swim.thrust import on_even_phases
 
     period, count = 0.6, 300
-    even = 5.0 + np.arange(count) * period / count
-    signal = lambda t: np.sin(2 * np.pi * t / period) + 0.3 * np.cos(6 * np.pi * t / period)  # noqa: E731
-    # Even samples pass through unchanged; samples up to 0.9 of a spacing late (jitter as the
-    # kernel's step starts have) come back as the signal at the even instants, to second order.
-    np.testing.assert_allclose(on_even_phases(even, signal(even), period), signal(even), atol=1e-12)
-    late = even + 0.9 * (period / count) * np.random.default_rng(3).random(count) * (np.arange(count) > 0)
     spacing = period / count
-    worst = 0.5 * (2 * np.pi / period * 3) ** 2 * 1.3 * spacing**2  # |f''| max times h^2 / 2 (h <= 2 spacings)
-    np.testing.assert_allclose(on_even_phases(late, signal(late), period), signal(even), atol=4 * worst)
-    assert np.abs(signal(late) - signal(even)).max() > 10 * worst  # reading them as even would not do
+    even = 5.0 + np.arange(count) * spacing
+    signal = lambda t: np.sin(2 * np.pi * t / period) + 0.3 * np.cos(6 * np.pi * t / period)  # noqa: E731
+    # Even samples pass through unchanged.
+    np.testing.assert_allclose(on_even_phases(even, signal(even), period), signal(even), atol=1e-12)
+    # Samples up to 0.9 of a spacing early (as the kernel's step starts are, at or before each even
+    # instant) or late come back as the signal at the even instants, to second order: linear
+    # interpolation over gaps up to 1.9 spacings errs by at most |f''| h^2 / 8.
+    worst = (2 * np.pi / period) ** 2 * (1 + 0.3 * 9) * (1.9 * spacing) ** 2 / 8  # |f"| <= (2 pi / T)^2 (1 + 0.3 3^2)
+    rng = np.random.default_rng(3)
+    for sign in (-1, 1):
+        shift = sign * 0.9 * spacing * rng.random(count) * (np.arange(count) > 0)
+        times = even + shift
+        np.testing.assert_allclose(on_even_phases(times, signal(times), period), signal(even), atol=worst)
+        assert np.abs(signal(times) - signal(even)).max() > 10 * worst  # reading them as even would not do
+    with pytest.raises(ValueError, match="increase within one period"):
+        on_even_phases(even[::-1], signal(even), period)

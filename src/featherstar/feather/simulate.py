@@ -50,7 +50,8 @@ log = logging.getLogger(__name__)
 #: Changes whenever a change to the model changes results (part of every stored design's key).
 # 4: linear ramps' corner impulses; 5: added mass on d(v.n)/dt; 6: auto takes RK4 for linear ramps
 # (ROS34PW2 was up to 7.5 % off there), and faster kernels move every number by up to 0.16 %;
-# 7: RK4 takes 0.8 of its stability limit, not 0.6 (RK4 designs move by up to 0.03 %).
+# 7: RK4 takes 0.8 of its stability limit, not 0.6 (RK4 designs move by up to 0.03 %); with it
+# the swim's resolved thrust tables moved onto even phases (swim.thrust.on_even_phases).
 MODEL_VERSION = "feather-chain-7"
 
 _NAMES = {code: name for name, code in INTEGRATORS.items()}

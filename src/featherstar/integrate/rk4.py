@@ -50,8 +50,8 @@ def make_step(rhs: Callable) -> Callable:
         for stage in range(3):
             c = 1.0 if stage == 2 else 0.5
             for i in range(nstate):
-                k[STAGE, i] = y[i] + c * h * k[stage, i]
-            rhs(t + c * h, k[STAGE], k[stage + 1], args)
+                k[STAGE, i] = y[i] + c * h * k[K1 + stage, i]
+            rhs(t + c * h, k[STAGE], k[K2 + stage], args)
         finite = True
         for i in range(nstate):
             y[i] += h / 6.0 * (k[K1, i] + 2.0 * k[K2, i] + 2.0 * k[K3, i] + k[K4, i])

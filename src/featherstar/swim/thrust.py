@@ -102,7 +102,15 @@ def on_even_phases(time: np.ndarray, values: np.ndarray, period: float) -> np.nd
     apart from the even instants, and its steps differ in length between the stroke's segments;
     read as evenly spaced, p*'s table (40 x 120 mm) on a 0.1/1.0/1.0 s stroke averaged 2.06 %
     above the exact cycle mean (on 0.1/0.5/0 s: 0.69 % below), interpolated 0.42 % (0.35 %)
-    above (tests/swim/test_swim_physics.py)."""
+    above (tests/swim/test_swim_physics.py). time[0] is the period's start (the kernel's first
+    sample of a period is on its first step).
+
+    Raises:
+        ValueError: the times are not increasing within one period.
+    """
+    if time.size == 0 or np.any(np.diff(time) <= 0) or time[-1] >= time[0] + period:
+        raise ValueError(f"sample times must increase within one period of {period} s, got {time.size} from "
+                         f"{time[:1]} to {time[-1:]} s")
     even = time[0] + np.arange(time.size) * (period / time.size)
     return np.interp(even, np.append(time, time[0] + period), np.append(values, values[0])).astype(float)
 
