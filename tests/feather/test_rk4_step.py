@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from featherstar.errors import SimulationDiverged
 from featherstar.feather import FeatherParams, simulate
 from featherstar.feather import plan
 from featherstar.feather.linear import highest_frequency
@@ -74,8 +75,10 @@ def test_rk4_planned_step_is_stable_in_air_where_the_limit_is_not(monkeypatch):
     for amplitude in (40.0, 80.0):
         reference = _air_thrust(amplitude, dt_scale=0.25)
         assert _air_thrust(amplitude) == pytest.approx(reference, rel=1e-3)
-    # The check can fail: 10 % past the limit (|h omega| = 3.1 > 2 sqrt(2)) the same design is far
-    # off. (At 1.0 it also was, but its whole steps gave |h omega| = 2.8299, only 0.05 % past.)
+    # The check can fail: 10 % past the limit (|h omega| = 3.1 > 2 sqrt(2)) the same design blows
+    # up. (At 1.0 it was 359 % off without blowing up, but its whole steps gave |h omega| = 2.8299,
+    # only 0.05 % past the limit.)
     monkeypatch.setattr(plan, "STABILITY_FRACTION", 1.1)
-    assert not _air_thrust(40.0) == pytest.approx(_air_thrust(40.0, dt_scale=0.25), rel=0.1)
+    with pytest.raises(SimulationDiverged):
+        _air_thrust(40.0)
 
