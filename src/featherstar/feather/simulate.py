@@ -509,7 +509,7 @@ def _to_dataset(fl: list[FeatherParams], sl: list[Stroke], opts: SimulationOptio
                                                                  "(the swimming speed it stands for)"}),
     )
     if single:
-        # isel(design=0) by hand: about 1 ms of a p* run's 15 (tests/feather/test_simulate.py).
+        # isel(design=0) by hand: it took 0.8 ms of a p* run's 11 (tests/feather/test_simulate.py).
         data_vars = {name: _first_design(*spec) for name, spec in data_vars.items()}
         coords = {name: _first_design(*spec) for name, spec in coords.items()}
     return xr.Dataset(
