@@ -390,21 +390,22 @@ def test_heading_change_is_the_rotation_about_the_vertical():
 def test_uneven_samples_move_onto_even_phases():
     from featherstar.swim.thrust import on_even_phases
 
-    period, count = 0.6, 300
-    spacing = period / count
-    even = 5.0 + np.arange(count) * spacing
-    signal = lambda t: np.sin(2 * np.pi * t / period) + 0.3 * np.cos(6 * np.pi * t / period)  # noqa: E731
+    count = 300
+    spacing = 1.0 / count
+    even = 9.0 + np.arange(count) * spacing  # the last of ten cycles, in phase [cycles]
+    signal = lambda x: np.sin(2 * np.pi * x) + 0.3 * np.cos(6 * np.pi * x)  # noqa: E731
     # Even samples pass through unchanged.
-    np.testing.assert_allclose(on_even_phases(even, signal(even), period), signal(even), atol=1e-12)
+    np.testing.assert_allclose(on_even_phases(even, signal(even)), signal(even - 9.0), atol=1e-12)
     # Samples up to 0.9 of a spacing early (as the kernel's step starts are, at or before each even
-    # instant) or late come back as the signal at the even instants, to second order: linear
+    # instant) or late come back as the signal at the even phases, to second order: linear
     # interpolation over gaps up to 1.9 spacings errs by at most |f''| h^2 / 8.
-    worst = (2 * np.pi / period) ** 2 * (1 + 0.3 * 9) * (1.9 * spacing) ** 2 / 8  # |f"| <= (2 pi / T)^2 (1 + 0.3 3^2)
+    worst = (2 * np.pi) ** 2 * (1 + 0.3 * 9) * (1.9 * spacing) ** 2 / 8  # |f''| <= (2 pi)^2 (1 + 0.3 3^2)
     rng = np.random.default_rng(3)
     for sign in (-1, 1):
         shift = sign * 0.9 * spacing * rng.random(count) * (np.arange(count) > 0)
-        times = even + shift
-        np.testing.assert_allclose(on_even_phases(times, signal(times), period), signal(even), atol=worst)
-        assert np.abs(signal(times) - signal(even)).max() > 10 * worst  # reading them as even would not do
-    with pytest.raises(ValueError, match="increase within one period"):
-        on_even_phases(even[::-1], signal(even), period)
+        phases = even + shift
+        np.testing.assert_allclose(on_even_phases(phases, signal(phases)), signal(even), atol=worst)
+        assert np.abs(signal(phases) - signal(even)).max() > 10 * worst  # reading them as even would not do
+        # the order of the samples does not matter (the phases place them)
+        np.testing.assert_array_equal(on_even_phases(phases[::-1], signal(phases)[::-1]),
+                                      on_even_phases(phases, signal(phases)))

@@ -96,23 +96,16 @@ def feather_inputs(width: float, length: float, stroke, servo: bool, servo_speed
     return feather, opts, spc
 
 
-def on_even_phases(time: np.ndarray, values: np.ndarray, period: float) -> np.ndarray:
-    """One period's samples (S,) taken at ``time`` (S,) [s] moved onto S evenly spaced instants from
-    time[0] (linear interpolation, periodic). The kernel samples at step starts, up to a step
-    apart from the even instants, and its steps differ in length between the stroke's segments;
-    read as evenly spaced, p*'s table (40 x 120 mm) on a 0.1/1.0/1.0 s stroke averaged 2.06 %
-    above the exact cycle mean (on 0.1/0.5/0 s: 0.69 % below), interpolated 0.42 % (0.35 %)
-    above (tests/swim/test_swim_physics.py). time[0] is the period's start (the kernel's first
-    sample of a period is on its first step).
-
-    Raises:
-        ValueError: the times are not increasing within one period.
-    """
-    if time.size == 0 or np.any(np.diff(time) <= 0) or time[-1] >= time[0] + period:
-        raise ValueError(f"sample times must increase within one period of {period} s, got {time.size} from "
-                         f"{time[:1]} to {time[-1:]} s")
-    even = time[0] + np.arange(time.size) * (period / time.size)
-    return np.interp(even, np.append(time, time[0] + period), np.append(values, values[0])).astype(float)
+def on_even_phases(phase: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """One period's samples (S,) at stroke phases ``phase`` (S,) [cycles] moved onto the S even
+    phases k / S (linear interpolation, periodic: ``np.interp`` with period 1, as
+    ``calibrate.predict`` reads a cycle). The kernel samples at step starts, up to a step apart
+    from the even instants, and its steps differ in length between the stroke's segments; read as
+    evenly spaced, p*'s table (40 x 120 mm) on a 0.1/1.0/1.0 s stroke averaged 2.06 % above the
+    exact cycle mean (on 0.1/0.5/0 s: 0.69 % below), interpolated 0.42 % (0.35 %) above
+    (tests/swim/test_swim_physics.py)."""
+    frac = phase - np.floor(phase)
+    return np.interp(np.arange(frac.size) / frac.size, frac, values, period=1.0).astype(float)
 
 
 @functools.lru_cache(maxsize=64)
@@ -126,9 +119,9 @@ def _feather_stream_run(width: float, length: float, stroke, servo: bool, servo_
     feather, opts, spc = feather_inputs(width, length, stroke, servo, servo_speed_scale, model)
     feather = dataclasses.replace(feather, drag_scale=drag_scale)
     ds = simulate(feather, stroke, opts, inflows=list(STREAM_SPEEDS))
-    time = ds["time"].values[:, -spc:]
-    axial = np.stack([on_even_phases(t, v, stroke.period) for t, v in zip(time, ds["thrust"].values[:, -spc:])])
-    radial = np.stack([on_even_phases(t, v, stroke.period) for t, v in zip(time, ds["root_force"].values[:, -spc:, 0])])
+    phase = ds["phase"].values[:, -spc:]
+    axial = np.stack([on_even_phases(f, v) for f, v in zip(phase, ds["thrust"].values[:, -spc:])])
+    radial = np.stack([on_even_phases(f, v) for f, v in zip(phase, ds["root_force"].values[:, -spc:, 0])])
     means = np.asarray(ds["mean_thrust"].values, dtype=float)
     drift = float(np.max(curve_drift(ds["remaining_drift"].values, means)))
     zero = zero_thrust_speed(np.array(STREAM_SPEEDS), means)
@@ -143,9 +136,9 @@ def _feather_run(width: float, length: float, stroke, servo: bool, servo_speed_s
 
     feather, opts, spc = feather_inputs(width, length, stroke, servo, servo_speed_scale, model)
     ds = simulate(feather, stroke, opts)
-    time = ds["time"].values[-spc:]
-    axial = on_even_phases(time, ds["thrust"].values[-spc:], stroke.period)
-    radial = on_even_phases(time, ds["root_force"].values[-spc:, 0], stroke.period)
+    phase = ds["phase"].values[-spc:]
+    axial = on_even_phases(phase, ds["thrust"].values[-spc:])
+    radial = on_even_phases(phase, ds["root_force"].values[-spc:, 0])
     log.debug("feather %.0f x %.0f mm %s servo=%s: mean thrust %.4g N", width * 1e3, length * 1e3, stroke, servo,
               float(ds["mean_thrust"]))
     return axial, radial, float(ds["mean_thrust"]), bool(ds["periodic"]), float(ds["remaining_drift"])
