@@ -409,9 +409,8 @@ def _to_dataset(fl: list[FeatherParams], sl: list[Stroke], opts: SimulationOptio
     """The batch's Dataset (``simulate``'s variables, a leading ``design`` axis); with ``single``
     (one design) that of design 0 alone, equal to ``isel(design=0)`` of the batch's (``design``
     and the per-design coordinates scalars) without building the batch's first."""
-    import xarray as xr
-
     from featherstar.hydro.drag import default_drag
+    from featherstar.labelled import consistent_dataset
 
     count = len(fl)
     s_per = opts.samples_per_cycle
@@ -512,19 +511,16 @@ def _to_dataset(fl: list[FeatherParams], sl: list[Stroke], opts: SimulationOptio
         # isel(design=0) by hand: it took 0.8 ms of a p* run's 11 (tests/feather/test_simulate.py).
         data_vars = {name: _first_design(*spec) for name, spec in data_vars.items()}
         coords = {name: _first_design(*spec) for name, spec in coords.items()}
-    return xr.Dataset(
-        data_vars=data_vars,
-        coords=coords,
-        attrs=dict(
-            model_version=MODEL_VERSION,
-            medium=opts.medium.name,
-            fluid_density=opts.medium.density,
-            drag_model=type(opts.drag or default_drag()).__name__,
-            added_mass=int(opts.added_mass),
-            servo=int(opts.servo is not None),
-            cycles=opts.cycles,
-        ),
-    )
+    # Built directly, not merged by xarray's constructor (the same Dataset): 0.9 ms of p*'s 10.7.
+    return consistent_dataset(data_vars, coords, attrs=dict(
+        model_version=MODEL_VERSION,
+        medium=opts.medium.name,
+        fluid_density=opts.medium.density,
+        drag_model=type(opts.drag or default_drag()).__name__,
+        added_mass=int(opts.added_mass),
+        servo=int(opts.servo is not None),
+        cycles=opts.cycles,
+    ))
 
 
 def _first_design(dims: str | Sequence[str], data, attrs: dict) -> tuple:
