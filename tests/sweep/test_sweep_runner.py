@@ -70,6 +70,28 @@ def test_chunks_are_bounded_balanced_and_cover_the_missing(small_spec, tmp_path)
     assert not missing, "iter_chunks consumes the missing set"
 
 
+def test_chunks_stop_at_their_work_and_hold_one_design_at_least(small_spec, tmp_path):
+    from featherstar.feather.plan import plan_design
+
+    with ResultStore(tmp_path / "store.sqlite") as store:
+        missing = missing_keys(small_spec, store)
+    whole = list(iter_chunks(small_spec, dict(missing), chunk_size=100))
+    assert [len(c) for c, _ in whole] == [8]  # the default work takes the small grid whole
+    opts = whole[0][1]
+    work = {t.key: plan_design(t.feather, t.stroke, opts).work for t in whole[0][0]}
+    budget = sum(sorted(work.values())[:3])
+    chunks = [c for c, _ in iter_chunks(small_spec, dict(missing), chunk_size=100, chunk_work=budget)]
+    assert sorted(t.key for c in chunks for t in c) == sorted(missing)
+    assert len(chunks) >= 3
+    for c, after in zip(chunks, chunks[1:] + [None]):
+        total = sum(work[t.key] for t in c)
+        assert total <= budget or len(c) == 1
+        if after is not None:  # closed only when the next design would not fit
+            assert total + work[after[0].key] > budget
+    alone = list(iter_chunks(small_spec, dict(missing), chunk_size=100, chunk_work=1.0))
+    assert [len(c) for c, _ in alone] == [1] * 8  # a design dearer than the budget still runs, alone
+
+
 def test_progress_reports_every_stored_chunk(small_spec, tmp_path):
     calls = []
     with ResultStore(tmp_path / "store.sqlite") as store:

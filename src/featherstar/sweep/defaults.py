@@ -4,12 +4,17 @@
 them (``runner``, ``posterior``, ``suggest``) import them from here.
 """
 
-#: Designs per ``simulate`` call on this machine: enough for the lock-step lanes
+#: Designs per ``simulate`` call at most: enough for the lock-step lanes
 #: (``featherstar.feather.simulate.LANES``), which run a family's designs 8 to 32 abreast and so
-#: need many of them per batch (the paper grid, no figures: 8.8-9.0 s in chunks of 32, 6.8-7.2 s
-#: in 128, 5.5-7.0 s in one of 384), few enough that a kill loses little: 256 paper-grid designs
-#: are about 1.5 s of the kernel's work.
-DEFAULT_CHUNK_SIZE = 256
+#: need many of them per batch, and few enough to hold in memory (a chunk's samples, 10 cycles
+#: of the paper grid: about 50 KiB a design). The paper grid runs as one chunk: in chunks of 256
+#: and 128 the in-process sweep took 3.08-3.29 s, in one of 384 2.62-2.67 s (its kernel alone
+#: 1.54 s). What bounds a chunk's time, and so what a kill loses, is DEFAULT_CHUNK_WORK.
+DEFAULT_CHUNK_SIZE = 1024
+#: A chunk's estimated work at most [ten-element steps, ``featherstar.work``]: a chunk closes
+#: before a design would take it past this (it holds one design at least). The paper grid is
+#: 2.1e6 of them, 1.5 s of the kernel on 2 cores, so a kill loses about 3 s of work at most.
+DEFAULT_CHUNK_WORK = 4_000_000
 #: ... and per task on a Dask cluster (``--scheduler``), where a chunk is the unit that workers
 #: share: smaller, so that a grid of hundreds of designs still spreads over many workers.
 DISTRIBUTED_CHUNK_SIZE = 32

@@ -26,7 +26,7 @@ from typing import Any, Callable, Iterator, Sequence
 from featherstar.feather import SimulationOptions
 from featherstar.feather.plan import plan_design
 from featherstar.sweep.config import SweepSpec
-from featherstar.sweep.defaults import DEFAULT_CHUNK_SIZE
+from featherstar.sweep.defaults import DEFAULT_CHUNK_SIZE, DEFAULT_CHUNK_WORK
 from featherstar.sweep.execute import Task, simulate_chunk
 from featherstar.sweep.options import SweepOptions, design_objects
 from featherstar.sweep.schema import row_key
@@ -142,23 +142,29 @@ def missing_keys(spec: Specs, store: ResultStore) -> dict[str, int]:
     return scan(spec, store).missing
 
 
-def task_cost(task: Task, options: SimulationOptions) -> float:
-    """Relative cost of simulating ``task``: its plan's ``sweep_cost`` (the kernel's work in RK4
-    steps x elements, ``featherstar.feather.plan``)."""
-    return plan_design(task.feather, task.stroke, options).sweep_cost
+def _balanced(tasks: list[Task], options: SimulationOptions, chunk_size: int,
+              chunk_work: float = DEFAULT_CHUNK_WORK) -> Iterator[list[Task]]:
+    """``tasks`` sorted by cost and cut into chunks of at most ``chunk_size`` designs and about
+    ``chunk_work`` estimated steps (``DesignPlan.work``; a chunk holds one design at least):
+    designs of a chunk cost about the same, so the batched kernel's static split over cores keeps
+    every core busy until the chunk ends, and no chunk runs long (a kill loses one chunk)."""
+    plans = sorted(((plan_design(t.feather, t.stroke, options), t) for t in tasks), key=lambda pt: pt[0].sweep_cost)
+    chunk: list[Task] = []
+    work = 0.0
+    for plan, task in plans:
+        if chunk and (len(chunk) >= chunk_size or work + plan.work > chunk_work):
+            yield chunk
+            chunk, work = [], 0.0
+        chunk.append(task)
+        work += plan.work
+    if chunk:
+        yield chunk
 
 
-def _balanced(tasks: list[Task], options: SimulationOptions, chunk_size: int) -> Iterator[list[Task]]:
-    """``tasks`` sorted by cost and cut into chunks: designs of a chunk cost about the same, so the
-    batched kernel's static split over cores keeps every core busy until the chunk ends."""
-    tasks = sorted(tasks, key=lambda t: task_cost(t, options))
-    for i in range(0, len(tasks), chunk_size):
-        yield tasks[i:i + chunk_size]
-
-
-def iter_chunks(spec: Specs, missing: dict[str, int], chunk_size: int,
-                window: int = BALANCE_WINDOW) -> Iterator[tuple[list[Task], SimulationOptions]]:
-    """Chunks of at most ``chunk_size`` missing designs sharing their options (second pass).
+def iter_chunks(spec: Specs, missing: dict[str, int], chunk_size: int, window: int = BALANCE_WINDOW,
+                chunk_work: float = DEFAULT_CHUNK_WORK) -> Iterator[tuple[list[Task], SimulationOptions]]:
+    """Chunks of at most ``chunk_size`` missing designs sharing their options, each of about
+    ``chunk_work`` estimated steps at most (``_balanced``) (second pass).
 
     ``missing``: key -> grid position (``missing_keys``); only those positions are built again,
     under the key the first pass found. Consumes ``missing``: each key is removed as its design
@@ -179,11 +185,11 @@ def iter_chunks(spec: Specs, missing: dict[str, int], chunk_size: int,
         group = pending.setdefault(opts, [])
         group.append(task)
         if len(group) >= chunk_size * window:
-            for chunk in _balanced(group, opts, chunk_size):
+            for chunk in _balanced(group, opts, chunk_size, chunk_work):
                 yield chunk, opts
             pending[opts] = []
     for opts, group in pending.items():
-        for chunk in _balanced(group, opts, chunk_size):
+        for chunk in _balanced(group, opts, chunk_size, chunk_work):
             yield chunk, opts
 
 
