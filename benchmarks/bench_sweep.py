@@ -5,7 +5,9 @@ fresh folder (cold, then warm), at the default fidelity (10 cycles, 10 elements,
 drag, figures on). Prints wall time and peak resident memory of each run (os.wait4 rusage of that
 child), the warm/cold ratio and, as the baseline in the same run, the raw kernel: the same 384
 designs as one ``simulate`` batch in this process (so cold / baseline is the sweep's overhead:
-chunking, hashing, storing, dataset, figures, interpreter start). Targets: cold < 60 s, warm < 2 s
+chunking, hashing, storing, dataset, figures, interpreter start), and the same command run in this
+process after a first run here, with figures and without (what it costs beyond the kernel without
+the interpreter's start, the imports and numba's cache load). Targets: cold < 60 s, warm < 2 s
 on a 2-core machine; issue 22: the cold run within 1.3x the baseline. Then the split of a third,
 cold run under cProfile (``--no-split`` skips it): the kernel, the per-design Python around it,
 the work estimate, the store, the Dataset, the netCDF file, the figures (drawn in worker processes
@@ -62,6 +64,28 @@ def baseline() -> float:
     t0 = time.perf_counter()
     simulate_chunk([t for t, _ in pairs], pairs[0][1])
     return time.perf_counter() - t0
+
+
+def in_process(folder: Path) -> dict[str, float]:
+    """Wall time [s] of the sweep command run in this process (``featherstar.cli.main``) after a
+    first run here (imports done, kernels loaded): with figures and without (``--no-figures``),
+    each into a fresh folder. What the command costs beyond its kernel, without the interpreter's
+    start, the imports and numba's cache load (which a fresh process pays, see the cold run)."""
+    import contextlib
+    import io
+
+    from featherstar.cli import main as cli_main
+
+    def once(name: str, *extra: str) -> float:
+        t0 = time.perf_counter()
+        with contextlib.redirect_stdout(io.StringIO()):
+            rc = cli_main(["sweep", "--grid", "paper", "--out", str(folder / name), "--json", "--quiet", *extra])
+        if rc != 0:
+            raise SystemExit(f"in-process sweep failed ({rc})")
+        return time.perf_counter() - t0
+
+    once("first")
+    return {"figures": once("figures"), "no figures": once("none", "--no-figures")}
 
 
 #: The split's parts: (label, how to sum them) over cProfile's (file, function) entries.
@@ -121,6 +145,10 @@ def main() -> int:
         if not args.keep:
             shutil.rmtree(out, ignore_errors=True)
     base = None if args.no_baseline else baseline()
+    inproc = None
+    if not args.no_baseline:
+        with tempfile.TemporaryDirectory(prefix="bench-sweep-inproc-") as folder:
+            inproc = in_process(Path(folder))
     c, w = cold["result"], warm["result"]
     print(f"paper grid: {c['designs']} designs, {c['options']['cycles']} cycles, {c['options']['elements']} elements "
           f"({os.cpu_count()} cores)")
@@ -132,6 +160,9 @@ def main() -> int:
     if base is not None:
         print(f"baseline, one batch of the 384 designs in-process: {base:6.2f} s; cold sweep / baseline: "
               f"{cold['wall_s'] / base:.2f} (issue 22's target: 1.3)")
+    if base is not None and inproc is not None:
+        print("the same command in this process, after a first run here (no start, imports or cache load): "
+              + "; ".join(f"{k} {v:.2f} s, {v / base:.2f}x the baseline" for k, v in inproc.items()))
     if profiled is not None:
         total, parts = profiled
         print(f"split of a cold run under cProfile ({total:.2f} s wall with the profiler):")
