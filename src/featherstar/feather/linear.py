@@ -34,12 +34,14 @@ def stiffness_matrix(feather: FeatherParams) -> np.ndarray:
     k = joint_stiffness(feather)
     n = feather.elements
     kmat = np.zeros((n, n))
-    for j in range(n):
-        kmat[j, j] += k[j]
-        if j > 0:
-            kmat[j - 1, j - 1] += k[j]
-            kmat[j, j - 1] -= k[j]
-            kmat[j - 1, j] -= k[j]
+    # Spring j (between bodies j - 1 and j; spring 0 ties body 0 to the root) adds k_j to both
+    # bodies' diagonal entries and -k_j to the pair's.
+    diagonal = k.copy()
+    diagonal[:-1] += k[1:]
+    kmat[np.diag_indices(n)] = diagonal
+    rows = np.arange(1, n)
+    kmat[rows, rows - 1] = -k[1:]
+    kmat[rows - 1, rows] = -k[1:]
     return kmat
 
 

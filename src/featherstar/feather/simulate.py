@@ -32,7 +32,7 @@ from featherstar.feather.linear import (
 from featherstar.feather.params import FeatherParams
 from featherstar.feather.periodic import DRIFT_TOLERANCE
 from featherstar.feather.plan import DesignPlan, plan_design
-from featherstar.feather.statics import node_positions, static_equilibrium
+from featherstar.feather.statics import equilibrium_angles, node_positions
 from featherstar.feather.summary import last_cycle_figures
 from featherstar.hydro.medium import WATER, Medium
 from featherstar.stroke import ServoModel, Stroke, stroke_angle
@@ -214,7 +214,7 @@ def run_kernel(feathers: Sequence[FeatherParams], strokes: Sequence[Stroke], opt
         rows.append(p)
         tables.append(table)
         if f not in rest:
-            rest[f] = static_equilibrium(f, opts.medium, 0.0, opts.gravity).angles
+            rest[f] = equilibrium_angles(f, opts.medium, 0.0, opts.gravity)
         state = np.zeros(layout.state_size(n, servo))
         state[:n] = rest[f]
         y0.append(state)

@@ -50,7 +50,18 @@ def node_positions(angles: np.ndarray, element_length: float, root_angle=0.0) ->
 
 def static_equilibrium(feather: FeatherParams, medium: Medium = WATER, root_angle: float = 0.0,
                        gravity: float = constants.GRAVITY, tol: float = 1e-13) -> StaticShape:
-    """Solve K (theta - phi e_0) = Q_g(theta) by Newton's method (large deflections).
+    """The chain's equilibrium under its net weight at root angle ``root_angle`` [rad]: its angles
+    (``equilibrium_angles``), nodes and tip deflection."""
+    theta = equilibrium_angles(feather, medium, root_angle, gravity, tol)
+    nodes = node_positions(theta, feather.element_length, root_angle)
+    normal_down = np.array([-np.sin(root_angle), -np.cos(root_angle)])
+    return StaticShape(theta, nodes, float(nodes[-1] @ normal_down))
+
+
+def equilibrium_angles(feather: FeatherParams, medium: Medium = WATER, root_angle: float = 0.0,
+                       gravity: float = constants.GRAVITY, tol: float = 1e-13) -> np.ndarray:
+    """(N,) body angles [rad] of the static equilibrium: K (theta - phi e_0) = Q_g(theta) solved by
+    Newton's method (large deflections); what a simulation starts from (no nodes made).
 
     Q_g,j = cos(theta_j) sum_i B_ij w_i is the generalised force of the bodies' net weights w_i.
     """
@@ -62,15 +73,13 @@ def static_equilibrium(feather: FeatherParams, medium: Medium = WATER, root_angl
     forcing[0] = joint_stiffness(feather)[0] * root_angle
     arm = lever_arms(lengths).T @ (lengths / le * element_net_weight(feather, medium, gravity))
     theta = np.full(n, float(root_angle))
+    diagonal = np.diag_indices(n)
     for _ in range(100):
         residual = k @ theta - forcing - arm * np.cos(theta)
-        jac = k + np.diag(arm * np.sin(theta))
+        jac = k.copy()
+        jac[diagonal] += arm * np.sin(theta)
         delta = np.linalg.solve(jac, residual)
         theta -= delta
         if np.max(np.abs(delta)) < tol:
-            break
-    else:
-        raise FeatherstarError(f"static equilibrium did not converge for {feather}")
-    nodes = node_positions(theta, le, root_angle)
-    normal_down = np.array([-np.sin(root_angle), -np.cos(root_angle)])
-    return StaticShape(theta, nodes, float(nodes[-1] @ normal_down))
+            return theta
+    raise FeatherstarError(f"static equilibrium did not converge for {feather}")
