@@ -131,7 +131,8 @@ def split(out: Path) -> tuple[float, list[tuple[str, float]]]:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--keep", metavar="DIR", help="run in DIR (emptied first) and keep it")
-    parser.add_argument("--no-baseline", action="store_true", help="skip the in-process kernel baseline")
+    parser.add_argument("--no-baseline", action="store_true",
+                        help="skip the in-process kernel baseline and the in-process runs of the command")
     parser.add_argument("--no-split", action="store_true", help="skip the profiled run and its split")
     args = parser.parse_args()
     out = Path(args.keep) if args.keep else Path(tempfile.mkdtemp(prefix="bench-sweep-"))

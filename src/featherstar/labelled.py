@@ -36,9 +36,13 @@ def consistent_dataset(data_vars: Mapping[str, Triple], coords: Mapping[str, Tri
     ``<U``), not copied.
 
     Raises:
-        ValueError: a dimension has two sizes (naming the variable), or a variable's values have
-            another number of dimensions than its dims name.
+        ValueError: a dimension has two sizes (naming the variable), a variable's values have
+            another number of dimensions than its dims name, a name is both a data variable and a
+            coordinate, or a data variable is named as its dimension.
     """
+    both = set(data_vars) & set(coords)
+    if both:
+        raise ValueError(f"names given as both data variables and coordinates: {sorted(both)}")
     construct = _DIRECT
     if construct is None:
         return xr.Dataset(data_vars, coords, dict(attrs))
@@ -54,6 +58,8 @@ def consistent_dataset(data_vars: Mapping[str, Triple], coords: Mapping[str, Tri
         for dim, size in zip(dims, values.shape):
             if sizes.setdefault(dim, size) != size:
                 raise ValueError(f"variable {name!r}: dimension {dim!r} of size {size}, elsewhere {sizes[dim]}")
+        if name in data_vars and dims == (name,):  # the constructor would make it a coordinate
+            raise ValueError(f"data variable {name!r} is named as its dimension: give it as a coordinate")
         variable = xr.Variable(dims, values, dict(var_attrs), fastpath=True)
         if name in coords and dims == (name,):
             index = xr.indexes.PandasIndex.from_variables({name: variable}, options={})

@@ -82,3 +82,12 @@ def test_without_the_direct_constructor_the_public_one_builds_it(monkeypatch):
     data_vars, coords, attrs = _parts()
     monkeypatch.setattr(labelled, "_DIRECT", None)
     _same(consistent_dataset(data_vars, coords, attrs), xr.Dataset(data_vars, coords, attrs))
+
+
+def test_what_the_constructor_would_treat_otherwise_is_refused():
+    data_vars, coords, attrs = _parts()
+    with pytest.raises(ValueError, match=r"both data variables and coordinates: \['width'\]"):
+        consistent_dataset({**data_vars, "width": coords["width"]}, coords, attrs)
+    with pytest.raises(ValueError, match=r"'sample' is named as its dimension"):
+        consistent_dataset({**data_vars, "sample": coords["sample"]}, {k: v for k, v in coords.items()
+                                                                        if k != "sample"}, attrs)

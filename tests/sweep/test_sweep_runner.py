@@ -70,26 +70,37 @@ def test_chunks_are_bounded_balanced_and_cover_the_missing(small_spec, tmp_path)
     assert not missing, "iter_chunks consumes the missing set"
 
 
-def test_chunks_stop_at_their_work_and_hold_one_design_at_least(small_spec, tmp_path):
+def test_chunks_share_the_cost_equally_near_their_budget(small_spec, tmp_path):
     from featherstar.feather.plan import plan_design
 
     with ResultStore(tmp_path / "store.sqlite") as store:
         missing = missing_keys(small_spec, store)
-    whole = list(iter_chunks(small_spec, dict(missing), chunk_size=100))
-    assert [len(c) for c, _ in whole] == [8]  # the default work takes the small grid whole
-    opts = whole[0][1]
-    work = {t.key: plan_design(t.feather, t.stroke, opts).work for t in whole[0][0]}
-    budget = sum(sorted(work.values())[:3])
-    chunks = [c for c, _ in iter_chunks(small_spec, dict(missing), chunk_size=100, chunk_work=budget)]
-    assert sorted(t.key for c in chunks for t in c) == sorted(missing)
-    assert len(chunks) >= 3
-    for c, after in zip(chunks, chunks[1:] + [None]):
-        total = sum(work[t.key] for t in c)
-        assert total <= budget or len(c) == 1
-        if after is not None:  # closed only when the next design would not fit
-            assert total + work[after[0].key] > budget
-    alone = list(iter_chunks(small_spec, dict(missing), chunk_size=100, chunk_work=1.0))
-    assert [len(c) for c, _ in alone] == [1] * 8  # a design dearer than the budget still runs, alone
+
+    def chunks(**kw):
+        got = [c for c, _ in iter_chunks(small_spec, dict(missing), **kw)]
+        assert sorted(t.key for c in got for t in c) == sorted(missing)  # every design, once
+        return got
+
+    whole = chunks(chunk_size=100)
+    assert [len(c) for c in whole] == [8]  # the default budget takes the small grid whole
+    opts = next(iter_chunks(small_spec, dict(missing), 100))[1]
+    cost = {t.key: plan_design(t.feather, t.stroke, opts).sweep_cost for t in whole[0]}
+    total, dearest = sum(cost.values()), max(cost.values())
+    for parts in (2, 3, 4):
+        got = chunks(chunk_size=100, chunk_cost=total / parts * 1.0001, min_designs=1)
+        assert len(got) == parts
+        for c in got:  # each within one design of an equal share
+            assert abs(sum(cost[t.key] for t in c) - total / parts) <= dearest
+        # sorted by cost: no design of a chunk is dearer than the next chunk's cheapest
+        for a, b in zip(got, got[1:]):
+            assert max(cost[t.key] for t in a) <= min(cost[t.key] for t in b)
+    tiny = chunks(chunk_size=100, chunk_cost=1.0, min_designs=1)  # a budget below every design
+    assert len(tiny) >= 4
+    for c in tiny:  # eight equal shares, as near as whole designs allow
+        assert len(c) == 1 or abs(sum(cost[t.key] for t in c) - total / 8) <= dearest
+    floor = chunks(chunk_size=100, chunk_cost=1.0, min_designs=3)
+    assert len(floor) == 2 and min(len(c) for c in floor) >= 3  # 8 designs hold two chunks of 3 at least
+    assert max(len(c) for c in chunks(chunk_size=3, chunk_cost=1e18, min_designs=5)) <= 3  # the size wins
 
 
 def test_progress_reports_every_stored_chunk(small_spec, tmp_path):
@@ -191,3 +202,25 @@ def test_failed_dataset_write_keeps_the_old_file(small_spec, tmp_path, monkeypat
         save_dataset(ds * 2, path)
     assert path.read_bytes() == before
     assert [p.name for p in folder.iterdir()] == ["sweep.nc"]
+
+
+def test_a_diverged_chunk_is_rerun_in_halves_down_to_the_culprit(small_spec, monkeypatch):
+    from featherstar.errors import SimulationDiverged
+    from featherstar.sweep.runner import iter_tasks
+
+    tasks = [t for t, _ in iter_tasks(small_spec)]
+    opts = small_spec.options.simulation_options()
+    culprit = tasks[5].key
+    batches = []
+
+    def fake(chunk, options):  # stands in for the kernel: one row per design, or the batch diverges
+        batches.append(len(chunk))
+        if any(t.key == culprit for t in chunk):
+            raise SimulationDiverged("test divergence")
+        return [execute_mod._diverged(t, options.cycles) | {"status": "ok"} for t in chunk]
+
+    monkeypatch.setattr(execute_mod, "_rows", fake)
+    rows = execute_mod.simulate_chunk(tasks, opts)
+    assert [r["key"] for r in rows] == [t.key for t in tasks]  # every design, in order
+    assert [r["status"] for r in rows] == ["diverged" if t.key == culprit else "ok" for t in tasks]
+    assert batches == [8, 4, 4, 2, 1, 1, 2]  # halves, depth first: 7 batches, not 1 + 8 one design each

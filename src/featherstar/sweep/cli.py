@@ -213,7 +213,7 @@ def register(subparsers) -> None:
                    help=f"top controllers per suggested geometry (default {DEFAULT_CONTROLLERS}, as the source)")
     p.add_argument("--chunk-size", type=int_at_least(1, 100_000, "a chunk is held in memory and written in one "
                                                              "transaction"), metavar="N",
-                   help=f"designs per simulate batch and per store transaction (default {DEFAULT_CHUNK_SIZE}, "
+                   help=f"designs per simulate batch and per store transaction at most (default {DEFAULT_CHUNK_SIZE}, "
                         f"{DISTRIBUTED_CHUNK_SIZE} with --scheduler)")
     p.add_argument("--cycles", type=quantity("cycles"), help="override the stroke periods per design")
     p.add_argument("--elements", type=quantity("elements"), help="override the chain elements per feather")

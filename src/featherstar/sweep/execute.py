@@ -4,8 +4,8 @@ This is the unit of work of every executor (local cores, Dask workers): a plain 
 picklable inputs. A chunk runs as one batch (the kernel runs its designs in parallel on all
 cores) through ``simulate_figures``: the per-design figures of ``simulate`` without building its
 Dataset of every sample, which the rows do not keep; if the batch raises SimulationDiverged,
-its designs are rerun one by one so that only the diverging design is marked ``"diverged"``
-(with NaN results, stored too: a rerun does not retry it).
+its halves are rerun as batches, down to the designs that diverge alone, so that only those are
+marked ``"diverged"`` (with NaN results, stored too: a rerun does not retry them).
 """
 
 from __future__ import annotations
@@ -64,16 +64,17 @@ def _diverged(task: Task, cycles: int) -> dict:
 
 
 def simulate_chunk(tasks: Sequence[Task], options: SimulationOptions) -> list[dict]:
-    """Store rows of ``tasks`` (one ``simulate`` batch; one by one only after a divergence)."""
+    """Store rows of ``tasks``, in order: one ``simulate`` batch; after a divergence its halves,
+    each again as one batch, down to the designs that diverge alone (stored as diverged).
+
+    Halving finds a few diverged designs of a chunk in O(log n) batches, where rerunning the chunk
+    one design at a time lost the lanes and the threads for all of them."""
     try:
         return _rows(tasks, options)
-    except SimulationDiverged:
-        log.warning("a design of a chunk of %d diverged; rerunning them one by one", len(tasks))
-    rows = []
-    for t in tasks:
-        try:
-            rows.extend(_rows([t], options))
-        except SimulationDiverged as exc:
-            log.warning("design %s diverged: %s", t.params, exc)
-            rows.append(_diverged(t, options.cycles))
-    return rows
+    except SimulationDiverged as exc:
+        if len(tasks) == 1:
+            log.warning("design %s diverged: %s", tasks[0].params, exc)
+            return [_diverged(tasks[0], options.cycles)]
+        log.warning("a design of a chunk of %d diverged; rerunning its halves", len(tasks))
+    half = len(tasks) // 2
+    return simulate_chunk(tasks[:half], options) + simulate_chunk(tasks[half:], options)

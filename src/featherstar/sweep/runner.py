@@ -20,13 +20,14 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+import math
 import time
 from typing import Any, Callable, Iterator, Sequence
 
 from featherstar.feather import SimulationOptions
 from featherstar.feather.plan import plan_design
 from featherstar.sweep.config import SweepSpec
-from featherstar.sweep.defaults import DEFAULT_CHUNK_SIZE, DEFAULT_CHUNK_WORK
+from featherstar.sweep.defaults import CHUNK_COST_PER_THREAD, DEFAULT_CHUNK_SIZE, MIN_CHUNK_DESIGNS_PER_THREAD
 from featherstar.sweep.execute import Task, simulate_chunk
 from featherstar.sweep.options import SweepOptions, design_objects
 from featherstar.sweep.schema import row_key
@@ -142,29 +143,44 @@ def missing_keys(spec: Specs, store: ResultStore) -> dict[str, int]:
     return scan(spec, store).missing
 
 
-def _balanced(tasks: list[Task], options: SimulationOptions, chunk_size: int,
-              chunk_work: float = DEFAULT_CHUNK_WORK) -> Iterator[list[Task]]:
-    """``tasks`` sorted by cost and cut into chunks of at most ``chunk_size`` designs and about
-    ``chunk_work`` estimated steps (``DesignPlan.work``; a chunk holds one design at least):
-    designs of a chunk cost about the same, so the batched kernel's static split over cores keeps
-    every core busy until the chunk ends, and no chunk runs long (a kill loses one chunk)."""
-    plans = sorted(((plan_design(t.feather, t.stroke, options), t) for t in tasks), key=lambda pt: pt[0].sweep_cost)
-    chunk: list[Task] = []
-    work = 0.0
-    for plan, task in plans:
-        if chunk and (len(chunk) >= chunk_size or work + plan.work > chunk_work):
-            yield chunk
-            chunk, work = [], 0.0
-        chunk.append(task)
-        work += plan.work
-    if chunk:
-        yield chunk
+def _balanced(tasks: list[Task], options: SimulationOptions, chunk_size: int, chunk_cost: float,
+              min_designs: int) -> list[list[Task]]:
+    """``tasks`` sorted by cost (``DesignPlan.sweep_cost``) and cut into chunks of about equal
+    cost (within a design of it), as few as keep each near ``chunk_cost`` and within
+    ``chunk_size`` designs, each of
+    ``min_designs`` at least where there are enough (``chunk_size`` permitting; a short last chunk
+    joins the one before). Designs of a chunk cost about the same, so the batched kernel's static
+    split over cores keeps every core busy until the chunk ends, and no chunk runs long (a kill
+    loses one chunk)."""
+    plans = sorted(((plan_design(t.feather, t.stroke, options).sweep_cost, t) for t in tasks), key=lambda ct: ct[0])
+    if not plans:
+        return []
+    floor = max(1, min(min_designs, chunk_size))
+    total = sum(cost for cost, _ in plans)
+    count = max(1, math.ceil(total / chunk_cost), math.ceil(len(plans) / chunk_size))
+    share = total / max(1, min(count, len(plans) // floor))
+    chunks: list[list[Task]] = [[]]
+    done = 0.0  # cost of the designs placed so far
+    for cost, task in plans:
+        chunk = chunks[-1]
+        # Close before this design at the chunk size, or (keeping min_designs) once the design's
+        # midpoint passes the end of the open chunk's share of the total.
+        past_share = done + 0.5 * cost > share * len(chunks)
+        if chunk and (len(chunk) >= chunk_size or (past_share and len(chunk) >= floor)):
+            chunks.append([])
+        chunks[-1].append(task)
+        done += cost
+    if len(chunks) > 1 and len(chunks[-1]) < floor and len(chunks[-2]) + len(chunks[-1]) <= chunk_size:
+        chunks[-2] += chunks.pop()
+    return chunks
 
 
 def iter_chunks(spec: Specs, missing: dict[str, int], chunk_size: int, window: int = BALANCE_WINDOW,
-                chunk_work: float = DEFAULT_CHUNK_WORK) -> Iterator[tuple[list[Task], SimulationOptions]]:
-    """Chunks of at most ``chunk_size`` missing designs sharing their options, each of about
-    ``chunk_work`` estimated steps at most (``_balanced``) (second pass).
+                chunk_cost: float | None = None,
+                min_designs: int | None = None) -> Iterator[tuple[list[Task], SimulationOptions]]:
+    """Chunks of at most ``chunk_size`` missing designs sharing their options, of about equal cost
+    near ``chunk_cost`` and ``min_designs`` at least (``_balanced``; by default
+    CHUNK_COST_PER_THREAD and MIN_CHUNK_DESIGNS_PER_THREAD times the kernel's threads) (second pass).
 
     ``missing``: key -> grid position (``missing_keys``); only those positions are built again,
     under the key the first pass found. Consumes ``missing``: each key is removed as its design
@@ -173,6 +189,11 @@ def iter_chunks(spec: Specs, missing: dict[str, int], chunk_size: int, window: i
     Missing designs are gathered ``window`` chunks at a time and balanced (``_balanced``), so
     memory stays bounded by the window, not the grid.
     """
+    import numba
+
+    threads = numba.get_num_threads()
+    cost = CHUNK_COST_PER_THREAD * threads if chunk_cost is None else chunk_cost
+    least = MIN_CHUNK_DESIGNS_PER_THREAD * threads if min_designs is None else min_designs
     at = {i: key for key, i in missing.items()}
     pending: dict[SimulationOptions, list[Task]] = {}
     for i, (values, options) in enumerate(iter_points(spec)):
@@ -185,11 +206,11 @@ def iter_chunks(spec: Specs, missing: dict[str, int], chunk_size: int, window: i
         group = pending.setdefault(opts, [])
         group.append(task)
         if len(group) >= chunk_size * window:
-            for chunk in _balanced(group, opts, chunk_size, chunk_work):
+            for chunk in _balanced(group, opts, chunk_size, cost, least):
                 yield chunk, opts
             pending[opts] = []
     for opts, group in pending.items():
-        for chunk in _balanced(group, opts, chunk_size, chunk_work):
+        for chunk in _balanced(group, opts, chunk_size, cost, least):
             yield chunk, opts
 
 
