@@ -82,13 +82,17 @@ def sources_stamp(package_dir: Path) -> str:
 
 
 def _cache_roots(package_dir: Path) -> list[Path]:
-    """Where numba may have cached this package's kernels: beside the sources, and below the
-    chosen or the user's cache folder (which mirror the sources' absolute path)."""
-    roots = [package_dir]
-    for base in (os.environ.get("NUMBA_CACHE_DIR"), str(_user_cache_dir())):
-        if base:
-            roots.append(Path(base))
-    return roots
+    """Where this process's numba caches the package's kernels, and so what its stamp vouches
+    for: ``NUMBA_CACHE_DIR`` alone when it is set (numba then reads nothing else), else beside the
+    sources and below the user's cache folder (numba's fallback; it mirrors the sources' path).
+
+    A process run with its own ``NUMBA_CACHE_DIR`` (a fresh one, as ``bench_first_run`` and the
+    tests' subprocesses use) so leaves the kernels beside the sources alone; it deleted them
+    before, so the next command there compiled again (30 s for the sweep's lanes)."""
+    chosen = os.environ.get("NUMBA_CACHE_DIR")
+    if chosen:
+        return [Path(chosen)]
+    return [package_dir, _user_cache_dir()]
 
 
 def drop_stale_kernels(package_dir: Path | None = None) -> int:

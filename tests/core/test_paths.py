@@ -117,3 +117,30 @@ def test_stale_kernels_are_dropped_when_a_compiled_module_changes(tmp_path, monk
     assert numba_cache.drop_stale_kernels(pkg) == 0 and all(p.exists() for p in cached)
     (pkg / "sub" / "helper.py").write_text("@numba.njit\ndef helper(): return 2.0\n")  # the inlined callee
     assert numba_cache.drop_stale_kernels(pkg) == 2 and not any(p.exists() for p in cached)
+
+
+def test_a_process_with_its_own_cache_folder_leaves_the_other_caches_alone(tmp_path, monkeypatch):
+    """With NUMBA_CACHE_DIR set numba reads and writes there only; the stamp there vouches for that
+    folder alone, so the kernels beside the sources (another process's cache) survive."""
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "home-cache"))
+    pkg = tmp_path / "pkg"
+    (pkg / "__pycache__").mkdir(parents=True)
+    (pkg / "kernel.py").write_text("@numba.njit\ndef step(): return 1.0\n")
+    beside = [pkg / "__pycache__" / name for name in ("kernel.step-1.py311.nbi", "kernel.step-1.py311.1.nbc")]
+    for path in beside:
+        path.write_bytes(b"compiled")
+    monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
+    assert numba_cache.drop_stale_kernels(pkg) == 2  # no stamp beside the sources: dropped
+    for path in beside:
+        path.write_bytes(b"compiled")
+    assert numba_cache.drop_stale_kernels(pkg) == 0  # stamped now
+    own = tmp_path / "own-cache"
+    mirrored = own / "pkg" / "kernel.step-1.py311.nbi"
+    mirrored.parent.mkdir(parents=True)
+    mirrored.write_bytes(b"compiled")
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(own))
+    assert numba_cache.drop_stale_kernels(pkg) == 1  # a fresh folder's own stamp: its file goes ...
+    assert all(p.exists() for p in beside)  # ... and the kernels beside the sources stay
+    (pkg / "kernel.py").write_text("@numba.njit\ndef step(): return 2.0\n")
+    monkeypatch.delenv("NUMBA_CACHE_DIR")
+    assert numba_cache.drop_stale_kernels(pkg) == 2  # back without it: the edit is still caught there
