@@ -146,12 +146,11 @@ def missing_keys(spec: Specs, store: ResultStore) -> dict[str, int]:
 def _balanced(tasks: list[Task], options: SimulationOptions, chunk_size: int, chunk_cost: float,
               min_designs: int) -> list[list[Task]]:
     """``tasks`` sorted by cost (``DesignPlan.sweep_cost``) and cut into chunks of about equal
-    cost (within a design of it), as few as keep each near ``chunk_cost`` and within
-    ``chunk_size`` designs, each of
-    ``min_designs`` at least where there are enough (``chunk_size`` permitting; a short last chunk
-    joins the one before). Designs of a chunk cost about the same, so the batched kernel's static
-    split over cores keeps every core busy until the chunk ends, and no chunk runs long (a kill
-    loses one chunk)."""
+    cost (within a design of it), as few as keep each near ``chunk_cost`` and within ``chunk_size``
+    designs, each of ``min_designs`` at least where there are enough (``chunk_size`` permitting; a
+    short last chunk joins the one before). Designs of a chunk cost about the same, so the batched
+    kernel's static split over cores keeps every core busy until the chunk ends, and no chunk runs
+    long (a kill loses one chunk)."""
     plans = sorted(((plan_design(t.feather, t.stroke, options).sweep_cost, t) for t in tasks), key=lambda ct: ct[0])
     if not plans:
         return []
