@@ -303,7 +303,7 @@ def chain_rows(config, opts, sign: float, up_axial=None):
     component bends it: its static equilibrium under that component is the rest state."""
     from featherstar.feather import plan as feather_plan
     from featherstar.feather.simulate import kernel_inputs
-    from featherstar.feather.statics import static_equilibrium
+    from featherstar.feather.statics import equilibrium_angles
     from featherstar.feather import layout as flayout
     from featherstar.swim.thrust import feather_inputs
 
@@ -321,7 +321,7 @@ def chain_rows(config, opts, sign: float, up_axial=None):
 
         def rest(g):
             state = np.zeros(flayout.state_size(feather.elements, fopts.servo is not None))
-            state[:feather.elements] = static_equilibrium(feather, fopts.medium, 0.0, g).angles
+            state[:feather.elements] = equilibrium_angles(feather, fopts.medium, 0.0, g)
             return state
 
         states.append(rest(fopts.gravity) if up_axial is None else [rest(u * fopts.gravity) for u in up_axial[j]])
