@@ -11,8 +11,10 @@ the interpreter's start, the imports and numba's cache load). Targets: cold < 60
 on a 2-core machine; issue 22: the cold run within 1.3x the baseline. Then the split of a third,
 cold run under cProfile (``--no-split`` skips it): the kernel, the per-design Python around it,
 the work estimate, the store, the Dataset, the netCDF file, the figures (drawn in worker processes
-while this one writes the netCDF file: what this process spends on them) and the imports (the
-profiler inflates the Python parts; the parts overlap where an import happens inside one).
+while this one writes the netCDF file: what this process spends on them), the wait for the
+helper process that writes them all where one is used (``featherstar.sidecar``: then the three
+rows before it are empty, as the helper is not profiled) and the imports (the profiler inflates
+the Python parts; the parts overlap where an import happens inside one).
 Not a test: it prints figures and never fails on time.
 
     .venv/bin/python benchmarks/bench_sweep.py [--keep DIR] [--no-baseline] [--no-split]
@@ -101,6 +103,8 @@ SPLIT = (
     ("netCDF write", "cumtime", lambda f, fn: f.endswith("featherstar/netcdf.py") and fn == "write_netcdf"),
     ("figures (matplotlib's import, the fork, the wait for the workers)", "cumtime",
      lambda f, fn: f.endswith("sweep/figures.py") and fn in ("__init__", "result")),
+    ("the wait for the helper's outputs (Dataset, netCDF, figures there)", "cumtime",
+     lambda f, fn: f.endswith("featherstar/sidecar.py") and fn == "call"),
     ("imports (all, outermost)", "cumtime", lambda f, fn: f == "<frozen importlib._bootstrap>"
      and fn == "_find_and_load"),
 )

@@ -17,7 +17,7 @@ import datetime
 import logging
 import os
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Final
 
 if TYPE_CHECKING:
     import xarray as xr
@@ -26,6 +26,9 @@ log = logging.getLogger(__name__)
 
 #: The CF conventions the attributes follow.
 CONVENTIONS = "CF-1.10"
+
+#: The netCDF-4 writer xarray uses for every file.
+ENGINE: Final = "h5netcdf"
 
 #: Global attributes every written file has (``firmware_version`` only where a board was involved).
 GLOBAL_ATTRS = ("Conventions", "featherstar_version", "model_version", "history")
@@ -93,5 +96,15 @@ def write_netcdf(ds: "xr.Dataset", path: str | os.PathLike, *, history: str, mod
     path = Path(path)
     finished = finish_attrs(ds, history=history, model_version=model_version, firmware_version=firmware_version)
     with atomic_path(path) as tmp:
-        finished.to_netcdf(tmp, engine="h5netcdf")
+        finished.to_netcdf(tmp, engine=ENGINE)
     return path
+
+
+def import_writer() -> None:
+    """Import what :func:`write_netcdf` imports at its first write (h5netcdf, h5py, and xarray's
+    lookup of a dask scheduler, which imports ``distributed`` where it is installed: 0.2-0.3 s):
+    one tiny Dataset written in memory. For a process that prepares ahead (``featherstar.sidecar``)."""
+    import numpy as np
+    import xarray as xr
+
+    xr.Dataset({"x": ("x", np.zeros(1))}).to_netcdf(engine=ENGINE)

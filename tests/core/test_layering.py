@@ -18,7 +18,8 @@ import featherstar
 #: Floor of every top-level module or package (0 is the ground floor: helpers every layer uses).
 FLOORS = {
     "constants": 0, "errors": 0, "io": 0, "output": 0, "extras": 0, "integrate": 0,
-    "paths": 0, "numba_cache": 0, "lazy": 0, "netcdf": 0, "labelled": 0, "progress": 0, "figures": 0, "work": 3,
+    "paths": 0, "numba_cache": 0, "lazy": 0, "netcdf": 0, "labelled": 0, "progress": 0, "figures": 0, "sidecar": 0,
+    "work": 3,
     "stroke": 1, "hydro": 1,
     "feather": 2,
     "design": 3, "robot": 3, "model": 3,

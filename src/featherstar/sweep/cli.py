@@ -101,10 +101,14 @@ def check_sweep_work(spec: SweepSpec, limit: int, draws: int = 1) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from featherstar.sweep.outputs import DATASET_NAME, write_outputs
+    import contextlib
+
+    from featherstar.sidecar import Sidecar
+    from featherstar.sweep.outputs import DATASET_NAME
     from featherstar.sweep.store import ResultStore
     from featherstar.sweep.study import run_study
-    from featherstar.sweep.suggest import format_suggestion, suggest
+    from featherstar.sweep.suggest import format_suggestion
+    from featherstar.sweep.summary import helper_worthwhile, prepare_steps, write_and_summarise
 
     spec, choice = spec_from_args(args)
     if args.suggest is not None and args.suggest < 1:
@@ -120,27 +124,31 @@ def _run(args: argparse.Namespace) -> int:
         raise ValueError(f"--out {str(out)!r} is a file, not a folder")
     store_path = Path(args.store) if args.store else out / STORE_NAME
     check_sweep_work(spec, args.max_steps, len(choice.rows) if choice is not None else 1)
-    if args.scheduler:
-        from featherstar.sweep.distributed import check_scheduler
+    figures = not args.no_figures
+    # The outputs' imports (xarray, h5netcdf, matplotlib: ~1.5 s) run in a helper forked now, on the
+    # core that the start (numba's import and cache load) leaves idle; it then writes the outputs.
+    helper = Sidecar(prepare_steps(figures)) if helper_worthwhile(figures) else None
+    with helper if helper is not None else contextlib.nullcontext():
+        if args.scheduler:
+            from featherstar.sweep.distributed import check_scheduler
 
-        check_scheduler(args.scheduler, args.scheduler_timeout)  # before any work: fails fast, names it
-    bar = _Bar(args.quiet)
-    try:
-        with ResultStore(store_path) as store:
-            try:
-                study = run_study(spec, store, choice, chunk_size=args.chunk_size, scheduler=args.scheduler,
-                                  progress=bar, scheduler_timeout=args.scheduler_timeout)
-            finally:
-                bar.close()
-            ds, files, reused = write_outputs(study, store, out, not args.no_figures, history=args.command_line)
-            run, prun = study.run, study.posterior
-    except TimeoutError as exc:  # the store stayed locked by another process
-        print(f"featherstar: error: {exc}", file=sys.stderr)
-        return 1
-    from featherstar.sweep.analysis import best_design, controller_stats, design_view
-
-    best = best_design(ds)
-    ranking = controller_stats(ds)
+            check_scheduler(args.scheduler, args.scheduler_timeout)  # before any work: fails fast, names it
+        bar = _Bar(args.quiet)
+        try:
+            with ResultStore(store_path) as store:
+                try:
+                    study = run_study(spec, store, choice, chunk_size=args.chunk_size, scheduler=args.scheduler,
+                                      progress=bar, scheduler_timeout=args.scheduler_timeout)
+                finally:
+                    bar.close()
+            last_step = (write_and_summarise, study, store_path, out, figures, args.command_line, args.suggest,
+                         args.controllers)
+            summary = helper.call(*last_step) if helper is not None else write_and_summarise(*last_step[1:])
+        except TimeoutError as exc:  # the store stayed locked by another process
+            print(f"featherstar: error: {exc}", file=sys.stderr)
+            return 1
+    run, prun = study.run, study.posterior
+    best, ranking = summary.best, summary.ranking
     result: dict[str, Any] = {
         "grid": spec.name,
         "designs": spec.grid.size,
@@ -150,8 +158,8 @@ def _run(args: argparse.Namespace) -> int:
         "elapsed_s": round(run.elapsed_s, 3),
         "store": str(store_path),
         "dataset": str(out / DATASET_NAME),
-        "files": [str(f) for f in files],
-        "outputs_reused": reused,
+        "files": [str(f) for f in summary.files],
+        "outputs_reused": summary.reused,
         "options": {"cycles": spec.options.cycles, "elements": spec.options.elements,
                     "medium": spec.options.medium.name, "servo": spec.options.servo is not None,
                     "inflow_m_s": spec.options.inflow},
@@ -159,13 +167,11 @@ def _run(args: argparse.Namespace) -> int:
         "controllers": [{k: c[k] for k in ("rank", "label", "mean_N", "std_N")} for c in ranking],
     }
     if prun is not None:
-        from featherstar.sweep.posterior import uncertain_ranking
-
         result["posterior"] = {"names": list(prun.names), "rows": prun.total_rows, "draws": prun.draws,
                                "seed": prun.seed, "draw_rows": [r + 1 for r in prun.rows],
-                               "simulations": run.designs} | uncertain_ranking(ds)
+                               "simulations": run.designs} | (summary.posterior or {})
     if args.suggest is not None:
-        result["suggest"] = suggest(design_view(ds), args.suggest, args.controllers)
+        result["suggest"] = summary.suggest
     if args.json:
         from featherstar.output import print_json
 

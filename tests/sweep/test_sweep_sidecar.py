@@ -1,0 +1,85 @@
+"""``featherstar sweep`` writes its outputs in a helper process (``featherstar.sidecar``) that imported
+xarray, h5netcdf and matplotlib while the sweep simulated: the same outputs and summary as when
+it writes them itself, its errors reported as before, and the helper really used by the command.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import subprocess
+import sys
+
+import pytest
+import xarray as xr
+
+from featherstar.cli import main
+from featherstar.sweep import load_dataset, summary
+
+#: What differs between two runs into two folders: the paths and the time taken.
+_RUN_SPECIFIC = ("store", "dataset", "files", "elapsed_s")
+
+
+def _sweep(capsys, monkeypatch, helper: bool, *args: str) -> tuple[int, dict | None, str]:
+    monkeypatch.setattr(summary, "helper_worthwhile", lambda figures: helper)
+    code = main(["sweep", *args, "--json", "--quiet"])
+    captured = capsys.readouterr()
+    return code, json.loads(captured.out) if code == 0 else None, captured.err
+
+
+def _without_history(ds: xr.Dataset) -> xr.Dataset:
+    return ds.assign_attrs(history="")
+
+
+def test_the_helper_writes_what_this_process_would(tmp_path, capsys, monkeypatch, write_toml, small_toml):
+    config = str(write_toml(small_toml))
+    results, files = {}, {}
+    for helper in (False, True):
+        out = tmp_path / f"helper-{helper}"
+        code, result, err = _sweep(capsys, monkeypatch, helper, "--config", config, "--out", str(out),
+                                   "--suggest", "2")
+        assert code == 0, err
+        results[helper] = {k: v for k, v in result.items() if k not in _RUN_SPECIFIC}
+        files[helper] = [f.removeprefix(str(out)) for f in result["files"]]
+    assert results[True] == results[False]
+    assert files[True] == files[False] and any(f.endswith("heatmap.png") for f in files[True])
+    xr.testing.assert_identical(_without_history(load_dataset(tmp_path / "helper-True" / "sweep.nc")),
+                                _without_history(load_dataset(tmp_path / "helper-False" / "sweep.nc")))
+    # A warm rerun through the helper reuses the outputs, as one in this process does.
+    code, again, err = _sweep(capsys, monkeypatch, True, "--config", config, "--out", str(tmp_path / "helper-True"))
+    assert code == 0 and again["outputs_reused"] and again["computed"] == 0, err
+
+
+@pytest.mark.parametrize("helper", [False, True])
+def test_an_output_that_cannot_be_written_exits_2_naming_it(tmp_path, capsys, monkeypatch, write_toml, small_toml,
+                                                            helper):
+    out = tmp_path / "out"
+    (out / "sweep.nc").mkdir(parents=True)  # a folder where the Dataset's file goes: the rename fails
+    code, _, err = _sweep(capsys, monkeypatch, helper, "--config", str(write_toml(small_toml)), "--out", str(out),
+                          "--no-figures")
+    assert code == 2, err
+    assert "sweep.nc" in err and "Traceback" not in err
+
+
+def test_the_command_runs_its_last_step_in_the_helper(tmp_path, write_toml, small_toml):
+    """A fresh process (no threads: the helper is used), with the debug log that names both processes."""
+    res = subprocess.run([sys.executable, "-m", "featherstar", "-vv", "sweep", "--config", str(write_toml(small_toml)),
+                          "--out", str(tmp_path / "out"), "--json"],  # no --quiet: it silences the log
+                         capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    started = re.search(r"sidecar: helper process (\d+) started by (\d+)", res.stderr)
+    assert started, res.stderr
+    ran = re.search(r"sidecar: process (\d+) runs write_and_summarise", res.stderr)
+    assert ran and ran.group(1) == started.group(1) != started.group(2), res.stderr
+    assert json.loads(res.stdout)["computed"] == 8
+
+
+def test_a_helper_only_where_the_outputs_imports_are_still_to_do(monkeypatch):
+    import h5netcdf  # noqa: F401 - this test process then has them all: a helper would only cost its fork
+
+    monkeypatch.setattr("featherstar.sidecar.sidecar_useful", lambda: True)
+    assert not summary.helper_worthwhile(figures=False)
+    monkeypatch.delitem(sys.modules, "h5netcdf")
+    assert summary.helper_worthwhile(figures=False)
+    monkeypatch.setattr("featherstar.sidecar.sidecar_useful", lambda: False)  # not Linux, one core, threads
+    assert not summary.helper_worthwhile(figures=False)
