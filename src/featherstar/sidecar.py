@@ -18,7 +18,7 @@ memory) raises :class:`SidecarError` naming its exit code; a helper that died be
 or a ``prepare`` step that fails, costs only the head start (the call then runs here, or imports
 what it needs there). Ctrl-C: the helper ignores SIGINT. On leaving the context (an error, Ctrl-C)
 this process ends a helper it never called (it only imported) and waits for one it called, which
-finishes the file it is writing (every write is atomic) and exits: no half-written output is left.
+finishes its step (every write is atomic) and exits: no half-written output is left.
 """
 
 from __future__ import annotations
@@ -126,7 +126,7 @@ class Sidecar:
 
     def close(self) -> None:
         """Stop the helper: one that was never called only imported, so it is ended at once; one
-        that was called is waited for (interrupted, it finishes the file it is writing)."""
+        that was called is waited for (interrupted, it finishes its step)."""
         self._conn.close()
         if not self._called:
             self._proc.terminate()

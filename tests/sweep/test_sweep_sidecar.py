@@ -6,9 +6,12 @@ it writes them itself, its errors reported as before, and the helper really used
 from __future__ import annotations
 
 import json
+import os
 import re
+import signal
 import subprocess
 import sys
+import time
 
 import pytest
 import xarray as xr
@@ -83,3 +86,37 @@ def test_a_helper_only_where_the_outputs_imports_are_still_to_do(monkeypatch):
     assert summary.helper_worthwhile(figures=False)
     monkeypatch.setattr("featherstar.sidecar.sidecar_useful", lambda: False)  # not Linux, one core, threads
     assert not summary.helper_worthwhile(figures=False)
+
+
+def test_ctrl_c_while_the_helper_writes_lets_it_finish_every_output(tmp_path, write_toml, small_toml):
+    """Ctrl-C (SIGINT to the whole process group, as a terminal sends it) once the helper has started
+    the outputs: the command exits 130, and the outputs are whole and listed in the manifest, no
+    temporary file is left, and a rerun finds them up to date."""
+    config, out = str(write_toml(small_toml)), tmp_path / "out"
+    cmd = [sys.executable, "-m", "featherstar", "-vv", "sweep", "--config", config, "--out", str(out), "--json"]
+    log = tmp_path / "stderr.txt"
+    with open(log, "w") as err:  # a file, not a pipe: the debug log must never block the command
+        proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=err, start_new_session=True)
+    try:
+        for _ in range(12_000):  # up to 2 minutes for the start and the 8 designs
+            if "runs write_and_summarise" in log.read_text() or proc.poll() is not None:
+                break
+            time.sleep(0.01)
+        assert proc.poll() is None, f"the command ended before the signal: {log.read_text()[-2000:]}"
+        assert "runs write_and_summarise" in log.read_text(), "the helper never started the outputs"
+        os.killpg(proc.pid, signal.SIGINT)
+        code = proc.wait(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert code in (130, 0)  # 0 only if the outputs were done before the signal landed
+    manifest = json.loads((out / "manifest.json").read_text())
+    names = {entry["name"] for entry in manifest["files"]}
+    assert "sweep.nc" in names and "figures/heatmap.svg" in names
+    assert not [p.name for p in out.rglob(".*") if p.is_file()]  # atomic writes' temporary files
+    load_dataset(out / "sweep.nc")
+    rerun = subprocess.run([sys.executable, "-m", "featherstar", "sweep", "--config", config, "--out", str(out),
+                            "--json", "--quiet"], capture_output=True, text=True, timeout=300)
+    assert rerun.returncode == 0, rerun.stderr
+    assert json.loads(rerun.stdout)["outputs_reused"]
