@@ -8,7 +8,9 @@ designs as one ``simulate`` batch in this process (so cold / baseline is the swe
 chunking, hashing, storing, dataset, figures, interpreter start), and the same command run in this
 process after a first run here, with figures and without (what it costs beyond the kernel without
 the interpreter's start, the imports and numba's cache load). Targets: cold < 60 s, warm < 2 s
-on a 2-core machine; issue 22: the cold run within 1.3x the baseline. Then the split of a third,
+on a 2-core machine; issue 22: the cold run within 1.3x the baseline. Also the cold run's CPU
+time in all its processes (the helper that writes the outputs and its figure workers included)
+and the floor that sets on this machine's cores. Then the split of a third,
 cold run under cProfile (``--no-split`` skips it): the kernel, the per-design Python around it,
 the work estimate, the store, the Dataset, the netCDF file, the figures (drawn in worker processes
 while this one writes the netCDF file: what this process spends on them), the wait for the
@@ -25,6 +27,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import shutil
 import subprocess
 import sys
@@ -40,10 +43,12 @@ def run_cli(out: Path) -> dict:
     """Run the sweep command once; wall time [s], peak RSS [MiB] and its JSON."""
     cmd = [sys.executable, "-m", "featherstar", "sweep", "--grid", "paper", "--out", str(out), "--json", "--quiet"]
     with tempfile.TemporaryFile() as so, tempfile.TemporaryFile() as se:
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
         t0 = time.perf_counter()
         proc = subprocess.Popen(cmd, stdout=so, stderr=se)
         _, status, usage = os.wait4(proc.pid, 0)  # this child's own rusage, not all children's
         wall = time.perf_counter() - t0
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)  # + its waited-for helper and figure workers
         proc.returncode = os.waitstatus_to_exitcode(status)
         so.seek(0)
         se.seek(0)
@@ -51,7 +56,8 @@ def run_cli(out: Path) -> dict:
     if proc.returncode != 0:
         raise SystemExit(f"sweep failed ({proc.returncode}):\n{stderr.decode()}")
     peak = usage.ru_maxrss / 1024  # Linux reports KiB
-    return {"wall_s": wall, "peak_rss_mib": peak, "result": json.loads(stdout)}
+    cpu = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
+    return {"wall_s": wall, "peak_rss_mib": peak, "cpu_s": cpu, "result": json.loads(stdout)}
 
 
 def baseline() -> float:
@@ -162,6 +168,9 @@ def main() -> int:
     print(f"warm: {warm['wall_s']:6.2f} s wall, peak RSS {warm['peak_rss_mib']:6.1f} MiB, computed {w['computed']} "
           f"(target < {WARM_TARGET_S:g} s: {'met' if warm['wall_s'] < WARM_TARGET_S else 'MISSED'})")
     print(f"warm / cold: {warm['wall_s'] / cold['wall_s']:.3f}")
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    print(f"cold run's CPU time, all its processes: {cold['cpu_s']:.2f} s; on {cores} cores it cannot take less than "
+          f"{cold['cpu_s'] / cores:.2f} s (wall / that floor: {cold['wall_s'] / (cold['cpu_s'] / cores):.2f})")
     if base is not None:
         print(f"baseline, one batch of the 384 designs in-process: {base:6.2f} s; cold sweep / baseline: "
               f"{cold['wall_s'] / base:.2f} (issue 22's target: 1.3)")

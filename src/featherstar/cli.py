@@ -106,7 +106,12 @@ def build_parser(commands: Iterable[str] | None = None) -> argparse.ArgumentPars
     return parser
 
 
-def main(argv: Sequence[str] | None = None) -> int:
+def main(argv: Sequence[str] | None = None, *, own_process: bool = False) -> int:
+    """Run the command line ``argv`` (``sys.argv[1:]`` when None); returns the exit code.
+
+    ``own_process``: the command is the whole of this process (``run``, the console script), so a
+    command may spend a fork on a helper that prepares its last step (``featherstar.sidecar``);
+    a caller in Python (a test, a notebook, a benchmark) leaves it False."""
     words = sys.argv[1:] if argv is None else list(argv)
     command = command_in(words)
     parser = build_parser([] if command is None else [command])
@@ -123,6 +128,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     import shlex
 
     args.command_line = shlex.join(["featherstar", *words])
+    args.own_process = own_process
     if not getattr(args, "func", None):
         parser.print_help(sys.stderr)
         return EXIT_BAD_INPUT
@@ -174,7 +180,7 @@ def run() -> None:
     import os
     import threading
 
-    code = main()
+    code = main(own_process=True)
     if sys.getprofile() is not None or sys.gettrace() is not None:
         raise SystemExit(code)  # a profiler or coverage (python -m cProfile -m featherstar) writes at exit
     if any(t is not threading.main_thread() and not t.daemon for t in threading.enumerate()):

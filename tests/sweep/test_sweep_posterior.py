@@ -177,7 +177,7 @@ def test_p_best_counts_the_best_of_two_plain_sweeps(tmp_path):
 def test_cli_posterior_json_text_figures_and_warm_rerun(tmp_path, capsys, monkeypatch, helper):
     # The outputs written here, or by the helper process the command uses where it starts fresh
     # (featherstar.sidecar; a test process has their imports done, so it is forced).
-    monkeypatch.setattr("featherstar.sweep.summary.helper_worthwhile", lambda figures: helper)
+    monkeypatch.setattr("featherstar.sweep.summary.helper_worthwhile", lambda figures, own_process: helper)
     config = tmp_path / "grid.toml"
     config.write_text(GRID_TOML, encoding="utf-8")
     model = _model_file(tmp_path / "post.toml", [[1.2], [1.3]])

@@ -24,7 +24,7 @@ _RUN_SPECIFIC = ("store", "dataset", "files", "elapsed_s")
 
 
 def _sweep(capsys, monkeypatch, helper: bool, *args: str) -> tuple[int, dict | None, str]:
-    monkeypatch.setattr(summary, "helper_worthwhile", lambda figures: helper)
+    monkeypatch.setattr(summary, "helper_worthwhile", lambda figures, own_process: helper)
     code = main(["sweep", *args, "--json", "--quiet"])
     captured = capsys.readouterr()
     return code, json.loads(captured.out) if code == 0 else None, captured.err
@@ -77,15 +77,16 @@ def test_the_command_runs_its_last_step_in_the_helper(tmp_path, write_toml, smal
     assert json.loads(res.stdout)["computed"] == 8
 
 
-def test_a_helper_only_where_the_outputs_imports_are_still_to_do(monkeypatch):
+def test_a_helper_only_for_a_process_of_its_own_with_the_imports_still_to_do(monkeypatch):
     import h5netcdf  # noqa: F401 - this test process then has them all: a helper would only cost its fork
 
     monkeypatch.setattr("featherstar.sidecar.sidecar_useful", lambda: True)
-    assert not summary.helper_worthwhile(figures=False)
+    assert not summary.helper_worthwhile(figures=False, own_process=True)
     monkeypatch.delitem(sys.modules, "h5netcdf")
-    assert summary.helper_worthwhile(figures=False)
+    assert summary.helper_worthwhile(figures=False, own_process=True)
+    assert not summary.helper_worthwhile(figures=False, own_process=False)  # main() called from Python
     monkeypatch.setattr("featherstar.sidecar.sidecar_useful", lambda: False)  # not Linux, one core, threads
-    assert not summary.helper_worthwhile(figures=False)
+    assert not summary.helper_worthwhile(figures=False, own_process=True)
 
 
 def test_ctrl_c_while_the_helper_writes_lets_it_finish_every_output(tmp_path, write_toml, small_toml):

@@ -127,7 +127,7 @@ def _run(args: argparse.Namespace) -> int:
     figures = not args.no_figures
     # The outputs' imports (xarray, h5netcdf, matplotlib: ~1.5 s) run in a helper forked now, on the
     # core that the start (numba's import and cache load) leaves idle; it then writes the outputs.
-    helper = Sidecar(prepare_steps(figures)) if helper_worthwhile(figures) else None
+    helper = Sidecar(prepare_steps(figures)) if helper_worthwhile(figures, args.own_process) else None
     with helper if helper is not None else contextlib.nullcontext():
         if args.scheduler:
             from featherstar.sweep.distributed import check_scheduler

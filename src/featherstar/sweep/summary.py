@@ -77,14 +77,16 @@ def _import_figures() -> None:
     pyplot()
 
 
-def helper_worthwhile(figures: bool) -> bool:
-    """Whether to write the outputs in a helper (``featherstar.sidecar``): where one is useful and
-    this process has yet to import what they need (a notebook or a second run in one process has:
-    the helper would only cost its fork)."""
+def helper_worthwhile(figures: bool, own_process: bool) -> bool:
+    """Whether to write the outputs in a helper (``featherstar.sidecar``): for a command that is
+    its process's whole work (``own_process``: the console script, not a call from Python), where
+    a helper is useful (``sidecar_useful``) and the outputs' imports are still to do. A notebook,
+    a test or a second run in one process would gain nothing: its imports are done, or a helper
+    forked from it would do them again each time, against the simulation."""
     from featherstar.sidecar import sidecar_useful
 
     needed = ("xarray", "h5netcdf", *(("matplotlib.pyplot",) if figures else ()))
-    return sidecar_useful() and any(name not in sys.modules for name in needed)
+    return own_process and sidecar_useful() and any(name not in sys.modules for name in needed)
 
 
 def prepare_steps(figures: bool) -> tuple[Callable[[], None], ...]:
