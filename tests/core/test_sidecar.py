@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import os
 import signal
+import subprocess
 import sys
 import threading
 from typing import Callable
@@ -170,3 +171,117 @@ def test_useful_only_on_linux_with_two_cores_and_no_threads(monkeypatch):
     monkeypatch.setattr(sidecar.threading, "active_count", lambda: 1)
     monkeypatch.setattr(sidecar.sys, "platform", "darwin")
     assert not sidecar.sidecar_useful()
+
+
+def _gone(pid: int) -> bool:
+    """The process ``pid`` has exited (no such process, or a zombie no one has reaped yet)."""
+    try:
+        with open(f"/proc/{pid}/status") as f:
+            return next(line.split()[1] for line in f if line.startswith("State:")) == "Z"
+    except FileNotFoundError:
+        return True
+
+
+def _wait_gone(pid: int, seconds: float = 60.0) -> bool:
+    for _ in range(int(seconds / 0.05)):
+        if _gone(pid):
+            return True
+        threading.Event().wait(0.05)
+    return False
+
+
+def _raise_value_error() -> None:
+    raise ValueError("width_mm must be > 0, got -3")
+
+
+def _die_leaving_a_child(release: str) -> None:
+    """Fork a grandchild that holds the helper's end of the pipe until ``release`` exists, then die."""
+    import multiprocessing
+
+    def hold() -> None:
+        for _ in range(1200):
+            if os.path.exists(release):
+                return
+            threading.Event().wait(0.05)
+
+    multiprocessing.get_context("fork").Process(target=hold, daemon=False).start()
+    os.kill(os.getpid(), signal.SIGKILL)
+
+
+_PARENT_DIES = """
+import sys, threading
+from featherstar.sidecar import Sidecar
+helper = Sidecar([])
+print(helper._proc.pid, flush=True)
+threading.Event().wait(600)
+"""
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc/self"), reason="watches the helper in /proc")
+def test_a_helper_whose_parent_is_killed_exits_instead_of_waiting_for_ever():
+    proc = subprocess.Popen([sys.executable, "-c", _PARENT_DIES], stdout=subprocess.PIPE, text=True)
+    try:
+        helper_pid = int(proc.stdout.readline())  # type: ignore[union-attr]
+        assert not _gone(helper_pid)
+    finally:
+        proc.kill()
+        proc.wait()
+    assert _wait_gone(helper_pid), f"helper {helper_pid} outlived its killed parent"
+
+
+def test_arguments_that_cannot_be_pickled_run_the_call_here():
+    with Sidecar([]) as helper:
+        assert helper.call(_lock_owner_pid, threading.Lock()) == os.getpid()
+        assert helper._proc.is_alive()  # never called: it is ended on leaving, not waited for
+    assert helper._proc.exitcode == -signal.SIGTERM
+
+
+def _lock_owner_pid(lock) -> int:
+    with lock:
+        return os.getpid()
+
+
+def test_the_helpers_traceback_is_the_cause_of_its_error():
+    with Sidecar([]) as helper:
+        with pytest.raises(ValueError, match="width_mm must be > 0") as info:
+            helper.call(_raise_value_error)
+    cause = info.value.__cause__
+    assert isinstance(cause, sidecar.RemoteTraceback) and "_raise_value_error" in str(cause)
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc/self"), reason="watches the processes in /proc")
+def test_a_helper_killed_while_its_child_holds_the_pipe_raises_instead_of_hanging(tmp_path):
+    release = tmp_path / "release"
+    try:
+        with Sidecar([]) as helper:
+            with pytest.raises(SidecarError, match=rf"died \(exit code -{int(signal.SIGKILL)}\)"):
+                helper.call(_die_leaving_a_child, str(release))
+    finally:
+        release.touch()
+
+
+_ORPHAN = """
+import multiprocessing, os, threading
+from featherstar.sidecar import end_with_parent
+
+def work(parent):
+    end_with_parent(parent)
+    threading.Event().wait(600)
+
+child = multiprocessing.get_context("fork").Process(target=work, args=(os.getpid(),))
+child.start()
+print(child.pid, flush=True)
+threading.Event().wait(600)
+"""
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="PR_SET_PDEATHSIG is Linux's")
+def test_a_worker_ends_with_its_killed_parent():
+    proc = subprocess.Popen([sys.executable, "-c", _ORPHAN], stdout=subprocess.PIPE, text=True)
+    try:
+        worker = int(proc.stdout.readline())  # type: ignore[union-attr]
+        assert not _gone(worker)
+    finally:
+        proc.kill()
+        proc.wait()
+    assert _wait_gone(worker), f"worker {worker} outlived its killed parent"

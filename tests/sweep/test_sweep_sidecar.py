@@ -121,3 +121,76 @@ def test_ctrl_c_while_the_helper_writes_lets_it_finish_every_output(tmp_path, wr
                             "--json", "--quiet"], capture_output=True, text=True, timeout=300)
     assert rerun.returncode == 0, rerun.stderr
     assert json.loads(rerun.stdout)["outputs_reused"]
+
+
+#: This test process: a step that dies only in the helper (a fork of it) runs normally here.
+_THIS_PROCESS = os.getpid()
+
+
+def _dies_in_the_helper(*step):
+    if os.getpid() != _THIS_PROCESS:
+        os.kill(os.getpid(), signal.SIGKILL)  # as the kernel's out-of-memory killer would
+    return _REAL_STEP(*step)
+
+
+_REAL_STEP = summary.write_and_summarise
+
+
+def test_a_helper_that_dies_leaves_the_outputs_to_this_process(tmp_path, capsys, caplog, monkeypatch, write_toml,
+                                                                small_toml):
+    monkeypatch.setattr(summary, "write_and_summarise", _dies_in_the_helper)
+    out = tmp_path / "out"
+    code, result, err = _sweep(capsys, monkeypatch, True, "--config", str(write_toml(small_toml)), "--out", str(out))
+    assert code == 0, err
+    assert "died (exit code -9); writing the outputs in this process instead" in caplog.text
+    assert result["computed"] == 8 and not result["outputs_reused"]
+    assert load_dataset(out / "sweep.nc").sizes["width_mm"] == 2
+
+
+#: 96 designs at 5 cycles, one per chunk: seconds of simulation, so a kill lands mid-sweep.
+_LONG_TOML = """
+[grid]
+width_mm = {start = 15, stop = 50, step = 5}
+length_mm = [80, 100, 120, 140]
+hold_s = [0.0, 0.5, 1.0]
+[options]
+cycles = 5
+elements = 6
+"""
+
+
+def _gone(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/status") as f:
+            return next(line.split()[1] for line in f if line.startswith("State:")) == "Z"
+    except FileNotFoundError:
+        return True
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc/self"), reason="watches the helper in /proc")
+def test_kill_9_of_the_command_leaves_no_helper_behind(tmp_path, write_toml):
+    log = tmp_path / "stderr.txt"
+    cmd = [sys.executable, "-m", "featherstar", "-vv", "sweep", "--config", str(write_toml(_LONG_TOML)),
+           "--out", str(tmp_path / "out"), "--chunk-size", "1", "--no-figures", "--json"]
+    with open(log, "w") as err:
+        proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=err)
+    try:
+        helper = None
+        for _ in range(12_000):  # up to 2 minutes for the start and the first stored design
+            found = re.search(r"sidecar: helper process (\d+) started", log.read_text())
+            if found and (tmp_path / "out" / "store.sqlite").exists() or proc.poll() is not None:
+                helper = int(found.group(1)) if found else None
+                break
+            time.sleep(0.01)
+        assert proc.poll() is None and helper is not None, log.read_text()[-2000:]
+        proc.kill()
+        proc.wait()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    for _ in range(1200):  # the helper finishes its imports, reads the end of file and exits
+        if _gone(helper):
+            break
+        time.sleep(0.05)
+    assert _gone(helper), f"helper {helper} outlived the killed command"

@@ -31,8 +31,10 @@ from featherstar.sweep.arguments import add_inflow_argument
 from featherstar.sweep.defaults import DEFAULT_CHUNK_SIZE, DEFAULT_CONTROLLERS, DISTRIBUTED_CHUNK_SIZE
 
 if TYPE_CHECKING:
+    from featherstar.sidecar import Sidecar
     from featherstar.sweep.config import SweepSpec
     from featherstar.sweep.study import PosteriorChoice
+    from featherstar.sweep.summary import SweepSummary
 
 # The sweep's modules (numpy), the kernels and xarray are imported by the functions that run the
 # command, so that `featherstar sweep --help` answers at once (issue 14).
@@ -103,12 +105,12 @@ def check_sweep_work(spec: SweepSpec, limit: int, draws: int = 1) -> None:
 def _run(args: argparse.Namespace) -> int:
     import contextlib
 
-    from featherstar.sidecar import Sidecar
+    from featherstar.sidecar import start_sidecar
     from featherstar.sweep.outputs import DATASET_NAME
     from featherstar.sweep.store import ResultStore
     from featherstar.sweep.study import run_study
     from featherstar.sweep.suggest import format_suggestion
-    from featherstar.sweep.summary import helper_worthwhile, prepare_steps, write_and_summarise
+    from featherstar.sweep.summary import helper_worthwhile, prepare_steps
 
     spec, choice = spec_from_args(args)
     if args.suggest is not None and args.suggest < 1:
@@ -127,7 +129,7 @@ def _run(args: argparse.Namespace) -> int:
     figures = not args.no_figures
     # The outputs' imports (xarray, h5netcdf, matplotlib: ~1.5 s) run in a helper forked now, on the
     # core that the start (numba's import and cache load) leaves idle; it then writes the outputs.
-    helper = Sidecar(prepare_steps(figures)) if helper_worthwhile(figures, args.own_process) else None
+    helper = start_sidecar(prepare_steps(figures)) if helper_worthwhile(figures, args.own_process) else None
     with helper if helper is not None else contextlib.nullcontext():
         if args.scheduler:
             from featherstar.sweep.distributed import check_scheduler
@@ -141,9 +143,8 @@ def _run(args: argparse.Namespace) -> int:
                                       progress=bar, scheduler_timeout=args.scheduler_timeout)
                 finally:
                     bar.close()
-            last_step = (write_and_summarise, study, store_path, out, figures, args.command_line, args.suggest,
-                         args.controllers)
-            summary = helper.call(*last_step) if helper is not None else write_and_summarise(*last_step[1:])
+            summary = _write_outputs(helper, study, store_path, out, figures, args.command_line, args.suggest,
+                                     args.controllers)
         except TimeoutError as exc:  # the store stayed locked by another process
             print(f"featherstar: error: {exc}", file=sys.stderr)
             return 1
@@ -191,6 +192,21 @@ def _run(args: argparse.Namespace) -> int:
     if args.suggest is not None:
         print(format_suggestion(result["suggest"]))
     return 0
+
+
+def _write_outputs(helper: Sidecar | None, *step: Any) -> SweepSummary:
+    """``summary.write_and_summarise(*step)`` in the helper, or here without one or when the
+    helper died during it (the store is whole and every output is written atomically, so the
+    outputs are simply written again)."""
+    from featherstar.sidecar import SidecarError
+    from featherstar.sweep.summary import write_and_summarise
+
+    if helper is not None:
+        try:
+            return helper.call(write_and_summarise, *step)
+        except SidecarError as exc:
+            log.warning("%s; writing the outputs in this process instead", exc)
+    return write_and_summarise(*step)
 
 
 def register(subparsers) -> None:

@@ -214,11 +214,15 @@ def all_figures(ds: xr.Dataset, folder: str | Path) -> list[Path]:
 _JOB: tuple[xr.Dataset, Path] | None = None
 
 
-def _start_worker(ds: xr.Dataset, folder: Path) -> None:
+def _start_worker(ds: xr.Dataset, folder: Path, parent_pid: int) -> None:
     """A worker's initializer: keep its input; ignore Ctrl-C (the parent lets running figures
-    finish, so that no half-written file is left, and stops the rest)."""
+    finish, so that no half-written file is left, and stops the rest); end with its parent
+    (``sidecar.end_with_parent``: a killed parent would leave it blocked on its queue for ever)."""
     global _JOB
+    from featherstar.sidecar import end_with_parent
+
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    end_with_parent(parent_pid)
     _JOB = (ds, folder)
 
 
@@ -266,7 +270,7 @@ class FigureJobs:
         if self._workers > 1:
             pyplot()  # imported once, before the fork: the workers inherit it
             self._pool = ProcessPoolExecutor(self._workers, mp_context=multiprocessing.get_context("fork"),
-                                             initializer=_start_worker, initargs=(ds, self._folder))
+                                             initializer=_start_worker, initargs=(ds, self._folder, os.getpid()))
             with warnings.catch_warnings():
                 # Python >= 3.12 warns of fork in a process with threads (numba's); see above.
                 warnings.filterwarnings("ignore", message=".*fork.*", category=DeprecationWarning)
