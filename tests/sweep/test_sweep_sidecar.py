@@ -194,3 +194,20 @@ def test_kill_9_of_the_command_leaves_no_helper_behind(tmp_path, write_toml):
             break
         time.sleep(0.05)
     assert _gone(helper), f"helper {helper} outlived the killed command"
+
+
+_PREPARE = """
+import json, sys
+from featherstar.sweep.summary import prepare_steps
+before = set(sys.modules)
+for step in prepare_steps(figures=True):
+    step()  # the helper swallows a failing step (it only loses the head start): here it must pass
+print(json.dumps(sorted(m for m in ("xarray", "h5netcdf", "matplotlib.pyplot", "featherstar.sweep.figures")
+                        if m in sys.modules and m not in before)))
+"""
+
+
+def test_the_prepare_steps_import_what_the_outputs_need_in_a_fresh_process():
+    res = subprocess.run([sys.executable, "-c", _PREPARE], capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    assert json.loads(res.stdout) == ["featherstar.sweep.figures", "h5netcdf", "matplotlib.pyplot", "xarray"]
