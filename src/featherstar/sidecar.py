@@ -108,17 +108,28 @@ def _serve(conn, parent_end, prepare: Sequence[Callable[[], object]]) -> None:
         except Exception:  # the call imports again and raises the real error where it matters
             log.debug("sidecar: preparing step %s failed", getattr(step, "__name__", step), exc_info=True)
     try:
-        fn, args, kwargs = pickle.loads(conn.recv_bytes())
+        payload = conn.recv_bytes()
     except (EOFError, OSError):  # the parent ended (an error, Ctrl-C, a kill) before or while calling
+        return
+    try:
+        fn, args, kwargs = pickle.loads(payload)
+    except Exception as exc:  # noqa: BLE001 - e.g. a function this copy cannot find: say so, do not die
+        _reply(conn, (False, SidecarError(f"the helper could not read the call ({exc!r})"), traceback.format_exc()))
         return
     log.debug("sidecar: process %d runs %s", os.getpid(), getattr(fn, "__qualname__", fn))
     try:
         reply: tuple[bool, Any, str | None] = (True, fn(*args, **kwargs), None)
     except BaseException as exc:  # noqa: BLE001 - every failure goes back to the caller
         reply = (False, exc, traceback.format_exc())
+    _reply(conn, reply)
+
+
+def _reply(conn, reply: tuple[bool, Any, str | None]) -> None:
+    """Send (ok, result or error, traceback text) to the caller; an unpicklable result or error
+    goes as a SidecarError with its text."""
     try:
         data = pickle.dumps(reply)
-    except Exception as exc:  # noqa: BLE001 - an unpicklable result or error: say so, with its text
+    except Exception as exc:  # noqa: BLE001 - whatever pickling raises
         what = "result" if reply[0] else "error"
         data = pickle.dumps((False, SidecarError(f"the helper's {what} could not be sent back ({exc!r}); it was: "
                                                  f"{reply[1]!r}"), reply[2]))

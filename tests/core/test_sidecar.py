@@ -285,3 +285,31 @@ def test_a_worker_ends_with_its_killed_parent():
         proc.kill()
         proc.wait()
     assert _wait_gone(worker), f"worker {worker} outlived its killed parent"
+
+
+def test_a_fork_that_fails_leaves_the_step_to_this_process(monkeypatch):
+    import multiprocessing
+
+    def no_fork(self):
+        raise BlockingIOError(11, "Resource temporarily unavailable")
+
+    monkeypatch.setattr(multiprocessing.get_context("fork").Process, "start", no_fork)
+    assert sidecar.start_sidecar([]) is None
+
+
+def test_a_call_the_helper_cannot_read_is_an_error_naming_why():
+    with Sidecar([]) as helper:
+        module = sys.modules[__name__]
+        module._born_after_the_fork = _born_after_the_fork_template  # the helper's copy lacks it
+        try:
+            with pytest.raises(SidecarError, match="could not read the call"):
+                helper.call(module._born_after_the_fork)
+        finally:
+            del module._born_after_the_fork
+
+
+def _born_after_the_fork_template() -> int:
+    return 1
+
+
+_born_after_the_fork_template.__qualname__ = _born_after_the_fork_template.__name__ = "_born_after_the_fork"

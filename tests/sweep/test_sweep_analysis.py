@@ -179,3 +179,43 @@ def test_figures_are_forked_only_on_linux_with_agg(monkeypatch):
     assert figures.figure_workers() == 1
     monkeypatch.setattr(matplotlib, "get_backend", lambda: "agg")
     assert 1 <= figures.figure_workers() <= len(figures.FIGURES)
+
+
+def _blocks_in_a_write(ds, stem):
+    """A figure whose worker is ended (SIGTERM) while its temporary file is open."""
+    import os
+    import threading
+
+    from featherstar.io import atomic_path
+
+    with atomic_path(stem.with_suffix(".png")) as tmp:
+        tmp.write_bytes(b"half a figure")
+        (stem.parent / f"started-{os.getpid()}").write_text("")
+        threading.Event().wait(120)
+    return [stem.with_suffix(".png")]
+
+
+def test_a_worker_ended_mid_figure_leaves_no_temporary_file(synthetic, tmp_path, monkeypatch):
+    """SIGTERM (the worker's parent died: ``end_with_parent``; or the pool ends it) unwinds the atomic
+    write under way, so its hidden temporary file goes, and the worker exits rather than waiting."""
+    import os
+    import signal
+    import threading
+    from concurrent.futures.process import BrokenProcessPool
+
+    from featherstar.sweep import figures
+
+    folder = tmp_path / "figures"
+    monkeypatch.setattr(figures, "FIGURES", (("heatmap", figures.heatmap), ("controllers", _blocks_in_a_write),
+                                             ("parameters", figures.parameters)))
+    with pytest.raises(BrokenProcessPool):
+        with figures.FigureJobs(synthetic, folder, workers=2) as jobs:
+            for _ in range(2400):
+                started = list(folder.glob("started-*")) if folder.is_dir() else []
+                if started:
+                    break
+                threading.Event().wait(0.05)
+            assert started, "the blocking figure never started"
+            os.kill(int(started[0].name.split("-")[1]), signal.SIGTERM)
+            jobs.result()
+    assert [p.name for p in folder.iterdir() if p.name.startswith(".")] == []

@@ -214,14 +214,22 @@ def all_figures(ds: xr.Dataset, folder: str | Path) -> list[Path]:
 _JOB: tuple[xr.Dataset, Path] | None = None
 
 
+def _ended(signum: int, frame) -> None:
+    """A worker's SIGTERM (its parent died, or the pool ends it): unwind, so that the atomic write
+    under way removes its temporary file (``io.atomic_path``), then exit (``_draw``)."""
+    raise SystemExit(128 + signum)
+
+
 def _start_worker(ds: xr.Dataset, folder: Path, parent_pid: int) -> None:
     """A worker's initializer: keep its input; ignore Ctrl-C (the parent lets running figures
     finish, so that no half-written file is left, and stops the rest); end with its parent
-    (``sidecar.end_with_parent``: a killed parent would leave it blocked on its queue for ever)."""
+    (``sidecar.end_with_parent``: a killed parent would leave it blocked on its queue for ever),
+    cleanly (``_ended``)."""
     global _JOB
     from featherstar.sidecar import end_with_parent
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, _ended)
     end_with_parent(parent_pid)
     _JOB = (ds, folder)
 
@@ -232,7 +240,10 @@ def _draw(index: int) -> list[Path]:
         raise RuntimeError("_draw runs in a worker started by FigureJobs")
     ds, folder = _JOB
     name, fn = FIGURES[index]
-    return fn(ds, folder / name)
+    try:
+        return fn(ds, folder / name)
+    except SystemExit as exc:  # SIGTERM mid-figure, its temporary file removed: exit, do not take the next job
+        os._exit(exc.code if isinstance(exc.code, int) else 143)
 
 
 def figure_workers() -> int:
