@@ -191,7 +191,8 @@ def _blocks_in_a_write(ds, stem):
     with atomic_path(stem.with_suffix(".png")) as tmp:
         tmp.write_bytes(b"half a figure")
         (stem.parent / f"started-{os.getpid()}").write_text("")
-        threading.Event().wait(120)
+        for _ in range(2400):  # short waits: a signal taken by another thread of the worker (the result
+            threading.Event().wait(0.05)  # queue's feeder) runs its handler only at the next bytecode
     return [stem.with_suffix(".png")]
 
 
