@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import os
 import signal
-import subprocess
 import sys
 import threading
 from typing import Callable
@@ -18,6 +17,7 @@ import pytest
 from featherstar import sidecar
 from featherstar.paths import OutputError
 from featherstar.sidecar import Sidecar, SidecarError
+from processes import child_outlives_killed_parent
 
 #: Set by a prepare step, in the process that ran it.
 _PREPARED: list[str] = []
@@ -173,23 +173,6 @@ def test_useful_only_on_linux_with_two_cores_and_no_threads(monkeypatch):
     assert not sidecar.sidecar_useful()
 
 
-def _gone(pid: int) -> bool:
-    """The process ``pid`` has exited (no such process, or a zombie no one has reaped yet)."""
-    try:
-        with open(f"/proc/{pid}/status") as f:
-            return next(line.split()[1] for line in f if line.startswith("State:")) == "Z"
-    except FileNotFoundError:
-        return True
-
-
-def _wait_gone(pid: int, seconds: float = 60.0) -> bool:
-    for _ in range(int(seconds / 0.05)):
-        if _gone(pid):
-            return True
-        threading.Event().wait(0.05)
-    return False
-
-
 def _raise_value_error() -> None:
     raise ValueError("width_mm must be > 0, got -3")
 
@@ -219,14 +202,8 @@ threading.Event().wait(600)
 
 @pytest.mark.skipif(not os.path.isdir("/proc/self"), reason="watches the helper in /proc")
 def test_a_helper_whose_parent_is_killed_exits_instead_of_waiting_for_ever():
-    proc = subprocess.Popen([sys.executable, "-c", _PARENT_DIES], stdout=subprocess.PIPE, text=True)
-    try:
-        helper_pid = int(proc.stdout.readline())  # type: ignore[union-attr]
-        assert not _gone(helper_pid)
-    finally:
-        proc.kill()
-        proc.wait()
-    assert _wait_gone(helper_pid), f"helper {helper_pid} outlived its killed parent"
+    helper, outlived = child_outlives_killed_parent(_PARENT_DIES)
+    assert not outlived, f"helper {helper} outlived its killed parent"
 
 
 def test_arguments_that_cannot_be_pickled_run_the_call_here():
@@ -277,14 +254,8 @@ threading.Event().wait(600)
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="PR_SET_PDEATHSIG is Linux's")
 def test_a_worker_ends_with_its_killed_parent():
-    proc = subprocess.Popen([sys.executable, "-c", _ORPHAN], stdout=subprocess.PIPE, text=True)
-    try:
-        worker = int(proc.stdout.readline())  # type: ignore[union-attr]
-        assert not _gone(worker)
-    finally:
-        proc.kill()
-        proc.wait()
-    assert _wait_gone(worker), f"worker {worker} outlived its killed parent"
+    worker, outlived = child_outlives_killed_parent(_ORPHAN)
+    assert not outlived, f"worker {worker} outlived its killed parent"
 
 
 def test_a_fork_that_fails_leaves_the_step_to_this_process(monkeypatch):

@@ -21,6 +21,25 @@ elements = 4
 """
 
 
+#: 96 designs at 5 cycles, 6 elements: a few seconds of simulation one design per chunk, so that a
+#: kill lands mid-sweep.
+KILL_TOML = """
+[grid]
+width_mm = {start = 15, stop = 50, step = 5}
+length_mm = [80, 100, 120, 140]
+hold_s = [0.0, 0.5, 1.0]
+[options]
+cycles = 5
+elements = 6
+"""
+
+
+@pytest.fixture
+def kill_toml() -> str:
+    """TOML text of 96 designs that take seconds one per chunk (a kill lands mid-sweep)."""
+    return KILL_TOML
+
+
 @pytest.fixture
 def small_toml() -> str:
     """TOML text of the same 8 designs as ``small_spec``."""

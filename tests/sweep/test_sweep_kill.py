@@ -20,16 +20,7 @@ from featherstar.sweep import ResultStore, build_dataset, load_config, load_data
 #: (featherstar.feather.simulate.LANES; tests/feather/test_lanes.py).
 ROUND_OFF = 1e-12
 
-#: 96 designs at 5 cycles: a few seconds of simulation, so the kill lands mid-sweep.
-KILL_TOML = """
-[grid]
-width_mm = {start = 15, stop = 50, step = 5}
-length_mm = [80, 100, 120, 140]
-hold_s = [0.0, 0.5, 1.0]
-[options]
-cycles = 5
-elements = 6
-"""
+#: The designs of the ``kill_toml`` fixture (conftest.py).
 DESIGNS = 96
 #: Give up waiting for the first stored rows after this long [s] (imports take about 1-2 s).
 WAIT_S = 120.0
@@ -79,8 +70,8 @@ def _rerun(config: Path, out: Path) -> dict:
     return json.loads(res.stdout)
 
 
-def test_kill_9_loses_at_most_a_chunk_and_reruns_only_the_missing(write_toml, tmp_path):
-    config = write_toml(KILL_TOML)
+def test_kill_9_loses_at_most_a_chunk_and_reruns_only_the_missing(write_toml, kill_toml, tmp_path):
+    config = write_toml(kill_toml)
     out = tmp_path / "out"
     code, kept = _start_and_interrupt(config, out, signal.SIGKILL, after_rows=3)
     assert code == -signal.SIGKILL
@@ -106,8 +97,8 @@ def test_kill_9_loses_at_most_a_chunk_and_reruns_only_the_missing(write_toml, tm
     assert leftovers == [], f"temporary files left behind: {leftovers}"
 
 
-def test_ctrl_c_exits_130_and_keeps_finished_designs(write_toml, tmp_path):
-    config = write_toml(KILL_TOML)
+def test_ctrl_c_exits_130_and_keeps_finished_designs(write_toml, kill_toml, tmp_path):
+    config = write_toml(kill_toml)
     out = tmp_path / "out"
     code, kept = _start_and_interrupt(config, out, signal.SIGINT, after_rows=2)
     assert code == 130

@@ -18,6 +18,7 @@ import xarray as xr
 
 from featherstar.cli import main
 from featherstar.sweep import load_dataset, summary
+from processes import wait_gone
 
 #: What differs between two runs into two folders: the paths and the time taken.
 _RUN_SPECIFIC = ("store", "dataset", "files", "elapsed_s")
@@ -147,30 +148,10 @@ def test_a_helper_that_dies_leaves_the_outputs_to_this_process(tmp_path, capsys,
     assert load_dataset(out / "sweep.nc").sizes["width_mm"] == 2
 
 
-#: 96 designs at 5 cycles, one per chunk: seconds of simulation, so a kill lands mid-sweep.
-_LONG_TOML = """
-[grid]
-width_mm = {start = 15, stop = 50, step = 5}
-length_mm = [80, 100, 120, 140]
-hold_s = [0.0, 0.5, 1.0]
-[options]
-cycles = 5
-elements = 6
-"""
-
-
-def _gone(pid: int) -> bool:
-    try:
-        with open(f"/proc/{pid}/status") as f:
-            return next(line.split()[1] for line in f if line.startswith("State:")) == "Z"
-    except FileNotFoundError:
-        return True
-
-
 @pytest.mark.skipif(not os.path.isdir("/proc/self"), reason="watches the helper in /proc")
-def test_kill_9_of_the_command_leaves_no_helper_behind(tmp_path, write_toml):
+def test_kill_9_of_the_command_leaves_no_helper_behind(tmp_path, write_toml, kill_toml):
     log = tmp_path / "stderr.txt"
-    cmd = [sys.executable, "-m", "featherstar", "-vv", "sweep", "--config", str(write_toml(_LONG_TOML)),
+    cmd = [sys.executable, "-m", "featherstar", "-vv", "sweep", "--config", str(write_toml(kill_toml)),
            "--out", str(tmp_path / "out"), "--chunk-size", "1", "--no-figures", "--json"]
     with open(log, "w") as err:
         proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=err)
@@ -189,11 +170,8 @@ def test_kill_9_of_the_command_leaves_no_helper_behind(tmp_path, write_toml):
         if proc.poll() is None:
             proc.kill()
             proc.wait()
-    for _ in range(1200):  # the helper finishes its imports, reads the end of file and exits
-        if _gone(helper):
-            break
-        time.sleep(0.05)
-    assert _gone(helper), f"helper {helper} outlived the killed command"
+    # the helper finishes its imports, reads the end of file and exits
+    assert wait_gone(helper), f"helper {helper} outlived the killed command"
 
 
 _PREPARE = """
