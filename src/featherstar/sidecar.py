@@ -65,16 +65,21 @@ class RemoteTraceback(Exception):
 LIVENESS_POLL_S = 0.1
 
 
+def fork_available() -> bool:
+    """Linux with the fork start method: where the package forks helpers and figure workers."""
+    return sys.platform.startswith("linux") and "fork" in multiprocessing.get_all_start_methods()
+
+
+def usable_cores() -> int:
+    """The cores this process may run on (its affinity where the platform tells it)."""
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+
+
 def sidecar_useful() -> bool:
     """Whether a helper process can speed a command up here: Linux, whose fork is safe for a
     process without threads (one with Python threads, a test runner's or a notebook's, may hold a
     lock the child would wait on for ever), and at least 2 cores this process may use."""
-    if not sys.platform.startswith("linux") or "fork" not in multiprocessing.get_all_start_methods():
-        return False
-    if threading.active_count() > 1:
-        return False
-    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-    return cores >= 2
+    return fork_available() and threading.active_count() == 1 and usable_cores() >= 2
 
 
 def end_with_parent(parent_pid: int) -> None:
@@ -158,6 +163,9 @@ class Sidecar:
         self._proc = ctx.Process(target=_serve, args=(child, self._conn, tuple(prepare)), name="featherstar-sidecar")
         try:
             self._proc.start()
+        except BaseException:  # the fork failed: no pipe end is left open
+            self._conn.close()
+            raise
         finally:
             child.close()
         self._used = self._called = False
@@ -184,12 +192,12 @@ class Sidecar:
         name = getattr(fn, "__qualname__", fn)
         while not self._conn.poll(LIVENESS_POLL_S):
             if not self._proc.is_alive() and not self._conn.poll(0):
-                raise SidecarError(f"the helper process that ran {name} died (exit code {self._proc.exitcode})")
+                raise self._died(name)
         try:
             ok, value, remote = pickle.loads(self._conn.recv_bytes())
         except (EOFError, OSError) as exc:
             self._proc.join(5.0)
-            raise SidecarError(f"the helper process that ran {name} died (exit code {self._proc.exitcode})") from exc
+            raise self._died(name) from exc
         except Exception as exc:  # noqa: BLE001 - a reply that cannot be rebuilt here
             raise SidecarError(f"the helper's reply to {name} could not be read ({exc!r})") from exc
         if ok:
@@ -197,6 +205,9 @@ class Sidecar:
         if remote:
             value.__cause__ = RemoteTraceback(remote)
         raise value
+
+    def _died(self, name: object) -> SidecarError:
+        return SidecarError(f"the helper process that ran {name} died (exit code {self._proc.exitcode})")
 
     def close(self) -> None:
         """Stop the helper: one that was never called only imported, so it is ended at once; one

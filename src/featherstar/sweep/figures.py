@@ -250,12 +250,13 @@ def figure_workers() -> int:
     """How many worker processes draw the figures: one per core this process may use, at most one
     per figure; 1 (drawn in this process) unless this is Linux, whose fork is safe here, and
     matplotlib draws on Agg (a session's GUI backend is not forked)."""
-    if not sys.platform.startswith("linux") or "fork" not in multiprocessing.get_all_start_methods():
+    from featherstar.sidecar import fork_available, usable_cores
+
+    if not fork_available():
         return 1
     if "matplotlib" in sys.modules and sys.modules["matplotlib"].get_backend().lower() != "agg":
         return 1
-    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-    return max(1, min(cores, len(FIGURES)))
+    return max(1, min(usable_cores(), len(FIGURES)))
 
 
 class FigureJobs:
