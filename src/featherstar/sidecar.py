@@ -2,11 +2,11 @@
 last step.
 
 A command that ends with work needing libraries it has not yet imported (the sweep's outputs:
-xarray, dask's array module where dask is installed, h5netcdf, matplotlib, about 1.5 s of imports
-on a 2-core machine) starts a :class:`Sidecar` first. The helper imports them (its ``prepare``
-steps) on the core that this process leaves idle while it starts up (numba's import and cache
-load, the work estimate: one core), and :meth:`Sidecar.call` then runs the last step there, with
-everything imported. Nothing is shared but what the call's arguments and result carry (pickled).
+xarray, h5netcdf, matplotlib, about 1 s of imports on a 2-core machine) starts a :class:`Sidecar`
+first. The helper imports them (its ``prepare`` steps) on the core that this process leaves idle
+while it starts up (numba's import and cache load, the work estimate: one core), and
+:meth:`Sidecar.call` then runs the last step there, with everything imported. Nothing is shared
+but what the call's arguments and result carry (pickled).
 
 The fork happens before this process starts any thread (numba's, a progress bar's), so the child
 is a plain copy; it never runs a numba kernel. Where fork is unsafe or pointless (not Linux, one

@@ -127,8 +127,8 @@ def _run(args: argparse.Namespace) -> int:
     store_path = Path(args.store) if args.store else out / STORE_NAME
     check_sweep_work(spec, args.max_steps, len(choice.rows) if choice is not None else 1)
     figures = not args.no_figures
-    # The outputs' imports (xarray, h5netcdf, matplotlib: ~1.5 s) run in a helper forked now, on the
-    # core that the start (numba's import and cache load) leaves idle; it then writes the outputs.
+    # The outputs' imports (xarray, h5netcdf, matplotlib: ~1 s, dask hidden) run in a helper forked
+    # now, on the core that the start (numba's import and cache load) leaves idle; it then writes them.
     helper = start_sidecar(prepare_steps(figures)) if helper_worthwhile(figures, args.own_process) else None
     with helper if helper is not None else contextlib.nullcontext():
         if args.scheduler:
