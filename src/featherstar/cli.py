@@ -110,8 +110,10 @@ def main(argv: Sequence[str] | None = None, *, own_process: bool = False) -> int
     """Run the command line ``argv`` (``sys.argv[1:]`` when None); returns the exit code.
 
     ``own_process``: the command is the whole of this process (``run``, the console script), so a
-    command may spend a fork on a helper that prepares its last step (``featherstar.sidecar``);
-    a caller in Python (a test, a notebook, a benchmark) leaves it False."""
+    command may spend a fork on a helper that prepares its last step (``featherstar.sidecar``),
+    and dask is hidden unless the command runs on a scheduler (``extras.hide_unused``: xarray
+    would import it for nothing); a caller in Python (a test, a notebook, a benchmark) leaves it
+    False."""
     words = sys.argv[1:] if argv is None else list(argv)
     command = command_in(words)
     parser = build_parser([] if command is None else [command])
@@ -129,6 +131,10 @@ def main(argv: Sequence[str] | None = None, *, own_process: bool = False) -> int
 
     args.command_line = shlex.join(["featherstar", *words])
     args.own_process = own_process
+    if own_process and not getattr(args, "scheduler", None):  # only `sweep --scheduler` uses dask
+        from featherstar.extras import hide_unused
+
+        hide_unused()
     if not getattr(args, "func", None):
         parser.print_help(sys.stderr)
         return EXIT_BAD_INPUT

@@ -1,5 +1,6 @@
 """Optional extras: the core imports without them, and a command that needs one names it."""
 
+import json
 import subprocess
 import sys
 
@@ -41,3 +42,56 @@ def test_sweep_on_a_cluster_without_dask_names_the_cluster_extra(monkeypatch):
 
         run_distributed(iter(()), "tcp://127.0.0.1:9", lambda rows: None)
     assert "featherstar[cluster]" in missing_extra_message(err.value)
+
+
+_HIDE = """
+import json, sys
+import numpy as np
+from featherstar.extras import hide_unused, missing_extra_message
+import scipy  # imported already: not hidden
+hidden = hide_unused(("dask", "scipy"))
+import xarray as xr  # looks for an optional dask, as where it is not installed
+ds = xr.Dataset({"a": ("x", np.arange(3.0))})
+written = xr.load_dataset(ds.to_netcdf(engine="h5netcdf"), engine="h5netcdf")  # in memory
+try:
+    import dask.array
+    message = None
+except ModuleNotFoundError as exc:
+    message = missing_extra_message(exc)
+print(json.dumps([hidden, bool(written.identical(ds)), message, "dask.array" in sys.modules]))
+"""
+
+
+def test_hide_unused_hides_what_is_not_imported_yet_and_xarray_works_as_without_it():
+    pytest.importorskip("dask.array")
+    res = subprocess.run([sys.executable, "-c", _HIDE], capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    hidden, identical, message, imported = json.loads(res.stdout)
+    assert hidden == ["dask"] and identical and not imported
+    # an import of a hidden module is featherstar's bug, not a missing extra
+    assert "hid as unused" in message and "featherstar[cluster]" not in message
+
+
+def _imported_by_console_script(*words: str) -> tuple[int, set[str], str]:
+    """(exit code, top-level-and-second-level modules imported, stderr) of ``python -m featherstar
+    words`` in a fresh process (``-X importtime`` lists every import on stderr)."""
+    res = subprocess.run([sys.executable, "-X", "importtime", "-m", "featherstar", *words],
+                         capture_output=True, text=True, timeout=300)
+    names = {line.rsplit("|", 1)[1].strip() for line in res.stderr.splitlines() if line.startswith("import time:")}
+    return res.returncode, names, res.stderr
+
+
+def test_a_command_that_does_not_use_dask_does_not_import_it():
+    pytest.importorskip("dask.array")
+    code, names, err = _imported_by_console_script("feather", "thrust", "--width-mm", "40", "--length-mm", "120",
+                                                   "--rise", "0.1", "--fall", "0.5", "--hold", "0", "--cycles", "2")
+    assert code == 0, err
+    assert "xarray" in names and "dask" not in names and "dask.array" not in names
+
+
+def test_sweep_on_a_scheduler_keeps_dask(tmp_path):
+    pytest.importorskip("distributed")
+    code, names, err = _imported_by_console_script("sweep", "--grid", "paper", "--out", str(tmp_path / "out"),
+                                                   "--scheduler", "tcp://127.0.0.1:9", "--scheduler-timeout", "1")
+    assert code == 2 and "tcp://127.0.0.1:9" in err and "hid as unused" not in err, err
+    assert "distributed" in names

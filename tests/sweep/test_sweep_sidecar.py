@@ -187,45 +187,11 @@ print(json.dumps(sorted(m for m in ("xarray", "h5netcdf", "matplotlib.pyplot", "
 
 
 def test_the_prepare_steps_import_what_the_outputs_need_in_a_fresh_process():
-    """... and not dask, though it is installed here (the cluster extra): xarray would import its
-    array module and scheduler, and with them scipy, for arrays that are all NumPy's."""
+    """... and not dask, though it is installed here (the cluster extra): the helper hides it
+    (``extras.hide_unused``), or xarray would import its array module and scheduler, and with
+    them scipy, for arrays that are all NumPy's."""
     pytest.importorskip("dask.array")
     pytest.importorskip("distributed")
     res = subprocess.run([sys.executable, "-c", _PREPARE], capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr
     assert json.loads(res.stdout) == ["featherstar.sweep.figures", "h5netcdf", "matplotlib.pyplot", "xarray"]
-
-
-_HIDDEN = """
-import json, sys
-import featherstar.sweep.summary as summary
-summary.without_dask()
-import numpy as np
-import xarray as xr
-ds = xr.Dataset({"a": ("x", np.arange(3.0))})
-written = xr.load_dataset(ds.to_netcdf(engine="h5netcdf"), engine="h5netcdf")  # in memory
-try:
-    import dask
-    hidden = False
-except ImportError:
-    hidden = True
-try:
-    ds.chunk()
-    chunk = "chunked"
-except ImportError as exc:  # xarray's answer where dask is not installed
-    chunk = str(exc)
-print(json.dumps([hidden, bool(written.identical(ds)), chunk, "dask.array" in sys.modules]))
-"""
-
-
-def test_dask_hidden_where_it_is_not_imported_yet_and_xarray_works_as_without_it():
-    pytest.importorskip("dask.array")
-    res = subprocess.run([sys.executable, "-c", _HIDDEN], capture_output=True, text=True, timeout=300)
-    assert res.returncode == 0, res.stderr
-    hidden, identical, chunk, dask_array = json.loads(res.stdout)
-    assert hidden and identical and not dask_array
-    assert "dask" in chunk and "not available" in chunk
-    import dask  # imported in this process: without_dask leaves it alone
-
-    summary.without_dask()
-    assert sys.modules["dask"] is dask

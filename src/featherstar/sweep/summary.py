@@ -56,19 +56,6 @@ def write_and_summarise(study: Study, store_path: Path, out: Path, figures: bool
     return SweepSummary(tuple(files), reused, best_design(ds), controller_stats(ds), posterior, suggestions)
 
 
-def without_dask() -> None:
-    """Make ``import dask`` fail in this process, unless it is imported already: for the helper
-    that writes a sweep's outputs, whose arrays are all NumPy's.
-
-    Wherever dask is installed (the ``cluster`` extra) xarray imports ``dask.array`` at its first
-    Variable, for an isinstance check (and with it scipy.fft and scipy.sparse), and
-    ``dask.distributed`` at every ``to_netcdf``, to look up a scheduler: about 1 s of CPU time in
-    the helper, half of its imports (benchmarks/bench_sweep.py). A None in ``sys.modules`` makes
-    the import raise ImportError (the import system's documented rule), which xarray takes as
-    dask not installed, as it does without the extra."""
-    sys.modules.setdefault("dask", None)  # type: ignore[arg-type]
-
-
 def _import_dataset() -> None:
     """xarray and the Dataset's modules, and one Variable made (xarray's checks of other array
     types run at the first)."""
@@ -103,9 +90,11 @@ def helper_worthwhile(figures: bool, own_process: bool) -> bool:
 
 
 def prepare_steps(figures: bool) -> tuple[Callable[[], None], ...]:
-    """What a helper process does before :func:`write_and_summarise`: dask hidden
-    (:func:`without_dask`), then the imports the step needs, in the order it needs them (the
-    figures' only when they are drawn)."""
+    """What a helper process does before :func:`write_and_summarise`: dask hidden, which the
+    outputs never use (``extras.hide_unused``; the command has hidden it already unless it runs
+    on a scheduler), then the imports the step needs, in the order it needs them (the figures'
+    only when they are drawn)."""
+    from featherstar.extras import hide_unused
     from featherstar.netcdf import import_writer
 
-    return (without_dask, _import_dataset, import_writer, *((_import_figures,) if figures else ()))
+    return (hide_unused, _import_dataset, import_writer, *((_import_figures,) if figures else ()))
