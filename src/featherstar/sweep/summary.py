@@ -56,6 +56,13 @@ def write_and_summarise(study: Study, store_path: Path, out: Path, figures: bool
     return SweepSummary(tuple(files), reused, best_design(ds), controller_stats(ds), posterior, suggestions)
 
 
+def _hide_dask() -> None:
+    """dask hidden in this process (``extras.hide_unused``)."""
+    from featherstar.extras import hide_unused
+
+    hide_unused()
+
+
 def _import_dataset() -> None:
     """xarray and the Dataset's modules, and one Variable made (xarray's checks of other array
     types run at the first)."""
@@ -94,7 +101,6 @@ def prepare_steps(figures: bool) -> tuple[Callable[[], None], ...]:
     outputs never use (``extras.hide_unused``; the command has hidden it already unless it runs
     on a scheduler), then the imports the step needs, in the order it needs them (the figures'
     only when they are drawn)."""
-    from featherstar.extras import hide_unused
     from featherstar.netcdf import import_writer
 
-    return (hide_unused, _import_dataset, import_writer, *((_import_figures,) if figures else ()))
+    return (_hide_dask, _import_dataset, import_writer, *((_import_figures,) if figures else ()))
