@@ -31,13 +31,17 @@ _HIDDEN: set[str] = set()
 
 def hide_unused(names: tuple[str, ...] = UNUSED_UNLESS_ASKED) -> tuple[str, ...]:
     """Make ``import name`` fail with ImportError in this process, as if not installed, for each
-    of ``names`` not imported yet; return those hidden.
+    of ``names`` not imported yet; return those hidden (none once xarray is imported).
 
     For a process that is one command's whole work (the console script, the sweep's helper)
     when the command does not use them: a None in ``sys.modules`` stops the import (the import
-    system's documented rule), and the libraries that look for an optional dask (xarray, pandas)
-    take the ImportError as its absence. Never call it in a process that may go on to other work
-    (a notebook, a test)."""
+    system's documented rule), and xarray, which looks for an optional dask, takes the
+    ImportError as its absence. It must come before xarray's import, which notes then whether
+    dask is available (its dask chunk manager would later import dask unguarded), so once xarray
+    is imported nothing is hidden. Never call it in a process that may go on to other work (a
+    notebook, a test)."""
+    if "xarray" in sys.modules:
+        return ()
     hidden = tuple(name for name in names if name not in sys.modules)
     for name in hidden:
         sys.modules[name] = None  # type: ignore[assignment]
@@ -46,7 +50,8 @@ def hide_unused(names: tuple[str, ...] = UNUSED_UNLESS_ASKED) -> tuple[str, ...]
 
 
 def missing_extra_message(exc: ModuleNotFoundError) -> str | None:
-    """What to install when ``exc`` is a missing optional dependency; None for any other module."""
+    """What to install when ``exc`` is a missing optional dependency, or that a module
+    :func:`hide_unused` hid was imported after all (a bug); None for any other module."""
     root = (exc.name or "").split(".")[0]
     if root in _HIDDEN:
         return (f"this command imported {root}, which it hid as unused (featherstar.extras.hide_unused): "

@@ -102,8 +102,9 @@ def write_netcdf(ds: "xr.Dataset", path: str | os.PathLike, *, history: str, mod
 
 def import_writer() -> None:
     """Import what :func:`write_netcdf` imports at its first write (h5netcdf, h5py, and xarray's
-    lookup of a dask scheduler, which imports ``distributed`` where it is installed: 0.2-0.3 s):
-    one tiny Dataset written in memory. For a process that prepares ahead (``featherstar.sidecar``)."""
+    lookup of a dask scheduler, which imports ``distributed`` where dask is installed and not
+    hidden, ``extras.hide_unused``: 0.2-0.3 s): one tiny Dataset written in memory. For a process
+    that prepares ahead (``featherstar.sidecar``)."""
     import numpy as np
     import xarray as xr
 

@@ -51,6 +51,7 @@ from featherstar.extras import hide_unused, missing_extra_message
 import scipy  # imported already: not hidden
 hidden = hide_unused(("dask", "scipy"))
 import xarray as xr  # looks for an optional dask, as where it is not installed
+late = hide_unused(("h5netcdf",))  # after xarray's import: nothing hidden
 ds = xr.Dataset({"a": ("x", np.arange(3.0))})
 written = xr.load_dataset(ds.to_netcdf(engine="h5netcdf"), engine="h5netcdf")  # in memory
 try:
@@ -58,7 +59,7 @@ try:
     message = None
 except ModuleNotFoundError as exc:
     message = missing_extra_message(exc)
-print(json.dumps([hidden, bool(written.identical(ds)), message, "dask.array" in sys.modules]))
+print(json.dumps([hidden, late, bool(written.identical(ds)), message, "dask.array" in sys.modules]))
 """
 
 
@@ -66,8 +67,8 @@ def test_hide_unused_hides_what_is_not_imported_yet_and_xarray_works_as_without_
     pytest.importorskip("dask.array")
     res = subprocess.run([sys.executable, "-c", _HIDE], capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr
-    hidden, identical, message, imported = json.loads(res.stdout)
-    assert hidden == ["dask"] and identical and not imported
+    hidden, late, identical, message, imported = json.loads(res.stdout)
+    assert hidden == ["dask"] and late == [] and identical and not imported
     # an import of a hidden module is featherstar's bug, not a missing extra
     assert "hid as unused" in message and "featherstar[cluster]" not in message
 
@@ -86,7 +87,9 @@ def test_a_command_that_does_not_use_dask_does_not_import_it():
     code, names, err = _imported_by_console_script("feather", "thrust", "--width-mm", "40", "--length-mm", "120",
                                                    "--rise", "0.1", "--fall", "0.5", "--hold", "0", "--cycles", "2")
     assert code == 0, err
-    assert "xarray" in names and "dask" not in names and "dask.array" not in names
+    # (-X importtime lists an import that the None stopped too, so dask itself may be named:
+    # what costs is its array module and distributed, which xarray would import)
+    assert "xarray" in names and "dask.array" not in names and "distributed" not in names
 
 
 def test_sweep_on_a_scheduler_keeps_dask(tmp_path):
