@@ -182,8 +182,10 @@ def test_the_browser_at_the_pins_of_the_firmware_in_simavr(browser, simavr_conso
     playwright_sync.expect(page.locator("#estop-banner")).to_be_hidden()
     page.click("#layer1-start")
     playwright_sync.expect(page.locator("#layer1-running")).to_have_text("running")
-    page.wait_for_timeout(600)
-    assert any(abs(us(w) - 1500) > 100 for _, w in board.log().pulses("B1")[-10:])  # flapping again
+    # flapping again: a pulse of the last ten (200 ms) off neutral. Waited for, not read after a
+    # fixed 600 ms: on a loaded machine the stroke's start reached the pin log late, and the ten
+    # pulses read then were still the stop's neutral ones (one CI run)
+    wait_for(lambda: any(abs(us(w) - 1500) > 100 for _, w in board.log().pulses("B1")[-10:]), timeout=3.0)
     # close the tab: the host goes quiet, the board's watchdog stops the servos
     page.close()
     took = wait_for(lambda: not s.status.running, timeout=3.0)
