@@ -83,7 +83,7 @@ def baseline() -> tuple[float, float]:
 #: interpreter's start, the imports and numba's load of the cached kernel (one design simulated,
 #: twice: the second call's time is printed and taken off, so that only the start remains).
 PROBE_KERNEL = """
-import sys, time
+import time
 from featherstar.sweep import paper_spec
 from featherstar.sweep.execute import simulate_chunk
 from featherstar.sweep.runner import iter_tasks
