@@ -253,7 +253,9 @@ def main() -> int:
     print(f"warm: {warm['wall_s']:6.2f} s wall, peak RSS {warm['peak_rss_mib']:6.1f} MiB, computed {w['computed']} "
           f"(target < {WARM_TARGET_S:g} s: {'met' if warm['wall_s'] < WARM_TARGET_S else 'MISSED'})")
     print(f"warm / cold: {warm['wall_s'] / cold['wall_s']:.3f}")
-    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    from featherstar.sidecar import usable_cores
+
+    cores = usable_cores()
     print(f"cold run's CPU time, all its processes: {cold['cpu_s']:.2f} s; on {cores} cores it cannot take less than "
           f"{cold['cpu_s'] / cores:.2f} s (wall / that floor: {cold['wall_s'] / (cold['cpu_s'] / cores):.2f})")
     if base is not None:
